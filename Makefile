@@ -1,0 +1,29 @@
+# The two README commands. Each creates .venv when missing and installs the project into it.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+OUT ?= reproduce-out
+
+.PHONY: test reproduce lint bench clean
+
+$(BIN)/activate:
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+
+$(VENV)/.installed: $(BIN)/activate pyproject.toml
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $@
+
+test: $(VENV)/.installed
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest -q
+
+reproduce: $(VENV)/.installed
+	$(BIN)/foldwing reproduce --out $(OUT)
+
+bench: $(VENV)/.installed
+	$(BIN)/python bench/dynamics.py
+	$(BIN)/python bench/aero.py
+
+clean:
+	rm -rf $(VENV) $(OUT) .pytest_cache
