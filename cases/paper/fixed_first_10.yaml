@@ -1,0 +1,8 @@
+# Paper case: fixed-first deployment at 10 m/s with the paper's Table 3 torques.
+base: paper_wing.yaml
+name: fixed_first_10
+mode: fixed-first
+airspeed: 10.0
+drive:
+  axis1: {law: constant, torque: 25.0}
+  axis2: {law: constant, torque: 25.0}

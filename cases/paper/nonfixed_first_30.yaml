@@ -1,0 +1,8 @@
+# Paper case: nonfixed-first deployment at 30 m/s with the paper's Table 3 torques.
+base: paper_wing.yaml
+name: nonfixed_first_30
+mode: nonfixed-first
+airspeed: 30.0
+drive:
+  axis1: {law: constant, torque: 15.0}
+  axis2: {law: constant, torque: 15.0}

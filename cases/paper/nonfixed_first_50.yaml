@@ -1,0 +1,8 @@
+# Paper case: nonfixed-first deployment at 50 m/s with the paper's Table 3 torques.
+base: paper_wing.yaml
+name: nonfixed_first_50
+mode: nonfixed-first
+airspeed: 50.0
+drive:
+  axis1: {law: constant, torque: 13.0}
+  axis2: {law: constant, torque: 5.0}

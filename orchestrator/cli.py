@@ -1,0 +1,114 @@
+"""``foldwing``: the command-line interface (DESIGN section 7).
+
+Exit codes: 0 success, 1 a run or a file failed, 2 bad input (one line per problem on stderr,
+naming the field and the allowed range; no traceback; nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from . import __version__
+from .errors import SpecError
+
+EPILOG = """examples:
+  foldwing validate cases/paper/synchronous_40.yaml
+  foldwing run cases/paper/nonfixed_first_40.yaml --out run.h5
+  foldwing run cases/paper/fixed_first_10.yaml --out vac.h5 --backend vacuum
+  foldwing reproduce --out study
+"""
+
+
+def _out_file(path: str, what: str = "--out") -> Path:
+    p = Path(path)
+    if p.exists() and p.is_dir():
+        raise SpecError(f"{what}: {path} is a directory; give a file name")
+    if not p.parent.exists():
+        raise SpecError(f"{what}: folder {p.parent} does not exist")
+    return p
+
+
+def cmd_validate(args) -> int:
+    from .io.spec import load_cases
+
+    cases = load_cases(args.spec)
+    if len(cases) == 1:
+        print(f"# case_id: {cases[0].case_id}")
+        print(cases[0].to_yaml(), end="")
+    else:
+        print(f"# {args.spec}: valid sweep of {len(cases)} cases")
+        for c in cases:
+            print(f"{c.case_id}  {c.name}")
+    return 0
+
+
+def cmd_run(args) -> int:
+    from .app.summary import summary_text
+    from .io.build import backend_of, chain_of, coupling_of, integrator_of, time_of
+    from .io.hdf5 import write_run
+    from .io.spec import load_case
+
+    spec = load_case(args.case)
+    out = _out_file(args.out)
+    chain = chain_of(spec)
+    backend = backend_of(spec, chain, kind=args.backend)
+    from .cosim.loop import run
+
+    result = run(integrator_of(spec), backend, time_of(spec), coupling_of(spec))
+    write_run(out, spec, result, backend=backend.name)
+    print(summary_text(spec, result, backend.name, str(out)))
+    return 1 if result.outcome.startswith("failed") else 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="foldwing", description="Co-simulation of orthogonal biaxial folding-wing "
+        "deployment: Fluent case generation, built-in panel co-simulation, HDF5 reports.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--version", action="version", version=f"foldwing {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("validate", help="check a spec and print it resolved (or its errors)")
+    p.add_argument("spec")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("run", help="co-simulate one case and write it to HDF5")
+    p.add_argument("case")
+    p.add_argument("--out", required=True, help="results file (.h5)")
+    p.add_argument("--backend", choices=["panel", "vacuum", "analytic"],
+                   help="override the spec's backend")
+    p.set_defaults(func=cmd_run)
+
+    for register in _EXTRA_COMMANDS:
+        register(sub)
+    return ap
+
+
+_EXTRA_COMMANDS: list[Callable] = []
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: usage errors exit 2, --help exits 0
+        return int(exc.code or 0)
+    try:
+        return args.func(args)
+    except SpecError as exc:
+        for line in str(exc).splitlines():
+            print(f"error: {line}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # output piped into head & co.
+        sys.stderr.close()
+        return 0
+    except KeyboardInterrupt:
+        print("interrupted: finished results are kept", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

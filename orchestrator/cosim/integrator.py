@@ -1,0 +1,245 @@
+"""Fixed-step RK4 integration of the chain with joint locks, stops and latch events.
+
+The state is a tuple of ten floats::
+
+    (theta1, theta2, omega1, omega2, W_drive1, W_drive2, W_aero1, W_aero2, W_joint1, W_joint2)
+
+angles [rad], rates [rad/s], and the work done on each axis [J] by the drive, the aero hinge
+moment and the joint losses (damper, friction), integrated with the motion so that every run
+carries its own energy balance::
+
+    E(t) - E(0) = sum(W_drive + W_aero + W_joint) - (energy absorbed by latch impacts)
+
+The aero hinge moment over a step is the linear function ``Q(t) = Q0 + dQ (t - t0) / dt_c``
+supplied by the coupling loop (``dQ = 0`` for explicit coupling: moments held over the step).
+
+Events (an axis reaching its deployed latch or falling back on its stowed stop) are located
+inside the step: a cubic Hermite guess refined by Newton iterations on RK4 sub-steps, so the
+event state is the integrator's own state at the event time (to 1e-13 rad), not a step
+boundary. A latch is a perfectly plastic impact: the latching rate drops to zero while the
+generalized momentum of the other axis is conserved; the kinetic energy lost is reported.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .joints import DriveLaw, Joint, JointStatus, Mode
+
+State = tuple[float, ...]
+Load = tuple[float, float, float, float, float, float]  # (t0, dt_c, Q0_1, Q0_2, dQ_1, dQ_2)
+
+_FREE = JointStatus.FREE
+_DRIVEN = (JointStatus.FREE, JointStatus.STOP_LOW, JointStatus.STOP_HIGH)
+_EVENT_TOL = 1e-13  # rad
+
+
+@dataclass
+class Event:
+    """A latch or stop contact of one axis."""
+
+    time: float          # s
+    axis: int            # 0 = axis 1, 1 = axis 2
+    kind: str            # 'latch', 'stop_high', 'stop_low', 'release'
+    omega: float         # rate of the axis just before contact [rad/s]
+    energy: float        # kinetic energy absorbed by the contact [J]
+
+
+@dataclass
+class ChainState:
+    """Mutable integration state: the float tuple plus joint statuses and the event log."""
+
+    y: State
+    status: list[JointStatus]
+    events: list[Event] = field(default_factory=list)
+    arrival: list[float] = field(default_factory=lambda: [math.nan, math.nan])
+
+
+class ChainIntegrator:
+    """RK4 stepper of ``M q'' + b = tau_drive + tau_joint + Q_aero`` with locks.
+
+    ``dynamics`` provides ``terms(theta1, theta2, omega1, omega2) -> (M11, M12, M22, b1, b2)``.
+    """
+
+    def __init__(self, dynamics, joints: tuple[Joint, Joint], drives: tuple[DriveLaw, DriveLaw],
+                 mode: Mode):
+        self.dynamics = dynamics
+        self.joints = joints
+        self.drives = drives
+        self.mode = mode
+
+    # -- state set-up -------------------------------------------------------------------------
+    def initial_state(self) -> ChainState:
+        """Both axes at their stowed angles at rest; the mode's first axes are released."""
+        j = self.joints
+        y = (j[0].stowed, j[1].stowed, 0.0, 0.0) + (0.0,) * 6
+        st = ChainState(y=y, status=[JointStatus.HELD, JointStatus.HELD])
+        for i in self.mode.first_axes():
+            self._release(st, i, 0.0)
+        return st
+
+    # -- right-hand side -----------------------------------------------------------------------
+    def loads(self, y: State, status, Q1: float, Q2: float):
+        """Accelerations, drive, joint-loss and reaction torques at one state.
+
+        Returns ``(a1, a2, td1, td2, tj1, tj2, R1, R2)``: R is the torque supplied by the lock of a
+        locked axis (0 for a free axis) so that its equation of motion holds with zero acceleration.
+        """
+        th1, th2, w1, w2 = y[0], y[1], y[2], y[3]
+        M11, M12, M22, b1, b2 = self.dynamics.terms(th1, th2, w1, w2)
+        s1, s2 = status
+        td1 = self.drives[0](w1) if s1 in _DRIVEN else 0.0
+        td2 = self.drives[1](w2) if s2 in _DRIVEN else 0.0
+        tj1 = self.joints[0].loss_torque(w1) if s1 == _FREE else 0.0
+        tj2 = self.joints[1].loss_torque(w2) if s2 == _FREE else 0.0
+        f1 = td1 + tj1 + Q1 - b1
+        f2 = td2 + tj2 + Q2 - b2
+        a1 = a2 = R1 = R2 = 0.0
+        if s1 == _FREE and s2 == _FREE:
+            det = M11 * M22 - M12 * M12
+            a1 = (M22 * f1 - M12 * f2) / det
+            a2 = (M11 * f2 - M12 * f1) / det
+        elif s1 == _FREE:
+            a1 = f1 / M11
+            R2 = M12 * a1 - f2
+        elif s2 == _FREE:
+            a2 = f2 / M22
+            R1 = M12 * a2 - f1
+        else:
+            R1, R2 = -f1, -f2
+        return a1, a2, td1, td2, tj1, tj2, R1, R2
+
+    def _rhs(self, y: State, t: float, load: Load, status) -> State:
+        t0, dtc, q1, q2, dq1, dq2 = load
+        if dq1 or dq2:
+            x = (t - t0) / dtc
+            q1 += dq1 * x
+            q2 += dq2 * x
+        a1, a2, td1, td2, tj1, tj2, _, _ = self.loads(y, status, q1, q2)
+        w1, w2 = y[2], y[3]
+        return (w1, w2, a1, a2, td1 * w1, td2 * w2, q1 * w1, q2 * w2, tj1 * w1, tj2 * w2)
+
+    def _rk4(self, y: State, t: float, h: float, load: Load, status) -> State:
+        k1 = self._rhs(y, t, load, status)
+        hh = 0.5 * h
+        k2 = self._rhs(tuple(a + hh * b for a, b in zip(y, k1)), t + hh, load, status)
+        k3 = self._rhs(tuple(a + hh * b for a, b in zip(y, k2)), t + hh, load, status)
+        k4 = self._rhs(tuple(a + h * b for a, b in zip(y, k3)), t + h, load, status)
+        h6 = h / 6.0
+        return tuple(a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+                     for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4))
+
+    # -- stepping with events ------------------------------------------------------------------
+    def advance(self, st: ChainState, t: float, h: float, load: Load) -> None:
+        """Advance ``st`` in place from ``t`` by ``h`` [s], handling every event inside."""
+        t_end = t + h
+        self._check_stops(st, t, load)
+        while t_end - t > 1e-15:
+            y1 = self._rk4(st.y, t, t_end - t, load, st.status)
+            hit = self._first_crossing(st, y1, t_end - t)
+            if hit is None:
+                st.y = y1
+                return
+            s, axis, target, kind = hit
+            tau = self._locate(st, t, t_end - t, load, axis, target, s)
+            ye = list(self._rk4(st.y, t, tau, load, st.status))
+            ye[axis] = target
+            st.y = tuple(ye)
+            t += tau
+            self._contact(st, t, axis, kind)
+            self._check_stops(st, t, load)
+
+    def _first_crossing(self, st: ChainState, y1: State, h: float):
+        """Earliest crossing (s, axis, target angle, kind) between st.y and y1; s in [0, 1] is the
+        Hermite estimate of the crossing as a fraction of the step."""
+        best = None
+        for i in (0, 1):
+            if st.status[i] != _FREE:
+                continue
+            j = self.joints[i]
+            if y1[i] >= j.deployed:
+                cand = (j.deployed, "latch" if j.latch else "stop_high")
+            elif y1[i] < j.stowed:
+                cand = (j.stowed, "stop_low")
+            else:
+                continue
+            s = _hermite_root(st.y[i] - cand[0], st.y[2 + i] * h, y1[i] - cand[0], y1[2 + i] * h)
+            if best is None or s < best[0]:
+                best = (s, i, cand[0], cand[1])
+        return best
+
+    def _locate(self, st: ChainState, t: float, h: float, load: Load, axis: int,
+                target: float, s: float) -> float:
+        """Event time offset tau in [0, h]: Newton on theta(rk4(y, tau)) = target from the
+        Hermite guess ``s * h``."""
+        y0 = st.y
+        tau = min(max(s, 0.0), 1.0) * h
+        for _ in range(30):
+            ye = self._rk4(y0, t, tau, load, st.status)
+            err = ye[axis] - target
+            rate = ye[2 + axis]
+            if abs(err) < _EVENT_TOL or rate == 0.0:
+                break
+            tau = min(max(tau - err / rate, 0.0), h)
+        return tau
+
+    def _contact(self, st: ChainState, t: float, axis: int, kind: str) -> None:
+        """Plastic impact of ``axis`` at time ``t``; mode logic for the other axis."""
+        y = list(st.y)
+        other = 1 - axis
+        w = y[2 + axis]
+        M11, M12, M22, _, _ = self.dynamics.terms(y[0], y[1], 0.0, 0.0)
+        M = ((M11, M12), (M12, M22))
+        ke_before = 0.5 * (M11 * y[2] ** 2 + 2 * M12 * y[2] * y[3] + M22 * y[3] ** 2)
+        y[2 + axis] = 0.0
+        if st.status[other] == _FREE:
+            # generalized momentum of the free axis is conserved through the impact
+            y[2 + other] += M[other][axis] * w / M[other][other]
+        ke_after = 0.5 * (M11 * y[2] ** 2 + 2 * M12 * y[2] * y[3] + M22 * y[3] ** 2)
+        st.y = tuple(y)
+        st.events.append(Event(time=t, axis=axis, kind=kind, omega=w,
+                               energy=ke_before - ke_after))
+        if kind == "stop_low":
+            st.status[axis] = JointStatus.STOP_LOW
+            return
+        st.status[axis] = JointStatus.LATCHED if kind == "latch" else JointStatus.STOP_HIGH
+        if math.isnan(st.arrival[axis]):
+            st.arrival[axis] = t
+        if st.status[other] == JointStatus.HELD:
+            self._release(st, other, t)
+
+    def _release(self, st: ChainState, axis: int, t: float) -> None:
+        """Start driving ``axis`` (mode logic); it rests on its stowed stop until pushed off."""
+        st.status[axis] = JointStatus.STOP_LOW
+        st.events.append(Event(time=t, axis=axis, kind="release", omega=0.0, energy=0.0))
+
+    def _check_stops(self, st: ChainState, t: float, load: Load) -> None:
+        """Free axes resting on a unilateral stop whose reaction would have to pull."""
+        for i in (0, 1):
+            s = st.status[i]
+            if s not in (JointStatus.STOP_LOW, JointStatus.STOP_HIGH):
+                continue
+            t0, dtc, q1, q2, dq1, dq2 = load
+            x = (t - t0) / dtc
+            R = self.loads(st.y, st.status, q1 + dq1 * x, q2 + dq2 * x)[6 + i]
+            if (s == JointStatus.STOP_LOW and R < 0.0) or (s == JointStatus.STOP_HIGH and R > 0.0):
+                st.status[i] = _FREE
+
+
+def _hermite_root(f0: float, d0: float, f1: float, d1: float) -> float:
+    """Root s in [0, 1] of the cubic Hermite interpolant with values f0, f1 and slopes d0, d1
+    (slopes scaled by the interval); f0 and f1 have opposite signs (or f1 == 0)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(60):
+        s = 0.5 * (lo + hi)
+        h00 = (1 + 2 * s) * (1 - s) ** 2
+        h10 = s * (1 - s) ** 2
+        h01 = s * s * (3 - 2 * s)
+        h11 = s * s * (s - 1)
+        f = h00 * f0 + h10 * d0 + h01 * f1 + h11 * d1
+        if (f > 0) == (f0 > 0) and f != 0.0:
+            lo = s
+        else:
+            hi = s
+    return hi

@@ -1,0 +1,78 @@
+"""Joint stops, locks, drive torque laws and the deployment-mode logic.
+
+Angles in rad, rates in rad/s, torques in N*m, positive about the joint axis (right-hand rule).
+Axis index 0 is the non-fixed axis 1 (theta1), index 1 the fixed axis 2 (theta2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum, IntEnum
+
+
+class JointStatus(IntEnum):
+    """State of one joint; stored in results as this integer code."""
+
+    HELD = 0        # not driven yet: held at its stowed stop by the mode logic
+    FREE = 1        # driven, moving
+    LATCHED = 2     # locked for good at the deployed angle
+    STOP_LOW = 3    # resting on the stowed stop (unilateral, releases when pushed away)
+    STOP_HIGH = 4   # resting on a non-latching deployed stop (unilateral)
+
+
+class Mode(str, Enum):
+    """Deployment sequence (DESIGN section 2)."""
+
+    SYNCHRONOUS = "synchronous"
+    NONFIXED_FIRST = "nonfixed-first"   # axis 1 to its latch, then axis 2
+    FIXED_FIRST = "fixed-first"         # axis 2 to its latch, then axis 1
+
+    def first_axes(self) -> tuple[int, ...]:
+        """Axes driven from t = 0."""
+        return {Mode.SYNCHRONOUS: (0, 1), Mode.NONFIXED_FIRST: (0,),
+                Mode.FIXED_FIRST: (1,)}[self]
+
+
+@dataclass(frozen=True)
+class DriveLaw:
+    """Drive torque of one axis as a function of its rate.
+
+    ``constant``: tau = torque. ``dc_motor``: tau = stall_torque (1 - omega / free_speed), the
+    torque-speed line of a DC motor at fixed voltage, continued beyond free speed (it brakes).
+    """
+
+    kind: str
+    torque: float = 0.0
+    stall_torque: float = 0.0
+    free_speed: float = math.inf
+
+    def __call__(self, omega: float) -> float:
+        if self.kind == "constant":
+            return self.torque
+        return self.stall_torque * (1.0 - omega / self.free_speed)
+
+
+@dataclass(frozen=True)
+class Joint:
+    """Stops and losses of one joint.
+
+    ``stowed`` / ``deployed`` [rad] with deployed > stowed; ``latch``: lock at the deployed angle
+    (else a unilateral stop); ``damping`` [N*m*s/rad] of a rotary damper; ``friction`` [N*m]
+    Coulomb torque, regularised as F * w / sqrt(w^2 + friction_speed^2) (``friction_speed``
+    [rad/s]) so that the step size, not a switching logic, sets the cost.
+    """
+
+    stowed: float
+    deployed: float
+    latch: bool = True
+    damping: float = 0.0
+    friction: float = 0.0
+    friction_speed: float = 0.1
+
+    def loss_torque(self, omega: float) -> float:
+        """Damper + friction torque on the joint [N*m] (opposes omega)."""
+        tau = -self.damping * omega
+        if self.friction:
+            tau -= self.friction * omega / math.sqrt(omega * omega + self.friction_speed ** 2)
+        return tau

@@ -1,0 +1,234 @@
+"""The co-simulation loop: the backend and the chain dynamics advance together every dt.
+
+Coupling schemes (reference/cosim.md, preCICE terminology):
+
+* ``explicit`` (serial-explicit, what a Fluent motion UDF does): the hinge moments are evaluated
+  once at the start of step n from the state at t_n and held over the step. One-step lag: the
+  coupling error is first order in dt.
+* ``implicit`` (serial-implicit with fixed-point iterations): the moments over step n vary
+  linearly from Q(t_n) to the end value Q_{n+1}, and Q_{n+1} is iterated until
+  ``|Q~ - Q^k| <= atol + rtol |Q~|`` where ``Q~`` is the backend's answer at the end state;
+  the dynamics state is checkpointed and restored between iterations. Under-relaxation is
+  constant (``Q^{k+1} = Q^k + w r``) or Aitken's dynamic factor. Converged, the load is
+  integrated by the trapezoidal rule in time, so the coupled scheme is second order in dt.
+
+The dynamics may sub-step inside a coupling step (``substeps``); the coupling step stays dt.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .backends import Backend
+from .integrator import ChainIntegrator, ChainState, Event
+
+
+class BackendError(RuntimeError):
+    """The backend raised or returned a non-finite moment."""
+
+
+@dataclass(frozen=True)
+class TimeSettings:
+    """dt [s] coupling step, t_max [s] deployment time limit, t_end [s] end of the run."""
+
+    dt: float = 0.002
+    t_max: float = 1.0
+    t_end: float = 1.0
+    substeps: int = 1
+
+
+@dataclass(frozen=True)
+class CouplingSettings:
+    scheme: str = "explicit"            # 'explicit' | 'implicit'
+    relaxation: str = "aitken"          # 'aitken' | 'constant'
+    omega: float = 0.5                  # constant factor, or Aitken's first factor
+    rtol: float = 1e-8
+    atol: float = 1e-10                 # N*m
+    max_iterations: int = 50
+
+
+# Per-step arrays recorded by the loop: name -> (columns, units).
+CHANNELS: dict[str, tuple[int, str]] = {
+    "theta": (2, "rad"),
+    "omega": (2, "rad/s"),
+    "alpha": (2, "rad/s^2"),
+    "hinge_moment_aero": (2, "N*m"),
+    "torque_drive": (2, "N*m"),
+    "torque_joint": (2, "N*m"),
+    "reaction_torque": (2, "N*m"),
+    "joint_status": (2, "1"),
+    "work_drive": (2, "J"),
+    "work_aero": (2, "J"),
+    "work_joint": (2, "J"),
+    "energy": (1, "J"),
+    "coupling_iterations": (1, "1"),
+    "coupling_residual": (1, "N*m"),
+}
+
+
+@dataclass
+class RunResult:
+    """History and outcome of one co-simulated deployment.
+
+    ``arrays['t']`` [s] and the :data:`CHANNELS` arrays, one row per coupling step boundary
+    (row n: the state at t_n and the hinge moments used from t_n on). ``arrival`` [s]: time
+    each axis reached its deployed angle (nan if not). ``outcome``: 'deployed',
+    'not deployed by t_end' or 'failed: reason', with '; coupling not converged in N steps'
+    appended when implicit iterations hit their cap.
+    """
+
+    arrays: dict[str, np.ndarray]
+    events: list[Event]
+    outcome: str
+    arrival: tuple[float, float]
+    nonconverged_steps: int = 0
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def deploy_time(self) -> float:
+        """Time [s] at which the last axis arrived at its deployed angle (nan if not)."""
+        return max(self.arrival) if not any(math.isnan(a) for a in self.arrival) else math.nan
+
+    @property
+    def deployed(self) -> bool:
+        return self.outcome.startswith("deployed")
+
+
+class _Recorder:
+    def __init__(self, n: int):
+        self.t = np.full(n, np.nan)
+        self.ch = {k: np.full((n, c) if c > 1 else n, np.nan) for k, (c, _) in CHANNELS.items()}
+        self.n = 0
+
+    def add(self, t, st: ChainState, integ: ChainIntegrator, Q, iters, resid):
+        a1, a2, td1, td2, tj1, tj2, R1, R2 = integ.loads(st.y, st.status, Q[0], Q[1])
+        y, i, c = st.y, self.n, self.ch
+        self.t[i] = t
+        c["theta"][i] = y[0], y[1]
+        c["omega"][i] = y[2], y[3]
+        c["alpha"][i] = a1, a2
+        c["hinge_moment_aero"][i] = Q
+        c["torque_drive"][i] = td1, td2
+        c["torque_joint"][i] = tj1, tj2
+        c["reaction_torque"][i] = R1, R2
+        c["joint_status"][i] = int(st.status[0]), int(st.status[1])
+        c["work_drive"][i] = y[4], y[5]
+        c["work_aero"][i] = y[6], y[7]
+        c["work_joint"][i] = y[8], y[9]
+        c["energy"][i] = integ.dynamics.energy(y[0], y[1], y[2], y[3])
+        c["coupling_iterations"][i] = iters
+        c["coupling_residual"][i] = resid
+        self.n += 1
+        return a1, a2
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        out = {"t": self.t[: self.n].copy()}
+        for k, v in self.ch.items():
+            out[k] = v[: self.n].copy()
+        out["joint_status"] = out["joint_status"].astype(np.int8)
+        out["coupling_iterations"] = out["coupling_iterations"].astype(np.int32)
+        return out
+
+
+def _query(backend: Backend, n: int, t: float, y, acc) -> tuple[float, float]:
+    try:
+        loads = backend.hinge_moments(t, (y[0], y[1]), (y[2], y[3]), acc)
+        q1, q2 = float(loads[0]), float(loads[1])
+    except Exception as exc:  # any backend failure ends the run, history kept
+        raise BackendError(
+            f"backend '{backend.name}' raised at step {n} (t={t:.6g} s, "
+            f"theta={y[0]:.6g},{y[1]:.6g} rad, omega={y[2]:.6g},{y[3]:.6g} rad/s): {exc}"
+        ) from exc
+    if not (math.isfinite(q1) and math.isfinite(q2)):
+        raise BackendError(
+            f"backend '{backend.name}' returned non-finite hinge moments ({q1}, {q2}) at step {n} "
+            f"(t={t:.6g} s, theta={y[0]:.6g},{y[1]:.6g} rad, omega={y[2]:.6g},{y[3]:.6g} rad/s)")
+    return q1, q2
+
+
+def run(integrator: ChainIntegrator, backend: Backend, time: TimeSettings,
+        coupling: CouplingSettings = CouplingSettings(),
+        progress: Callable[[float], None] | None = None) -> RunResult:
+    """Co-simulate one deployment from the stowed pose until both axes latch or t_end."""
+    dt, m = time.dt, time.substeps
+    n_steps = int(round(time.t_end / dt))
+    st = integrator.initial_state()
+    rec = _Recorder(n_steps + 1)
+    implicit = coupling.scheme == "implicit"
+    acc = (0.0, 0.0)
+    outcome, nonconv = None, 0
+    Q = (0.0, 0.0)
+    try:
+        Q = _query(backend, 0, 0.0, st.y, acc)
+        acc = rec.add(0.0, st, integrator, Q, 1, 0.0)
+        for n in range(n_steps):
+            t = n * dt
+            if implicit:
+                Q_end, iters, resid, ok = _implicit_step(integrator, backend, st, n, t, dt, m, Q,
+                                                         coupling)
+                nonconv += not ok
+            else:
+                _advance(integrator, st, t, dt, m, Q, Q)
+                Q_end, iters, resid = None, 1, 0.0
+            t1 = (n + 1) * dt
+            if Q_end is None:
+                acc_end = integrator.loads(st.y, st.status, Q[0], Q[1])[:2]
+                Q_end = _query(backend, n + 1, t1, st.y, acc_end)
+            acc = rec.add(t1, st, integrator, Q_end, iters, resid)
+            Q = Q_end
+            if not all(abs(v) < 1e6 for v in st.y[:4]):
+                raise BackendError(f"state diverged at step {n + 1} (t={t1:.6g} s): {st.y[:4]}")
+            if progress is not None:
+                progress(t1)
+            if not any(math.isnan(a) for a in st.arrival):
+                break
+    except BackendError as exc:
+        outcome = f"failed: {exc}"
+    if outcome is None:
+        outcome = "deployed" if not any(math.isnan(a) for a in st.arrival) \
+            else "not deployed by t_end"
+    if nonconv:
+        outcome += f"; coupling not converged in {nonconv} steps"
+    del acc
+    return RunResult(arrays=rec.arrays(), events=list(st.events), outcome=outcome,
+                     arrival=(st.arrival[0], st.arrival[1]), nonconverged_steps=nonconv)
+
+
+def _advance(integ: ChainIntegrator, st: ChainState, t: float, dt: float, m: int,
+             Q0, Q1) -> None:
+    load = (t, dt, Q0[0], Q0[1], Q1[0] - Q0[0], Q1[1] - Q0[1])
+    h = dt / m
+    for k in range(m):
+        integ.advance(st, t + k * h, h, load)
+
+
+def _implicit_step(integ, backend, st: ChainState, n, t, dt, m, Q0, cs: CouplingSettings):
+    """Fixed-point iterations on the end-of-step hinge moments.
+
+    Returns (Q_end, iterations, residual, converged)."""
+    saved = (st.y, list(st.status), len(st.events), list(st.arrival))
+    Qk = Q0
+    r_prev, w = None, cs.omega
+    resid = math.inf
+    for k in range(1, cs.max_iterations + 1):
+        st.y, st.status, st.arrival = saved[0], list(saved[1]), list(saved[3])
+        del st.events[saved[2]:]
+        _advance(integ, st, t, dt, m, Q0, Qk)
+        acc = integ.loads(st.y, st.status, Qk[0], Qk[1])[:2]
+        Qt = _query(backend, n + 1, t + dt, st.y, acc)
+        r = (Qt[0] - Qk[0], Qt[1] - Qk[1])
+        resid = math.hypot(*r)
+        if resid <= cs.atol + cs.rtol * math.hypot(*Qt):
+            return Qt, k, resid, True
+        if cs.relaxation == "aitken" and r_prev is not None:
+            dr = (r[0] - r_prev[0], r[1] - r_prev[1])
+            den = dr[0] ** 2 + dr[1] ** 2
+            if den > 0.0:
+                w = -w * (r_prev[0] * dr[0] + r_prev[1] * dr[1]) / den
+        Qk = (Qk[0] + w * r[0], Qk[1] + w * r[1])
+        r_prev = r
+    return Qt, cs.max_iterations, resid, False

@@ -1,0 +1,82 @@
+"""Spec -> the SI physics and co-simulation objects (the one place where units convert)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..cosim.backends import AnalyticBackend, Backend, VacuumBackend
+from ..cosim.integrator import ChainIntegrator
+from ..cosim.joints import DriveLaw, Joint, Mode
+from ..cosim.loop import CouplingSettings, TimeSettings
+from ..physics.dynamics import FullDynamics, PaperDynamics
+from ..physics.kinematics import Chain, RigidBody
+from .spec import CaseSpec
+
+
+def chain_of(spec: CaseSpec) -> Chain:
+    """The kinematic chain with SI mass properties."""
+    w, p, j = spec.wing, spec.plate, spec.joints
+    return Chain(
+        a2_b=np.array(j.axis2.axis), P2_b=np.array(j.axis2.point),
+        a1_p=np.array(j.axis1.axis), d_p=np.array(j.axis1.point),
+        R0=np.array(w.stowed_attitude, dtype=float),
+        wing=RigidBody(w.mass, np.array(w.cg), w.inertia.tensor_si()),
+        plate=RigidBody(p.mass, np.array(p.cg), p.inertia.tensor_si()),
+        g=spec.gravity,
+    )
+
+
+def dynamics_of(spec: CaseSpec, chain: Chain | None = None):
+    chain = chain or chain_of(spec)
+    if spec.dynamics == "paper":
+        return PaperDynamics.from_chain(chain, synchronous=spec.mode == "synchronous")
+    return FullDynamics.from_chain(chain)
+
+
+def _joint(js) -> Joint:
+    return Joint(stowed=math.radians(js.stowed_deg), deployed=math.radians(js.deployed_deg),
+                 latch=js.latch, damping=js.damping, friction=js.friction,
+                 friction_speed=js.friction_speed)
+
+
+def _drive(d) -> DriveLaw:
+    if d.law == "constant":
+        return DriveLaw("constant", torque=d.torque)
+    return DriveLaw("dc_motor", stall_torque=d.stall_torque, free_speed=d.free_speed)
+
+
+def integrator_of(spec: CaseSpec, dynamics=None) -> ChainIntegrator:
+    return ChainIntegrator(dynamics or dynamics_of(spec),
+                           (_joint(spec.joints.axis1), _joint(spec.joints.axis2)),
+                           (_drive(spec.drive.axis1), _drive(spec.drive.axis2)), Mode(spec.mode))
+
+
+def time_of(spec: CaseSpec) -> TimeSettings:
+    t = spec.time
+    return TimeSettings(dt=t.dt, t_max=t.t_max, t_end=t.end, substeps=t.substeps)
+
+
+def coupling_of(spec: CaseSpec) -> CouplingSettings:
+    c = spec.coupling
+    return CouplingSettings(scheme=c.scheme, relaxation=c.relaxation, omega=c.omega,
+                            rtol=c.rtol, atol=c.atol, max_iterations=c.max_iterations)
+
+
+def backend_of(spec: CaseSpec, chain: Chain | None = None, kind: str | None = None) -> Backend:
+    """The hinge-moment backend named in the spec (or ``kind`` to override it)."""
+    b = spec.backend
+    kind = kind or b.kind
+    if kind == "vacuum":
+        return VacuumBackend()
+    if kind == "analytic":
+        if b.kind != "analytic":
+            return AnalyticBackend()
+        return AnalyticBackend(stiffness=b.stiffness, damping=b.damping,
+                               neutral=tuple(math.radians(x) for x in b.neutral_deg))
+    if kind == "panel":
+        from ..cosim.panel_backend import PanelBackend
+
+        return PanelBackend.from_spec(spec, chain or chain_of(spec))
+    raise ValueError(f"unknown backend kind {kind!r}")

@@ -1,0 +1,144 @@
+"""HDF5 results files (DESIGN section 6).
+
+Layout::
+
+    /                     attrs: schema_name, schema_version, tool_version, created
+    /cases/<case_id>/     attrs: case_id, name, mode, airspeed, source, backend, coupling,
+                                 spec_yaml, outcome, deploy_time, arrival (2,), status
+                          datasets (units attr): t, theta, omega, alpha, hinge_moment_aero,
+                                 torque_drive, torque_joint, reaction_torque, joint_status,
+                                 work_drive, work_aero, work_joint, energy,
+                                 coupling_iterations, coupling_residual, events (table)
+    /summary              one row per complete case (rewritten after each write)
+
+``status`` goes ``running -> complete``; it is written last, so a group whose status is not
+``complete`` is never taken for a finished case. A file for a single run is written to a
+temporary file in the same folder and renamed into place, so a killed run never leaves a
+half-written file under the final name.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .. import __version__
+from ..cosim.loop import CHANNELS, RunResult
+
+SCHEMA_NAME = "foldwing-results"
+SCHEMA_VERSION = "1.0"
+
+EVENT_DTYPE = np.dtype([("time", "f8"), ("axis", "i1"), ("kind", "S16"), ("omega", "f8"),
+                        ("energy", "f8")])
+SUMMARY_FIELDS = [("case_id", "S16"), ("name", "S64"), ("mode", "S16"), ("airspeed", "f8"),
+                  ("T1", "f8"), ("T2", "f8"), ("deploy_time", "f8"), ("arrival1", "f8"),
+                  ("arrival2", "f8"), ("latch_omega1", "f8"), ("latch_omega2", "f8"),
+                  ("latch_energy1", "f8"), ("latch_energy2", "f8"), ("outcome", "S160")]
+
+
+def _init_root(f: h5py.File) -> None:
+    f.attrs["schema_name"] = SCHEMA_NAME
+    f.attrs["schema_version"] = SCHEMA_VERSION
+    f.attrs["tool_version"] = __version__
+    f.attrs["created"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    f.require_group("cases")
+
+
+def events_table(result: RunResult) -> np.ndarray:
+    return np.array([(e.time, e.axis, e.kind.encode(), e.omega, e.energy) for e in result.events],
+                    dtype=EVENT_DTYPE)
+
+
+def latch_summary(result: RunResult) -> dict[str, tuple[float, float]]:
+    """Latch-impact rate [rad/s] and absorbed energy [J] per axis (nan if it did not latch)."""
+    omega, energy = [math.nan, math.nan], [math.nan, math.nan]
+    for e in result.events:
+        if e.kind in ("latch", "stop_high") and math.isnan(omega[e.axis]):
+            omega[e.axis], energy[e.axis] = e.omega, e.energy
+    return {"latch_omega": tuple(omega), "latch_energy": tuple(energy)}
+
+
+def write_case(parent: h5py.Group, spec, result: RunResult, *, source: str = "foldwing",
+               backend: str = "") -> h5py.Group:
+    """Write one case group (replacing an older group of the same case_id); status last."""
+    cid = spec.case_id
+    if cid in parent:
+        del parent[cid]
+    g = parent.create_group(cid)
+    g.attrs["status"] = "running"
+    g.attrs.update({"case_id": cid, "name": spec.name, "mode": spec.mode,
+                    "airspeed": float(spec.airspeed), "source": source,
+                    "backend": backend or spec.backend.kind,
+                    "coupling": spec.coupling.scheme, "spec_yaml": spec.to_yaml(),
+                    "outcome": result.outcome, "deploy_time": result.deploy_time,
+                    "arrival": np.array(result.arrival, dtype=float),
+                    "nonconverged_steps": int(result.nonconverged_steps)})
+    for k, v in latch_summary(result).items():
+        g.attrs[k] = np.array(v, dtype=float)
+    n = len(result.arrays["t"])
+    chunk_rows = max(1, min(n, 4096))
+    for name, arr in result.arrays.items():
+        unit = "s" if name == "t" else CHANNELS[name][1]
+        chunks = (chunk_rows,) + arr.shape[1:] if n else None
+        d = g.create_dataset(name, data=arr, chunks=chunks, compression="gzip" if n else None,
+                             shuffle=bool(n))
+        d.attrs["units"] = unit
+    ev = g.create_dataset("events", data=events_table(result))
+    ev.attrs["units"] = "time: s, omega: rad/s, energy: J"
+    g.attrs["status"] = "complete"
+    return g
+
+
+def summary_row(g: h5py.Group) -> tuple:
+    import yaml
+
+    spec = yaml.safe_load(g.attrs["spec_yaml"])
+    torques = []
+    for axis in ("axis1", "axis2"):
+        d = spec["drive"][axis]
+        torques.append(d.get("torque", d.get("stall_torque", math.nan)))
+    lo, le = g.attrs["latch_omega"], g.attrs["latch_energy"]
+    arr = g.attrs["arrival"]
+    return (g.attrs["case_id"].encode(), g.attrs["name"].encode(), g.attrs["mode"].encode(),
+            g.attrs["airspeed"], torques[0], torques[1], g.attrs["deploy_time"], arr[0], arr[1],
+            lo[0], lo[1], le[0], le[1], g.attrs["outcome"].encode()[:160])
+
+
+def write_summary(f: h5py.File) -> None:
+    """(Re)write /summary from every complete case group."""
+    rows = [summary_row(g) for g in f["cases"].values() if g.attrs.get("status") == "complete"]
+    if "summary" in f:
+        del f["summary"]
+    d = f.create_dataset("summary", data=np.array(rows, dtype=np.dtype(SUMMARY_FIELDS)))
+    d.attrs["units"] = "airspeed: m/s, T: N*m, times: s, latch_omega: rad/s, latch_energy: J"
+
+
+@contextlib.contextmanager
+def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
+    """A new HDF5 file that appears at ``path`` only once it is complete and closed."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with h5py.File(tmp, "w") as f:
+            _init_root(f)
+            yield f
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_run(path: str | Path, spec, result: RunResult, backend: str = "") -> None:
+    """One run in one file, written atomically."""
+    with atomic_h5(path) as f:
+        write_case(f["cases"], spec, result, backend=backend)
+        write_summary(f)
