@@ -1,0 +1,44 @@
+"""Shared fixtures: the paper's wing spec with overrides, and a CLI runner."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from orchestrator.io.spec import CaseSpec, _merge, _read_with_base, validate_case
+
+REPO = Path(__file__).resolve().parents[1]
+PAPER_DIR = REPO / "cases" / "paper"
+
+
+def paper_data(**over) -> dict:
+    """The paper wing's base mapping, with nested overrides merged in."""
+    return _merge(_read_with_base(PAPER_DIR / "paper_wing.yaml"), over)
+
+
+def paper_spec(**over) -> CaseSpec:
+    return validate_case(paper_data(**over), "test")
+
+
+def vacuum_case(mode: str, T1: float, T2: float, gravity: float = 9.80665, **over) -> CaseSpec:
+    return paper_spec(mode=mode, gravity=gravity, backend={"kind": "vacuum"},
+                      drive={"axis1": {"law": "constant", "torque": T1},
+                             "axis2": {"law": "constant", "torque": T2}}, **over)
+
+
+@pytest.fixture
+def cli(capsys):
+    """Run ``foldwing`` in-process: returns (exit code, stdout, stderr)."""
+    from orchestrator.cli import main
+
+    def _run(*args: str):
+        code = main([str(a) for a in args])
+        out = capsys.readouterr()
+        return code, out.out, out.err
+
+    return _run
+
+
+DEG = math.pi / 180

@@ -1,0 +1,174 @@
+"""Case specs and the CLI contract: resolved specs, one-line errors, exit 2, nothing written."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+
+from orchestrator.io.spec import load_case, load_cases
+
+from .conftest import PAPER_DIR, paper_data
+
+
+def _write(tmp_path: Path, data, name="case.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(data if isinstance(data, str) else yaml.safe_dump(data))
+    return p
+
+
+def _drop_none(d):
+    """Overrides use None for "remove this key"."""
+    return {k: _drop_none(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
+
+
+def test_paper_cases_load_and_convert_units():
+    cases = load_cases(PAPER_DIR / "study.yaml")
+    assert len(cases) == 15
+    assert {c.mode for c in cases} == {"synchronous", "nonfixed-first", "fixed-first"}
+    assert sorted({c.airspeed for c in cases}) == [10, 20, 30, 40, 50]
+    assert len({c.case_id for c in cases}) == 15
+    J = cases[0].wing.inertia.tensor_si()
+    assert np.allclose(np.diag(J), [0.26362, 0.26824, 0.005051])   # kg*mm^2 -> kg*m^2
+    single = [load_case(p) for p in sorted(PAPER_DIR.glob("*_[0-9]0.yaml"))]
+    assert len(single) == 15
+
+
+def test_case_id_is_deterministic_and_sensitive():
+    a = load_case(PAPER_DIR / "synchronous_40.yaml")
+    b = load_case(PAPER_DIR / "synchronous_40.yaml")
+    assert a.case_id == b.case_id
+    c = a.model_copy(update={"airspeed": 40.0000001})
+    assert c.case_id != a.case_id
+
+
+def test_validate_prints_resolved_spec(cli):
+    code, out, err = cli("validate", PAPER_DIR / "nonfixed_first_40.yaml")
+    assert code == 0 and err == ""
+    data = yaml.safe_load(out)
+    assert data["mode"] == "nonfixed-first" and data["drive"]["axis2"]["torque"] == 8.0
+    assert data["time"]["dt"] == 0.002 and data["coupling"]["scheme"] == "explicit"
+
+
+BAD = [
+    ({"wing": {"mass": -1.5}}, "wing.mass: must be > 0, got -1.5"),
+    ({"wing": {"mass": 0}}, "wing.mass: must be > 0, got 0"),
+    ({"plate": {"mass": 0.0}}, "plate.mass: must be > 0"),
+    ({"wing": {"inertia": {"xx": -1.0}}}, "wing.inertia: must be positive definite"),
+    ({"wing": {"inertia": {"xx": 1e5, "yy": 1e5, "zz": 5e5}}},
+     "wing.inertia: principal moments violate the triangle inequality"),
+    ({"wing": {"inertia": {"xx": None, "yy": None, "zz": None,
+                           "matrix": [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]}}},
+     "wing.inertia: matrix must be symmetric"),
+    ({"airspeed": float("nan")}, "airspeed: must be a finite number, got nan"),
+    ({"wing": {"cg": [0.7, float("inf"), 0]}}, "wing.cg[1]: must be a finite number, got inf"),
+    ({"wingspan": 3}, "wingspan: unknown key"),
+    ({"wing": {"colour": "red"}}, "wing.colour: unknown key"),
+    ({"mode": "sideways"}, "mode: must be one of 'synchronous', 'nonfixed-first' or "
+                           "'fixed-first', got 'sideways'"),
+    ({"airspeed": 0}, "airspeed: must be > 0, got 0"),
+    ({"airspeed": -10}, "airspeed: must be > 0, got -10"),
+    ({"time": {"dt": 0}}, "time.dt: must be > 0, got 0"),
+    ({"time": {"dt": 2.0, "t_max": 1.0}}, "time: dt must be <= t_max (1.0), got 2.0"),
+    ({"drive": {"axis1": {"law": "constant", "torque": "lots"}}},
+     "drive.axis1.torque: must be a number, got 'lots'"),
+    ({"joints": {"axis1": {"axis": [0, 0, 1], "deployed_deg": -10}}},
+     "joints.axis1: deployed_deg must be > stowed_deg"),
+]
+
+
+@pytest.mark.parametrize("over,message", BAD, ids=[m.split(":")[0] for _, m in BAD])
+def test_bad_field_gives_one_line_exit_2_no_file(tmp_path, cli, over, message):
+    spec = _write(tmp_path, _drop_none(paper_data(**over)), "bad.yaml")
+    out = tmp_path / "run.h5"
+    code, stdout, err = cli("run", spec, "--out", out, "--backend", "vacuum")
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert message in lines[0]
+    assert lines[0].startswith(f"error: {spec}: ")
+    assert "Traceback" not in err and stdout == ""
+    assert list(tmp_path.iterdir()) == [spec]
+
+
+@pytest.mark.parametrize("text,message", [
+    ("", "the file is empty"),
+    ("- 1\n- 2\n", "the top level must be a mapping"),
+    ("name: [unclosed\n", "invalid YAML: line 2"),
+    ("name: x\nmode: !!python/object/apply:os.system ['echo pwned']\n",
+     "could not determine a constructor"),
+    ("a: &a [1, 2]\nb: *a\n", "anchors (&name) are not supported"),
+])
+def test_bad_yaml(tmp_path, cli, text, message):
+    spec = _write(tmp_path, text)
+    code, _, err = cli("validate", spec)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and message in err
+    assert "Traceback" not in err
+
+
+def test_alias_bomb_refused_fast(tmp_path, cli):
+    lines = ["a0: &a0 [x, x, x, x, x, x, x, x, x, x]"]
+    lines += [f"a{i}: &a{i} [*a{i-1}, *a{i-1}, *a{i-1}, *a{i-1}, *a{i-1}, *a{i-1}, *a{i-1}, "
+              f"*a{i-1}, *a{i-1}, *a{i-1}]" for i in range(1, 12)]
+    spec = _write(tmp_path, "\n".join(lines) + "\n")
+    t0 = time.perf_counter()
+    code, _, err = cli("validate", spec)
+    assert time.perf_counter() - t0 < 2.0
+    assert code == 2 and "not supported" in err
+
+
+def test_oversized_file_refused_fast(tmp_path, cli):
+    spec = tmp_path / "huge.yaml"
+    spec.write_text("name: x\n" + "# padding\n" * 200_000)
+    code, _, err = cli("validate", spec)
+    assert code == 2 and "larger than" in err and len(err.strip().splitlines()) == 1
+
+
+def test_missing_file(tmp_path, cli):
+    code, _, err = cli("run", tmp_path / "nope.yaml", "--out", tmp_path / "x.h5")
+    assert code == 2 and "no such file" in err
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_python_tag_never_executed(tmp_path, cli):
+    marker = tmp_path / "pwned"
+    spec = _write(tmp_path, f"name: !!python/object/apply:os.system ['touch {marker}']\n")
+    code, _, _ = cli("validate", spec)
+    assert code == 2 and not marker.exists()
+
+
+def test_run_writes_complete_hdf5(tmp_path, cli):
+    out = tmp_path / "run.h5"
+    code, stdout, err = cli("run", PAPER_DIR / "fixed_first_10.yaml", "--out", out,
+                            "--backend", "vacuum")
+    assert code == 0, err
+    assert "deployed in" in stdout and "Axis 1 latched" in stdout
+    assert [p.name for p in tmp_path.iterdir()] == ["run.h5"]
+    with h5py.File(out) as f:
+        assert f.attrs["schema_version"] == "1.0"
+        (g,) = f["cases"].values()
+        assert g.attrs["status"] == "complete" and g.attrs["outcome"] == "deployed"
+        assert g["theta"].attrs["units"] == "rad" and g["t"].attrs["units"] == "s"
+        assert g["theta"].shape[1] == 2 and g["theta"].compression == "gzip"
+        spec_back = yaml.safe_load(g.attrs["spec_yaml"])
+        assert spec_back["name"] == "fixed_first_10"
+        ev = g["events"][()]
+        latches = ev[ev["kind"] == b"latch"]
+        assert len(latches) == 2 and math.isclose(latches["time"].max(), g.attrs["deploy_time"])
+        assert f["summary"].shape == (1,)
+
+
+def test_sweep_file_refused_by_run(tmp_path, cli):
+    code, _, err = cli("run", PAPER_DIR / "study.yaml", "--out", tmp_path / "x.h5")
+    assert code == 2 and "sweep of 15 cases" in err
+
+
+def test_base_must_stay_in_folder(tmp_path, cli):
+    spec = _write(tmp_path, "base: ../etc/passwd\nname: x\n")
+    code, _, err = cli("validate", spec)
+    assert code == 2 and "base: must be a YAML file name in the same folder" in err
