@@ -16,7 +16,7 @@ import pytest
 from orchestrator.cosim.backends import VacuumBackend
 from orchestrator.cosim.integrator import ChainIntegrator, ChainState
 from orchestrator.cosim.joints import DriveLaw, Joint, JointStatus, Mode
-from orchestrator.cosim.loop import TimeSettings, run
+from orchestrator.cosim.loop import run
 from orchestrator.io.build import chain_of, dynamics_of, integrator_of, time_of
 from orchestrator.physics.dynamics import FullDynamics, PaperDynamics
 from orchestrator.physics.kinematics import Chain, RigidBody, rotation
@@ -255,7 +255,8 @@ def test_paper_dynamics_eq10_as_printed():
         c1, s1, c2, s2 = math.cos(a1), math.sin(a1), math.cos(a2), math.sin(a2)
         I2 = M2 * H2 ** 2 * c1 ** 2
         T1 = (M1 * H1 ** 2 + I1) * dda1 + M1 * H1 ** 2 * c1 * s1 * da2 ** 2 + M1 * g * H1 * s1 * s2
-        T2 = ((M2 * H2 ** 2 + I2 + M1 * H1 ** 2 * c1) * dda2 - 2 * M1 * H1 ** 2 * c1 * s1 * da2 * da1
+        T2 = ((M2 * H2 ** 2 + I2 + M1 * H1 ** 2 * c1) * dda2
+              - 2 * M1 * H1 ** 2 * c1 * s1 * da2 * da1
               + M2 * g * H2 * s2 - M1 * g * H1 * c1 * c2)
         M11, M12, M22, b1, b2 = p.terms(a1, a2, da1, da2)
         assert M11 * dda1 + b1 == pytest.approx(T1, abs=1e-12)
