@@ -152,11 +152,13 @@ def _query(backend: Backend, n: int, t: float, y, acc) -> tuple[float, float]:
 
 def run(integrator: ChainIntegrator, backend: Backend, time: TimeSettings,
         coupling: CouplingSettings = CouplingSettings(),
-        progress: Callable[[float], None] | None = None) -> RunResult:
-    """Co-simulate one deployment from the stowed pose until both axes latch or t_end."""
+        progress: Callable[[float], None] | None = None,
+        initial: ChainState | None = None) -> RunResult:
+    """Co-simulate one deployment from the stowed pose (or ``initial``) until both axes have
+    arrived at their deployed angles or t_end."""
     dt, m = time.dt, time.substeps
     n_steps = int(round(time.t_end / dt))
-    st = integrator.initial_state()
+    st = initial if initial is not None else integrator.initial_state()
     rec = _Recorder(n_steps + 1)
     implicit = coupling.scheme == "implicit"
     acc = (0.0, 0.0)
