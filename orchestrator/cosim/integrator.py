@@ -111,24 +111,43 @@ class ChainIntegrator:
         return a1, a2, td1, td2, tj1, tj2, R1, R2
 
     def _rhs(self, y: State, t: float, load: Load, status) -> State:
+        """d(state)/dt; the hot path (same algebra as :meth:`loads`, without reactions)."""
         t0, dtc, q1, q2, dq1, dq2 = load
         if dq1 or dq2:
             x = (t - t0) / dtc
             q1 += dq1 * x
             q2 += dq2 * x
-        a1, a2, td1, td2, tj1, tj2, _, _ = self.loads(y, status, q1, q2)
         w1, w2 = y[2], y[3]
+        M11, M12, M22, b1, b2 = self.dynamics.terms(y[0], y[1], w1, w2)
+        s1, s2 = status
+        a1 = a2 = td1 = td2 = tj1 = tj2 = 0.0
+        if s1 == _FREE:
+            td1 = self.drives[0](w1)
+            tj1 = self.joints[0].loss_torque(w1)
+        if s2 == _FREE:
+            td2 = self.drives[1](w2)
+            tj2 = self.joints[1].loss_torque(w2)
+        if s1 == _FREE and s2 == _FREE:
+            f1 = td1 + tj1 + q1 - b1
+            f2 = td2 + tj2 + q2 - b2
+            det = M11 * M22 - M12 * M12
+            a1 = (M22 * f1 - M12 * f2) / det
+            a2 = (M11 * f2 - M12 * f1) / det
+        elif s1 == _FREE:
+            a1 = (td1 + tj1 + q1 - b1) / M11
+        elif s2 == _FREE:
+            a2 = (td2 + tj2 + q2 - b2) / M22
         return (w1, w2, a1, a2, td1 * w1, td2 * w2, q1 * w1, q2 * w2, tj1 * w1, tj2 * w2)
 
     def _rk4(self, y: State, t: float, h: float, load: Load, status) -> State:
         k1 = self._rhs(y, t, load, status)
         hh = 0.5 * h
-        k2 = self._rhs(tuple(a + hh * b for a, b in zip(y, k1)), t + hh, load, status)
-        k3 = self._rhs(tuple(a + hh * b for a, b in zip(y, k2)), t + hh, load, status)
-        k4 = self._rhs(tuple(a + h * b for a, b in zip(y, k3)), t + h, load, status)
+        k2 = self._rhs([a + hh * b for a, b in zip(y, k1)], t + hh, load, status)
+        k3 = self._rhs([a + hh * b for a, b in zip(y, k2)], t + hh, load, status)
+        k4 = self._rhs([a + h * b for a, b in zip(y, k3)], t + h, load, status)
         h6 = h / 6.0
-        return tuple(a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-                     for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4))
+        return tuple([a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+                      for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)])
 
     # -- stepping with events ------------------------------------------------------------------
     def advance(self, st: ChainState, t: float, h: float, load: Load) -> None:

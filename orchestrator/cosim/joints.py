@@ -72,6 +72,8 @@ class Joint:
 
     def loss_torque(self, omega: float) -> float:
         """Damper + friction torque on the joint [N*m] (opposes omega)."""
+        if not (self.damping or self.friction):
+            return 0.0
         tau = -self.damping * omega
         if self.friction:
             tau -= self.friction * omega / math.sqrt(omega * omega + self.friction_speed ** 2)

@@ -99,36 +99,28 @@ class RunResult:
 
 
 class _Recorder:
-    def __init__(self, n: int):
-        self.t = np.full(n, np.nan)
-        self.ch = {k: np.full((n, c) if c > 1 else n, np.nan) for k, (c, _) in CHANNELS.items()}
-        self.n = 0
+    """Rows of plain floats while running (cheap), arrays at the end."""
+
+    def __init__(self):
+        self.rows: list[tuple] = []
 
     def add(self, t, st: ChainState, integ: ChainIntegrator, Q, iters, resid):
         a1, a2, td1, td2, tj1, tj2, R1, R2 = integ.loads(st.y, st.status, Q[0], Q[1])
-        y, i, c = st.y, self.n, self.ch
-        self.t[i] = t
-        c["theta"][i] = y[0], y[1]
-        c["omega"][i] = y[2], y[3]
-        c["alpha"][i] = a1, a2
-        c["hinge_moment_aero"][i] = Q
-        c["torque_drive"][i] = td1, td2
-        c["torque_joint"][i] = tj1, tj2
-        c["reaction_torque"][i] = R1, R2
-        c["joint_status"][i] = int(st.status[0]), int(st.status[1])
-        c["work_drive"][i] = y[4], y[5]
-        c["work_aero"][i] = y[6], y[7]
-        c["work_joint"][i] = y[8], y[9]
-        c["energy"][i] = integ.dynamics.energy(y[0], y[1], y[2], y[3])
-        c["coupling_iterations"][i] = iters
-        c["coupling_residual"][i] = resid
-        self.n += 1
+        y = st.y
+        energy = integ.dynamics.energy(y[0], y[1], y[2], y[3])
+        self.rows.append((t, y[0], y[1], y[2], y[3], a1, a2, Q[0], Q[1], td1, td2, tj1, tj2,
+                          R1, R2, int(st.status[0]), int(st.status[1]), y[4], y[5], y[6], y[7],
+                          y[8], y[9], energy, iters, resid))
         return a1, a2
 
     def arrays(self) -> dict[str, np.ndarray]:
-        out = {"t": self.t[: self.n].copy()}
-        for k, v in self.ch.items():
-            out[k] = v[: self.n].copy()
+        table = np.array(self.rows, dtype=float).reshape(-1, 26)
+        out = {"t": table[:, 0].copy()}
+        col = 1
+        for name, (ncol, _) in CHANNELS.items():
+            block = table[:, col:col + ncol]
+            out[name] = block.copy() if ncol > 1 else block[:, 0].copy()
+            col += ncol
         out["joint_status"] = out["joint_status"].astype(np.int8)
         out["coupling_iterations"] = out["coupling_iterations"].astype(np.int32)
         return out
@@ -159,7 +151,7 @@ def run(integrator: ChainIntegrator, backend: Backend, time: TimeSettings,
     dt, m = time.dt, time.substeps
     n_steps = int(round(time.t_end / dt))
     st = initial if initial is not None else integrator.initial_state()
-    rec = _Recorder(n_steps + 1)
+    rec = _Recorder()
     implicit = coupling.scheme == "implicit"
     acc = (0.0, 0.0)
     outcome, nonconv = None, 0

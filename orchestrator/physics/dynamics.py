@@ -115,9 +115,10 @@ class FullDynamics:
 
     def potential(self, theta1: float, theta2: float) -> float:
         """V(q) [J]."""
-        f = (1.0, math.cos(theta2), math.sin(theta2))
-        g = (1.0, math.cos(theta1), math.sin(theta1))
-        return sum(self.v[i][j] * f[i] * g[j] for i in range(3) for j in range(3))
+        c1, s1 = math.cos(theta1), math.sin(theta1)
+        (v00, v01, v02), (v10, v11, v12), (v20, v21, v22) = self.v
+        return ((v00 + v01 * c1 + v02 * s1) + (v10 + v11 * c1 + v12 * s1) * math.cos(theta2)
+                + (v20 + v21 * c1 + v22 * s1) * math.sin(theta2))
 
     def energy(self, theta1: float, theta2: float, omega1: float, omega2: float) -> float:
         """Mechanical energy T + V [J]."""
