@@ -51,16 +51,36 @@ def cmd_run(args) -> int:
     from .io.hdf5 import write_run
     from .io.spec import load_case
 
-    spec = load_case(args.case)
+    spec = load_case(args.case).with_backend(args.backend)
     out = _out_file(args.out)
     chain = chain_of(spec)
-    backend = backend_of(spec, chain, kind=args.backend)
+    backend = backend_of(spec, chain)
     from .cosim.loop import run
 
     result = run(integrator_of(spec), backend, time_of(spec), coupling_of(spec))
     write_run(out, spec, result, backend=backend.name)
     print(summary_text(spec, result, backend.name, str(out)))
     return 1 if result.outcome.startswith("failed") else 0
+
+
+def cmd_sweep(args) -> int:
+    from .app.execution import executor
+    from .app.sweep import run_sweep
+    from .io.spec import load_cases
+
+    cases = [c.with_backend(args.backend) for c in load_cases(args.spec)]
+    out = _out_file(args.out)
+    with executor(args.workers, args.scheduler) as pool:
+        stats = run_sweep(cases, out, pool, progress=not args.quiet)
+    print(f"{out}: {stats.total} cases, {stats.computed} computed, {stats.skipped} already "
+          f"complete, {stats.failed} failed, {stats.seconds:.1f} s")
+    return 1 if stats.failed else 0
+
+
+def _add_pool_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    p.add_argument("--scheduler", help="dask.distributed scheduler address (optional extra)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -81,6 +101,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", choices=["panel", "vacuum", "analytic"],
                    help="override the spec's backend")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("sweep", help="run every case of a sweep spec; resumes after a stop")
+    p.add_argument("spec")
+    p.add_argument("--out", required=True, help="results file (.h5); reused to resume")
+    p.add_argument("--backend", choices=["panel", "vacuum", "analytic"],
+                   help="override the spec's backend")
+    _add_pool_options(p)
+    p.set_defaults(func=cmd_sweep)
 
     for register in _EXTRA_COMMANDS:
         register(sub)

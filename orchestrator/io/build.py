@@ -64,15 +64,13 @@ def coupling_of(spec: CaseSpec) -> CouplingSettings:
                             rtol=c.rtol, atol=c.atol, max_iterations=c.max_iterations)
 
 
-def backend_of(spec: CaseSpec, chain: Chain | None = None, kind: str | None = None) -> Backend:
-    """The hinge-moment backend named in the spec (or ``kind`` to override it)."""
+def backend_of(spec: CaseSpec, chain: Chain | None = None) -> Backend:
+    """The hinge-moment backend named in the spec."""
     b = spec.backend
-    kind = kind or b.kind
+    kind = b.kind
     if kind == "vacuum":
         return VacuumBackend()
     if kind == "analytic":
-        if b.kind != "analytic":
-            return AnalyticBackend()
         return AnalyticBackend(stiffness=b.stiffness, damping=b.damping,
                                neutral=tuple(math.radians(x) for x in b.neutral_deg))
     if kind == "panel":

@@ -305,6 +305,14 @@ class CaseSpec(_Strict):
         h.update(self.canonical_json().encode())
         return h.hexdigest()[:16]
 
+    def with_backend(self, kind: str | None) -> CaseSpec:
+        """This case with another backend kind (its defaults); part of the case identity."""
+        if kind is None or kind == self.backend.kind:
+            return self
+        data = self.model_dump(mode="json")
+        data["backend"] = {"kind": kind}
+        return CaseSpec.model_validate(data)
+
     def to_yaml(self) -> str:
         import yaml
 

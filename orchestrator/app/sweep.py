@@ -1,0 +1,130 @@
+"""Batch sweeps that resume: every finished case is kept, none is computed twice.
+
+Each finished case is written at once, by the parent process, into its own small HDF5 file in
+``.<results>.parts/`` (temporary file + rename, so a part is whole or absent). When the sweep
+ends, is interrupted or fails, the parts are merged into the results file, which is itself
+replaced atomically. A rerun skips every case_id that is complete in the results file or in a
+part, so a sweep killed with SIGKILL resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable
+from concurrent.futures import Executor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+
+from ..cosim.loop import RunResult, run
+from ..io.build import backend_of, chain_of, coupling_of, integrator_of, time_of
+from ..io.hdf5 import atomic_h5, write_case, write_summary
+from ..io.spec import CaseSpec
+
+
+def simulate(spec_json: str) -> tuple[str, RunResult, str]:
+    """Worker task: one case from its canonical JSON; returns (case_id, result, backend)."""
+    spec = CaseSpec.model_validate_json(spec_json)
+    chain = chain_of(spec)
+    backend = backend_of(spec, chain)
+    result = run(integrator_of(spec), backend, time_of(spec), coupling_of(spec))
+    return spec.case_id, result, backend.name
+
+
+def parts_dir(out: Path) -> Path:
+    return out.parent / f".{out.name}.parts"
+
+
+def _complete_ids(path: Path) -> set[str]:
+    with h5py.File(path, "r") as f:
+        return {cid for cid, g in f.get("cases", {}).items()
+                if g.attrs.get("status") == "complete"}
+
+
+def completed_case_ids(out: Path) -> set[str]:
+    """Case ids already complete in ``out`` or in its parts folder."""
+    done: set[str] = set()
+    if out.exists():
+        done |= _complete_ids(out)
+    pdir = parts_dir(out)
+    if pdir.is_dir():
+        for p in pdir.glob("*.h5"):
+            try:
+                done |= _complete_ids(p)
+            except OSError:  # a part that is not a whole HDF5 file is not a result
+                p.unlink()
+    return done
+
+
+def merge_parts(out: Path) -> int:
+    """Fold the parts into ``out`` (atomic replace); returns the number of parts merged."""
+    pdir = parts_dir(out)
+    parts = sorted(pdir.glob("*.h5")) if pdir.is_dir() else []
+    if not parts:
+        return 0
+    with atomic_h5(out) as new:
+        if out.exists():
+            with h5py.File(out, "r") as old:
+                for k in ("cases", "mintorque", "surfaces"):
+                    if k in old:
+                        for name in old[k]:
+                            old.copy(old[k][name], new.require_group(k), name=name)
+        for p in parts:
+            with h5py.File(p, "r") as part:
+                for cid in part["cases"]:
+                    if cid in new["cases"]:
+                        del new["cases"][cid]
+                    part.copy(part["cases"][cid], new["cases"], name=cid)
+        write_summary(new)
+    for p in parts:
+        p.unlink()
+    for stale in pdir.glob(".*.tmp-*"):  # left by a killed writer: never a result
+        stale.unlink()
+    pdir.rmdir()
+    return len(parts)
+
+
+@dataclass
+class SweepStats:
+    total: int
+    skipped: int
+    computed: int = 0
+    failed: int = 0
+    seconds: float = 0.0
+
+
+def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
+              progress: bool = True) -> SweepStats:
+    """Run every case not yet complete in ``out``; keep each one as soon as it finishes."""
+    from tqdm import tqdm
+
+    specs = list(specs)
+    done = completed_case_ids(out)
+    todo = [s for s in specs if s.case_id not in done]
+    stats = SweepStats(total=len(specs), skipped=len(specs) - len(todo))
+    by_id = {s.case_id: s for s in todo}
+    pdir = parts_dir(out)
+    pdir.mkdir(exist_ok=True)
+    t0 = time.perf_counter()
+    futures = [pool.submit(simulate, s.canonical_json()) for s in todo]
+    bar = tqdm(total=len(todo), unit="case", disable=not progress, desc="sweep",
+               initial=0, dynamic_ncols=True)
+    try:
+        for fut in as_completed(futures):
+            cid, result, backend = fut.result()
+            with atomic_h5(pdir / f"{cid}.h5") as f:
+                g = write_case(f["cases"], by_id[cid], result, backend=backend)
+                g.attrs["computed_at"] = time.time()
+            stats.computed += 1
+            stats.failed += result.outcome.startswith("failed")
+            bar.update(1)
+    finally:
+        bar.close()
+        for fut in futures:
+            fut.cancel()
+        stats.seconds = time.perf_counter() - t0
+        merge_parts(out)
+        if pdir.is_dir() and not any(pdir.iterdir()):
+            pdir.rmdir()
+    return stats

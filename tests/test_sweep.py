@@ -1,0 +1,108 @@
+"""Sweeps: resume after SIGKILL without recomputing, identical results on every executor."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+
+from orchestrator.app.execution import SerialExecutor
+from orchestrator.app.sweep import parts_dir, run_sweep
+from orchestrator.io.spec import load_cases
+
+from .conftest import PAPER_DIR
+
+
+def _sweep_file(tmp_path: Path, torques: list[float], t_end: float = 1.0, substeps: int = 1):
+    spec = {
+        "base": "paper_wing.yaml", "name": "sw", "mode": "fixed-first",
+        "backend": {"kind": "vacuum"}, "time": {"t_end": t_end, "substeps": substeps},
+        "sweep": {"drive.axis1.torque": torques, "mode": ["synchronous", "fixed-first"]},
+    }
+    (tmp_path / "paper_wing.yaml").write_text((PAPER_DIR / "paper_wing.yaml").read_text())
+    p = tmp_path / "sweep.yaml"
+    p.write_text(yaml.safe_dump(spec))
+    return p
+
+
+def _arrays(path: Path) -> dict[str, dict[str, np.ndarray]]:
+    with h5py.File(path, "r") as f:
+        return {cid: {k: g[k][()] for k in g if k != "events"} | {"events": g["events"][()]}
+                for cid, g in f["cases"].items()}
+
+
+def test_sweep_resumes_after_sigkill_without_recomputing(tmp_path):
+    spec = _sweep_file(tmp_path, [float(x) for x in range(1, 11)], t_end=4.0, substeps=4)
+    out = tmp_path / "res.h5"
+    cmd = [sys.executable, "-m", "orchestrator", "sweep", str(spec), "--out", str(out),
+           "--quiet"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    pdir = parts_dir(out)
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        if pdir.is_dir() and len(list(pdir.glob("*.h5"))) >= 3:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    finished = sorted(pdir.glob("*.h5"))
+    assert 3 <= len(finished) < 20, "the sweep must be killed midway"
+    stamps = {}
+    for p in finished:
+        with h5py.File(p, "r") as f:
+            (cid,) = f["cases"]
+            stamps[cid] = f["cases"][cid].attrs["computed_at"]
+    assert not out.exists()  # nothing merged yet: the kill came first
+
+    cases = load_cases(spec)
+    stats = run_sweep(cases, out, SerialExecutor(), progress=False)
+    assert (stats.total, stats.skipped, stats.computed) == (20, len(stamps), 20 - len(stamps))
+    assert not pdir.exists()
+    with h5py.File(out, "r") as f:
+        ids = sorted(f["cases"])
+        assert ids == sorted(c.case_id for c in cases)  # every case exactly once
+        assert all(f["cases"][i].attrs["status"] == "complete" for i in ids)
+        for cid, stamp in stamps.items():  # the first run's cases were not recomputed
+            assert f["cases"][cid].attrs["computed_at"] == stamp
+        assert len(f["summary"]) == 20
+    again = run_sweep(cases, out, SerialExecutor(), progress=False)
+    assert (again.computed, again.skipped) == (0, 20)
+
+
+def test_extending_a_sweep_computes_only_the_new_cases(tmp_path):
+    out = tmp_path / "res.h5"
+    first = run_sweep(load_cases(_sweep_file(tmp_path, [10.0, 20.0])), out, SerialExecutor(),
+                      progress=False)
+    more = run_sweep(load_cases(_sweep_file(tmp_path, [10.0, 20.0, 30.0])), out,
+                     SerialExecutor(), progress=False)
+    assert (first.computed, more.computed, more.skipped) == (4, 2, 4)
+    with h5py.File(out, "r") as f:
+        assert len(f["cases"]) == 6
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_equals_process_pool_bit_for_bit(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    cases = load_cases(_sweep_file(tmp_path, [12.0, 16.0]))
+    a, b = tmp_path / "pool.h5", tmp_path / "dask.h5"
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        run_sweep(cases, a, pool, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        run_sweep(cases, b, client.get_executor(), progress=False)
+    ra, rb = _arrays(a), _arrays(b)
+    assert sorted(ra) == sorted(rb) == sorted(c.case_id for c in cases)
+    for cid in ra:
+        for name, arr in ra[cid].items():
+            assert arr.tobytes() == rb[cid][name].tobytes(), (cid, name)
