@@ -77,6 +77,42 @@ def cmd_sweep(args) -> int:
     return 1 if stats.failed else 0
 
 
+def cmd_mintorque(args) -> int:
+    from concurrent.futures import as_completed
+
+    from tqdm import tqdm
+
+    from .app.execution import executor
+    from .app.mintorque import search_task, write_result
+    from .io.hdf5 import atomic_h5, write_summary
+    from .io.spec import load_cases
+
+    cases = [c.with_backend(args.backend) for c in load_cases(args.spec)]
+    out = _out_file(args.out)
+    if not (0 < args.tol < args.cap):
+        raise SpecError(f"--tol: must be in (0, --cap = {args.cap}), got {args.tol}")
+    results = {}
+    with executor(args.workers, args.scheduler) as pool:
+        futs = {pool.submit(search_task, c.canonical_json(), args.cap, args.tol,
+                            args.frontier): c for c in cases}
+        try:
+            for fut in tqdm(as_completed(futs), total=len(futs), unit="case",
+                            disable=args.quiet, desc="mintorque"):
+                results[futs[fut].case_id] = (futs[fut], fut.result())
+        finally:
+            if results:  # keep every finished search, even on Ctrl-C
+                with atomic_h5(out) as f:
+                    for spec, res in results.values():
+                        write_result(f, spec, res)
+                    write_summary(f)
+    print(f"{'case':32s} {'T*':>7s} {'T1':>7s} {'T2':>7s} {'t_d':>7s}  status")
+    for spec, res in (results[c.case_id] for c in cases):
+        print(f"{spec.name:32s} {res.T_minmax:7.2f} {res.pair[0]:7.2f} {res.pair[1]:7.2f} "
+              f"{res.deploy_time:7.3f}  {res.status}")
+    print(f"torques in N*m to {args.tol:g} N*m (T* = min of max(T1, T2)); written to {out}")
+    return 0
+
+
 def _add_pool_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--scheduler", help="dask.distributed scheduler address (optional extra)")
@@ -109,6 +145,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override the spec's backend")
     _add_pool_options(p)
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("mintorque", help="minimum constant drive torques for deployment "
+                       "within t_max (per case of the spec)")
+    p.add_argument("spec")
+    p.add_argument("--out", required=True, help="results file (.h5)")
+    p.add_argument("--cap", type=float, default=100.0, help="torque cap, N*m (default 100)")
+    p.add_argument("--tol", type=float, default=0.1, help="torque tolerance, N*m (default 0.1)")
+    p.add_argument("--frontier", type=int, default=4, help="frontier points (default 4)")
+    p.add_argument("--backend", choices=["panel", "vacuum", "analytic"],
+                   help="override the spec's backend")
+    _add_pool_options(p)
+    p.set_defaults(func=cmd_mintorque)
 
     for register in _EXTRA_COMMANDS:
         register(sub)
