@@ -153,7 +153,7 @@ class ChainIntegrator:
     def advance(self, st: ChainState, t: float, h: float, load: Load) -> None:
         """Advance ``st`` in place from ``t`` by ``h`` [s], handling every event inside."""
         t_end = t + h
-        self._check_stops(st, t, load)
+        self.check_stops(st, t, load)
         while t_end - t > 1e-15:
             y1 = self._rk4(st.y, t, t_end - t, load, st.status)
             hit = self._first_crossing(st, y1, t_end - t)
@@ -167,7 +167,7 @@ class ChainIntegrator:
             st.y = tuple(ye)
             t += tau
             self._contact(st, t, axis, kind)
-            self._check_stops(st, t, load)
+            self.check_stops(st, t, load)
 
     def _first_crossing(self, st: ChainState, y1: State, h: float):
         """Earliest crossing (s, axis, target angle, kind) between st.y and y1; s in [0, 1] is the
@@ -233,7 +233,7 @@ class ChainIntegrator:
         st.status[axis] = JointStatus.STOP_LOW
         st.events.append(Event(time=t, axis=axis, kind="release", omega=0.0, energy=0.0))
 
-    def _check_stops(self, st: ChainState, t: float, load: Load) -> None:
+    def check_stops(self, st: ChainState, t: float, load: Load) -> None:
         """Free axes resting on a unilateral stop whose reaction would have to pull."""
         for i in (0, 1):
             s = st.status[i]

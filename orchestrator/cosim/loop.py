@@ -158,6 +158,7 @@ def run(integrator: ChainIntegrator, backend: Backend, time: TimeSettings,
     Q = (0.0, 0.0)
     try:
         Q = _query(backend, 0, 0.0, st.y, acc)
+        integrator.check_stops(st, 0.0, (0.0, dt, Q[0], Q[1], 0.0, 0.0))
         acc = rec.add(0.0, st, integrator, Q, 1, 0.0)
         for n in range(n_steps):
             t = n * dt
