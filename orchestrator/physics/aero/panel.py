@@ -1,0 +1,340 @@
+"""Quasi-steady panel model of a rigid flat wing from 0 to 360 deg incidence, in the wing frame W.
+
+Frame (see ``planform``): W is the wing's CAD frame, origin at the axis-1 hinge point P1, x_w
+chordwise
+toward the LE, y_w the plate normal, z_w spanwise toward the tip. SI units throughout.
+
+Inputs of an evaluation:
+
+- ``v_air_w`` (3,): velocity of the AIR relative to the W origin, in W axes [m/s]
+  (= R_W^T (V_air_body - v_P1_body)). A wing moving forward through still air has v_air_w ~ -x_w.
+- ``omega_w`` (3,): the wing's angular velocity in W axes [rad/s]. The air velocity relative to the
+  wing at a point r (W) is ``v_air_w - omega_w x r``: rotation is about the W origin, so rotation
+  about
+  a hinge elsewhere enters through ``v_air_w`` (the origin's own velocity), never by moving the
+  mesh.
+- ``rho`` [kg/m^3], ``mu`` [Pa*s].
+
+Outputs: force on the wing [N] and moment about the W origin [N*m], W axes, the aerodynamic load ON
+the
+wing (face-on flow along -y_w pushes the wing toward -y_w). Use ``hinge_moment`` for the moment
+about
+any axis. Signs of strip diagnostics are defined in ``strips``.
+
+Model (issue 3; details and sources in README.md of this package):
+attached branch = horseshoe vortex lattice with a wake fixed in W (forward lattice for flow from the
+LE, mirrored lattice for flow from the TE), full local velocity in the boundary condition and in the
+Kutta-Joukowski forces, precomputed as per-strip quadratic forms of the state (AVL-style unit
+solutions
+of one LU factorisation); separated branch = finite-AR flat-plate normal force with moving centre of
+pressure; the two blended per spanwise strip on the strip's local incidence; skin friction from the
+local Reynolds number; optional rotational circulation and added mass (both on by default).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from .added_mass import added_mass_matrix_per_density
+from .lattice import StripGeometry, build_lattice, strip_geometry
+from .planform import Planform
+from .separated import cd90_finite_ar, fit_shape_k, form_factor
+from .strips import BlendParams, StripKernel, StripState, strip_loads
+from .vlm import direct_strip_loads, rigid_velocity_map, strip_quadratic_forms
+
+#: Default mesh, chosen from the convergence study in README.md (bench/aero_convergence.py).
+DEFAULT_N_CHORD = 6
+DEFAULT_N_SPAN = 40
+#: Default stall: blend from (12 - 5) deg to (12 + 5) deg of local incidence.
+DEFAULT_ALPHA_STALL_DEG = 12.0
+DEFAULT_STALL_HALF_WIDTH_DEG = 5.0
+
+
+@dataclass(frozen=True)
+class StripLoads:
+    """Per-spanwise-strip loads of one evaluation (W frame, SI).
+
+    ``alpha_local``: signed local incidence [rad] at the strip's mid-chord, atan2(u_n, u_c) with
+    u_c = -u_x (flow from the LE positive) and u_n = u_y; ``cn`` / ``ct``: normal (+y_w) and
+    chordwise
+    (+x_w, toward the LE) force coefficients on the local in-plane dynamic pressure and the strip
+    area
+    (0 where that pressure vanishes); ``x_cp_over_c``: where the strip's normal force acts,
+    fraction of
+    the local chord aft of the LE (nan where the normal force vanishes); ``separation_weight``: 0
+    fully
+    attached, 1 fully separated; ``force_w`` / ``moment_w`` (n,3): strip loads, moment about the W
+    origin. Sum of strips = total minus the added-mass part.
+    """
+
+    z: np.ndarray
+    dz: np.ndarray
+    chord: np.ndarray
+    alpha_local: np.ndarray
+    separation_weight: np.ndarray
+    q_local: np.ndarray
+    cn: np.ndarray
+    ct: np.ndarray
+    x_cp_over_c: np.ndarray
+    force_w: np.ndarray
+    moment_w: np.ndarray
+
+
+class _StripInputs(NamedTuple):
+    """What the lazy ``WingLoads.strips`` needs to rebuild the per-strip loads."""
+
+    att: np.ndarray  # (ns,12) rho-less attached strip loads, forward then reverse lattice
+    u: np.ndarray  # (ns,3) air velocity relative to the wing at the strip mid-chord points
+    omega_z: float
+    rho: float
+    mu: float
+    geo: StripGeometry
+    params: BlendParams
+
+
+@dataclass(eq=False)
+class WingLoads:
+    """Loads of one evaluation: ``force_w`` [N], ``moment_w`` [N*m] about the W origin, W axes.
+
+    Totals include the added-mass reaction (also given separately). ``strips`` is computed on first
+    access with the general (batch) strip code, so the hot path does not pay for it.
+    """
+
+    force_w: np.ndarray
+    moment_w: np.ndarray
+    added_mass_force_w: np.ndarray
+    added_mass_moment_w: np.ndarray
+    _inputs: _StripInputs = field(repr=False)
+
+    @functools.cached_property
+    def strips(self) -> StripLoads:
+        i = self._inputs
+        g = i.geo
+        st = strip_loads(i.att[None], i.u[None], np.array([i.omega_z]), i.rho, i.mu, g, i.params)
+        f = st.force[0]
+        m = st.moment[0]
+        qa = st.q_in[0] * g.area
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cn = np.where(qa > 0.0, f[:, 1] / qa, 0.0)
+            ct = np.where(qa > 0.0, f[:, 0] / qa, 0.0)
+            x_cp = (m[:, 2] + g.y0 * f[:, 0]) / f[:, 1]
+            xc = np.where(np.abs(f[:, 1]) > 0.0, (g.x_le - x_cp) / g.chord, np.nan)
+        return StripLoads(
+            z=g.z, dz=g.dz, chord=g.chord, alpha_local=st.alpha[0],
+            separation_weight=st.weight[0], q_local=st.q_in[0], cn=cn, ct=ct,
+            x_cp_over_c=xc, force_w=f, moment_w=m,
+        )
+
+
+class PanelModel:
+    """Precomputed quasi-steady panel model of one rigid planform (see the module docstring).
+
+    Parameters
+    ----------
+    planform: the wing (W frame).
+    n_chord, n_span: cosine-spaced lattice panels; the ``n_span`` columns are also the strips.
+    cd90: face-on normal-force coefficient; None -> Viterna & Corrigan 1.11 + 0.018 AR (finite AR).
+    added_mass: apply the added-mass reaction when accelerations are passed to ``evaluate``.
+    rotational_circulation: pitch-rate (rotational) lift in the separated branch.
+    post_stall: False keeps only the attached lattice (plus friction if enabled), e.g. for VLM
+    checks.
+    skin_friction: flat-plate skin friction from the local Reynolds number.
+    alpha_stall_deg, stall_half_width_deg: the blend runs over stall -+ half width (local
+    incidence).
+    """
+
+    def __init__(
+        self,
+        planform: Planform,
+        n_chord: int = DEFAULT_N_CHORD,
+        n_span: int = DEFAULT_N_SPAN,
+        *,
+        cd90: float | None = None,
+        added_mass: bool = True,
+        rotational_circulation: bool = True,
+        post_stall: bool = True,
+        skin_friction: bool = True,
+        alpha_stall_deg: float = DEFAULT_ALPHA_STALL_DEG,
+        stall_half_width_deg: float = DEFAULT_STALL_HALF_WIDTH_DEG,
+    ) -> None:
+        if not isinstance(planform, Planform):
+            raise TypeError("planform must be a Planform")
+        if not (0.0 < stall_half_width_deg < alpha_stall_deg < 90.0 - stall_half_width_deg):
+            raise ValueError("need 0 < stall_half_width_deg < alpha_stall_deg < 90 - half width")
+        self.planform = planform
+        self.n_chord = int(n_chord)
+        self.n_span = int(n_span)
+        self.cd90 = cd90_finite_ar(planform.aspect_ratio) if cd90 is None else float(cd90)
+        if not (math.isfinite(self.cd90) and self.cd90 > 0.0):
+            raise ValueError(f"cd90 must be positive, got {cd90!r}")
+        self.added_mass = bool(added_mass)
+        self.options = dict(
+            cd90=cd90, added_mass=added_mass, rotational_circulation=rotational_circulation,
+            post_stall=post_stall, skin_friction=skin_friction, alpha_stall_deg=alpha_stall_deg,
+            stall_half_width_deg=stall_half_width_deg,
+        )
+        self.lattice_forward = build_lattice(planform, n_chord, n_span, reverse=False)
+        self.lattice_reverse = build_lattice(planform, n_chord, n_span, reverse=True)
+        self.geometry = strip_geometry(planform, n_span)
+        q_fwd = strip_quadratic_forms(self.lattice_forward)
+        q_rev = strip_quadratic_forms(self.lattice_reverse)
+        ns = self.n_span
+        self._q = np.ascontiguousarray(np.concatenate((q_fwd, q_rev), axis=1).reshape(ns * 12, 36))
+        self._qt = np.ascontiguousarray(self._q.T)
+        self._umid = np.ascontiguousarray(
+            rigid_velocity_map(self.geometry.mid_points).reshape(ns * 3, 6))
+        self._umid_t = np.ascontiguousarray(self._umid.T)
+        # single-state fast path: one matvec on kron([s, 1], [s, 1]) gives the attached strip loads
+        # (ns*12 rows, quadratic in s) and the mid-chord air velocities (3*ns rows as x.., y.., z..)
+        q49 = np.zeros((ns * 15, 7, 7))
+        q49[: ns * 12, :6, :6] = self._q.reshape(ns * 12, 6, 6)
+        q49[ns * 12 :, :6, 6] = self._umid.reshape(ns, 3, 6).transpose(1, 0, 2).reshape(3 * ns, 6)
+        self._q49 = np.ascontiguousarray(q49.reshape(ns * 15, 49))
+        a_s = math.radians(alpha_stall_deg)
+        dlt = math.radians(stall_half_width_deg)
+        s0 = np.array([-math.cos(a_s), math.sin(a_s), 0.0, 0.0, 0.0, 0.0])
+        #: wing attached-lattice normal-force coefficient at the stall angle (k fit anchor)
+        self.cn_attached_at_stall = float(
+            (q_fwd @ np.kron(s0, s0))[:, 1].sum() / (0.5 * planform.area))
+        self.params = BlendParams(
+            cd90=self.cd90,
+            k_shape=fit_shape_k(a_s, self.cn_attached_at_stall, self.cd90),
+            alpha_lo=a_s - dlt,
+            alpha_hi=a_s + dlt,
+            post_stall=bool(post_stall),
+            skin_friction=bool(skin_friction),
+            rotational_circulation=bool(rotational_circulation),
+            form_factor=form_factor(planform.thickness_ratio),
+        )
+        self._kernel = StripKernel(self.geometry, self.params)
+        self._ma = added_mass_matrix_per_density(self.geometry)
+        self._zeros3 = np.zeros(3)
+        self._zeros3.flags.writeable = False
+
+    # ------------------------------------------------------------------ public API
+    def added_mass_matrix(self, rho: float) -> np.ndarray:
+        """6x6 added-mass matrix about the W origin (W axes): [F; M] = -M_a [a_origin;
+        omega_dot]."""
+        return rho * self._ma
+
+    def evaluate(
+        self,
+        v_air_w: Any,
+        omega_w: Any,
+        rho: float,
+        mu: float,
+        *,
+        omega_dot_w: Any = None,
+        a_origin_w: Any = None,
+    ) -> WingLoads:
+        """Aerodynamic loads on the wing for one state (see the module docstring for
+        frames/signs)."""
+        s = np.ones(7)
+        s[:3] = v_air_w
+        s[3:6] = omega_w
+        ns = self.n_span
+        r = self._q49 @ np.multiply.outer(s, s).ravel()
+        y = r[: ns * 12].reshape(ns, 12)
+        u3 = r[ns * 12 :].reshape(3, ns)
+        oz = float(s[5])
+        force, moment = self._kernel.totals(y, u3, oz, rho, mu)
+        fa = ma = self._zeros3
+        if self.added_mass and (omega_dot_w is not None or a_origin_w is not None):
+            acc = np.zeros(6)
+            if a_origin_w is not None:
+                acc[:3] = a_origin_w
+            if omega_dot_w is not None:
+                acc[3:] = omega_dot_w
+            fm = -rho * (self._ma @ acc)
+            fa, ma = fm[:3], fm[3:]
+            force = force + fa
+            moment = moment + ma
+        inputs = _StripInputs(y, u3.T, oz, rho, mu, self.geometry, self.params)
+        return WingLoads(force, moment, fa, ma, inputs)
+
+    def evaluate_batch(
+        self, v_air_w: Any, omega_w: Any, rho: float, mu: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Quasi-steady loads for many states: (n,3) inputs -> force_w (n,3), moment_w (n,3)."""
+        st = self.evaluate_batch_strips(v_air_w, omega_w, rho, mu)
+        return st.force.sum(axis=-2), st.moment.sum(axis=-2)
+
+    def evaluate_batch_strips(
+        self, v_air_w: Any, omega_w: Any, rho: float, mu: float
+    ) -> StripState:
+        """Like ``evaluate_batch`` but returns the per-strip state (arrays (n, n_span, ...))."""
+        v = np.atleast_2d(np.asarray(v_air_w, dtype=float))
+        w = np.atleast_2d(np.asarray(omega_w, dtype=float))
+        v, w = np.broadcast_arrays(v, w)
+        s = np.concatenate((v, w), axis=1)
+        n = s.shape[0]
+        ss = (s[:, :, None] * s[:, None, :]).reshape(n, 36)
+        att = (ss @ self._qt).reshape(n, self.n_span, 12)
+        u = (s @ self._umid_t).reshape(n, self.n_span, 3)
+        return strip_loads(att, u, s[:, 5], rho, mu, self.geometry, self.params)
+
+    def evaluate_direct(self, v_air_w: Any, omega_w: Any, rho: float, mu: float) -> WingLoads:
+        """Naive reference path: rebuild the lattice(s), the influence matrix and the midpoint
+        velocity tensor and solve for this one state, then apply the same strip blend.
+
+        Same result as ``evaluate`` (without added mass) to round-off; used by the tests and by
+        ``bench/aero.py`` as the rebuild-and-solve baseline.
+        """
+        s = np.concatenate((np.asarray(v_air_w, dtype=float), np.asarray(omega_w, dtype=float)))
+        geo = strip_geometry(self.planform, self.n_span)
+        u = (rigid_velocity_map(geo.mid_points) @ s)[None]
+        fwd = -u[0, :, 0] >= 0.0
+        att = np.zeros((self.n_span, 12))
+        for reverse, needed, cols in ((False, fwd.any(), slice(0, 6)),
+                                      (True, (~fwd).any(), slice(6, 12))):
+            if needed:
+                lat = build_lattice(self.planform, self.n_chord, self.n_span, reverse=reverse)
+                att[:, cols] = direct_strip_loads(lat, s, 1.0)
+        st = strip_loads(att[None], u, s[5:6], rho, mu, geo, self.params)
+        z = np.zeros(3)
+        return WingLoads(st.force[0].sum(axis=0), st.moment[0].sum(axis=0), z, z,
+                         _StripInputs(att, u[0], float(s[5]), rho, mu, geo, self.params))
+
+
+def hinge_moment(loads_or_moment: Any, force_w: Any, point_w: Any, axis_w: Any) -> Any:
+    """Moment about the axis through ``point_w`` along ``axis_w`` (normalised here), W frame.
+
+    ``loads_or_moment`` is a ``WingLoads`` (then ``force_w`` may be None; if given it must equal
+    ``loads.force_w``) or a moment about the W origin (3,) or (n,3) with ``force_w`` of the same
+    shape.
+    M_p = M_0 - p x F, hinge moment = axis . M_p. Returns a float (an (n,) array for batches).
+    """
+    if isinstance(loads_or_moment, WingLoads):
+        if force_w is not None and not np.allclose(force_w, loads_or_moment.force_w):
+            raise ValueError("force_w differs from loads.force_w; pass None with a WingLoads")
+        m0, f = loads_or_moment.moment_w, loads_or_moment.force_w
+    else:
+        if force_w is None:
+            raise ValueError("force_w is required when a moment vector is given")
+        m0, f = loads_or_moment, force_w
+    if np.ndim(m0) == 1 and np.ndim(f) == 1 and np.ndim(point_w) == 1 and np.ndim(axis_w) == 1:
+        mx, my, mz = (float(v) for v in m0)
+        fx, fy, fz = (float(v) for v in f)
+        px, py, pz = (float(v) for v in point_w)
+        ax, ay, az = (float(v) for v in axis_w)
+        na = math.sqrt(ax * ax + ay * ay + az * az)
+        return (ax * (mx - (py * fz - pz * fy)) + ay * (my - (pz * fx - px * fz))
+                + az * (mz - (px * fy - py * fx))) / na
+    m0 = np.asarray(m0, dtype=float)
+    f = np.asarray(f, dtype=float)
+    p = np.asarray(point_w, dtype=float)
+    axv = np.asarray(axis_w, dtype=float)
+    axv = axv / np.linalg.norm(axv, axis=-1, keepdims=True)
+    return np.sum(axv * (m0 - np.cross(p, f)), axis=-1)
+
+
+@functools.lru_cache(maxsize=32)
+def cached_panel_model(planform: Planform, n_chord: int = DEFAULT_N_CHORD,
+                       n_span: int = DEFAULT_N_SPAN, **options: Any) -> PanelModel:
+    """Process-wide cache of built models (the build costs ~0.1 s; a model is read-only)."""
+    return PanelModel(planform, n_chord, n_span, **options)

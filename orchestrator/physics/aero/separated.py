@@ -1,0 +1,79 @@
+"""Empirical laws of the separated-flow (post-stall) branch of a flat plate, and the stall blend.
+
+Angles in radians. ``alpha_f`` is the *folded* incidence in [0, pi/2]: the angle between the local
+in-plane (chordwise-normal) velocity and the plate, regardless of which edge faces the flow.
+Coefficients are per unit in-plane dynamic pressure 0.5*rho*(u_c^2 + u_n^2) and per strip area.
+
+Sources (see ``/work/shared/reference/aero.md``):
+
+- C_D90 of a finite plate: Viterna & Corrigan (1982) C_D,max = 1.11 + 0.018 AR (2-D limit 2.01),
+  as implemented in WISDEM/AirfoilPreppy; AR 5.7 -> 1.21, inside the recommended 1.20 +- 0.05 band
+  (Matthews, Aeronautical Engineer's Data Book Fig. 5.13: AR 1 -> 1.17, 2-D -> 1.98).
+- Post-stall normal force: the Lindenburg (ECN-RX--01-004) family
+  C_N = C_D90 sin a / (k + (1 - k) sin a), resultant normal to the plate (Ortiz, Rival & Wood 2015).
+  Lindenburg's 2-D airfoil value k = 0.56 puts C_N far below the attached VLM value at stall, which
+  would make a stall drop; here ``k`` is fitted so the law passes through the wing's own attached
+  C_N at the stall angle (``fit_shape_k``), which makes C_N(alpha) continuous and monotone.
+- Centre of pressure: x_cp/c = 0.25 + 0.25 s(alpha) from the windward edge, s rising 0 -> 1 from
+  the start of the blend to 90 deg (AirfoilPreppy's C_M extrapolation also reaches 0.5c at 90 deg).
+- Skin friction: flat-plate laminar (Blasius 1.328/sqrt(Re)) or mixed laminar-turbulent
+  (Prandtl-Schlichting 0.074 Re^-0.2 - 1742/Re, transition at Re 5e5; Schlichting, Boundary-Layer
+  Theory, ch. 21), whichever is larger, per face,
+  with Hoerner's thickness form factor 1 + 2 t/c + 60 (t/c)^4.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def cd90_finite_ar(aspect_ratio: float) -> float:
+    """Normal-force coefficient of a flat plate face-on, finite AR (Viterna & Corrigan 1982)."""
+    return float(min(1.11 + 0.018 * aspect_ratio, 2.01))
+
+
+def normal_coefficient(alpha_f: np.ndarray, cd90: float, k: float) -> np.ndarray:
+    """Separated-branch normal-force coefficient C_N(alpha_f) >= 0, monotone, C_N(90 deg) = cd90."""
+    sa = np.sin(alpha_f)
+    return cd90 * sa / (k + (1.0 - k) * sa)
+
+
+def fit_shape_k(alpha_stall: float, cn_stall: float, cd90: float) -> float:
+    """k such that ``normal_coefficient(alpha_stall) == cn_stall`` (clipped to [0.02, 1])."""
+    sa = np.sin(alpha_stall)
+    k = sa * (cd90 / max(cn_stall, 1e-9) - 1.0) / (1.0 - sa)
+    return float(np.clip(k, 0.02, 1.0))
+
+
+def smoothstep(alpha: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """C1 cubic blend weight: 0 below ``lo``, 1 above ``hi``, monotone in between."""
+    t = np.clip((alpha - lo) / (hi - lo), 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def cp_from_windward(alpha_f: np.ndarray, alpha_lo: float) -> np.ndarray:
+    """Separated-branch centre of pressure, fraction of chord from the windward edge."""
+    s0 = np.sin(alpha_lo)
+    s = np.clip((np.sin(alpha_f) - s0) / (1.0 - s0), 0.0, 1.0)
+    return 0.25 + 0.25 * s
+
+
+def friction_coefficient(reynolds: np.ndarray) -> np.ndarray:
+    """Skin-friction coefficient of one face of a flat plate; Re is floored at 1 (the force goes as
+    Cf u^2, so it still vanishes with the speed)."""
+    re = np.maximum(reynolds, 1.0)
+    return np.maximum(1.328 / np.sqrt(re), 0.074 * re**-0.2 - 1742.0 / re)
+
+
+def friction_coefficient_scalar(reynolds: float) -> float:
+    """``friction_coefficient`` for one Python float (fast path)."""
+    re = reynolds if reynolds > 1.0 else 1.0
+    return max(1.328 / math.sqrt(re), 0.074 * re**-0.2 - 1742.0 / re)
+
+
+def form_factor(thickness_ratio: float) -> float:
+    """Hoerner's thickness form factor for skin-friction drag of a section."""
+    t = thickness_ratio
+    return 1.0 + 2.0 * t + 60.0 * t**4
