@@ -271,6 +271,25 @@ class FluentSpec(_Strict):
     partition: Name = "compute"
     time_limit_hours: Annotated[int, Field(ge=1, le=720)] = 24
     autosave_every: Annotated[int, Field(ge=1, le=100000)] = 50
+    # Added for the journal (issue 5): further stationary no-slip walls of the mesh, the SLURM
+    # licence name, and the remeshing length scales [m] and skewness of the mesh.
+    wall_zones: Annotated[tuple[Name, ...], Field(max_length=32)] = ()
+    license_name: Name = "fluent"
+    remesh_length_min: Annotated[float, Field(gt=0, le=100)] = 0.005
+    remesh_length_max: Annotated[float, Field(gt=0, le=100)] = 0.5
+    remesh_cell_skew_max: Annotated[float, Field(gt=0, lt=1)] = 0.7
+
+    @model_validator(mode="after")
+    def _fluent_consistent(self) -> FluentSpec:
+        if self.remesh_length_min >= self.remesh_length_max:
+            raise ValueError(f"remesh_length_min must be < remesh_length_max "
+                             f"({self.remesh_length_max}), got {self.remesh_length_min}")
+        zones = [self.wing_zone, self.plate_zone, self.inlet_zone, self.outlet_zone,
+                 *self.wall_zones]
+        dup = sorted({z for z in zones if zones.count(z) > 1})
+        if dup:
+            raise ValueError(f"zone names must be distinct, got {dup[0]!r} twice")
+        return self
 
 
 class CaseSpec(_Strict):

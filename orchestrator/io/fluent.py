@@ -1,0 +1,351 @@
+"""Fluent case generation: journal, motion UDF and cluster scripts from validated case specs.
+
+``generate(cases, out_dir)`` writes, for every case, ``out_dir/<case name>/`` with
+
+* ``run.jou``  -- the TUI journal (mesh, air, model, BCs, dynamic mesh, UDF, transient run),
+* ``motion.c`` -- the UDF: the same 2-DOF dynamics, mode logic and explicit coupling as the
+  Python model, constants rendered exactly from the resolved spec,
+* ``case.yaml`` -- the resolved spec (``foldwing validate case.yaml`` gives the same case_id),
+* ``run.sh``   -- runs Fluent on the journal in its own folder,
+
+and in ``out_dir`` a ``manifest.csv`` and the SLURM array script ``submit.sh``.
+
+Everything is validated and rendered in memory first, then written into a temporary sibling
+folder that is renamed to ``out_dir``: on any error ``out_dir`` is untouched. Scripts locate
+folders relative to their own location; the ``--out`` path is never written into a file.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import math
+import os
+import shutil
+import stat
+import tempfile
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import jinja2
+import numpy as np
+
+from .. import __version__
+from ..errors import SpecError
+from ..physics.dynamics import FullDynamics
+from .build import chain_of, dynamics_of, integrator_of
+from .fluent_format import (
+    c_array,
+    c_double,
+    c_int_array,
+    integer,
+    number,
+    release_codes,
+    safe_file_name,
+    safe_name,
+    safe_version,
+)
+from .spec import CaseSpec
+
+UDF_LIBRARY = "libudf"
+UDF_NAMES = {
+    "init": "foldwing_init",
+    "step": "foldwing_step",
+    "wing_motion": "foldwing_wing_motion",
+    "plate_motion": "foldwing_plate_motion",
+    "read_state": "foldwing_read_state",
+    "write_state": "foldwing_write_state",
+}
+TURBULENCE_TUI = {
+    "k-epsilon": ("ke-standard", "standard k-epsilon (the paper's model)"),
+    "k-omega-sst": ("kw-sst", "SST k-omega"),
+    "laminar": ("laminar", "laminar"),
+}
+_BATCH_FIELDS = ("partition", "time_limit_hours", "license_name")
+_EXEC = stat.S_IRWXU | stat.S_IRGRP | stat.S_IXGRP | stat.S_IROTH | stat.S_IXOTH
+
+
+@dataclass(frozen=True)
+class _Rendered:
+    name: str
+    case_id: str
+    files: dict[str, str]
+    manifest: dict[str, str]
+
+
+def _environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.FunctionLoader(_load_template),
+        undefined=jinja2.StrictUndefined,
+        autoescape=False,
+        keep_trailing_newline=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
+
+
+def _load_template(name: str) -> str:
+    return resources.files("udf_templates").joinpath(name).read_text(encoding="utf-8")
+
+
+def _vec(v, field: str) -> str:
+    return " ".join(number(x, f"{field}[{i}]") for i, x in enumerate(v))
+
+
+def _positive_int_flag(value, flag: str, hi: int) -> int | None:
+    if value is None:
+        return None
+    integer(value, flag, 1, hi)
+    return int(value)
+
+
+def _drive_columns(d) -> tuple[str, str]:
+    if d.law == "constant":
+        return "constant", number(d.torque, "drive.torque")
+    return "dc_motor", number(d.stall_torque, "drive.stall_torque")
+
+
+def _c_constants(spec: CaseSpec) -> dict[str, str]:
+    """The UDF constants, from the same SI objects the Python co-simulation uses."""
+    chain = chain_of(spec)
+    dyn = dynamics_of(spec, chain)
+    integ = integrator_of(spec, dyn)
+    j, d = integ.joints, integ.drives
+    n_steps = int(round(spec.time.end / spec.time.dt))
+    c = {
+        "dt": c_double(spec.time.dt, "time.dt"),
+        "n_steps": integer(n_steps, "time.t_end / time.dt", 1, 2_000_000),
+        "substeps": integer(spec.time.substeps, "time.substeps", 1, 1000),
+        "a2": c_array(chain.a2_b, "joints.axis2.axis"),
+        "p2": c_array(chain.P2_b, "joints.axis2.point"),
+        "a1p": c_array(chain.a1_p, "joints.axis1.axis"),
+        "dp": c_array(chain.d_p, "joints.axis1.point"),
+        "r0": c_array(chain.R0.tolist(), "wing.stowed_attitude"),
+        "stowed": c_array([j[0].stowed, j[1].stowed], "joints.stowed"),
+        "deployed": c_array([j[0].deployed, j[1].deployed], "joints.deployed"),
+        "latch": c_int_array([j[0].latch, j[1].latch], "joints.latch"),
+        "damping": c_array([j[0].damping, j[1].damping], "joints.damping"),
+        "friction": c_array([j[0].friction, j[1].friction], "joints.friction"),
+        "friction_speed": c_array([j[0].friction_speed, j[1].friction_speed],
+                                  "joints.friction_speed"),
+        "drive_law": c_int_array([0 if x.kind == "constant" else 1 for x in d], "drive.law"),
+        "drive_torque": c_array([x.torque if x.kind == "constant" else 0.0 for x in d],
+                                "drive.torque"),
+        "stall_torque": c_array([x.stall_torque if x.kind != "constant" else 0.0 for x in d],
+                                "drive.stall_torque"),
+        "free_speed": c_array([x.free_speed if x.kind != "constant" else 1.0 for x in d],
+                              "drive.free_speed"),
+        "first_axes": c_int_array([int(i in integ.mode.first_axes()) for i in (0, 1)], "mode"),
+    }
+    if isinstance(dyn, FullDynamics):
+        c.update(full="1", m11=c_double(dyn.m11, "dynamics.m11"),
+                 m12=c_array(dyn.m12, "dynamics.m12"), m22=c_array(dyn.m22, "dynamics.m22"),
+                 v=c_array(dyn.v, "dynamics.v"))
+    else:
+        c.update(full="0", p_m1=c_double(dyn.M1, "dynamics.M1"),
+                 p_h1=c_double(dyn.H1, "dynamics.H1"), p_i1=c_double(dyn.I1, "dynamics.I1"),
+                 p_m2=c_double(dyn.M2, "dynamics.M2"), p_h2=c_double(dyn.H2, "dynamics.H2"),
+                 p_g=c_double(dyn.g, "dynamics.g"), p_sync=str(int(dyn.synchronous)))
+    return c
+
+
+def zone_reference_points(spec: CaseSpec) -> dict[str, np.ndarray]:
+    """CG locations of the two dynamic zones at t = 0 (body axes, m): the wing zone turns about
+    P1 (on axis 1), the plate zone about P2 (on axis 2). The UDF's rates assume these."""
+    chain = chain_of(spec)
+    q0 = np.array([math.radians(spec.joints.axis1.stowed_deg),
+                   math.radians(spec.joints.axis2.stowed_deg)])
+    return {"wing": chain.pose(q0).P1_b, "plate": np.array(chain.P2_b, dtype=float)}
+
+
+def _check_case(spec: CaseSpec) -> None:
+    f = spec.fluent
+    safe_name(spec.name, "name")
+    for field in ("wing_zone", "plate_zone", "inlet_zone", "outlet_zone", "partition",
+                  "license_name"):
+        safe_name(getattr(f, field), f"fluent.{field}")
+    for i, z in enumerate(f.wall_zones):
+        safe_name(z, f"fluent.wall_zones[{i}]")
+    safe_file_name(f.case_file, "fluent.case_file")
+    release_codes(f.release)
+    if f.turbulence_model not in TURBULENCE_TUI:
+        raise SpecError(f"fluent.turbulence_model: must be one of {sorted(TURBULENCE_TUI)}, "
+                        f"got {f.turbulence_model!r}")
+    if spec.coupling.scheme != "explicit":
+        raise SpecError("coupling.scheme: the Fluent UDF couples explicitly (moments held over "
+                        f"each step); must be 'explicit', got {spec.coupling.scheme!r}")
+
+
+def _render_case(env: jinja2.Environment, spec: CaseSpec, version: str, cores: int) -> _Rendered:
+    _check_case(spec)
+    f = spec.fluent
+    case_id = spec.case_id
+    tui, vcode = release_codes(f.release)
+    dt = spec.time.dt
+    n_steps = int(round(spec.time.end / dt))
+    ref = zone_reference_points(spec)
+    model_cmd, model_text = TURBULENCE_TUI[f.turbulence_model]
+    common = {
+        "version": version,
+        "case_name": spec.name,
+        "case_id": case_id,
+        "release": f.release,
+        "tui_version": tui,
+        "vcode": vcode,
+        "udf": UDF_NAMES,
+        "udf_library": UDF_LIBRARY,
+    }
+    journal = env.get_template("run.jou.j2").render(
+        **common,
+        case_file=f.case_file,
+        mode=spec.mode,
+        dynamics=spec.dynamics,
+        airspeed=number(spec.airspeed, "airspeed"),
+        density=number(spec.air.density, "air.density"),
+        viscosity=number(spec.air.viscosity, "air.viscosity"),
+        model_cmd=model_cmd,
+        model_text=model_text,
+        model=f.turbulence_model,
+        wing_zone=f.wing_zone,
+        plate_zone=f.plate_zone,
+        inlet_zone=f.inlet_zone,
+        outlet_zone=f.outlet_zone,
+        walls=" ".join([f.wing_zone, f.plate_zone, *f.wall_zones]),
+        wing_cg=_vec(ref["wing"], "wing zone CG"),
+        plate_cg=_vec(ref["plate"], "plate zone CG"),
+        dt=number(dt, "time.dt"),
+        n_steps=integer(n_steps, "time.t_end / time.dt", 1, 2_000_000),
+        t_end=number(n_steps * dt, "time.t_end"),
+        iterations=integer(f.iterations_per_step, "fluent.iterations_per_step", 1, 1000),
+        autosave=integer(f.autosave_every, "fluent.autosave_every", 1, 100000),
+        remesh_min=number(f.remesh_length_min, "fluent.remesh_length_min"),
+        remesh_max=number(f.remesh_length_max, "fluent.remesh_length_max"),
+        remesh_skew=number(f.remesh_cell_skew_max, "fluent.remesh_cell_skew_max"),
+    )
+    motion = env.get_template("motion.c.j2").render(
+        **common,
+        mode=spec.mode,
+        dynamics=spec.dynamics,
+        substeps=str(spec.time.substeps),
+        dt_text=number(dt, "time.dt"),
+        n_steps_text=str(n_steps),
+        c=_c_constants(spec),
+    )
+    run_sh = env.get_template("run.sh.j2").render(
+        **common, case_file=f.case_file,
+        cores=integer(cores, "fluent.cores", 1, 100000))
+    case_yaml = (f"# Resolved case spec of {spec.name}: foldwing-cosim {version}\n"
+                 f"# case_id: {case_id}\n"
+                 "# `foldwing validate case.yaml` prints the same case_id.\n" + spec.to_yaml())
+    law1, tq1 = _drive_columns(spec.drive.axis1)
+    law2, tq2 = _drive_columns(spec.drive.axis2)
+    manifest = {"case_name": spec.name, "case_id": case_id, "mode": spec.mode,
+                "airspeed": number(spec.airspeed, "airspeed"), "drive_1": law1, "torque_1": tq1,
+                "drive_2": law2, "torque_2": tq2, "folder": spec.name,
+                "tool_version": version}
+    return _Rendered(spec.name, case_id, {"run.jou": journal, "motion.c": motion,
+                                          "case.yaml": case_yaml, "run.sh": run_sh}, manifest)
+
+
+def _batch_setting(cases: list[CaseSpec], field: str, override):
+    if override is not None:
+        return override
+    values = {getattr(c.fluent, field) for c in cases}
+    if len(values) > 1:
+        raise SpecError(f"fluent.{field}: the cases of one batch must agree (one SLURM array), "
+                        f"got {sorted(values)}; set it once or pass --{field.split('_')[0]}")
+    return values.pop()
+
+
+def _check_out_dir(out: Path) -> None:
+    if out.is_symlink() or out.exists():
+        if not out.is_dir() or out.is_symlink() or any(out.iterdir()):
+            raise SpecError(f"--out: {out} exists and is not an empty folder; generation never "
+                            "overwrites: give a new folder")
+    parent = out.parent
+    if not parent.is_dir():
+        raise SpecError(f"--out: folder {parent} does not exist")
+
+
+def generate(cases: list[CaseSpec], out_dir: Path, *, cores: int | None = None,
+             licenses: int | None = None, throttle: int | None = None) -> Path:
+    """Write the Fluent case folders of ``cases`` into ``out_dir``; returns the manifest path.
+
+    ``cores``/``licenses``/``throttle`` override the specs' ``fluent`` settings. Raises
+    :class:`SpecError` (nothing written) on any invalid name, number or setting.
+    """
+    cases = list(cases)
+    if not cases:
+        raise SpecError("spec: no cases to generate")
+    for c in cases:
+        if not isinstance(c, CaseSpec):
+            raise SpecError(f"cases: must be validated CaseSpec objects, got {type(c).__name__}")
+    version = safe_version(__version__)
+    cores = _positive_int_flag(cores, "--cores", 100000)
+    licenses = _positive_int_flag(licenses, "--licenses", 100000)
+    throttle = _positive_int_flag(throttle, "--throttle", 10000)
+    names = [safe_name(c.name, "name") for c in cases]
+    seen: dict[str, str] = {}
+    for n in names:
+        key = n.lower()
+        if key in seen:
+            raise SpecError(f"name: case folder names must be unique (ignoring case), got "
+                            f"{seen[key]!r} and {n!r}")
+        seen[key] = n
+    out = Path(out_dir)
+    _check_out_dir(out)
+
+    batch_cores = _batch_setting(cases, "cores", cores)
+    batch = {
+        "cores": integer(batch_cores, "fluent.cores", 1, 100000),
+        "licenses": integer(_batch_setting(cases, "licenses", licenses), "fluent.licenses",
+                            1, 100000),
+        "throttle": integer(_batch_setting(cases, "throttle", throttle), "fluent.throttle",
+                            1, 10000),
+    }
+    for field in _BATCH_FIELDS:
+        batch[field] = _batch_setting(cases, field, None)
+    safe_name(batch["partition"], "fluent.partition")
+    safe_name(batch["license_name"], "fluent.license_name")
+    hours = integer(batch["time_limit_hours"], "fluent.time_limit_hours", 1, 720)
+
+    env = _environment()
+    rendered = [_render_case(env, c, version, batch_cores) for c in cases]
+    batch_id = hashlib.sha256("\n".join(r.case_id for r in rendered).encode()).hexdigest()[:16]
+    submit = env.get_template("submit.sh.j2").render(
+        version=version, batch_id=batch_id, n_cases=len(rendered),
+        last_task=len(rendered) - 1, throttle=batch["throttle"], cores=batch["cores"],
+        licenses=batch["licenses"], license_name=batch["license_name"],
+        partition=batch["partition"], hours=hours,
+        tasks=[(i, r.name, r.case_id) for i, r in enumerate(rendered)])
+    buf = io.StringIO()
+    fields = ["task", *rendered[0].manifest]
+    writer = csv.DictWriter(buf, fieldnames=fields, lineterminator="\n")
+    writer.writeheader()
+    for i, r in enumerate(rendered):
+        writer.writerow({"task": str(i), **r.manifest})
+    manifest = buf.getvalue()
+
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)
+        for r in rendered:
+            folder = tmp / r.name
+            folder.mkdir()
+            for fname, text in r.files.items():
+                (folder / fname).write_text(text, encoding="utf-8")
+            os.chmod(folder / "run.sh", _EXEC & ~umask)
+        (tmp / "manifest.csv").write_text(manifest, encoding="utf-8")
+        (tmp / "submit.sh").write_text(submit, encoding="utf-8")
+        os.chmod(tmp / "submit.sh", _EXEC & ~umask)
+        if out.is_dir():
+            out.rmdir()  # empty (checked above)
+        os.rename(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out / "manifest.csv"

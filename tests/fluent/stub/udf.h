@@ -1,0 +1,123 @@
+/* udf.h -- foldwing-cosim's own minimal stand-in for the Ansys Fluent UDF API.
+ *
+ * Written from the public signatures of the Fluent UDF manual (DEFINE_INIT,
+ * DEFINE_EXECUTE_AT_END, DEFINE_CG_MOTION, DEFINE_RW_FILE, DEFINE_ON_DEMAND, the host/node
+ * communication macros, RP variables) and Compute_Force_And_Moment as public UDFs call it.
+ * No Ansys header is copied. It declares only what the generated motion.c uses; the test
+ * harness (tests/fluent/harness.c) defines the functions.
+ *
+ * Build variants, as Fluent compiles a UDF library:
+ *   serial         (no flag)                       communication macros are no-ops
+ *   compute node   -DRP_NODE=1 [-DPARALLEL=1]
+ *   host           -DRP_HOST=1 [-DPARALLEL=1]
+ *   -DPARALLEL=1 alone: a parallel build compiled like the serial one (both flags 0).
+ */
+#ifndef FOLDWING_STUB_UDF_H
+#define FOLDWING_STUB_UDF_H
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#ifndef RP_HOST
+#define RP_HOST 0
+#endif
+#ifndef RP_NODE
+#define RP_NODE 0
+#endif
+#ifndef PARALLEL
+#if RP_HOST || RP_NODE
+#define PARALLEL 1
+#else
+#define PARALLEL 0
+#endif
+#endif
+#if RP_HOST && RP_NODE
+#error "RP_HOST and RP_NODE are exclusive"
+#endif
+#if (RP_HOST || RP_NODE) && !PARALLEL
+#error "RP_HOST / RP_NODE builds are parallel builds"
+#endif
+
+typedef double real;          /* double-precision solver (3ddp) */
+typedef int cxboolean;
+#ifndef TRUE
+#define TRUE 1
+#endif
+#ifndef FALSE
+#define FALSE 0
+#endif
+#define ND_ND 3
+
+typedef struct stub_thread {
+    int id;
+} Thread;
+
+typedef struct stub_domain {
+    int id;
+} Domain;
+
+typedef struct stub_dynamic_thread {
+    Thread *thread;
+    real cg[3];
+} Dynamic_Thread;
+
+#define THREAD_ID(t) ((t)->id)
+#define DT_THREAD(dt) ((dt)->thread)
+#define DT_CG(dt) ((dt)->cg)
+
+Domain *Get_Domain(int id);
+Thread *Lookup_Thread(Domain *domain, int id);
+/* force [3] on the wall thread and moment [3] about x_ref [3] */
+void Compute_Force_And_Moment(Domain *domain, Thread *thread, real *x_ref, real *force,
+                              real *moment, cxboolean flag);
+
+int RP_Get_Integer(const char *name);
+real RP_Get_Real(const char *name);
+double RP_Get_Double(const char *name);
+#define N_TIME RP_Get_Integer("time-step")
+#define CURRENT_TIME RP_Get_Double("flow-time")
+#define CURRENT_TIMESTEP RP_Get_Real("physical-time-step")
+
+void Message(const char *format, ...) __attribute__((format(printf, 1, 2)));
+
+#define DEFINE_INIT(name, d) void name(Domain *d)
+#define DEFINE_EXECUTE_AT_END(name) void name(void)
+#define DEFINE_ON_DEMAND(name) void name(void)
+#define DEFINE_CG_MOTION(name, dt, vel, omega, time, dtime) \
+    void name(Dynamic_Thread *dt, real vel[], real omega[], real time, real dtime)
+#define DEFINE_RW_FILE(name, fp) void name(FILE *fp)
+
+/* ---- parallel: process ids and host <-> node messages ---- */
+extern int myid;
+#define node_host 999999
+#define node_zero 0
+#define I_AM_NODE_HOST_P (myid == node_host)
+#define I_AM_NODE_ZERO_P (myid == node_zero)
+
+#if PARALLEL && (RP_HOST || RP_NODE)
+/* The harness implements these over pipes: host -> every node; node 0 -> host. */
+void stub_host_to_node_real(real *v, int n);
+void stub_host_to_node_int(int *v, int n);
+void stub_node_to_host_real(real *v, int n);
+#define host_to_node_real(p, n) stub_host_to_node_real((p), (n))
+#define host_to_node_int_1(a) stub_host_to_node_int(&(a), 1)
+#define host_to_node_int_2(a, b) \
+    do { int stub_v_[2]; stub_v_[0] = (a); stub_v_[1] = (b); \
+         stub_host_to_node_int(stub_v_, 2); (a) = stub_v_[0]; (b) = stub_v_[1]; } while (0)
+#define host_to_node_real_2(a, b) \
+    do { real stub_v_[2]; stub_v_[0] = (a); stub_v_[1] = (b); \
+         stub_host_to_node_real(stub_v_, 2); (a) = stub_v_[0]; (b) = stub_v_[1]; } while (0)
+#define node_to_host_real_2(a, b) \
+    do { real stub_v_[2]; stub_v_[0] = (a); stub_v_[1] = (b); \
+         stub_node_to_host_real(stub_v_, 2); (a) = stub_v_[0]; (b) = stub_v_[1]; } while (0)
+#else
+#define host_to_node_real(p, n) ((void)(p), (void)(n))
+#define host_to_node_int_1(a) ((void)0)
+#define host_to_node_int_2(a, b) ((void)0)
+#define host_to_node_real_2(a, b) ((void)0)
+#define node_to_host_real_2(a, b) ((void)0)
+#endif
+
+#endif /* FOLDWING_STUB_UDF_H */
