@@ -113,6 +113,32 @@ def cmd_mintorque(args) -> int:
     return 0
 
 
+def cmd_reproduce(args) -> int:
+    from .app.report import mintorque_rows, optimal_modes
+    from .app.reproduce import reproduce
+    from .results import Results
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise SpecError(f"--out: {out} exists and is not a folder")
+    info = reproduce(out, workers=args.workers, scheduler=args.scheduler, cases_dir=args.cases,
+                     grid=args.grid, progress=not args.quiet)
+    with Results(info["results"]) as r:
+        rows = mintorque_rows(r)
+    print(f"{'mode':16s} {'V':>4s} {'t_d':>6s} {'T1':>6s} {'T2':>6s}   paper: {'t_d':>5s} "
+          f"{'T1':>4s} {'T2':>4s}")
+    for row in rows:
+        print(f"{row['mode']:16s} {row['airspeed']:4g} {row['deploy_time_s']:6.3f} "
+              f"{row['T1_Nm']:6.2f} {row['T2_Nm']:6.2f}   paper: {row['paper_deploy_time_s']:5.2f} "
+              f"{row['paper_T1_Nm']:4.0f} {row['paper_T2_Nm']:4.0f}")
+    for o in optimal_modes(rows):
+        print(f"optimal at {o['airspeed']:g} m/s: {o['mode']} (max T {o['T_max']:.2f} N*m); "
+              f"paper: {o['paper_mode']} ({o['paper_T_max']:.0f} N*m)")
+    print(f"{len(info['files'])} report files, results and Fluent cases in {out}/ "
+          f"({info['seconds']:.0f} s); open {out}/index.html")
+    return 0
+
+
 def _add_pool_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--scheduler", help="dask.distributed scheduler address (optional extra)")
@@ -157,6 +183,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override the spec's backend")
     _add_pool_options(p)
     p.set_defaults(func=cmd_mintorque)
+
+    p = sub.add_parser("reproduce", help="the paper's whole study: min torques, Table 3, "
+                       "surfaces, figures, Fluent cases")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--cases", help="folder with the paper's study.yaml and reference.yaml")
+    p.add_argument("--grid", type=int, default=6, help="surface grid points per axis")
+    _add_pool_options(p)
+    p.set_defaults(func=cmd_reproduce, workers=2)
 
     for register in _EXTRA_COMMANDS:
         register(sub)

@@ -25,6 +25,7 @@ import numpy as np
 from ..cosim.loop import RunResult, TimeSettings, run
 from ..io.build import backend_of, chain_of, coupling_of, integrator_of
 from ..io.spec import CaseSpec
+from .surfaces import with_torques
 
 
 @dataclass
@@ -61,16 +62,10 @@ class _Evaluator:
         self.time = TimeSettings(dt=t.dt, t_max=t.t_max, t_end=t.t_max, substeps=t.substeps)
         self.cache: dict[tuple[float, float], RunResult] = {}
 
-    def spec_with(self, T1: float, T2: float) -> CaseSpec:
-        data = self.spec.model_dump(mode="json")
-        data["drive"] = {"axis1": {"law": "constant", "torque": T1},
-                         "axis2": {"law": "constant", "torque": T2}}
-        return CaseSpec.model_validate(data)
-
     def run(self, T1: float, T2: float) -> RunResult:
         key = (round(T1, 12), round(T2, 12))
         if key not in self.cache:
-            integ = integrator_of(self.spec_with(T1, T2), None)
+            integ = integrator_of(with_torques(self.spec, T1, T2))
             self.cache[key] = run(integ, self.backend, self.time, coupling_of(self.spec))
         return self.cache[key]
 
@@ -164,10 +159,8 @@ def write_result(f, spec: CaseSpec, res: MinTorqueResult) -> None:
     d.attrs["columns"] = "T1_min, T2"
     d.attrs["units"] = "N*m"
     if res.best_run is not None:
-        ev = _Evaluator.__new__(_Evaluator)
-        ev.spec = spec
         pair = res.pair if res.status.startswith("ok") else (res.cap, res.cap)
-        best_spec = ev.spec_with(*pair)
+        best_spec = with_torques(spec, *pair)
         g_case = write_case(f["cases"], best_spec, res.best_run)
         m.attrs["best_case_id"] = g_case.attrs["case_id"]
 

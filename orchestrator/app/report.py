@@ -1,0 +1,318 @@
+"""Reports from a results file: Table 3 (CSV and Markdown), figures (PNG), an offline index.html.
+
+Every number and curve is read from the HDF5 file, so a report shows exactly what is stored.
+Paper values (``cases/paper/reference.yaml``) appear beside ours when the file carries them
+(``reproduce`` stores the reference in the root attribute ``reference_yaml``).
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..results import Results
+
+MODES = ("synchronous", "nonfixed-first", "fixed-first")
+TABLE3_COLUMNS = ["mode", "airspeed", "deploy_time_s", "T1_Nm", "T2_Nm", "paper_deploy_time_s",
+                  "paper_T1_Nm", "paper_T2_Nm"]
+
+
+def _fmt(x, digits=3) -> str:
+    return "" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}g}"
+
+
+def reference_rows(r: Results) -> dict[tuple[str, float], dict]:
+    text = r.f.attrs.get("reference_yaml")
+    if not text:
+        return {}
+    ref = yaml.safe_load(text)
+    return {(row["mode"], float(row["airspeed"])): row for row in ref.get("table3", [])}
+
+
+def mintorque_rows(r: Results) -> list[dict]:
+    """One row per searched case: ours beside the paper's, plus latch impact data."""
+    g = r.group("mintorque")
+    if g is None:
+        return []
+    ref = reference_rows(r)
+    rows = []
+    for name, m in g.items():
+        a = m.attrs
+        key = (str(a["mode"]), float(a["airspeed"]))
+        p = ref.get(key, {})
+        best = r.case(a["best_case_id"]) if "best_case_id" in a else None
+        ok = str(a["status"]).startswith("ok")
+        pair = a["pair"]
+        rows.append({
+            "name": name, "mode": key[0], "airspeed": key[1], "status": str(a["status"]),
+            "deploy_time_s": float(a["deploy_time"]) if ok else math.nan,
+            "T1_Nm": float(pair[0]) if ok else math.nan,
+            "T2_Nm": float(pair[1]) if ok else math.nan,
+            "T_max_Nm": float(a["T_minmax"]),
+            "T1_given_T2": float(a["T1_given_T2"]), "T2_given_T1": float(a["T2_given_T1"]),
+            "given": tuple(float(x) for x in a["given"]),
+            "furthest_deg": tuple(float(x) for x in a["furthest_deg"]),
+            "tol": float(a["tol"]),
+            "latch_omega": best.latch_omega if best and ok else (math.nan, math.nan),
+            "latch_energy": best.latch_energy if best and ok else (math.nan, math.nan),
+            "paper_deploy_time_s": _num(p.get("deploy_time")),
+            "paper_T1_Nm": _num(p.get("T1")), "paper_T2_Nm": _num(p.get("T2")),
+            "paper_note": p.get("note", ""),
+        })
+    order = {m: i for i, m in enumerate(MODES)}
+    return sorted(rows, key=lambda x: (order.get(x["mode"], 9), x["airspeed"]))
+
+
+def _num(v) -> float:
+    return math.nan if v is None else float(v)
+
+
+def optimal_modes(rows: list[dict]) -> list[dict]:
+    """Per airspeed: the mode with the smallest max(T1, T2), ours and the paper's."""
+    out = []
+    for v in sorted({row["airspeed"] for row in rows}):
+        at = [row for row in rows if row["airspeed"] == v]
+        ours = [row for row in at if not math.isnan(row["T1_Nm"])]
+        paper = [row for row in at if not math.isnan(row["paper_T1_Nm"])]
+        best = min(ours, key=lambda x: max(x["T1_Nm"], x["T2_Nm"]), default=None)
+        pbest = min(paper, key=lambda x: max(x["paper_T1_Nm"], x["paper_T2_Nm"]), default=None)
+        out.append({"airspeed": v, "mode": best["mode"] if best else "none",
+                    "T_max": max(best["T1_Nm"], best["T2_Nm"]) if best else math.nan,
+                    "paper_mode": pbest["mode"] if pbest else "",
+                    "paper_T_max": max(pbest["paper_T1_Nm"], pbest["paper_T2_Nm"])
+                    if pbest else math.nan})
+    return out
+
+
+def write_table3(rows: list[dict], out: Path) -> tuple[Path, Path]:
+    csv_path, md_path = out / "table3.csv", out / "table3.md"
+    with open(csv_path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(TABLE3_COLUMNS)
+        for row in rows:
+            w.writerow([row["mode"], f"{row['airspeed']:g}"] +
+                       [_fmt(row[k], 6) for k in TABLE3_COLUMNS[2:]])
+    lines = [
+        "# Minimum driving torques for deployment within t_max (the paper's Table 3)",
+        "",
+        "Ours: the pair minimizing max(T1, T2) (the paper's comparison metric), found by "
+        f"bisection to {rows[0]['tol'] if rows else 0.1:g} N*m, the non-binding axis reduced "
+        "to its own minimum; latch impact rate and absorbed energy at that pair. "
+        "Paper: Table 3 of Wang et al. (2023).",
+        "",
+        "| mode | V (m/s) | t_d (s) | T1 (N*m) | T2 (N*m) | paper t_d | paper T1 | paper T2 "
+        "| latch rate 1/2 (rad/s) | latch energy 1/2 (J) | status |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        lo, le = row["latch_omega"], row["latch_energy"]
+        status = row["status"] if row["status"] == "ok" else html.escape(row["status"])
+        if row["status"].startswith("cannot"):
+            status = (f"cannot deploy (furthest {row['furthest_deg'][0]:.0f} / "
+                      f"{row['furthest_deg'][1]:.0f} deg)")
+        lines.append(
+            f"| {row['mode']} | {row['airspeed']:g} | {_fmt(row['deploy_time_s'])} | "
+            f"{_fmt(row['T1_Nm'])} | {_fmt(row['T2_Nm'])} | {_fmt(row['paper_deploy_time_s'])} | "
+            f"{_fmt(row['paper_T1_Nm'])} | {_fmt(row['paper_T2_Nm'])} | "
+            f"{_fmt(lo[0])} / {_fmt(lo[1])} | {_fmt(le[0])} / {_fmt(le[1])} | {status} |")
+    lines += ["", "## Optimal mode per airspeed (smallest max(T1, T2))", "",
+              "| V (m/s) | ours | max T (N*m) | paper | paper max T (N*m) |",
+              "|---|---|---|---|---|"]
+    for o in optimal_modes(rows):
+        lines.append(f"| {o['airspeed']:g} | {o['mode']} | {_fmt(o['T_max'])} | "
+                     f"{o['paper_mode']} | {_fmt(o['paper_T_max'])} |")
+    notes = [row for row in rows if row["paper_note"]]
+    if notes:
+        lines += ["", "## Notes on the paper's values", ""]
+        lines += [f"- {row['mode']} {row['airspeed']:g} m/s: {row['paper_note']}" for row in notes]
+    md_path.write_text("\n".join(lines) + "\n")
+    return csv_path, md_path
+
+
+# ------------------------------------------------------------------------------------ figures
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_case(r: Results, case_id: str, path: Path) -> Path:
+    """theta, omega, hinge moment and drive torque vs time for one case."""
+    plt = _plt()
+    c = r.case(case_id)
+    t = r.array(case_id, "t")
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
+    panels = [("theta", "angle (deg)", np.degrees), ("omega", "rate (rad/s)", None),
+              ("hinge_moment_aero", "aero hinge moment (N*m)", None),
+              ("torque_drive", "drive torque (N*m)", None)]
+    for ax, (name, label, conv) in zip(axes.flat, panels):
+        y = r.array(case_id, name)
+        y = conv(y) if conv else y
+        ax.plot(t, y[:, 0], label="axis 1 (non-fixed)")
+        ax.plot(t, y[:, 1], label="axis 2 (fixed)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in axes[1]:
+        ax.set_xlabel("time (s)")
+    axes[0, 0].legend()
+    T1, T2 = c.torques
+    fig.suptitle(f"{c.name}: {c.mode}, {c.airspeed:g} m/s, T1/T2 = {_fmt(T1)}/{_fmt(T2)} N*m, "
+                 f"{c.outcome}" + (f" in {c.deploy_time:.3f} s" if c.outcome == "deployed" else ""))
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def plot_surface(r: Results, name: str, path: Path, t_max: float = 1.0) -> Path:
+    """Deployment time over (T1, T2): 3-D surface and contour with the t_max line (Figs. 12-25)."""
+    plt = _plt()
+    g = r.group("surfaces")[name]
+    T1, T2, td = g["T1"][()], g["T2"][()], g["deploy_time"][()]
+    X, Y = np.meshgrid(T1, T2, indexing="ij")
+    fig = plt.figure(figsize=(11, 4.5))
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    ax3.plot_surface(X, Y, np.where(np.isfinite(td), td, np.nan), cmap="viridis")
+    ax3.set_xlabel("T1 (N*m)")
+    ax3.set_ylabel("T2 (N*m)")
+    ax3.set_zlabel("deployment time (s)")
+    ax = fig.add_subplot(1, 2, 2)
+    finite = np.isfinite(td)
+    if finite.sum() >= 4:
+        cs = ax.contourf(X, Y, np.where(finite, td, np.nanmax(td[finite]) * 1.05), levels=12,
+                         cmap="viridis")
+        fig.colorbar(cs, ax=ax, label="deployment time (s)")
+        if np.nanmin(td) < t_max < np.nanmax(td):
+            ax.contour(X, Y, np.where(finite, td, 1e9), levels=[t_max], colors="red")
+    ax.scatter(X[~finite], Y[~finite], marker="x", color="k", s=14, label="not deployed")
+    ax.set_xlabel("T1 (N*m)")
+    ax.set_ylabel("T2 (N*m)")
+    ax.set_title(f"red: t = {t_max:g} s")
+    if (~finite).any():
+        ax.legend(loc="upper right")
+    fig.suptitle(f"{g.attrs['mode']}, {g.attrs['airspeed']:g} m/s")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def plot_two_modes(r: Results, ids: list[str], path: Path, title: str) -> Path:
+    """Angle vs time of several cases (the paper's Fig. 26)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    for cid in ids:
+        c = r.case(cid)
+        t, th = r.array(cid, "t"), np.degrees(r.array(cid, "theta"))
+        for i, ls in ((0, "-"), (1, "--")):
+            ax.plot(t, th[:, i], ls, label=f"{c.mode}, axis {i + 1}")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("deployment angle (deg)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def plot_modes_vs_airspeed(rows: list[dict], path: Path) -> Path:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    for i, mode in enumerate(MODES):
+        sel = [row for row in rows if row["mode"] == mode]
+        v = [row["airspeed"] for row in sel]
+        ax.plot(v, [max(row["T1_Nm"], row["T2_Nm"]) for row in sel], "o-", color=f"C{i}",
+                label=f"{mode} (ours)")
+        ax.plot(v, [max(row["paper_T1_Nm"], row["paper_T2_Nm"]) for row in sel], "s:",
+                color=f"C{i}", alpha=0.6, label=f"{mode} (paper)")
+    ax.set_xlabel("airspeed (m/s)")
+    ax.set_ylabel("max(T1, T2) to deploy within t_max (N*m)")
+    ax.set_title("Optimal mode: lowest curve at each airspeed")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+# ------------------------------------------------------------------------------------ report
+def build_report(results_path: Path, out: Path) -> list[Path]:
+    """Write every table and figure of ``results_path`` into ``out``; returns the files."""
+    out.mkdir(parents=True, exist_ok=True)
+    files: list[Path] = []
+    with Results(results_path) as r:
+        rows = mintorque_rows(r)
+        if rows:
+            files += write_table3(rows, out)
+            files.append(plot_modes_vs_airspeed(rows, out / "modes_vs_airspeed.png"))
+        surfaces = r.group("surfaces")
+        for name in sorted(surfaces or []):
+            files.append(plot_surface(r, name, out / f"surface_{name}.png"))
+        cases = r.cases(status="complete")
+        for c in cases:
+            files.append(plot_case(r, c.case_id, out / f"case_{c.name}.png"))
+        by_mode = {}
+        for c in cases:
+            by_mode.setdefault(c.airspeed, {}).setdefault(c.mode, c.case_id)
+        if 40.0 in by_mode and {"synchronous", "nonfixed-first"} <= set(by_mode[40.0]):
+            ids = [by_mode[40.0]["synchronous"], by_mode[40.0]["nonfixed-first"]]
+            files.append(plot_two_modes(r, ids, out / "fig26_modes_40.png",
+                                        "Deployment angles at 40 m/s (cf. the paper's Fig. 26)"))
+        files.append(write_index(out, files, r))
+    return files
+
+
+def write_index(out: Path, files: list[Path], r: Results) -> Path:
+    """A single offline page: the table (if any) and every figure, relative links only."""
+    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>foldwing report</title>",
+             "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}"
+             "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:3px 6px}"
+             "img{max-width:100%}</style></head><body>",
+             f"<h1>foldwing report: {html.escape(r.path.name)}</h1>"]
+    md = out / "table3.md"
+    if md in files:
+        parts.append(_markdown_tables_to_html(md.read_text()))
+    for f in files:
+        if f.suffix == ".png":
+            parts.append(f"<h3>{html.escape(f.stem)}</h3><img src='{html.escape(f.name)}' "
+                         f"alt='{html.escape(f.stem)}'>")
+    parts.append("</body></html>")
+    path = out / "index.html"
+    path.write_text("\n".join(parts))
+    return path
+
+
+def _markdown_tables_to_html(text: str) -> str:
+    out, in_table = [], False
+    for line in text.splitlines():
+        if line.startswith("|"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if all(set(c) <= {"-"} for c in cells):
+                continue
+            if not in_table:
+                out.append("<table>")
+                in_table = True
+            out.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
+            continue
+        if in_table:
+            out.append("</table>")
+            in_table = False
+        if line.startswith("#"):
+            level = len(line) - len(line.lstrip("#"))
+            out.append(f"<h{level + 1}>{html.escape(line.lstrip('# '))}</h{level + 1}>")
+        elif line.strip():
+            out.append(f"<p>{html.escape(line)}</p>")
+    if in_table:
+        out.append("</table>")
+    return "\n".join(out)
