@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
 from pathlib import Path
 
 from . import __version__
@@ -139,6 +138,55 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def cmd_generate(args) -> int:
+    from .io.fluent import generate
+    from .io.spec import load_cases
+
+    manifest = generate(load_cases(args.spec), Path(args.out), cores=args.cores,
+                        licenses=args.licenses, throttle=args.throttle)
+    print(f"Fluent cases written; manifest: {manifest}")
+    return 0
+
+
+def cmd_polar(args) -> int:
+    import numpy as np
+
+    from .app.polar import parse_range, polar, write_polar_csv
+    from .io.spec import load_case
+
+    spec = load_case(args.spec)
+    alphas = parse_range(args.alpha)
+    rate, axis = 0.0, 1
+    if args.rate:
+        head, _, tail = args.rate.partition(":")
+        try:
+            rate, axis = float(head), int(tail or 1)
+        except ValueError:
+            raise SpecError(f"--rate: must be OMEGA[:AXIS] (rad/s, axis 1 or 2), "
+                            f"got {args.rate!r}") from None
+        if axis not in (1, 2) or not abs(rate) < 1e4:
+            raise SpecError(f"--rate: OMEGA finite below 1e4 rad/s, AXIS 1 or 2, got {args.rate!r}")
+    out = _out_file(args.out)
+    p = polar(spec, alphas, rate, axis)
+    write_polar_csv(p, out)
+    i90 = int(np.argmin(np.abs(alphas - 90.0)))
+    print(f"{len(alphas)} angles written to {out}; at alpha = {alphas[i90]:g} deg: "
+          f"CN = {p['CN'][i90]:.3f}, x_cp/c = {p['x_cp_over_c'][i90]:.3f}, hinge moments "
+          f"{p['hinge_moment_1'][i90]:.4g} / {p['hinge_moment_2'][i90]:.4g} N*m")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .app.report import build_report
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise SpecError(f"--out: {out} exists and is not a folder")
+    files = build_report(Path(args.results), out, compare=args.compare)
+    print(f"{len(files)} files written to {out}/; open {out}/index.html")
+    return 0
+
+
 def _add_pool_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--scheduler", help="dask.distributed scheduler address (optional extra)")
@@ -192,12 +240,27 @@ def build_parser() -> argparse.ArgumentParser:
     _add_pool_options(p)
     p.set_defaults(func=cmd_reproduce, workers=2)
 
-    for register in _EXTRA_COMMANDS:
-        register(sub)
+    p = sub.add_parser("generate", help="Fluent case folders (journal, motion UDF, scripts)")
+    p.add_argument("spec")
+    p.add_argument("--out", required=True, help="new (or empty) output folder")
+    p.add_argument("--cores", type=int, help="cores per case (overrides the spec)")
+    p.add_argument("--licenses", type=int, help="licences per case (overrides the spec)")
+    p.add_argument("--throttle", type=int, help="max. concurrent array tasks")
+    p.set_defaults(func=cmd_generate)
+
+    p = sub.add_parser("polar", help="static (or steady-rotation) polar of the spec's wing")
+    p.add_argument("spec")
+    p.add_argument("--alpha", required=True, help="START:STOP:STEP in degrees")
+    p.add_argument("--rate", help="steady rotation OMEGA[:AXIS], rad/s about axis 1 or 2")
+    p.add_argument("--out", required=True, help="CSV file")
+    p.set_defaults(func=cmd_polar)
+
+    p = sub.add_parser("report", help="tables, figures and index.html from a results file")
+    p.add_argument("results")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--compare", help="a second results file to overlay (same cases)")
+    p.set_defaults(func=cmd_report)
     return ap
-
-
-_EXTRA_COMMANDS: list[Callable] = []
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -247,11 +247,83 @@ def plot_modes_vs_airspeed(rows: list[dict], path: Path) -> Path:
 
 
 # ------------------------------------------------------------------------------------ report
-def build_report(results_path: Path, out: Path) -> list[Path]:
-    """Write every table and figure of ``results_path`` into ``out``; returns the files."""
+def compare_rows(a: Results, b: Results) -> list[dict]:
+    """Cases of the same name in both files: deployment times and peak hinge moments."""
+    b_by_name = {c.name: c for c in b.cases(status="complete")}
+    rows = []
+    for ca in a.cases(status="complete"):
+        cb = b_by_name.get(ca.name)
+        if cb is None:
+            continue
+        pa = np.nanmax(np.abs(a.array(ca.case_id, "hinge_moment_aero")), axis=0)
+        pb = np.nanmax(np.abs(b.array(cb.case_id, "hinge_moment_aero")), axis=0)
+        rows.append({"name": ca.name, "mode": ca.mode, "airspeed": ca.airspeed,
+                     "source_a": ca.source, "source_b": cb.source,
+                     "deploy_time_a": ca.deploy_time, "deploy_time_b": cb.deploy_time,
+                     "deploy_time_diff": cb.deploy_time - ca.deploy_time,
+                     "peak_Q1_a": pa[0], "peak_Q1_b": pb[0], "peak_Q2_a": pa[1],
+                     "peak_Q2_b": pb[1], "ids": (ca.case_id, cb.case_id)})
+    return rows
+
+
+def write_compare(a: Results, b: Results, rows: list[dict], out: Path) -> list[Path]:
+    files = []
+    cols = ["name", "mode", "airspeed", "source_a", "source_b", "deploy_time_a",
+            "deploy_time_b", "deploy_time_diff", "peak_Q1_a", "peak_Q1_b", "peak_Q2_a",
+            "peak_Q2_b"]
+    path = out / "compare.csv"
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for row in rows:
+            w.writerow([row[c] if isinstance(row[c], str) else _fmt(row[c], 6) for c in cols])
+    files.append(path)
+    md = ["# Comparison", "", f"A = {a.path.name}, B = {b.path.name}", "",
+          "| case | t_d A (s) | t_d B (s) | B - A (s) | peak Q1 A/B (N*m) | peak Q2 A/B (N*m) |",
+          "|---|---|---|---|---|---|"]
+    plt = _plt()
+    for row in rows:
+        md.append(f"| {row['name']} | {_fmt(row['deploy_time_a'])} | "
+                  f"{_fmt(row['deploy_time_b'])} | {_fmt(row['deploy_time_diff'])} | "
+                  f"{_fmt(row['peak_Q1_a'])} / {_fmt(row['peak_Q1_b'])} | "
+                  f"{_fmt(row['peak_Q2_a'])} / {_fmt(row['peak_Q2_b'])} |")
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        for res, cid, ls in ((a, row["ids"][0], "-"), (b, row["ids"][1], "--")):
+            t = res.array(cid, "t")
+            for ax, name, conv in ((axes[0], "theta", np.degrees),
+                                   (axes[1], "hinge_moment_aero", None)):
+                y = res.array(cid, name)
+                y = conv(y) if conv else y
+                for i in (0, 1):
+                    ax.plot(t, y[:, i], ls, color=f"C{i}",
+                            label=f"{res.path.name} axis {i + 1}")
+        axes[0].set_ylabel("angle (deg)")
+        axes[1].set_ylabel("aero hinge moment (N*m)")
+        for ax in axes:
+            ax.set_xlabel("time (s)")
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=7)
+        fig.suptitle(f"{row['name']}: {row['mode']}, {row['airspeed']:g} m/s (solid A, dashed B)")
+        fig.tight_layout()
+        png = out / f"compare_{row['name']}.png"
+        fig.savefig(png, dpi=90)
+        plt.close(fig)
+        files.append(png)
+    md_path = out / "compare.md"
+    md_path.write_text("\n".join(md) + "\n")
+    return [md_path] + files
+
+
+def build_report(results_path: Path, out: Path, compare: str | Path | None = None
+                 ) -> list[Path]:
+    """Write every table and figure of ``results_path`` into ``out``; returns the files.
+    With ``compare``, also overlay the cases of the same name from a second file."""
     out.mkdir(parents=True, exist_ok=True)
     files: list[Path] = []
     with Results(results_path) as r:
+        if compare is not None:
+            with Results(compare) as b:
+                files += write_compare(r, b, compare_rows(r, b), out)
         rows = mintorque_rows(r)
         if rows:
             files += write_table3(rows, out)
@@ -280,9 +352,9 @@ def write_index(out: Path, files: list[Path], r: Results) -> Path:
              "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:3px 6px}"
              "img{max-width:100%}</style></head><body>",
              f"<h1>foldwing report: {html.escape(r.path.name)}</h1>"]
-    md = out / "table3.md"
-    if md in files:
-        parts.append(_markdown_tables_to_html(md.read_text()))
+    for md in (out / "table3.md", out / "compare.md"):
+        if md in files:
+            parts.append(_markdown_tables_to_html(md.read_text()))
     for f in files:
         if f.suffix == ".png":
             parts.append(f"<h3>{html.escape(f.stem)}</h3><img src='{html.escape(f.name)}' "

@@ -1,0 +1,111 @@
+"""Reports: every listed file exists, links resolve, the numbers come from the HDF5 file."""
+
+from __future__ import annotations
+
+import csv
+import re
+
+import h5py
+import numpy as np
+import pytest
+
+from orchestrator.app.report import TABLE3_COLUMNS, build_report
+from orchestrator.errors import SpecError
+from orchestrator.results import open_results
+
+from .conftest import PAPER_DIR
+
+
+@pytest.fixture(scope="module")
+def small_study(tmp_path_factory):
+    """mintorque over two vacuum cases, with the paper's reference attached."""
+    from orchestrator.app.execution import SerialExecutor
+    from orchestrator.app.mintorque import search_task, write_result
+    from orchestrator.app.surfaces import surface_task, write_surface
+    from orchestrator.io.hdf5 import atomic_h5, write_summary
+    from orchestrator.io.spec import load_cases
+
+    d = tmp_path_factory.mktemp("study")
+    cases = [c.with_backend("vacuum") for c in load_cases(PAPER_DIR / "study.yaml")
+             if c.airspeed == 40.0 and c.mode != "fixed-first"]
+    ex = SerialExecutor()
+    path = d / "study.h5"
+    with atomic_h5(path) as f:
+        f.attrs["reference_yaml"] = (PAPER_DIR / "reference.yaml").read_text()
+        for c in cases:
+            write_result(f, c, ex.submit(search_task, c.canonical_json(), 40.0, 0.2, 2).result())
+            _, T1, T2, td = surface_task(c.canonical_json(), [5.0, 15.0, 30.0], [5.0, 15.0], 1.5)
+            write_surface(f, c, T1, T2, td)
+        write_summary(f)
+    return path
+
+
+def test_report_files_links_and_data(small_study, tmp_path):
+    out = tmp_path / "rep"
+    files = build_report(small_study, out)
+    names = {f.name for f in files}
+    assert {"table3.csv", "table3.md", "index.html", "modes_vs_airspeed.png",
+            "fig26_modes_40.png"} <= names
+    assert any(n.startswith("surface_") for n in names)
+    assert any(n.startswith("case_") for n in names)
+    for f in files:
+        assert f.exists() and f.stat().st_size > 0
+        if f.suffix == ".png":
+            assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    page = (out / "index.html").read_text()
+    for ref in re.findall(r"src='([^']+)'", page):
+        assert (out / ref).exists(), ref
+    with open(out / "table3.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == TABLE3_COLUMNS and len(rows) == 2
+    sync = next(r for r in rows if r["mode"] == "synchronous")
+    assert float(sync["paper_T1_Nm"]) == 18 and float(sync["paper_deploy_time_s"]) == 0.63
+    with h5py.File(small_study, "r") as f:
+        stored = f["mintorque"]["paper-synchronous-v40"].attrs["pair"]
+    assert float(sync["T1_Nm"]) == pytest.approx(stored[0], rel=1e-5)
+
+
+def test_changing_a_stored_value_changes_the_table(small_study, tmp_path):
+    with h5py.File(small_study, "a") as f:
+        m = f["mintorque"]["paper-synchronous-v40"]
+        old = m.attrs["pair"].copy()
+        m.attrs["pair"] = np.array([123.456, old[1]])
+    try:
+        build_report(small_study, tmp_path)
+        with open(tmp_path / "table3.csv") as fh:
+            sync = next(r for r in csv.DictReader(fh) if r["mode"] == "synchronous")
+        assert float(sync["T1_Nm"]) == pytest.approx(123.456)
+        assert "123" in (tmp_path / "table3.md").read_text()
+    finally:
+        with h5py.File(small_study, "a") as f:
+            f["mintorque"]["paper-synchronous-v40"].attrs["pair"] = old
+
+
+def test_compare_overlays_same_cases(small_study, tmp_path):
+    files = build_report(small_study, tmp_path, compare=small_study)
+    assert (tmp_path / "compare.csv").exists()
+    with open(tmp_path / "compare.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 2 and all(float(r["deploy_time_diff"]) == 0.0 for r in rows)
+    assert any(f.name.startswith("compare_") and f.suffix == ".png" for f in files)
+
+
+def test_other_schema_version_refused(tmp_path):
+    p = tmp_path / "old.h5"
+    with h5py.File(p, "w") as f:
+        f.attrs["schema_name"] = "foldwing-results"
+        f.attrs["schema_version"] = "0.3"
+    with pytest.raises(SpecError, match=r"schema version 0\.3 .*\(reads 1\.0\)"):
+        open_results(p)
+    (tmp_path / "junk.h5").write_bytes(b"not hdf5 at all")
+    with pytest.raises(SpecError, match="not a readable HDF5 file"):
+        open_results(tmp_path / "junk.h5")
+
+
+def test_results_api_filters_and_units(small_study):
+    with open_results(small_study) as r:
+        sync = r.cases(mode="synchronous")
+        assert len(sync) == 1 and sync[0].airspeed == 40.0
+        th = r.array(sync[0].case_id, "theta")
+        assert th.units == "rad" and th.shape[1] == 2
+        assert r.cases(airspeed=10.0) == []
