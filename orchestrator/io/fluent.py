@@ -260,10 +260,10 @@ def _batch_setting(cases: list[CaseSpec], field: str, override):
 
 
 def _check_out_dir(out: Path) -> None:
-    if out.is_symlink() or out.exists():
-        if not out.is_dir() or out.is_symlink() or any(out.iterdir()):
-            raise SpecError(f"--out: {out} exists and is not an empty folder; generation never "
-                            "overwrites: give a new folder")
+    exists = out.is_symlink() or out.exists()
+    if exists and (out.is_symlink() or not out.is_dir() or any(out.iterdir())):
+        raise SpecError(f"--out: {out} exists and is not an empty folder; generation never "
+                        "overwrites: give a new folder")
     parent = out.parent
     if not parent.is_dir():
         raise SpecError(f"--out: folder {parent} does not exist")

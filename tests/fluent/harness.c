@@ -1,0 +1,424 @@
+/* harness.c -- a fake Fluent that drives a generated motion.c the way Fluent calls it.
+ *
+ * Unity build: this file includes the rendered motion.c (so it can look at the UDF's static
+ * state); build with  gcc -std=c99 -I<stub> -I<case folder> harness.c -lm.
+ *
+ * Per Fluent time step k = 1..steps:
+ *   1. the mesh update: both DEFINE_CG_MOTION functions called `calls` times (all answers must
+ *      be identical), then the harness moves each zone as a rigid body: rotation by |omega| dt
+ *      about omega through the zone's reference point, which moves by vel dt. The reference
+ *      points start at the CG locations of the journal (config keys cg_wing, cg_plate).
+ *   2. the end of the step: DEFINE_EXECUTE_AT_END (again every `dup_every` steps: the UDF
+ *      must ignore the repeat).
+ * Before step 1 the flow initialization calls DEFINE_INIT. At step `restart_step` the state
+ * is written with the write-data hook, the UDF's memory wiped (a new Fluent process) and, if
+ * restart_read is 1, read back with the read-data hook.
+ *
+ * Compute_Force_And_Moment returns the loads of an analytic spring-damper law
+ *   Q_i = -k_i (theta_i - neutral_i) - c_i omega_i,
+ * theta from the harness's own mesh pose, omega the UDF state's rate: the wing carries one
+ * force at a point of the wing, the plate one at a point of the plate, sized so that the
+ * generalized moments about the mesh's current hinge lines are Q1 and Q2. A UDF using a wrong
+ * reference point or a stale axis direction gets other moments.
+ *
+ * Parallel builds (-DRP_HOST=1 / -DRP_NODE=1): one process per role, connected by pipes given
+ * in the environment (FW_MYID, FW_TO_NODE_FDS = host write fds or node read fd,
+ * FW_TO_HOST_FD = node 0 write fd or host read fd). Node 1 computes deliberately different
+ * forces: the UDF must use node 0's values on every process.
+ *
+ * Outputs in the working directory: hinge_history.csv (written by the UDF), mesh-<role>.csv
+ * (the mesh angles per step), state-<role>.txt (the final UDF state, hex floats).
+ */
+#include "motion.c"
+
+#include <errno.h>
+#include <stdarg.h>
+#include <unistd.h>
+
+#ifndef FW_HARNESS_ROLE
+#if RP_HOST
+#define FW_HARNESS_ROLE "host"
+#elif RP_NODE
+#define FW_HARNESS_ROLE "node"
+#else
+#define FW_HARNESS_ROLE "serial"
+#endif
+#endif
+
+int myid = 0;
+
+static int h_step = 0;
+static double h_time = 0.0, h_dt = 0.002;
+static Domain h_domain = {1};
+static Thread h_wing = {7}, h_plate = {8};
+static double h_k[2], h_c[2], h_neutral[2], h_a2[3], h_a1p[3], h_r0[3][3];
+static double h_Rw[3][3], h_cw[3], h_Rp[3][3], h_cp[3];
+static const double H_WING_POINT[3] = {0.05, 0.0, 0.7};   /* wing CAD axes, from P1 */
+static const double H_PLATE_POINT[3] = {0.1, 0.0, 0.05};  /* plate axes, from P2 */
+
+static void die(const char *msg)
+{
+    fprintf(stderr, "harness (%s %d): %s\n", FW_HARNESS_ROLE, myid, msg);
+    exit(3);
+}
+
+/* ---- the Fluent API the UDF calls ---- */
+void Message(const char *format, ...)
+{
+    va_list ap;
+    va_start(ap, format);
+    vfprintf(stderr, format, ap);
+    va_end(ap);
+}
+
+int RP_Get_Integer(const char *name)
+{
+#if RP_NODE
+    die("a node read an RP variable (only the host can)");
+#endif
+    if (strcmp(name, "time-step") == 0) return h_step;
+    if (strcmp(name, FW_ZONE_ID_WING) == 0) return h_wing.id;
+    if (strcmp(name, FW_ZONE_ID_PLATE) == 0) return h_plate.id;
+    die("unknown integer RP variable");
+    return 0;
+}
+
+real RP_Get_Real(const char *name)
+{
+    if (strcmp(name, "physical-time-step") == 0) return h_dt;
+    die("unknown real RP variable");
+    return 0.0;
+}
+
+double RP_Get_Double(const char *name)
+{
+    if (strcmp(name, "flow-time") == 0) return h_time;
+    die("unknown double RP variable");
+    return 0.0;
+}
+
+Domain *Get_Domain(int id)
+{
+    if (id != 1) die("Get_Domain: only the mixture domain 1 exists");
+    return &h_domain;
+}
+
+Thread *Lookup_Thread(Domain *domain, int id)
+{
+    if (domain != &h_domain) die("Lookup_Thread: unknown domain");
+    if (id == h_wing.id) return &h_wing;
+    if (id == h_plate.id) return &h_plate;
+    die("Lookup_Thread: no such zone id");
+    return NULL;
+}
+
+static void cross(const double *a, const double *b, double *c)
+{
+    c[0] = a[1] * b[2] - a[2] * b[1];
+    c[1] = a[2] * b[0] - a[0] * b[2];
+    c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static double dot(const double *a, const double *b)
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+/* angle of the rotation R about the unit axis a */
+static double angle_about(double R[3][3], const double *a)
+{
+    double v[3] = {0.5 * (R[2][1] - R[1][2]), 0.5 * (R[0][2] - R[2][0]),
+                   0.5 * (R[1][0] - R[0][1])};
+    return atan2(dot(v, a), 0.5 * (R[0][0] + R[1][1] + R[2][2] - 1.0));
+}
+
+/* the mesh's joint angles */
+static void mesh_angles(double *th1, double *th2)
+{
+    double A[3][3], B[3][3];
+    int i, j, k;
+    *th2 = angle_about(h_Rp, h_a2);
+    /* Rot(a1p, th1) = Rp^T Rw R0^T */
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) {
+            A[i][j] = 0.0;
+            for (k = 0; k < 3; k++) A[i][j] += h_Rp[k][i] * h_Rw[k][j];
+        }
+    for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) {
+            B[i][j] = 0.0;
+            for (k = 0; k < 3; k++) B[i][j] += A[i][k] * h_r0[j][k];
+        }
+    *th1 = angle_about(B, h_a1p);
+}
+
+static void analytic_moments(double *Q1, double *Q2)
+{
+    double th1, th2;
+    mesh_angles(&th1, &th2);
+    *Q1 = -h_k[0] * (th1 - h_neutral[0]) - h_c[0] * fw_S.y[2];
+    *Q2 = -h_k[1] * (th2 - h_neutral[1]) - h_c[1] * fw_S.y[3];
+}
+
+/* force F at point p such that a . ((p - c) x F) = Q */
+static void force_for(double Q, const double *a, const double *p, const double *c, double *F)
+{
+    double r[3] = {p[0] - c[0], p[1] - c[1], p[2] - c[2]}, u[3];
+    double uu;
+    int i;
+    cross(a, r, u);
+    uu = dot(u, u);
+    for (i = 0; i < 3; i++) F[i] = Q * u[i] / uu;
+}
+
+void Compute_Force_And_Moment(Domain *domain, Thread *thread, real *x_ref, real *force,
+                              real *moment, cxboolean flag)
+{
+    double Q1, Q2, a1[3], pw[3], pp[3], Fw[3], Fp[3], mw[3], r[3], Q2_rest, scale;
+    const double *F, *p;
+    int i;
+    (void)flag;
+    if (domain != &h_domain) die("Compute_Force_And_Moment: unknown domain");
+    analytic_moments(&Q1, &Q2);
+    fw_matvec((const double (*)[3])h_Rp, h_a1p, a1);
+    fw_matvec((const double (*)[3])h_Rw, H_WING_POINT, pw);
+    fw_matvec((const double (*)[3])h_Rp, H_PLATE_POINT, pp);
+    for (i = 0; i < 3; i++) {
+        pw[i] += h_cw[i];
+        pp[i] += h_cp[i];
+    }
+    force_for(Q1, a1, pw, h_cw, Fw);
+    /* the plate load supplies the part of Q2 that the wing load does not */
+    for (i = 0; i < 3; i++) r[i] = pw[i] - h_cp[i];
+    cross(r, Fw, mw);
+    Q2_rest = Q2 - dot(mw, h_a2);
+    force_for(Q2_rest, h_a2, pp, h_cp, Fp);
+    if (thread == &h_wing) {
+        F = Fw;
+        p = pw;
+    } else if (thread == &h_plate) {
+        F = Fp;
+        p = pp;
+    } else {
+        die("Compute_Force_And_Moment: unknown thread");
+        return;
+    }
+    /* node 1 holds other numbers: the UDF must use node 0's everywhere */
+    scale = (RP_NODE && myid != 0) ? 0.5 : 1.0;
+    for (i = 0; i < 3; i++) r[i] = p[i] - x_ref[i];
+    cross(r, F, mw);
+    for (i = 0; i < 3; i++) {
+        force[i] = scale * F[i];
+        moment[i] = scale * mw[i];
+    }
+}
+
+/* ---- host <-> node messages over pipes ---- */
+#if RP_HOST || RP_NODE
+static int h_node_fds[8], h_n_nodes = 0, h_host_fd = -1;
+
+static void xfer(int fd, void *buf, size_t n, int writing)
+{
+    char *p = buf;
+    while (n > 0) {
+        ssize_t k = writing ? write(fd, p, n) : read(fd, p, n);
+        if (k < 0 && errno == EINTR) continue;
+        if (k <= 0) die("pipe closed");
+        p += k;
+        n -= (size_t)k;
+    }
+}
+
+static void to_nodes(void *v, size_t n)
+{
+#if RP_HOST
+    int i;
+    for (i = 0; i < h_n_nodes; i++) xfer(h_node_fds[i], v, n, 1);
+#else
+    xfer(h_node_fds[0], v, n, 0);
+#endif
+}
+
+void stub_host_to_node_real(real *v, int n) { to_nodes(v, sizeof(real) * (size_t)n); }
+void stub_host_to_node_int(int *v, int n) { to_nodes(v, sizeof(int) * (size_t)n); }
+
+void stub_node_to_host_real(real *v, int n)
+{
+#if RP_HOST
+    xfer(h_host_fd, v, sizeof(real) * (size_t)n, 0);
+#else
+    if (myid == 0) xfer(h_host_fd, v, sizeof(real) * (size_t)n, 1);
+#endif
+}
+
+static void setup_pipes(void)
+{
+    const char *ids = getenv("FW_MYID"), *to_node = getenv("FW_TO_NODE_FDS");
+    const char *to_host = getenv("FW_TO_HOST_FD");
+    char *end;
+    if (!ids || !to_node || !to_host) die("FW_MYID, FW_TO_NODE_FDS, FW_TO_HOST_FD needed");
+    myid = RP_HOST ? node_host : atoi(ids);
+    for (end = (char *)to_node; *end && h_n_nodes < 8;) {
+        h_node_fds[h_n_nodes++] = (int)strtol(end, &end, 10);
+        while (*end == ',') end++;
+    }
+    h_host_fd = atoi(to_host);
+}
+#endif
+
+/* ---- the driver ---- */
+static void read_config(const char *path, int *steps, int *calls, int *dup_every,
+                        int *restart_step, int *restart_read, double *cgw, double *cgp)
+{
+    FILE *f = fopen(path, "r");
+    char key[64];
+    int i;
+    if (!f) die("cannot open the config file");
+    while (fscanf(f, "%63s", key) == 1) {
+        double *dst = NULL;
+        int n = 0, *ip = NULL;
+        if (!strcmp(key, "steps")) ip = steps;
+        else if (!strcmp(key, "calls")) ip = calls;
+        else if (!strcmp(key, "dup_every")) ip = dup_every;
+        else if (!strcmp(key, "restart_step")) ip = restart_step;
+        else if (!strcmp(key, "restart_read")) ip = restart_read;
+        else if (!strcmp(key, "dt")) { dst = &h_dt; n = 1; }
+        else if (!strcmp(key, "k")) { dst = h_k; n = 2; }
+        else if (!strcmp(key, "c")) { dst = h_c; n = 2; }
+        else if (!strcmp(key, "neutral")) { dst = h_neutral; n = 2; }
+        else if (!strcmp(key, "a2")) { dst = h_a2; n = 3; }
+        else if (!strcmp(key, "a1p")) { dst = h_a1p; n = 3; }
+        else if (!strcmp(key, "r0")) { dst = &h_r0[0][0]; n = 9; }
+        else if (!strcmp(key, "cg_wing")) { dst = cgw; n = 3; }
+        else if (!strcmp(key, "cg_plate")) { dst = cgp; n = 3; }
+        else die("unknown config key");
+        if (ip && fscanf(f, "%d", ip) != 1) die("bad integer in the config");
+        for (i = 0; i < n; i++)
+            if (fscanf(f, "%lf", &dst[i]) != 1) die("bad number in the config");
+    }
+    fclose(f);
+}
+
+static void move_zone(double R[3][3], double *c, const real *vel, const real *omega)
+{
+    double w = sqrt(omega[0] * omega[0] + omega[1] * omega[1] + omega[2] * omega[2]);
+    double axis[3], D[3][3], Rn[3][3];
+    int i;
+    if (w > 0.0) {
+        for (i = 0; i < 3; i++) axis[i] = omega[i] / w;
+        fw_rotation(axis, w * h_dt, D);
+        fw_matmul((const double (*)[3])D, (const double (*)[3])R, Rn);
+        memcpy(R, Rn, sizeof(Rn));
+    }
+    for (i = 0; i < 3; i++) c[i] += vel[i] * h_dt;
+}
+
+static void mesh_update(int calls)
+{
+    Dynamic_Thread dw = {&h_wing, {0, 0, 0}}, dp = {&h_plate, {0, 0, 0}};
+    real vw[3], ww[3], vp[3], wp[3], v2[3], w2[3];
+    int call, i;
+    for (i = 0; i < 3; i++) {
+        dw.cg[i] = h_cw[i];
+        dp.cg[i] = h_cp[i];
+    }
+    for (call = 0; call < calls; call++) {
+        real t = h_time + (call % 2 ? 0.0 : 0.5 * h_dt);   /* the time argument varies */
+        foldwing_wing_motion(&dw, call ? v2 : vw, call ? w2 : ww, t, h_dt);
+        if (call && (memcmp(v2, vw, sizeof(vw)) || memcmp(w2, ww, sizeof(ww))))
+            die("the wing motion UDF answered differently within one time step");
+        foldwing_plate_motion(&dp, call ? v2 : vp, call ? w2 : wp, t, h_dt);
+        if (call && (memcmp(v2, vp, sizeof(vp)) || memcmp(w2, wp, sizeof(wp))))
+            die("the plate motion UDF answered differently within one time step");
+    }
+    move_zone(h_Rw, h_cw, vw, ww);
+    move_zone(h_Rp, h_cp, vp, wp);
+}
+
+static void write_final_state(void)
+{
+    char name[64];
+    FILE *f;
+    int i;
+    snprintf(name, sizeof(name), "state-%s%d.txt", FW_HARNESS_ROLE, RP_HOST ? 0 : myid);
+    f = fopen(name, "w");
+    if (!f) die("cannot write the state file");
+    fprintf(f, "n %ld\nstatus %d %d\n", fw_S.n, fw_S.status[0], fw_S.status[1]);
+    for (i = 0; i < FW_NY; i++) fprintf(f, "y%d %a\n", i, fw_S.y[i]);
+    for (i = 0; i < 3; i++)
+        fprintf(f, "rates %a %a %a %a\n", fw_R[0].omega[i], fw_R[0].vel[i], fw_R[1].omega[i],
+                fw_R[1].vel[i]);
+    for (i = 0; i < fw_S.n_events; i++)
+        fprintf(f, "event %.17g %d %d\n", fw_S.events[i].time, fw_S.events[i].axis,
+                fw_S.events[i].kind);
+    fclose(f);
+}
+
+int main(int argc, char **argv)
+{
+    int steps = 0, calls = 3, dup_every = 0, restart_step = 0, restart_read = 1, k;
+    double cgw[3], cgp[3], th1, th2;
+    char mesh_name[64];
+    FILE *mesh;
+    if (argc != 2) die("usage: harness CONFIG");
+#if RP_HOST || RP_NODE
+    setup_pipes();
+#endif
+    read_config(argv[1], &steps, &calls, &dup_every, &restart_step, &restart_read, cgw, cgp);
+    if (steps <= 0 || calls <= 0) die("steps and calls must be > 0");
+    /* the mesh at t = 0: the stowed pose, reference points from the journal */
+    {
+        double RP[3][3], RW[3][3], P1[3], a1[3];
+        fw_pose(FW_STOWED[0], FW_STOWED[1], RP, RW, P1, a1);
+        memcpy(h_Rw, RW, sizeof(RW));
+        memcpy(h_Rp, RP, sizeof(RP));
+        memcpy(h_cw, cgw, sizeof(cgw));
+        memcpy(h_cp, cgp, sizeof(cgp));
+    }
+    snprintf(mesh_name, sizeof(mesh_name), "mesh-%s%d.csv", FW_HARNESS_ROLE,
+             RP_HOST ? 0 : myid);
+    mesh = fopen(mesh_name, "w");
+    if (!mesh) die("cannot write the mesh file");
+    fprintf(mesh, "step,t,theta1,theta2,cg_wing_x,cg_wing_y,cg_wing_z\n");
+    h_step = 0;
+    h_time = 0.0;
+    foldwing_init(&h_domain);
+    mesh_angles(&th1, &th2);
+    fprintf(mesh, "0,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", 0.0, th1, th2, h_cw[0], h_cw[1],
+            h_cw[2]);
+    for (k = 1; k <= steps; k++) {
+        h_step = k;
+        h_time = (double)k * h_dt;
+        mesh_update(calls);
+        mesh_angles(&th1, &th2);
+        fprintf(mesh, "%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", k, h_time, th1, th2,
+                h_cw[0], h_cw[1], h_cw[2]);
+        foldwing_step();
+        if (dup_every > 0 && k % dup_every == 0)
+            foldwing_step();
+        if (k == restart_step) {
+            FILE *f = NULL;
+            if (!RP_NODE) {
+                f = fopen("restart-state.txt", "w");
+                if (!f) die("cannot write the restart file");
+            }
+            foldwing_write_state(f);
+            if (f) fclose(f);
+            memset(&fw_S, 0, sizeof(fw_S));            /* a new Fluent process */
+            memset(fw_R, 0, sizeof(fw_R));
+            fw_last_step = -1;
+            if (restart_read) {
+                f = NULL;
+                if (!RP_NODE) {
+                    f = fopen("restart-state.txt", "r");
+                    if (!f) die("cannot read the restart file");
+                }
+                foldwing_read_state(f);
+                if (f) fclose(f);
+            }
+        }
+    }
+    fclose(mesh);
+    write_final_state();
+    return 0;
+}

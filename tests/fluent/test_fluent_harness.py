@@ -1,0 +1,145 @@
+"""The rendered motion.c, driven by the fake-Fluent harness, against the Python co-simulation.
+
+Reference: ``orchestrator.cosim.loop.run`` with ``AnalyticBackend`` and explicit coupling,
+gravity on. The harness calls the motion UDF 3 times per step, repeats the end-of-step hook
+every 7 steps, and restarts from the data-file state at step 123; the UDF's
+hinge_history.csv must give the same trajectory (|theta difference| <= 1e-9 rad) with the
+latches in the same step, and the mesh moved by the UDF's rates must follow it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fluent_helpers import (
+    ANALYTIC,
+    GCC,
+    build_harness,
+    harness_config,
+    latch_steps,
+    paper_case,
+    python_reference,
+    read_csv,
+    read_state,
+    render,
+    run_parallel,
+    run_serial,
+)
+
+pytestmark = pytest.mark.skipif(GCC is None, reason="gcc is not installed: the UDF is "
+                                "verified by compiling it and running it in a C harness")
+
+THETA_TOL = 1e-9   # rad (acceptance criterion)
+HISTORY = ["t", "theta1", "theta2", "omega1", "omega2", "hinge_moment_1", "hinge_moment_2",
+           "torque_1", "torque_2", "locked_1", "locked_2"]
+RESTART_STEP = 123
+STOP_LOW_LAW = {"k": (100.0, 2.0), "c": (-0.3, 0.3), "neutral": (0.4, -0.05)}
+
+# name -> (paper case file, spec changes, analytic law)
+CASES = {
+    "synchronous": ("synchronous_40", {}, ANALYTIC),
+    "nonfixed-first": ("nonfixed_first_40", {}, ANALYTIC),
+    "fixed-first": ("fixed_first_10", {}, ANALYTIC),
+    "paper-synchronous": ("synchronous_40", {"dynamics": "paper"}, ANALYTIC),
+    "paper-stepwise": ("fixed_first_10", {"dynamics": "paper"}, ANALYTIC),
+    "dc-motor-friction": ("nonfixed_first_40", {
+        "drive.axis1": {"law": "dc_motor", "stall_torque": 30.0, "free_speed": 12.0},
+        "joints.axis1.damping": 0.3, "joints.axis1.friction": 0.5,
+        "joints.axis2.damping": 0.2, "joints.axis2.friction": 0.4}, ANALYTIC),
+    "substeps": ("fixed_first_10", {"time.substeps": 3}, ANALYTIC),
+    "stop-high": ("synchronous_40", {"joints.axis2.latch": False}, ANALYTIC),
+    "stop-low": ("synchronous_40", {"drive.axis1": {"law": "constant", "torque": 1.0}},
+                 STOP_LOW_LAW),
+}
+MEASURED: dict[str, float] = {}
+
+
+def _compare(spec, law, history, mesh, state, restarted=True):
+    ref = python_reference(spec, law)
+    header, h = read_csv(history)
+    assert header == HISTORY
+    n = len(ref.arrays["t"])
+    steps = int(round(spec.time.end / spec.time.dt))
+    assert h.shape == (steps + 1, 11)
+    np.testing.assert_allclose(h[:n, 0], ref.arrays["t"], rtol=0, atol=1e-12)
+    dtheta = np.abs(h[:n, 1:3] - ref.arrays["theta"]).max()
+    assert dtheta <= THETA_TOL
+    assert np.abs(h[:n, 3:5] - ref.arrays["omega"]).max() <= 1e-7
+    assert np.abs(h[:n, 5:7] - ref.arrays["hinge_moment_aero"]).max() <= 1e-7
+    assert np.abs(h[:n, 7:9] - ref.arrays["torque_drive"]).max() <= 1e-9
+    locked = (ref.arrays["joint_status"] != 1).astype(float)
+    assert np.array_equal(h[:n, 9:11], locked)
+    # after the Python run stops with both axes latched the UDF state stays frozen (an axis
+    # on a non-latching stop may leave it again: the UDF keeps integrating)
+    if n < len(h) and (ref.arrays["joint_status"][-1] == 2).all():
+        assert np.abs(h[n:, 1:5] - h[n - 1, 1:5]).max() == 0.0
+    # the mesh, moved by the returned rates about the journal's CG locations, follows theta
+    _, m = read_csv(mesh)
+    assert np.abs(m[:n, 2:4] - ref.arrays["theta"]).max() <= THETA_TOL
+    # latch / stop events: kind, axis and time (to 1e-9 s). The UDF's event log restarts
+    # with the state (restart at the end of step RESTART_STEP, which integrates to +1).
+    kinds = {"latch": 0, "stop_high": 1, "stop_low": 2}
+    t_restart = (RESTART_STEP + 1) * spec.time.dt if restarted else -1.0
+    py = [(e.time, e.axis, kinds[e.kind]) for e in ref.events
+          if e.kind in kinds and e.time > t_restart]
+    c = [e for e in read_state(state)["events"] if e[2] in (0, 1, 2)]
+    assert [(a, k) for _, a, k in c] == [(a, k) for _, a, k in py]
+    assert all(abs(tc - tp) <= 1e-9 for (tc, _, _), (tp, _, _) in zip(c, py))
+    # ... and the same step: a latching axis shows locked from the next history row on
+    for e in ref.events:
+        if e.kind == "latch":
+            step = latch_steps([e.time], spec.time.dt)[0]
+            assert h[step, 9 + e.axis] == 0.0 and (h[step + 1:, 9 + e.axis] == 1.0).all()
+    return dtheta, ref
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_harness_matches_python(name, tmp_path):
+    case, changes, law = CASES[name]
+    spec = paper_case(case, **changes)
+    out = render([spec], tmp_path / "out")
+    case_dir = out / spec.name
+    exe = build_harness(case_dir, tmp_path / "harness")
+    cfg = harness_config(spec, case_dir, tmp_path / "harness.cfg", restart_step=RESTART_STEP,
+                         analytic=law)
+    run_serial(exe, cfg, tmp_path)
+    dtheta, ref = _compare(spec, law, tmp_path / "hinge_history.csv",
+                           tmp_path / "mesh-serial0.csv", tmp_path / "state-serial0.txt")
+    MEASURED[name] = dtheta
+    print(f"{name}: max |dtheta| = {dtheta:.3g} rad, arrival {ref.arrival}, {ref.outcome}")
+    if name in ("synchronous", "nonfixed-first", "fixed-first"):
+        assert ref.outcome == "deployed"   # both latch times are compared
+
+
+def test_restart_without_the_saved_state_diverges(tmp_path):
+    """The restart check has teeth: wiping the UDF memory without reading the state back
+    must break the agreement."""
+    spec = paper_case("nonfixed_first_40")
+    out = render([spec], tmp_path / "out")
+    case_dir = out / spec.name
+    exe = build_harness(case_dir, tmp_path / "harness")
+    cfg = harness_config(spec, case_dir, tmp_path / "harness.cfg", restart_step=123,
+                         restart_read=0)
+    run_serial(exe, cfg, tmp_path)
+    ref = python_reference(spec)
+    _, h = read_csv(tmp_path / "hinge_history.csv")
+    n = len(ref.arrays["t"])
+    assert np.abs(h[:n, 1:3] - ref.arrays["theta"]).max() > 1e-3
+
+
+def test_parallel_host_and_two_nodes(tmp_path):
+    """Host + 2 compute nodes over pipes: node 1's forces are deliberately wrong, yet every
+    process holds node 0's moments and the same state, and the host's history matches."""
+    spec = paper_case("synchronous_40")
+    out = render([spec], tmp_path / "out")
+    case_dir = out / spec.name
+    host = build_harness(case_dir, tmp_path / "harness_host", "host")
+    node = build_harness(case_dir, tmp_path / "harness_node", "node")
+    cfg = harness_config(spec, case_dir, tmp_path / "harness.cfg", restart_step=RESTART_STEP)
+    run_parallel(host, node, cfg, tmp_path, n_nodes=2)
+    states = [(tmp_path / f"state-{r}.txt").read_text() for r in ("host0", "node0", "node1")]
+    assert states[0] == states[1] == states[2]
+    dtheta, _ = _compare(spec, ANALYTIC, tmp_path / "hinge_history.csv",
+                         tmp_path / "mesh-node0.csv", tmp_path / "state-node0.txt")
+    MEASURED["parallel"] = dtheta
+    assert not (tmp_path / "state-node2.txt").exists()
