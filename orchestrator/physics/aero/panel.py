@@ -189,12 +189,16 @@ class PanelModel:
         self._umid = np.ascontiguousarray(
             rigid_velocity_map(self.geometry.mid_points).reshape(ns * 3, 6))
         self._umid_t = np.ascontiguousarray(self._umid.T)
-        # single-state fast path: one matvec on kron([s, 1], [s, 1]) gives the attached strip loads
-        # (ns*12 rows, quadratic in s) and the mid-chord air velocities (3*ns rows as x.., y.., z..)
-        q49 = np.zeros((ns * 15, 7, 7))
-        q49[: ns * 12, :6, :6] = self._q.reshape(ns * 12, 6, 6)
-        q49[ns * 12 :, :6, 6] = self._umid.reshape(ns, 3, 6).transpose(1, 0, 2).reshape(3 * ns, 6)
-        self._q49 = np.ascontiguousarray(q49.reshape(ns * 15, 49))
+        # single-state fast path: one matvec on kron([s, 1], [s, 1]) gives the forward-lattice strip
+        # loads (ns*6 rows, quadratic in s) and the mid-chord air velocities (3*ns rows as x.., y..,
+        # z.., linear in s); the reverse-lattice rows are only multiplied when a strip sees TE flow
+        q49 = np.zeros((ns * 9, 7, 7))
+        q49[: ns * 6, :6, :6] = q_fwd.reshape(ns * 6, 6, 6)
+        q49[ns * 6 :, :6, 6] = self._umid.reshape(ns, 3, 6).transpose(1, 0, 2).reshape(3 * ns, 6)
+        self._q49 = np.ascontiguousarray(q49.reshape(ns * 9, 49))
+        q49r = np.zeros((ns * 6, 7, 7))
+        q49r[:, :6, :6] = q_rev.reshape(ns * 6, 6, 6)
+        self._q49_rev = np.ascontiguousarray(q49r.reshape(ns * 6, 49))
         a_s = math.radians(alpha_stall_deg)
         dlt = math.radians(stall_half_width_deg)
         s0 = np.array([-math.cos(a_s), math.sin(a_s), 0.0, 0.0, 0.0, 0.0])
@@ -238,11 +242,13 @@ class PanelModel:
         s[:3] = v_air_w
         s[3:6] = omega_w
         ns = self.n_span
-        r = self._q49 @ np.multiply.outer(s, s).ravel()
-        y = r[: ns * 12].reshape(ns, 12)
-        u3 = r[ns * 12 :].reshape(3, ns)
+        ss = np.multiply.outer(s, s).ravel()
+        r = self._q49 @ ss
+        u3 = r[ns * 6 :].reshape(3, ns)
+        y_rev = None if u3[0].max() <= 0.0 else (self._q49_rev @ ss).reshape(ns, 6)
         oz = float(s[5])
-        force, moment = self._kernel.totals(y, u3, oz, rho, mu)
+        y = r[: ns * 6].reshape(ns, 6)
+        force, moment = self._kernel.totals(y, y_rev, u3, oz, rho, mu)
         fa = ma = self._zeros3
         if self.added_mass and (omega_dot_w is not None or a_origin_w is not None):
             acc = np.zeros(6)
@@ -254,7 +260,8 @@ class PanelModel:
             fa, ma = fm[:3], fm[3:]
             force = force + fa
             moment = moment + ma
-        inputs = _StripInputs(y, u3.T, oz, rho, mu, self.geometry, self.params)
+        att = np.concatenate((y, y if y_rev is None else y_rev), axis=1)
+        inputs = _StripInputs(att, u3.T, oz, rho, mu, self.geometry, self.params)
         return WingLoads(force, moment, fa, ma, inputs)
 
     def evaluate_batch(
@@ -317,11 +324,11 @@ def hinge_moment(loads_or_moment: Any, force_w: Any, point_w: Any, axis_w: Any) 
         if force_w is None:
             raise ValueError("force_w is required when a moment vector is given")
         m0, f = loads_or_moment, force_w
-    if np.ndim(m0) == 1 and np.ndim(f) == 1 and np.ndim(point_w) == 1 and np.ndim(axis_w) == 1:
-        mx, my, mz = (float(v) for v in m0)
-        fx, fy, fz = (float(v) for v in f)
-        px, py, pz = (float(v) for v in point_w)
-        ax, ay, az = (float(v) for v in axis_w)
+    if len(m0) == 3 and np.ndim(m0) == 1 and np.ndim(f) == 1 and np.ndim(point_w) == 1:
+        mx, my, mz = _floats3(m0)
+        fx, fy, fz = _floats3(f)
+        px, py, pz = _floats3(point_w)
+        ax, ay, az = _floats3(axis_w)
         na = math.sqrt(ax * ax + ay * ay + az * az)
         return (ax * (mx - (py * fz - pz * fy)) + ay * (my - (pz * fx - px * fz))
                 + az * (mz - (px * fy - py * fx))) / na
@@ -331,6 +338,10 @@ def hinge_moment(loads_or_moment: Any, force_w: Any, point_w: Any, axis_w: Any) 
     axv = np.asarray(axis_w, dtype=float)
     axv = axv / np.linalg.norm(axv, axis=-1, keepdims=True)
     return np.sum(axv * (m0 - np.cross(p, f)), axis=-1)
+
+
+def _floats3(v: Any) -> list[float]:
+    return v.tolist() if isinstance(v, np.ndarray) else [float(x) for x in v]
 
 
 @functools.lru_cache(maxsize=32)

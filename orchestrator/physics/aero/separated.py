@@ -47,10 +47,18 @@ def fit_shape_k(alpha_stall: float, cn_stall: float, cd90: float) -> float:
     return float(np.clip(k, 0.02, 1.0))
 
 
-def smoothstep(alpha: np.ndarray, lo: float, hi: float) -> np.ndarray:
+def smoothstep(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
     """C1 cubic blend weight: 0 below ``lo``, 1 above ``hi``, monotone in between."""
-    t = np.clip((alpha - lo) / (hi - lo), 0.0, 1.0)
+    t = np.clip((x - lo) / (hi - lo), 0.0, 1.0)
     return t * t * (3.0 - 2.0 * t)
+
+
+def separation_weight(sin2_alpha: np.ndarray, alpha_lo: float, alpha_hi: float) -> np.ndarray:
+    """Blend weight of the separated branch from sin^2 of the folded incidence: a cubic smoothstep
+    in sin(alpha) (monotone in alpha on [0, 90 deg], no inverse trigonometric call), exactly 0 below
+    ``alpha_lo`` and exactly 1 above ``alpha_hi`` (radians). A smoothstep in sin^2 would steepen the
+    upper half of the window and make a small C_N dip at stall for AR >= 8."""
+    return smoothstep(np.sqrt(sin2_alpha), math.sin(alpha_lo), math.sin(alpha_hi))
 
 
 def cp_from_windward(alpha_f: np.ndarray, alpha_lo: float) -> np.ndarray:

@@ -9,7 +9,8 @@ wing at the strip's mid-chord point (``v_air_w - omega_w x r``):
   by the pressure loads: independence / cross-flow principle; it only enters skin friction);
 - signed local incidence ``alpha = atan2(u_n, u_c)`` in (-pi, pi]; positive alpha pushes the plate
   toward +y_w; |alpha| > pi/2 means the flow comes from the TE;
-- separation weight ``w = smoothstep(alpha_w; alpha_lo, alpha_hi)`` with the folded incidence
+- separation weight ``w``: a C1 smoothstep in sin(alpha_w) between alpha_lo and alpha_hi
+  (``separated.separation_weight``), with the folded incidence
   ``alpha_w = atan2(sqrt(u_n^2 + (omega_z c)^2 / 12), |u_c|)``: the RMS normal velocity over the
   chord
   (exact for the linear distribution a pitch rate omega_z makes), so a plate pitching in still air
@@ -41,7 +42,7 @@ from .separated import (
     friction_coefficient,
     friction_coefficient_scalar,
     normal_coefficient,
-    smoothstep,
+    separation_weight,
 )
 
 _friction_cf = friction_coefficient_scalar
@@ -96,8 +97,8 @@ def strip_loads(
         oz = np.asarray(omega_z)[..., None]
         auc = np.abs(uc)
         aun = np.abs(un)
-        w = smoothstep(np.arctan2(np.sqrt(un * un + (oz * geo.chord) ** 2 / 12.0), auc),
-                       p.alpha_lo, p.alpha_hi)
+        pw = un * un + (oz * geo.chord) ** 2 / 12.0
+        w = separation_weight(pw / (pw + auc * auc + 1e-300), p.alpha_lo, p.alpha_hi)
         alpha_f = np.arctan2(aun, auc)
         n_sep = q_in * area * normal_coefficient(alpha_f, p.cd90, p.k_shape) * np.sign(un)
         if p.rotational_circulation:
@@ -152,8 +153,8 @@ class StripKernel:
             c**4 * geo.dz,  # rotational drag couple
             -0.5 / 32.0 * p.cd90,
             np.column_stack((geo.area, geo.area * geo.z, geo.area * geo.x_mid)) * p.form_factor,
-            1.0 / (p.alpha_hi - p.alpha_lo),
-            p.alpha_lo,
+            1.0 / (np.sin(p.alpha_hi) - np.sin(p.alpha_lo)),
+            np.sin(p.alpha_lo),
             1.0 / (1.0 - s0),
             s0 / (1.0 - s0),
             # rows for the sums of N, z N and x_c/4 N
@@ -164,28 +165,31 @@ class StripKernel:
             geo.area / geo.area.sum() * geo.mean_chord,  # -> U c_mac (friction Reynolds number)
         )
 
-    def totals(self, y: np.ndarray, u3: np.ndarray, oz: float, rho: float,
-               mu: float) -> tuple[np.ndarray, np.ndarray]:
-        """``y`` (ns,12) rho-less attached loads, ``u3`` (3,ns) local air velocity components,
-        ``oz`` pitch rate -> (F (3,), M (3,)) in W, moment about the W origin."""
+    def totals(self, y: np.ndarray, y_rev: np.ndarray | None, u3: np.ndarray, oz: float,
+               rho: float, mu: float) -> tuple[np.ndarray, np.ndarray]:
+        """``y`` / ``y_rev`` (ns,6) rho-less attached strip loads of the forward / reverse lattice
+        (``y_rev`` may be None when no strip sees flow from the TE), ``u3`` (3,ns) local air
+        velocity components, ``oz`` pitch rate -> (F (3,), M (3,)) in W, moment about the W
+        origin."""
         (c, z, x_mid, y0, c2_12, half_cd90_area, rc_area_chord, c4dz, m_rd_coef, ff_geo,
-         inv_width, alpha_lo, inv_1ms0, s0_1ms0, g_n, c_q, k, k1, re_w) = self.const
+         inv_width, s_lo, inv_1ms0, s0_1ms0, g_n, c_q, k, k1, re_w) = self.const
         p = self.p
         ux = u3[0]
         un = u3[1]
         uz = u3[2]
-        all_fwd = ux.max() <= 0.0
-        a = y[:, :6] if all_fwd else np.where((ux <= 0.0)[:, None], y[:, :6], y[:, 6:])
+        all_fwd = y_rev is None or ux.max() <= 0.0
+        a = y if all_fwd else np.where((ux <= 0.0)[:, None], y, y_rev)
         uc2 = ux * ux
         fm = np.zeros(6)
         if p.post_stall:
             un2 = un * un
-            aux = np.abs(ux)
-            umag = np.sqrt(uc2 + un2)
-            if oz != 0.0:
+            q2 = uc2 + un2
+            umag = np.sqrt(q2)
+            if oz != 0.0:  # RMS normal velocity over the chord
                 un2 = un2 + (oz * oz) * c2_12
-            t = np.arctan2(np.sqrt(un2), aux)
-            t -= alpha_lo
+                q2 = un2 + uc2
+            t = np.sqrt(un2 / (q2 + 1e-300))  # sin of the folded weight incidence
+            t -= s_lo
             t *= inv_width
             np.maximum(t, 0.0, out=t)
             np.minimum(t, 1.0, out=t)
