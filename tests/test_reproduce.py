@@ -1,0 +1,38 @@
+"""``foldwing reproduce``: the paper's whole study end to end (issue 6 acceptance)."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import h5py
+import pytest
+
+from orchestrator.app.report import TABLE3_COLUMNS
+
+
+@pytest.mark.slow
+def test_reproduce_produces_the_study(tmp_path, cli):
+    out = tmp_path / "study"
+    code, stdout, err = cli("reproduce", "--out", out, "--quiet")
+    assert code == 0, err
+    for name in ("results.h5", "table3.csv", "table3.md", "index.html", "fig26_modes_40.png",
+                 "modes_vs_airspeed.png"):
+        assert (out / name).stat().st_size > 0, name
+    with open(out / "table3.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == TABLE3_COLUMNS and len(rows) == 15
+    assert {(r["mode"], float(r["airspeed"])) for r in rows} == {
+        (m, v) for m in ("synchronous", "nonfixed-first", "fixed-first")
+        for v in (10.0, 20.0, 30.0, 40.0, 50.0)}
+    nf40 = next(r for r in rows if r["mode"] == "nonfixed-first" and r["airspeed"] == "40")
+    assert (float(nf40["paper_T1_Nm"]), float(nf40["paper_T2_Nm"])) == (15.0, 8.0)
+    with h5py.File(out / "results.h5", "r") as f:
+        assert len(f["mintorque"]) == 15 and len(f["surfaces"]) == 15
+        for name, m in f["mintorque"].items():
+            t_d = m.attrs["deploy_time"]
+            assert m.attrs["status"].startswith("cannot") or t_d <= 1.0 + 1e-9, name
+            assert math.isnan(t_d) or t_d > 0
+    assert len(list((out / "fluent").glob("*/motion.c"))) == 15
+    assert (out / "fluent" / "submit.sh").exists()
+    assert "optimal at 40 m/s" in stdout
