@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from ..physics.aero import PanelModel, Planform
+from ..physics.aero import PanelModel, Planform, cached_panel_model
 from ..physics.kinematics import Chain
 from .backends import HingeLoads
 
@@ -49,7 +49,7 @@ class PanelBackend:
             kwargs["cd90"] = b.cd90
         if b.added_mass is not None:
             kwargs["added_mass"] = b.added_mass
-        return cls(chain, PanelModel(planform, **kwargs), spec.airspeed, spec.air.density,
+        return cls(chain, cached_panel_model(planform, **kwargs), spec.airspeed, spec.air.density,
                    spec.air.viscosity)
 
     def _rot(self, i: int, angle: float) -> np.ndarray:
