@@ -32,9 +32,9 @@ VARIANTS = {"serial": [], "node": ["-DRP_NODE=1"], "host": ["-DRP_HOST=1"],
 ANALYTIC = {"k": (3.0, 2.0), "c": (0.4, 0.3), "neutral": (0.1, -0.05)}
 
 
-def paper_case(name: str, **changes) -> CaseSpec:
+def paper_case(case_file: str, **changes) -> CaseSpec:
     """A paper case file, with dotted-path changes (e.g. ``{"time.substeps": 2}``)."""
-    spec = load_case(PAPER / f"{name}.yaml")
+    spec = load_case(PAPER / f"{case_file}.yaml")
     if not changes:
         return spec
     data = spec.model_dump(mode="json")
@@ -44,7 +44,7 @@ def paper_case(name: str, **changes) -> CaseSpec:
         for k in keys[:-1]:
             node = node[k]
         node[keys[-1]] = value
-    return validate_case(data, name)
+    return validate_case(data, case_file)
 
 
 def render(specs: list[CaseSpec], out: Path) -> Path:

@@ -26,6 +26,8 @@ from fluent_helpers import (
     run_serial,
 )
 
+from orchestrator.io.build import chain_of
+
 pytestmark = pytest.mark.skipif(GCC is None, reason="gcc is not installed: the UDF is "
                                 "verified by compiling it and running it in a C harness")
 
@@ -47,6 +49,8 @@ CASES = {
         "joints.axis1.damping": 0.3, "joints.axis1.friction": 0.5,
         "joints.axis2.damping": 0.2, "joints.axis2.friction": 0.4}, ANALYTIC),
     "substeps": ("fixed_first_10", {"time.substeps": 3}, ANALYTIC),
+    "offset-hinges": ("synchronous_40", {"joints.axis1.point": [0.03, 0.0, 0.02],
+                                         "joints.axis2.point": [0.0, 0.05, -0.01]}, ANALYTIC),
     "stop-high": ("synchronous_40", {"joints.axis2.latch": False}, ANALYTIC),
     "stop-low": ("synchronous_40", {"drive.axis1": {"law": "constant", "torque": 1.0}},
                  STOP_LOW_LAW),
@@ -76,6 +80,9 @@ def _compare(spec, law, history, mesh, state, restarted=True):
     # the mesh, moved by the returned rates about the journal's CG locations, follows theta
     _, m = read_csv(mesh)
     assert np.abs(m[:n, 2:4] - ref.arrays["theta"]).max() <= THETA_TOL
+    chain = chain_of(spec)
+    p1 = np.array([chain.pose(q).P1_b for q in ref.arrays["theta"]])
+    assert np.abs(m[:n, 4:7] - p1).max() <= 1e-12   # the wing zone's reference point is P1
     # latch / stop events: kind, axis and time (to 1e-9 s). The UDF's event log restarts
     # with the state (restart at the end of step RESTART_STEP, which integrates to +1).
     kinds = {"latch": 0, "stop_high": 1, "stop_low": 2}
