@@ -1,0 +1,143 @@
+"""Public API: batch vs single evaluation, hinge_moment, static_polar, Planform, added mass."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from orchestrator.physics.aero import (
+    PanelModel,
+    Planform,
+    cached_panel_model,
+    hinge_moment,
+    static_polar,
+)
+
+from .wings import MU, PAPER_WING, RHO
+
+
+def random_states(n: int, seed: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    v = rng.normal(size=(n, 3)) * rng.choice([0.0, 1.0, 10.0, 40.0], size=(n, 1))
+    w = rng.normal(size=(n, 3)) * rng.choice([0.0, 0.3, 3.0, 30.0], size=(n, 1))
+    v[:4] = [[-30, 2, 0], [25, 3, 1], [0, -40, 0], [0, 0, 0]]  # attached, TE flow, face-on, still
+    return v, w
+
+
+def test_batch_equals_single(paper_model):
+    # Two implementations of the strip blend (general batch code vs the single-state fast path)
+    # must agree to round-off on every state.
+    v, w = random_states(200)
+    fb, mb = paper_model.evaluate_batch(v, w, RHO, MU)
+    for i in range(len(v)):
+        loads = paper_model.evaluate(v[i], w[i], RHO, MU)
+        scale = 1e-10 * (1.0 + np.abs(loads.force_w).max() + np.abs(loads.moment_w).max())
+        assert np.allclose(fb[i], loads.force_w, rtol=1e-10, atol=scale)
+        assert np.allclose(mb[i], loads.moment_w, rtol=1e-10, atol=scale)
+
+
+def test_strips_sum_to_total(paper_model):
+    v, w = random_states(20, seed=5)
+    for i in range(len(v)):
+        loads = paper_model.evaluate(v[i], w[i], RHO, MU)
+        st = loads.strips
+        scale = 1e-10 * (1.0 + np.abs(loads.moment_w).max())
+        assert np.allclose(st.force_w.sum(axis=0), loads.force_w, atol=scale)
+        assert np.allclose(st.moment_w.sum(axis=0), loads.moment_w, atol=scale)
+        assert st.z.shape == st.chord.shape == st.cn.shape == (paper_model.n_span,)
+        assert st.force_w.shape == (paper_model.n_span, 3)
+
+
+def test_strip_incidence_varies_with_rotation(paper_model):
+    # Rolling at p b / 2V = 0.2 in a 10 m/s flow: local incidence atan(w z / V) along the span,
+    # sign: omega_x > 0 moves the tip toward -y_w (x cross z = -y), so the air meets it from -y
+    # (alpha > 0).
+    V, w = 10.0, 0.2 * 2 * 10.0 / PAPER_WING.span
+    st = paper_model.evaluate([-V, 0, 0], [w, 0, 0], RHO, MU).strips
+    assert np.allclose(st.alpha_local, np.arctan2(w * st.z, V))
+    assert st.separation_weight[0] == 0.0 and st.separation_weight[-1] > 0.0
+
+
+def test_hinge_moment_forms(paper_model):
+    loads = paper_model.evaluate([-20.0, 8.0, 1.0], [0.5, 0.2, -0.3], RHO, MU)
+    p = np.array([0.1, -0.05, 0.7])
+    a = np.array([0.0, 2.0, 2.0])
+    ref = (a / np.linalg.norm(a)) @ (loads.moment_w - np.cross(p, loads.force_w))
+    assert hinge_moment(loads, None, p, a) == pytest.approx(ref, rel=1e-12)
+    assert hinge_moment(loads.moment_w, loads.force_w, tuple(p), list(a)) == pytest.approx(ref)
+    assert isinstance(hinge_moment(loads, loads.force_w, p, a), float)
+    with pytest.raises(ValueError):
+        hinge_moment(loads, loads.force_w + 1.0, p, a)
+    with pytest.raises(ValueError):
+        hinge_moment(loads.moment_w, None, p, a)
+    # batch form
+    v, w = random_states(7)
+    f, m = paper_model.evaluate_batch(v, w, RHO, MU)
+    hb = hinge_moment(m, f, p, a)
+    assert hb.shape == (7,)
+    assert hb[2] == pytest.approx(hinge_moment(m[2], f[2], p, a), rel=1e-12)
+
+
+def test_static_polar_conventions(paper_model):
+    p = static_polar(paper_model, [0.0, 5.0, 90.0], 20.0, RHO, MU)
+    # air velocity V (-cos a, +sin a, 0): positive alpha lifts toward +y_w
+    assert np.allclose(p["v_air_w"][2], [0.0, 20.0, 0.0], atol=1e-12)
+    assert p["CL"][1] > 0.0 and p["CN"][1] > 0.0 and p["CN"][2] > 0.0
+    assert p["CD"][0] > 0.0  # friction only, edge-on
+    # edge-on drag = two-face skin friction at Re = 2.3e5 (laminar) with Hoerner's thickness form
+    # factor: Blasius 1.328/sqrt(Re) (Schlichting) -> 2 * 0.00276 * 1.10 = 0.0061
+    re = RHO * 20.0 * PAPER_WING.root_chord / MU
+    ff = 1 + 2 * 0.048 + 60 * 0.048**4
+    assert p["CD"][0] == pytest.approx(2 * 1.328 / math.sqrt(re) * ff, rel=1e-9)
+    # CM about the root quarter-chord line: small while attached (x_cp ~ c/4), nose-down face-on
+    assert abs(p["CM"][1]) < 0.02
+    assert p["CM"][2] == pytest.approx(-0.25 * p["CN"][2], rel=1e-9)
+    # a steady rate changes the polar
+    pr = static_polar(paper_model, [5.0], 20.0, RHO, MU, rate_w=[1.0, 0.0, 0.0])
+    assert pr["CN"][0] != pytest.approx(p["CN"][1])
+    with pytest.raises(ValueError):
+        static_polar(paper_model, [5.0], 0.0, RHO, MU)
+
+
+def test_planform_properties_and_validation():
+    pf = Planform(2.0, 0.4, 0.2, 0.02, (0.1, 0.0, 0.05))
+    assert pf.area == pytest.approx(0.6)
+    assert pf.mean_aero_chord == pytest.approx(2 / 3 * 0.4 * (1 + 0.5 + 0.25) / 1.5)
+    assert pf.chord_at(1.05) == pytest.approx(0.3)
+    with pytest.raises(ValueError):
+        Planform(-1.0, 0.4, 0.2, 0.0, (0, 0, 0))
+    with pytest.raises(ValueError):
+        Planform(1.0, 0.4, 0.2, 0.0, (0, 0))
+    with pytest.raises(ValueError):
+        PanelModel(pf, 0, 10)
+    assert cached_panel_model(PAPER_WING, 2, 4) is cached_panel_model(PAPER_WING, 2, 4)
+
+
+def test_added_mass_matrix(paper_model):
+    # 2-D flat plate (Newman, Marine Hydrodynamics sec. 4.13): rho pi c^2 / 4 per span normal to the
+    # plate, rho pi c^4 / 128 per span in pitch about mid-chord; strip sum over the span.
+    ma = paper_model.added_mass_matrix(RHO)
+    assert np.allclose(ma, ma.T)
+    assert np.linalg.eigvalsh(ma).min() > -1e-12
+    m_per_span = RHO * math.pi * PAPER_WING.root_chord**2 / 4.0
+    assert ma[1, 1] == pytest.approx(m_per_span * PAPER_WING.span, rel=1e-12)
+    z0, z1 = PAPER_WING.root_le[2], PAPER_WING.root_le[2] + PAPER_WING.span
+    i_axis1 = m_per_span * (z1**3 - z0**3) / 3.0
+    assert ma[3, 3] == pytest.approx(i_axis1, rel=1e-3)  # midpoint quadrature of z^2
+    # The decision to keep it on: it is 5.4 % of the wing's own inertia about axis 1 (1.122 kg m^2,
+    # paper-model.md 7.1), i.e. not negligible for the drive torques.
+    assert 0.04 < i_axis1 / 1.122 < 0.07
+    # reaction: -M_a a, only when accelerations are given and the option is on
+    loads = paper_model.evaluate([-20, 0, 0], [0, 0, 0], RHO, MU, a_origin_w=[0, 2.0, 0],
+                                 omega_dot_w=[1.5, 0, 0])
+    base = paper_model.evaluate([-20, 0, 0], [0, 0, 0], RHO, MU)
+    fm = -ma @ np.array([0, 2.0, 0, 1.5, 0, 0])
+    assert np.allclose(loads.force_w - base.force_w, fm[:3])
+    assert np.allclose(loads.moment_w - base.moment_w, fm[3:])
+    assert np.allclose(loads.added_mass_force_w, fm[:3])
+    assert np.allclose(base.added_mass_force_w, 0.0)
+    off = PanelModel(PAPER_WING, 2, 8, added_mass=False)
+    lo = off.evaluate([-20, 0, 0], [0, 0, 0], RHO, MU, a_origin_w=[0, 2.0, 0])
+    assert np.allclose(lo.added_mass_force_w, 0.0)
