@@ -187,6 +187,16 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_ingest(args) -> int:
+    from .app.ingest import ingest
+
+    out = _out_file(args.out)
+    for line in ingest(Path(args.fluent_dir), out):
+        print(line)
+    print(f"written to {out}")
+    return 0
+
+
 def _add_pool_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--scheduler", help="dask.distributed scheduler address (optional extra)")
@@ -260,6 +270,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--compare", help="a second results file to overlay (same cases)")
     p.set_defaults(func=cmd_report)
+    p = sub.add_parser("ingest", help="Fluent case folders (hinge_history.csv, *.out) -> HDF5")
+    p.add_argument("fluent_dir")
+    p.add_argument("--out", required=True, help="results file (.h5), created or updated")
+    p.set_defaults(func=cmd_ingest)
     return ap
 
 

@@ -97,18 +97,22 @@ def write_case(parent: h5py.Group, spec, result: RunResult, *, source: str = "fo
 
 
 def summary_row(g: h5py.Group) -> tuple:
+    """The /summary row of a case group (missing attributes read as nan / empty)."""
     import yaml
 
-    spec = yaml.safe_load(g.attrs["spec_yaml"])
+    a = g.attrs
+    spec = yaml.safe_load(a.get("spec_yaml", "{}")) or {}
     torques = []
     for axis in ("axis1", "axis2"):
-        d = spec["drive"][axis]
+        d = spec.get("drive", {}).get(axis, {})
         torques.append(d.get("torque", d.get("stall_torque", math.nan)))
-    lo, le = g.attrs["latch_omega"], g.attrs["latch_energy"]
-    arr = g.attrs["arrival"]
-    return (g.attrs["case_id"].encode(), g.attrs["name"].encode(), g.attrs["mode"].encode(),
-            g.attrs["airspeed"], torques[0], torques[1], g.attrs["deploy_time"], arr[0], arr[1],
-            lo[0], lo[1], le[0], le[1], g.attrs["outcome"].encode()[:160])
+    nan2 = (math.nan, math.nan)
+    lo, le = a.get("latch_omega", nan2), a.get("latch_energy", nan2)
+    arr = a.get("arrival", nan2)
+    return (str(a.get("case_id", g.name.rsplit("/", 1)[-1])).encode()[:16],
+            str(a.get("name", "")).encode()[:64], str(a.get("mode", "")).encode()[:16],
+            a.get("airspeed", math.nan), torques[0], torques[1], a.get("deploy_time", math.nan),
+            arr[0], arr[1], lo[0], lo[1], le[0], le[1], str(a.get("outcome", "")).encode()[:160])
 
 
 def write_summary(f: h5py.File) -> None:

@@ -1,0 +1,227 @@
+"""``foldwing ingest``: Fluent runs back from the cluster into the same HDF5 layout.
+
+Each case folder (as written by ``foldwing generate``) holds ``case.yaml`` (the resolved spec),
+``hinge_history.csv`` (written every step by our motion UDF: ``t, theta1, theta2, omega1,
+omega2, hinge_moment_1, hinge_moment_2, torque_1, torque_2, locked_1, locked_2``, SI) and
+optionally Fluent report files ``*.out`` (a quoted title line, a line of quoted column names,
+optionally the same names in parentheses, then one row of numbers per step). They become case
+groups ``/cases/fluent-<case_id>`` with ``source = fluent``:
+
+* ``theta``, ``omega``, ``hinge_moment_aero``, ``torque_drive`` as recorded; ``alpha`` by
+  central differences of omega; ``energy`` and the work integrals (trapezoidal rule) from the
+  spec's dynamics; latch events at the first row where an axis is locked at its deployed angle
+  (step resolution); ``reaction_torque`` is not recorded by the UDF (nan);
+* report-file columns under ``fluent_reports/<file stem>/<column>``.
+
+A malformed, truncated or partial history keeps its good rows; the case is stored with
+``status = incomplete`` and the ``reason``. A history whose header is wrong is refused with a
+one-line error naming the file and line. The results file is rewritten atomically: groups of
+other cases are left exactly as they were.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import shutil
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from ..cosim.loop import CHANNELS
+from ..errors import SpecError
+from ..io.build import dynamics_of
+from ..io.hdf5 import EVENT_DTYPE, _init_root, write_summary
+from ..io.safe_yaml import load_yaml_file
+from ..io.spec import CaseSpec, validate_case
+
+HISTORY = "hinge_history.csv"
+HISTORY_COLUMNS = ["t", "theta1", "theta2", "omega1", "omega2", "hinge_moment_1",
+                   "hinge_moment_2", "torque_1", "torque_2", "locked_1", "locked_2"]
+
+
+def read_history(path: Path) -> tuple[np.ndarray, str | None]:
+    """Rows of ``hinge_history.csv`` (n, 11) up to the first bad one, and why it stopped."""
+    text = path.read_text(encoding="utf-8", errors="replace")
+    lines = text.split("\n")
+    header = lines[0].strip().split(",") if lines else []
+    if header != HISTORY_COLUMNS:
+        raise SpecError(f"{path}:1: wrong header: expected {','.join(HISTORY_COLUMNS)}, "
+                        f"got {lines[0][:120]!r}")
+    rows, problem = [], None
+    body = lines[1:]
+    for k, line in enumerate(body, start=2):
+        is_last = k == len(body) + 1
+        if is_last and line == "":
+            break  # the file ends with a newline: complete
+        if is_last:
+            problem = f"line {k}: truncated row (no end of line)"
+            break
+        fields = line.strip().split(",")
+        if len(fields) != len(HISTORY_COLUMNS):
+            problem = f"line {k}: expected {len(HISTORY_COLUMNS)} fields, got {len(fields)}"
+            break
+        try:
+            values = [float(x) for x in fields]
+        except ValueError:
+            problem = f"line {k}: not a number"
+            break
+        if not all(math.isfinite(v) for v in values):
+            problem = f"line {k}: non-finite value"
+            break
+        if rows and values[0] <= rows[-1][0]:
+            problem = f"line {k}: time does not increase"
+            break
+        rows.append(values)
+    return np.array(rows, dtype=float).reshape(-1, len(HISTORY_COLUMNS)), problem
+
+
+def read_report_file(path: Path) -> tuple[list[str], np.ndarray, str | None]:
+    """Columns of a Fluent report file (``.out``): names, rows (n, k), and why it stopped."""
+    lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    if len(lines) < 2:
+        raise SpecError(f"{path}:2: not a Fluent report file (no column-name line)")
+    names = re.findall(r'"([^"]*)"', lines[1])
+    if not names:
+        raise SpecError(f"{path}:2: not a Fluent report file (expected quoted column names)")
+    start = 3 if len(lines) > 2 and lines[2].lstrip().startswith("(") else 2
+    rows, problem = [], None
+    for k, line in enumerate(lines[start:], start=start + 1):
+        if not line.strip():
+            continue
+        try:
+            values = [float(x) for x in line.split()]
+        except ValueError:
+            problem = f"line {k}: not a number"
+            break
+        if len(values) != len(names):
+            problem = f"line {k}: expected {len(names)} columns, got {len(values)}"
+            break
+        rows.append(values)
+    return names, np.array(rows, dtype=float).reshape(-1, len(names)), problem
+
+
+def _arrays(spec: CaseSpec, h: np.ndarray) -> tuple[dict[str, np.ndarray], list[tuple]]:
+    n = len(h)
+    t = h[:, 0]
+    theta, omega = h[:, 1:3], h[:, 3:5]
+    Q, tau = h[:, 5:7], h[:, 7:9]
+    locked = h[:, 9:11] > 0.5
+    deployed = np.radians([spec.joints.axis1.deployed_deg, spec.joints.axis2.deployed_deg])
+    at_latch = locked & (np.abs(theta - deployed) < 1e-6)
+    status = np.where(at_latch, 2, np.where(locked, 0, 1)).astype(np.int8)
+    dyn = dynamics_of(spec)
+    energy = np.array([dyn.energy(*theta[i], *omega[i]) for i in range(n)])
+
+    def work(torque):
+        p = torque * omega
+        w = np.zeros_like(p)
+        if n > 1:
+            w[1:] = np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t)[:, None], axis=0)
+        return w
+
+    alpha = np.gradient(omega, t, axis=0) if n > 2 else np.zeros_like(omega)
+    nan2 = np.full((n, 2), np.nan)
+    arrays = {"t": t, "theta": theta, "omega": omega, "alpha": alpha, "hinge_moment_aero": Q,
+              "torque_drive": tau, "torque_joint": np.zeros((n, 2)), "reaction_torque": nan2,
+              "joint_status": status, "work_drive": work(tau), "work_aero": work(Q),
+              "work_joint": np.zeros((n, 2)), "energy": energy,
+              "coupling_iterations": np.ones(n, dtype=np.int32),
+              "coupling_residual": np.zeros(n)}
+    events = []
+    for i in (0, 1):
+        idx = np.flatnonzero(at_latch[:, i])
+        if len(idx):
+            k = idx[0]
+            w_before = omega[k - 1, i] if k > 0 else 0.0
+            events.append((t[k], i, b"latch", w_before, math.nan))
+    return arrays, events
+
+
+def ingest_case(folder: Path, parent: h5py.Group) -> str:
+    """One Fluent case folder into ``parent`` (the /cases group); returns a one-line status."""
+    spec_path = folder / "case.yaml"
+    spec = validate_case(load_yaml_file(spec_path), str(spec_path))
+    history = folder / HISTORY
+    reasons = []
+    if history.exists():
+        h, problem = read_history(history)
+        if problem:
+            reasons.append(f"{history.name}: {problem}")
+    else:
+        h = np.zeros((0, len(HISTORY_COLUMNS)))
+        reasons.append(f"{HISTORY} is missing")
+    arrays, events = _arrays(spec, h)
+    arrival = [math.nan, math.nan]
+    for t_e, axis, *_ in events:
+        arrival[axis] = t_e
+    deployed = not any(math.isnan(a) for a in arrival)
+    t_last = arrays["t"][-1] if len(h) else 0.0
+    if not deployed and t_last < spec.time.end - 0.5 * spec.time.dt and not reasons:
+        reasons.append(f"history ends at t = {t_last:.6g} s before t_end = {spec.time.end:g} s")
+    key = f"fluent-{spec.case_id}"
+    if key in parent:
+        del parent[key]
+    g = parent.create_group(key)
+    g.attrs["status"] = "running"
+    g.attrs.update({"case_id": spec.case_id, "name": spec.name, "mode": spec.mode,
+                    "airspeed": float(spec.airspeed), "source": "fluent", "backend": "fluent",
+                    "coupling": "explicit (Fluent motion UDF)", "spec_yaml": spec.to_yaml(),
+                    "outcome": "deployed" if deployed else "not deployed by t_end",
+                    "deploy_time": max(arrival) if deployed else math.nan,
+                    "arrival": np.array(arrival), "nonconverged_steps": 0,
+                    "latch_omega": np.array([_first(events, i, 3) for i in (0, 1)]),
+                    "latch_energy": np.array([math.nan, math.nan]),
+                    "folder": folder.name})
+    for name, arr in arrays.items():
+        d = g.create_dataset(name, data=arr)
+        d.attrs["units"] = "s" if name == "t" else CHANNELS[name][1]
+    g["alpha"].attrs["note"] = "central differences of the recorded omega"
+    g["reaction_torque"].attrs["note"] = "not recorded by the motion UDF"
+    g.create_dataset("events", data=np.array(events, dtype=EVENT_DTYPE))
+    for out in sorted(folder.glob("*.out")):
+        names, rows, problem = read_report_file(out)
+        rg = g.require_group("fluent_reports").create_group(out.stem)
+        for j, col in enumerate(names):
+            rg.create_dataset(col.replace("/", "_") or f"column{j}", data=rows[:, j])
+        if problem:
+            reasons.append(f"{out.name}: {problem}")
+    if reasons:
+        g.attrs["reason"] = "; ".join(reasons)
+        g.attrs["status"] = "incomplete"
+        return f"{spec.name}: incomplete ({'; '.join(reasons)}), {len(h)} rows kept"
+    g.attrs["status"] = "complete"
+    return f"{spec.name}: {len(h)} rows, {g.attrs['outcome']}"
+
+
+def _first(events, axis, field):
+    for e in events:
+        if e[1] == axis:
+            return e[field]
+    return math.nan
+
+
+def ingest(fluent_dir: Path, out: Path) -> list[str]:
+    """Every case folder of ``fluent_dir`` into ``out`` (created, or updated atomically)."""
+    folders = sorted(p for p in fluent_dir.iterdir() if (p / "case.yaml").is_file()) \
+        if fluent_dir.is_dir() else []
+    if not folders:
+        raise SpecError(f"{fluent_dir}: no case folders (folders with a case.yaml) found")
+    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
+    try:
+        if out.exists():
+            shutil.copy2(out, tmp)
+        with h5py.File(tmp, "a") as f:
+            if "schema_name" not in f.attrs:
+                _init_root(f)
+            lines = [ingest_case(folder, f.require_group("cases")) for folder in folders]
+            write_summary(f)
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, out)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return lines

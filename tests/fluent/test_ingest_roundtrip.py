@@ -1,0 +1,106 @@
+"""Ingest: the UDF's hinge_history.csv (from the C harness) back into HDF5 (issue 7)."""
+
+from __future__ import annotations
+
+import shutil
+
+import h5py
+import numpy as np
+import pytest
+from fluent_helpers import (
+    GCC,
+    build_harness,
+    harness_config,
+    paper_case,
+    read_csv,
+    render,
+    run_serial,
+)
+
+from orchestrator.app.ingest import HISTORY_COLUMNS, ingest
+from orchestrator.errors import SpecError
+from orchestrator.results import open_results
+
+
+@pytest.fixture(scope="module")
+def fluent_run(tmp_path_factory):
+    if GCC is None:
+        pytest.skip("gcc not found")
+    root = tmp_path_factory.mktemp("ingest")
+    spec = paper_case("nonfixed_first_40", **{"backend": {"kind": "analytic"}})
+    cases = render([spec], root / "cases")
+    case_dir = cases / spec.name
+    exe = build_harness(case_dir, root / "harness")
+    cfg = harness_config(spec, case_dir, root / "harness.cfg", dup_every=0)
+    run_serial(exe, cfg, case_dir)
+    assert (case_dir / "hinge_history.csv").exists()
+    return spec, cases
+
+
+def test_round_trip_equals_the_history(fluent_run, tmp_path):
+    spec, cases = fluent_run
+    out = tmp_path / "fluent.h5"
+    (line,) = ingest(cases, out)
+    assert "incomplete" not in line
+    names, rows = read_csv(cases / spec.name / "hinge_history.csv")
+    assert names == HISTORY_COLUMNS
+    with open_results(out) as r:
+        (c,) = r.cases(source="fluent")
+        assert c.status == "complete" and c.name == spec.name
+        cid = f"fluent-{spec.case_id}"
+        assert np.array_equal(r.array(cid, "t"), rows[:, 0])          # %.17g round trips
+        assert np.array_equal(r.array(cid, "theta"), rows[:, 1:3])
+        assert np.array_equal(r.array(cid, "omega"), rows[:, 3:5])
+        assert np.array_equal(r.array(cid, "hinge_moment_aero"), rows[:, 5:7])
+        assert np.array_equal(r.array(cid, "torque_drive"), rows[:, 7:9])
+        assert r.array(cid, "theta").units == "rad"
+
+
+def test_truncated_history_keeps_good_rows_and_nothing_else_changes(fluent_run, tmp_path):
+    spec, cases = fluent_run
+    work = tmp_path / "cases"
+    shutil.copytree(cases, work)
+    out = tmp_path / "mixed.h5"
+    with h5py.File(out, "w") as f:  # a file that already holds another result
+        f.attrs.update({"schema_name": "foldwing-results", "schema_version": "1.0"})
+        g = f.create_group("cases").create_group("other")
+        g.attrs["status"] = "complete"
+        g.create_dataset("t", data=np.arange(3.0))
+    hist = work / spec.name / "hinge_history.csv"
+    text = hist.read_text()
+    hist.write_text(text[: len(text) // 2].rsplit("\n", 1)[0] + "\n0.5,1.0,2")  # cut mid-row
+    good = len(text[: len(text) // 2].rsplit("\n", 1)[0].split("\n")) - 1
+    (line,) = ingest(work, out)
+    assert "incomplete" in line and "truncated row" in line
+    with h5py.File(out, "r") as f:
+        g = f["cases"][f"fluent-{spec.case_id}"]
+        assert g.attrs["status"] == "incomplete" and "truncated" in g.attrs["reason"]
+        assert g["t"].shape == (good,)
+        assert np.array_equal(f["cases"]["other"]["t"][()], np.arange(3.0))
+
+
+def test_wrong_header_is_a_one_line_error(fluent_run, tmp_path, cli):
+    spec, cases = fluent_run
+    work = tmp_path / "cases"
+    shutil.copytree(cases, work)
+    hist = work / spec.name / "hinge_history.csv"
+    hist.write_text("time,angle\n0,0\n")
+    with pytest.raises(SpecError, match=r"hinge_history\.csv:1: wrong header"):
+        ingest(work, tmp_path / "x.h5")
+    code, _, err = cli("ingest", work, "--out", tmp_path / "y.h5")
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "hinge_history.csv:1:" in err
+    assert not (tmp_path / "y.h5").exists()
+
+
+def test_fluent_report_file_columns_are_kept(fluent_run, tmp_path):
+    spec, cases = fluent_run
+    work = tmp_path / "cases"
+    shutil.copytree(cases, work)
+    (work / spec.name / "hinge-rfile.out").write_text(
+        '"hinge-rfile"\n"Time Step" "hinge-moment-1" "flow-time"\n'
+        '("Time Step" "hinge-moment-1" "flow-time")\n1 0.5 0.002\n2 0.75 0.004\n')
+    ingest(work, tmp_path / "r.h5")
+    with h5py.File(tmp_path / "r.h5", "r") as f:
+        rep = f["cases"][f"fluent-{spec.case_id}"]["fluent_reports"]["hinge-rfile"]
+        assert list(rep["hinge-moment-1"][()]) == [0.5, 0.75]
+        assert list(rep["flow-time"][()]) == [0.002, 0.004]
