@@ -97,6 +97,8 @@ def _vec(v, field: str) -> str:
 def _positive_int_flag(value, flag: str, hi: int) -> int | None:
     if value is None:
         return None
+    if isinstance(value, bool):
+        raise SpecError(f"{flag}: must be an integer in [1, {hi}], got {value!r}")
     integer(value, flag, 1, hi)
     return int(value)
 
