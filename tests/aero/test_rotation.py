@@ -163,10 +163,11 @@ def test_rotational_circulation_limits_and_sign(paper_model):
     dn3 = (paper_model.evaluate(v3 + np.cross(om, p), om, RHO, MU).force_w[1]
            - paper_model.evaluate(v3, [0, 0, 0], RHO, MU).force_w[1])
     assert dn3 * dn > 0.0
-    # its share of the axis-2-like hinge moment for a fast flip at the lowest speed (10 m/s,
-    # 3 rad/s, k = 0.0375) is a few per cent: reported in README.md, bounded here at 10 %.
+    # its share of the axis-2-like hinge moment (span-parallel axis at c/4) for a fast flip at the
+    # lowest speed (10 m/s, 3 rad/s, k = 0.0375) is 7.7 % here (up to ~11 % at 20 deg, README.md):
+    # not negligible, hence on by default; pinned between 5 and 10 %.
     p4 = np.array([PAPER_WING.root_le[0] - 0.25 * C, 0.0, 0.0])
     v4 = v_inf + np.cross(om, p4)
     h_on = hinge_moment(paper_model.evaluate(v4, om, RHO, MU), None, p4, [0, 0, 1])
     h_off = hinge_moment(off.evaluate(v4, om, RHO, MU), None, p4, [0, 0, 1])
-    assert abs(h_on - h_off) < 0.10 * abs(h_off)
+    assert 0.05 * abs(h_off) < abs(h_on - h_off) < 0.10 * abs(h_off)
