@@ -197,6 +197,11 @@ def cmd_ingest(args) -> int:
     return 0
 
 
+def _add_backend_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", choices=["panel", "vacuum", "analytic"],
+                   help="override the spec's backend (part of the case identity)")
+
+
 def _add_pool_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     p.add_argument("--scheduler", help="dask.distributed scheduler address (optional extra)")
@@ -218,15 +223,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="co-simulate one case and write it to HDF5")
     p.add_argument("case")
     p.add_argument("--out", required=True, help="results file (.h5)")
-    p.add_argument("--backend", choices=["panel", "vacuum", "analytic"],
-                   help="override the spec's backend")
+    _add_backend_option(p)
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("sweep", help="run every case of a sweep spec; resumes after a stop")
     p.add_argument("spec")
     p.add_argument("--out", required=True, help="results file (.h5); reused to resume")
-    p.add_argument("--backend", choices=["panel", "vacuum", "analytic"],
-                   help="override the spec's backend")
+    _add_backend_option(p)
     _add_pool_options(p)
     p.set_defaults(func=cmd_sweep)
 
@@ -237,8 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cap", type=float, default=100.0, help="torque cap, N*m (default 100)")
     p.add_argument("--tol", type=float, default=0.1, help="torque tolerance, N*m (default 0.1)")
     p.add_argument("--frontier", type=int, default=4, help="frontier points (default 4)")
-    p.add_argument("--backend", choices=["panel", "vacuum", "analytic"],
-                   help="override the spec's backend")
+    _add_backend_option(p)
     _add_pool_options(p)
     p.set_defaults(func=cmd_mintorque)
 

@@ -22,9 +22,7 @@ other cases are left exactly as they were.
 from __future__ import annotations
 
 import math
-import os
 import re
-import shutil
 from pathlib import Path
 
 import h5py
@@ -33,7 +31,7 @@ import numpy as np
 from ..cosim.loop import CHANNELS
 from ..errors import SpecError
 from ..io.build import dynamics_of
-from ..io.hdf5 import EVENT_DTYPE, _init_root, write_summary
+from ..io.hdf5 import EVENT_DTYPE, atomic_h5, write_summary
 from ..io.safe_yaml import load_yaml_file
 from ..io.spec import CaseSpec, validate_case
 
@@ -209,19 +207,7 @@ def ingest(fluent_dir: Path, out: Path) -> list[str]:
         if fluent_dir.is_dir() else []
     if not folders:
         raise SpecError(f"{fluent_dir}: no case folders (folders with a case.yaml) found")
-    tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
-    try:
-        if out.exists():
-            shutil.copy2(out, tmp)
-        with h5py.File(tmp, "a") as f:
-            if "schema_name" not in f.attrs:
-                _init_root(f)
-            lines = [ingest_case(folder, f.require_group("cases")) for folder in folders]
-            write_summary(f)
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, out)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    with atomic_h5(out, update=True) as f:
+        lines = [ingest_case(folder, f.require_group("cases")) for folder in folders]
+        write_summary(f)
     return lines

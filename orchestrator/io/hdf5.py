@@ -22,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import shutil
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -125,13 +126,17 @@ def write_summary(f: h5py.File) -> None:
 
 
 @contextlib.contextmanager
-def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
-    """A new HDF5 file that appears at ``path`` only once it is complete and closed."""
+def atomic_h5(path: str | Path, update: bool = False) -> Iterator[h5py.File]:
+    """A file that appears at ``path`` only once it is complete and closed: new, or (with
+    ``update``) a copy of the existing file to modify; the original stays intact until then."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
-        with h5py.File(tmp, "w") as f:
-            _init_root(f)
+        if update and path.exists():
+            shutil.copy2(path, tmp)
+        with h5py.File(tmp, "a" if update else "w") as f:
+            if "schema_name" not in f.attrs:
+                _init_root(f)
             yield f
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
