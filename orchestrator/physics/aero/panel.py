@@ -88,7 +88,8 @@ class StripLoads:
 class _StripInputs(NamedTuple):
     """What the lazy ``WingLoads.strips`` needs to rebuild the per-strip loads."""
 
-    att: np.ndarray  # (ns,12) rho-less attached strip loads, forward then reverse lattice
+    att: np.ndarray  # (ns,6) rho-less attached strip loads [F, M] of the forward lattice
+    att_rev: np.ndarray | None  # same for the reverse lattice (None: no strip sees TE flow)
     u: np.ndarray  # (ns,3) air velocity relative to the wing at the strip mid-chord points
     omega_z: float
     rho: float
@@ -115,7 +116,8 @@ class WingLoads:
     def strips(self) -> StripLoads:
         i = self._inputs
         g = i.geo
-        st = strip_loads(i.att[None], i.u[None], np.array([i.omega_z]), i.rho, i.mu, g, i.params)
+        att = np.concatenate((i.att, i.att if i.att_rev is None else i.att_rev), axis=1)
+        st = strip_loads(att[None], i.u[None], np.array([i.omega_z]), i.rho, i.mu, g, i.params)
         f = st.force[0]
         m = st.moment[0]
         qa = st.q_in[0] * g.area
@@ -260,8 +262,7 @@ class PanelModel:
             fa, ma = fm[:3], fm[3:]
             force = force + fa
             moment = moment + ma
-        att = np.concatenate((y, y if y_rev is None else y_rev), axis=1)
-        inputs = _StripInputs(att, u3.T, oz, rho, mu, self.geometry, self.params)
+        inputs = _StripInputs(y, y_rev, u3.T, oz, rho, mu, self.geometry, self.params)
         return WingLoads(force, moment, fa, ma, inputs)
 
     def evaluate_batch(
@@ -305,7 +306,8 @@ class PanelModel:
         st = strip_loads(att[None], u, s[5:6], rho, mu, geo, self.params)
         z = np.zeros(3)
         return WingLoads(st.force[0].sum(axis=0), st.moment[0].sum(axis=0), z, z,
-                         _StripInputs(att, u[0], float(s[5]), rho, mu, geo, self.params))
+                         _StripInputs(att[:, :6], att[:, 6:], u[0], float(s[5]), rho, mu, geo,
+                                      self.params))
 
 
 def hinge_moment(loads_or_moment: Any, force_w: Any, point_w: Any, axis_w: Any) -> Any:
