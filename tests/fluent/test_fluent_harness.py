@@ -149,4 +149,5 @@ def test_parallel_host_and_two_nodes(tmp_path):
     dtheta, _ = _compare(spec, ANALYTIC, tmp_path / "hinge_history.csv",
                          tmp_path / "mesh-node0.csv", tmp_path / "state-node0.txt")
     MEASURED["parallel"] = dtheta
+    print(f"parallel (host + 2 nodes): max |dtheta| = {dtheta:.3g} rad")
     assert not (tmp_path / "state-node2.txt").exists()
