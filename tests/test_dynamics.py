@@ -233,6 +233,20 @@ def test_energy_balance_of_a_latching_run():
     assert a["energy"][-1] - a["energy"][0] - work + lost == pytest.approx(0.0, abs=1e-6 * work)
 
 
+def test_gravity_work_per_axis_sums_to_minus_delta_v():
+    """Fixed-first in vacuum: the flip is driven by gravity (axis 2), then axis 1 lifts the wing."""
+    spec = vacuum_case("fixed-first", 14.0, 0.0)
+    res = run(integrator_of(spec), VacuumBackend(), time_of(spec))
+    dyn = integrator_of(spec).dynamics
+    a = res.arrays
+    th0, th1 = a["theta"][0], a["theta"][-1]
+    dV = dyn.potential(*th1) - dyn.potential(*th0)
+    Wg = a["work_gravity"][-1]
+    assert Wg[1] > 5.0 and Wg[0] < -1.0   # gravity helps the flip, resists the lift
+    # trapezoidal in time over 0.002-s steps: O(dt^2) relative error
+    assert Wg.sum() == pytest.approx(-dV, rel=1e-3)
+
+
 def test_paper_dynamics_eq13_as_printed():
     """Eq. (13) and Eq. (7) of the paper typed independently of the implementation."""
     p = PaperDynamics(M1=1.56, H1=0.742, I1=0.26362, M2=0.3, H2=0.03, g=9.81, synchronous=False)

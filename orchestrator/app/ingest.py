@@ -120,12 +120,13 @@ def _arrays(spec: CaseSpec, h: np.ndarray) -> tuple[dict[str, np.ndarray], list[
             w[1:] = np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t)[:, None], axis=0)
         return w
 
+    gravity = np.array([dyn.gravity(*theta[i]) for i in range(n)]).reshape(n, 2)
     alpha = np.gradient(omega, t, axis=0) if n > 2 else np.zeros_like(omega)
     nan2 = np.full((n, 2), np.nan)
     arrays = {"t": t, "theta": theta, "omega": omega, "alpha": alpha, "hinge_moment_aero": Q,
               "torque_drive": tau, "torque_joint": np.zeros((n, 2)), "reaction_torque": nan2,
               "joint_status": status, "work_drive": work(tau), "work_aero": work(Q),
-              "work_joint": np.zeros((n, 2)), "energy": energy,
+              "work_joint": np.zeros((n, 2)), "work_gravity": work(-gravity), "energy": energy,
               "coupling_iterations": np.ones(n, dtype=np.int32),
               "coupling_residual": np.zeros(n)}
     events = []

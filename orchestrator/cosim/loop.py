@@ -64,6 +64,7 @@ CHANNELS: dict[str, tuple[int, str]] = {
     "work_drive": (2, "J"),
     "work_aero": (2, "J"),
     "work_joint": (2, "J"),
+    "work_gravity": (2, "J"),
     "energy": (1, "J"),
     "coupling_iterations": (1, "1"),
     "coupling_residual": (1, "N*m"),
@@ -75,7 +76,10 @@ class RunResult:
     """History and outcome of one co-simulated deployment.
 
     ``arrays['t']`` [s] and the :data:`CHANNELS` arrays, one row per coupling step boundary
-    (row n: the state at t_n and the hinge moments used from t_n on). ``arrival`` [s]: time
+    (row n: the state at t_n and the hinge moments used from t_n on). The drive, aero and joint
+    work integrals are integrated with the motion (exact to the integrator); ``work_gravity``
+    per axis is the trapezoidal integral of -G_i omega_i over the steps (their sum matches
+    -delta V to O(dt^2); the energy balance uses V itself). ``arrival`` [s]: time
     each axis reached its deployed angle (nan if not). ``outcome``: 'deployed',
     'not deployed by t_end' or 'failed: reason', with '; coupling not converged in N steps'
     appended when implicit iterations hit their cap.
@@ -108,13 +112,20 @@ class _Recorder:
         a1, a2, td1, td2, tj1, tj2, R1, R2 = integ.loads(st.y, st.status, Q[0], Q[1])
         y = st.y
         energy = integ.dynamics.energy(y[0], y[1], y[2], y[3])
+        G1, G2 = integ.dynamics.gravity(y[0], y[1])
+        # gravity power -G.omega here; integrated over the steps (trapezoidal) in arrays()
         self.rows.append((t, y[0], y[1], y[2], y[3], a1, a2, Q[0], Q[1], td1, td2, tj1, tj2,
                           R1, R2, int(st.status[0]), int(st.status[1]), y[4], y[5], y[6], y[7],
-                          y[8], y[9], energy, iters, resid))
+                          y[8], y[9], -G1 * y[2], -G2 * y[3], energy, iters, resid))
         return a1, a2
 
     def arrays(self) -> dict[str, np.ndarray]:
-        table = np.array(self.rows, dtype=float).reshape(-1, 26)
+        table = np.array(self.rows, dtype=float).reshape(-1, 28)
+        power, t = table[:, 23:25], table[:, 0]
+        work = np.zeros_like(power)
+        if len(t) > 1:
+            work[1:] = np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t)[:, None], axis=0)
+        table[:, 23:25] = work
         out = {"t": table[:, 0].copy()}
         col = 1
         for name, (ncol, _) in CHANNELS.items():

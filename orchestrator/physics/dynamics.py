@@ -109,6 +109,11 @@ class FullDynamics:
         b_2 = dM12 * omega1 * omega1 + dM22 * omega1 * omega2 + G2
         return self.m11, M12, M22, b_1, b_2
 
+    def gravity(self, theta1: float, theta2: float) -> tuple[float, float]:
+        """Generalized gravity torques G = dV/dq [N*m] (positive resists positive motion)."""
+        _, _, _, G1, G2 = self.terms(theta1, theta2, 0.0, 0.0)
+        return G1, G2
+
     def mass_matrix(self, theta1: float) -> np.ndarray:
         m11, m12, m22, _, _ = self.terms(theta1, 0.0, 0.0, 0.0)
         return np.array([[m11, m12], [m12, m22]])
@@ -197,6 +202,11 @@ class PaperDynamics:
             b1 = 0.0
             b2 = self.M2 * self.g * self.H2 * s2
         return M11, 0.0, M22, b1, b2
+
+    def gravity(self, theta1: float, theta2: float) -> tuple[float, float]:
+        """The gravity terms of the printed equations [N*m]."""
+        _, _, _, b1, b2 = self.terms(theta1, theta2, 0.0, 0.0)
+        return b1, b2
 
     def energy(self, theta1: float, theta2: float, omega1: float, omega2: float) -> float:
         """Not conserved by this model; reported as 1/2 qd^T M qd (no potential) for reference."""
