@@ -13,7 +13,9 @@ groups ``/cases/fluent-<case_id>`` with ``source = fluent``:
   (step resolution); ``reaction_torque`` is not recorded by the UDF (nan);
 * report-file columns under ``fluent_reports/<file stem>/<column>``.
 
-A malformed, truncated or partial history keeps its good rows; the case is stored with
+After a restart the UDF replays steps, so a time that does not increase replaces the rows
+from that time on (the last row written for a time wins). A malformed, truncated or partial
+history keeps its good rows; the case is stored with
 ``status = incomplete`` and the ``reason``. A history whose header is wrong is refused with a
 one-line error naming the file and line. The results file is rewritten atomically: groups of
 other cases are left exactly as they were.
@@ -69,9 +71,8 @@ def read_history(path: Path) -> tuple[np.ndarray, str | None]:
         if not all(math.isfinite(v) for v in values):
             problem = f"line {k}: non-finite value"
             break
-        if rows and values[0] <= rows[-1][0]:
-            problem = f"line {k}: time does not increase"
-            break
+        while rows and values[0] <= rows[-1][0] + 1e-12:
+            rows.pop()  # a restart replays steps: the last row written for a time wins
         rows.append(values)
     return np.array(rows, dtype=float).reshape(-1, len(HISTORY_COLUMNS)), problem
 

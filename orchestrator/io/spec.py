@@ -510,4 +510,4 @@ def load_case(path: str | Path) -> CaseSpec:
 
 
 def is_valid_name(name: str) -> bool:
-    return bool(_NAME_RE.match(name))
+    return bool(_NAME_RE.fullmatch(name))

@@ -104,3 +104,20 @@ def test_fluent_report_file_columns_are_kept(fluent_run, tmp_path):
         rep = f["cases"][f"fluent-{spec.case_id}"]["fluent_reports"]["hinge-rfile"]
         assert list(rep["hinge-moment-1"][()]) == [0.5, 0.75]
         assert list(rep["flow-time"][()]) == [0.002, 0.004]
+
+
+def test_restart_replay_keeps_the_last_rows(fluent_run, tmp_path):
+    """A restarted Fluent run appends the replayed steps again: the last row per time wins."""
+    spec, cases = fluent_run
+    work = tmp_path / "cases"
+    shutil.copytree(cases, work)
+    hist = work / spec.name / "hinge_history.csv"
+    lines = hist.read_text().splitlines(keepends=True)
+    replay = lines[50:60]
+    hist.write_text("".join(lines[:70] + replay + lines[60:]))
+    ingest(work, tmp_path / "r.h5")
+    names, rows = read_csv(cases / spec.name / "hinge_history.csv")
+    with open_results(tmp_path / "r.h5") as r:
+        cid = f"fluent-{spec.case_id}"
+        assert r.case(cid).status == "complete"
+        assert np.array_equal(r.array(cid, "t"), rows[:, 0])
