@@ -53,12 +53,26 @@ def smoothstep(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return t * t * (3.0 - 2.0 * t)
 
 
-def separation_weight(sin2_alpha: np.ndarray, alpha_lo: float, alpha_hi: float) -> np.ndarray:
-    """Blend weight of the separated branch from sin^2 of the folded incidence: a cubic smoothstep
-    in sin(alpha) (monotone in alpha on [0, 90 deg], no inverse trigonometric call), exactly 0 below
-    ``alpha_lo`` and exactly 1 above ``alpha_hi`` (radians). A smoothstep in sin^2 would steepen the
-    upper half of the window and make a small C_N dip at stall for AR >= 8."""
-    return smoothstep(np.sqrt(sin2_alpha), math.sin(alpha_lo), math.sin(alpha_hi))
+#: nodes of the separation-weight table (uniform in sin(alpha) over the blend window)
+WEIGHT_TABLE_NODES = 401
+
+
+def separation_weight_table(alpha_lo: float, alpha_hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """(sin^2(alpha) nodes, weights) of the blend: a cubic smoothstep in sin(alpha), exactly 0 at
+    ``alpha_lo`` and 1 at ``alpha_hi`` (radians), sampled on nodes uniform in sin(alpha).
+
+    A smoothstep in sin(alpha) keeps the blended C_N monotone for AR 2-15 (one in sin^2 steepens
+    the upper half of the window and makes a small stall dip for AR >= 8).
+    """
+    s = np.linspace(math.sin(alpha_lo), math.sin(alpha_hi), WEIGHT_TABLE_NODES)
+    return s * s, smoothstep(s, s[0], s[-1])
+
+
+def separation_weight(sin2_alpha: np.ndarray, table: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """Separation weight for sin^2 of the folded incidence: linear interpolation in ``table``
+    (from ``separation_weight_table``; 0 below the window, 1 above, monotone and continuous; the
+    interpolation departs from the cubic by < 1e-5)."""
+    return np.interp(sin2_alpha, table[0], table[1])
 
 
 def cp_from_windward(alpha_f: np.ndarray, alpha_lo: float) -> np.ndarray:

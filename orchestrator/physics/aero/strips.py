@@ -9,7 +9,7 @@ wing at the strip's mid-chord point (``v_air_w - omega_w x r``):
   by the pressure loads: independence / cross-flow principle; it only enters skin friction);
 - signed local incidence ``alpha = atan2(u_n, u_c)`` in (-pi, pi]; positive alpha pushes the plate
   toward +y_w; |alpha| > pi/2 means the flow comes from the TE;
-- separation weight ``w``: a C1 smoothstep in sin(alpha_w) between alpha_lo and alpha_hi
+- separation weight ``w``: a smoothstep in sin(alpha_w) between alpha_lo and alpha_hi, tabulated
   (``separated.separation_weight``), with the folded incidence
   ``alpha_w = atan2(sqrt(u_n^2 + (omega_z c)^2 / 12), |u_c|)``: the RMS normal velocity over the
   chord
@@ -32,7 +32,7 @@ wing at the strip's mid-chord point (``v_air_w - omega_w x r``):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -43,6 +43,7 @@ from .separated import (
     friction_coefficient_scalar,
     normal_coefficient,
     separation_weight,
+    separation_weight_table,
 )
 
 _friction_cf = friction_coefficient_scalar
@@ -60,6 +61,11 @@ class BlendParams:
     skin_friction: bool = True
     rotational_circulation: bool = True
     form_factor: float = 1.0
+    weight_table: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "weight_table",
+                           separation_weight_table(self.alpha_lo, self.alpha_hi))
 
 
 @dataclass(frozen=True)
@@ -98,7 +104,7 @@ def strip_loads(
         auc = np.abs(uc)
         aun = np.abs(un)
         pw = un * un + (oz * geo.chord) ** 2 / 12.0
-        w = separation_weight(pw / (pw + auc * auc + 1e-300), p.alpha_lo, p.alpha_hi)
+        w = separation_weight(pw / (pw + auc * auc + 1e-300), p.weight_table)
         alpha_f = np.arctan2(aun, auc)
         n_sep = q_in * area * normal_coefficient(alpha_f, p.cd90, p.k_shape) * np.sign(un)
         if p.rotational_circulation:
@@ -153,8 +159,8 @@ class StripKernel:
             c**4 * geo.dz,  # rotational drag couple
             -0.5 / 32.0 * p.cd90,
             np.column_stack((geo.area, geo.area * geo.z, geo.area * geo.x_mid)) * p.form_factor,
-            1.0 / (np.sin(p.alpha_hi) - np.sin(p.alpha_lo)),
-            np.sin(p.alpha_lo),
+            p.weight_table[0],
+            p.weight_table[1],
             1.0 / (1.0 - s0),
             s0 / (1.0 - s0),
             # rows for the sums of N, z N and x_c/4 N
@@ -172,7 +178,7 @@ class StripKernel:
         velocity components, ``oz`` pitch rate -> (F (3,), M (3,)) in W, moment about the W
         origin."""
         (c, z, x_mid, y0, c2_12, half_cd90_area, rc_area_chord, c4dz, m_rd_coef, ff_geo,
-         inv_width, s_lo, inv_1ms0, s0_1ms0, g_n, c_q, k, k1, re_w) = self.const
+         w_x, w_y, inv_1ms0, s0_1ms0, g_n, c_q, k, k1, re_w) = self.const
         p = self.p
         ux = u3[0]
         un = u3[1]
@@ -188,12 +194,7 @@ class StripKernel:
             if oz != 0.0:  # RMS normal velocity over the chord
                 un2 = un2 + (oz * oz) * c2_12
                 q2 = un2 + uc2
-            t = np.sqrt(un2 / (q2 + 1e-300))  # sin of the folded weight incidence
-            t -= s_lo
-            t *= inv_width
-            np.maximum(t, 0.0, out=t)
-            np.minimum(t, 1.0, out=t)
-            w = (3.0 - 2.0 * t) * t * t
+            w = np.interp(un2 / (q2 + 1e-300), w_x, w_y)  # sin^2 of the weight incidence
             sa = np.abs(un) / (umag + 1e-300)  # sin of the folded incidence
             den = k1 * sa
             den += k
