@@ -1,6 +1,6 @@
 """Panel-count convergence of the built-in panel solver on the paper's wing (issue 3).
 
-Run ``python bench/aero_convergence.py`` (about a minute). For chordwise x spanwise cosine meshes it
+Run ``python bench/aero_convergence.py`` (a few seconds). For chordwise x spanwise cosine meshes it
 prints a markdown table of
 
 - C_L_alpha [1/rad] (attached lattice, +-0.5 deg) and its error against the Richardson limit
