@@ -46,17 +46,17 @@ def cmd_validate(args) -> int:
 
 def cmd_run(args) -> int:
     from .app.summary import summary_text
-    from .io.build import backend_of, chain_of, coupling_of, integrator_of, time_of
+    from .io.build import setup_of
     from .io.hdf5 import write_run
     from .io.spec import load_case
 
     spec = load_case(args.case).with_backend(args.backend)
     out = _out_file(args.out)
-    chain = chain_of(spec)
-    backend = backend_of(spec, chain)
     from .cosim.loop import run
 
-    result = run(integrator_of(spec), backend, time_of(spec), coupling_of(spec))
+    s = setup_of(spec)
+    backend = s.backend
+    result = run(s.integrator(), backend, s.time, s.coupling)
     write_run(out, spec, result, backend=backend.name)
     print(summary_text(spec, result, backend.name, str(out)))
     return 1 if result.outcome.startswith("failed") else 0

@@ -83,6 +83,39 @@ def test_mass_matrix_is_hessian_of_kinetic_energy(which):
         assert np.allclose(M, M_fd, rtol=0, atol=1e-8 * np.abs(M_fd).max()), (q, M, M_fd)
 
 
+def test_added_fluid_inertia_is_hessian_of_fluid_kinetic_energy():
+    """With the panel wing's added mass: M = Hessian of T_body + 1/2 V_w^T M_a V_w, V_w the
+    wing's [v_P1; omega] in W axes from finite differences of the poses."""
+    from dataclasses import replace
+
+    from orchestrator.io.build import setup_of
+
+    spec = paper_spec(airspeed=30.0)
+    setup = setup_of(spec)
+    Ma = setup.backend.added_inertia_w
+    assert Ma is not None and np.trace(Ma) > 0
+    rigid = general_chain(11)
+    chain = replace(rigid, added_mass_w=Ma)
+    dyn = FullDynamics.from_chain(chain)
+
+    def fluid_ke(q, qd, eps=1e-5):
+        pa, pb, p = chain.pose(q - eps * qd), chain.pose(q + eps * qd), chain.pose(q)
+        v = (pb.P1_b - pa.P1_b) / (2 * eps)
+        W = (pb.R_W - pa.R_W) / (2 * eps) @ p.R_W.T
+        V = np.concatenate([p.R_W.T @ v, p.R_W.T @ np.array([W[2, 1], W[0, 2], W[1, 0]])])
+        return 0.5 * V @ Ma @ V
+
+    rng = np.random.default_rng(9)
+    e = np.eye(2)
+    for q in rng.uniform(-math.pi, math.pi, size=(20, 2)):
+        T = [kinetic_energy_fd(rigid, q, x) + fluid_ke(q, x) for x in (e[0], e[1], e[0] + e[1])]
+        M_fd = np.array([[2 * T[0], T[2] - T[0] - T[1]], [T[2] - T[0] - T[1], 2 * T[1]]])
+        assert np.allclose(dyn.mass_matrix(q[0]), M_fd, rtol=0, atol=1e-8 * np.abs(M_fd).max())
+    # the paper wing: added inertia about axis 1 is a few per cent of the wing's own
+    rigid_m11 = dynamics_of(spec).m11
+    assert 0.02 < setup.dynamics.m11 / rigid_m11 - 1 < 0.10
+
+
 def test_mass_matrix_spd_on_grid():
     for chain in (general_chain(), chain_of(paper_spec())):
         dyn = FullDynamics.from_chain(chain)

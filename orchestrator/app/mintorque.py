@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..cosim.loop import RunResult, TimeSettings, run
-from ..io.build import backend_of, chain_of, coupling_of, integrator_of
+from ..io.build import setup_of
 from ..io.spec import CaseSpec
 from .surfaces import with_torques
 
@@ -56,8 +56,7 @@ class _Evaluator:
 
     def __init__(self, spec: CaseSpec):
         self.spec = spec
-        self.chain = chain_of(spec)
-        self.backend = backend_of(spec, self.chain)
+        self.setup = setup_of(spec)
         t = spec.time
         self.time = TimeSettings(dt=t.dt, t_max=t.t_max, t_end=t.t_max, substeps=t.substeps)
         self.cache: dict[tuple[float, float], RunResult] = {}
@@ -65,8 +64,8 @@ class _Evaluator:
     def run(self, T1: float, T2: float) -> RunResult:
         key = (round(T1, 12), round(T2, 12))
         if key not in self.cache:
-            integ = integrator_of(with_torques(self.spec, T1, T2))
-            self.cache[key] = run(integ, self.backend, self.time, coupling_of(self.spec))
+            integ = self.setup.integrator(with_torques(self.spec, T1, T2))
+            self.cache[key] = run(integ, self.setup.backend, self.time, self.setup.coupling)
         return self.cache[key]
 
     def ok(self, T1: float, T2: float) -> bool:

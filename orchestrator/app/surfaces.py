@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..cosim.loop import TimeSettings, run
-from ..io.build import backend_of, chain_of, coupling_of, integrator_of
+from ..io.build import setup_of
 from ..io.spec import CaseSpec
 
 
@@ -22,14 +22,14 @@ def with_torques(spec: CaseSpec, T1: float, T2: float) -> CaseSpec:
 def deploy_time_surface(spec: CaseSpec, T1: np.ndarray, T2: np.ndarray,
                         t_end: float) -> np.ndarray:
     """Deployment time [s] at every (T1[i], T2[j]); nan where not deployed by ``t_end``."""
-    chain = chain_of(spec)
-    backend = backend_of(spec, chain)
+    setup = setup_of(spec)
     t = spec.time
     ts = TimeSettings(dt=t.dt, t_max=t.t_max, t_end=t_end, substeps=t.substeps)
     out = np.full((len(T1), len(T2)), np.nan)
     for i, a in enumerate(T1):
         for j, b in enumerate(T2):
-            res = run(integrator_of(with_torques(spec, a, b)), backend, ts, coupling_of(spec))
+            res = run(setup.integrator(with_torques(spec, a, b)), setup.backend, ts,
+                      setup.coupling)
             out[i, j] = res.deploy_time if res.deployed else math.nan
     return out
 

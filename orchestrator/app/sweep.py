@@ -18,7 +18,7 @@ from pathlib import Path
 import h5py
 
 from ..cosim.loop import RunResult, run
-from ..io.build import backend_of, chain_of, coupling_of, integrator_of, time_of
+from ..io.build import setup_of
 from ..io.hdf5 import atomic_h5, write_case, write_summary
 from ..io.spec import CaseSpec
 
@@ -26,10 +26,9 @@ from ..io.spec import CaseSpec
 def simulate(spec_json: str) -> tuple[str, RunResult, str]:
     """Worker task: one case from its canonical JSON; returns (case_id, result, backend)."""
     spec = CaseSpec.model_validate_json(spec_json)
-    chain = chain_of(spec)
-    backend = backend_of(spec, chain)
-    result = run(integrator_of(spec), backend, time_of(spec), coupling_of(spec))
-    return spec.case_id, result, backend.name
+    s = setup_of(spec)
+    result = run(s.integrator(), s.backend, s.time, s.coupling)
+    return spec.case_id, result, s.backend.name
 
 
 def parts_dir(out: Path) -> Path:

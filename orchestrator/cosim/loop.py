@@ -6,7 +6,8 @@ Coupling schemes (reference/cosim.md, preCICE terminology):
   once at the start of step n from the state at t_n and held over the step. One-step lag: the
   coupling error is first order in dt.
 * ``implicit`` (serial-implicit with fixed-point iterations): the moments over step n vary
-  linearly from Q(t_n) to the end value Q_{n+1}, and Q_{n+1} is iterated until
+  linearly from Q(t_n) to the end value Q_{n+1} (a step with a latch or stop contact inside is
+  split into two windows at the contact), and Q_{n+1} is iterated until
   ``|Q~ - Q^k| <= atol + rtol |Q~|`` where ``Q~`` is the backend's answer at the end state;
   the dynamics state is checkpointed and restored between iterations. Under-relaxation is
   constant (``Q^{k+1} = Q^k + w r``) or Aitken's dynamic factor. Converged, the load is
@@ -174,8 +175,8 @@ def run(integrator: ChainIntegrator, backend: Backend, time: TimeSettings,
         for n in range(n_steps):
             t = n * dt
             if implicit:
-                Q_end, iters, resid, ok = _implicit_step(integrator, backend, st, n, t, dt, m, Q,
-                                                         coupling)
+                Q_end, iters, resid, ok = _implicit_window(integrator, backend, st, n, t, dt, m,
+                                                           Q, coupling)
                 nonconv += not ok
             else:
                 _advance(integrator, st, t, dt, m, Q, Q)
@@ -210,6 +211,28 @@ def _advance(integ: ChainIntegrator, st: ChainState, t: float, dt: float, m: int
     h = dt / m
     for k in range(m):
         integ.advance(st, t + k * h, h, load)
+
+
+def _implicit_window(integ, backend, st: ChainState, n, t, dt, m, Q0, cs: CouplingSettings):
+    """One implicit coupling step; split at a latch or stop contact inside it.
+
+    A contact makes the hinge moments jump (they depend on the rates), so a linear waveform
+    across it would carry an O(dt) impulse error: the step is redone as two windows that end
+    and start at the contact time (the backend is then queried at the contact state too).
+    """
+    saved = (st.y, list(st.status), len(st.events), list(st.arrival))
+    result = _implicit_step(integ, backend, st, n, t, dt, m, Q0, cs)
+    contacts = [e.time for e in st.events[saved[2]:] if e.kind != "release"
+                and t + 1e-9 * dt < e.time < t + dt * (1 - 1e-9)]
+    if not contacts:
+        return result
+    st.y, st.status, st.arrival = saved[0], list(saved[1]), list(saved[3])
+    del st.events[saved[2]:]
+    t_e = contacts[0]
+    Q_e, it1, _, ok1 = _implicit_step(integ, backend, st, n, t, t_e - t, m, Q0, cs)
+    Q_end, it2, resid, ok2 = _implicit_step(integ, backend, st, n, t_e, t + dt - t_e, m, Q_e,
+                                            cs)
+    return Q_end, it1 + it2, resid, ok1 and ok2
 
 
 def _implicit_step(integ, backend, st: ChainState, n, t, dt, m, Q0, cs: CouplingSettings):

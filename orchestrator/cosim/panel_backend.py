@@ -7,7 +7,9 @@ evaluates the model, and projects the loads on the joint axes by virtual work::
     Q1 = M_P1 . a1              (aero moment about P1 on the wing, along axis 1)
     Q2 = (M_P1 + (P1 - P2) x F) . a2   (about P2, along axis 2)
 
-Air moves past the body at (-V, 0, 0) (body frame B). Plate aero loads are neglected.
+Air moves past the body at (-V, 0, 0) (body frame B). Plate aero loads are neglected. The added
+(fluid) inertia of the wing, ``added_inertia_w``, is handed to the dynamics (see
+``orchestrator.io.build.setup_of``) instead of being applied here with a one-step lag.
 """
 
 from __future__ import annotations
@@ -25,9 +27,12 @@ class PanelBackend:
     name = "panel"
 
     def __init__(self, chain: Chain, model: PanelModel, airspeed: float, density: float,
-                 viscosity: float):
+                 viscosity: float, added_mass: bool = True):
         self.chain = chain
         self.model = model
+        # the plate's added (fluid) inertia goes into the dynamics' mass matrix (no lag);
+        # evaluate() is never given accelerations, so it is not counted twice
+        self.added_inertia_w = model.added_mass_matrix(density) if added_mass else None
         self.v_air_b = np.array([-airspeed, 0.0, 0.0])
         self.rho = density
         self.mu = viscosity
@@ -47,10 +52,8 @@ class PanelBackend:
             kwargs["n_span"] = b.n_span
         if b.cd90 is not None:
             kwargs["cd90"] = b.cd90
-        if b.added_mass is not None:
-            kwargs["added_mass"] = b.added_mass
         return cls(chain, cached_panel_model(planform, **kwargs), spec.airspeed, spec.air.density,
-                   spec.air.viscosity)
+                   spec.air.viscosity, added_mass=b.added_mass)
 
     def _rot(self, i: int, angle: float) -> np.ndarray:
         return _EYE + math.sin(angle) * self._K[i] + (1.0 - math.cos(angle)) * self._K2[i]

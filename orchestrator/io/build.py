@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -62,6 +63,34 @@ def coupling_of(spec: CaseSpec) -> CouplingSettings:
     c = spec.coupling
     return CouplingSettings(scheme=c.scheme, relaxation=c.relaxation, omega=c.omega,
                             rtol=c.rtol, atol=c.atol, max_iterations=c.max_iterations)
+
+
+@dataclass(frozen=True)
+class RunSetup:
+    """Everything ``orchestrator.cosim.loop.run`` needs for one case."""
+
+    chain: Chain
+    dynamics: object
+    backend: Backend
+    time: TimeSettings
+    coupling: CouplingSettings
+    spec: CaseSpec | None = None
+
+    def integrator(self, spec: CaseSpec | None = None) -> ChainIntegrator:
+        """The integrator for ``spec`` (default: the set-up's case; e.g. other drive torques)."""
+        return integrator_of(spec or self.spec, self.dynamics)
+
+
+def setup_of(spec: CaseSpec) -> RunSetup:
+    """Backend and dynamics of a co-simulated case. A backend that models the fluid's added
+    inertia as part of the body (``added_inertia_w``) has it added to the chain's mass matrix,
+    so it acts without coupling lag; the Fluent UDF (``dynamics_of``) never includes it."""
+    chain = chain_of(spec)
+    backend = backend_of(spec, chain)
+    added = getattr(backend, "added_inertia_w", None)
+    dyn_chain = replace(chain, added_mass_w=added) if added is not None else chain
+    return RunSetup(chain=chain, dynamics=dynamics_of(spec, dyn_chain), backend=backend,
+                    time=time_of(spec), coupling=coupling_of(spec), spec=spec)
 
 
 def backend_of(spec: CaseSpec, chain: Chain | None = None) -> Backend:

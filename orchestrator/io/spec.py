@@ -231,13 +231,14 @@ class AnalyticBackendSpec(_Strict):
 
 class PanelBackendSpec(_Strict):
     """Built-in quasi-steady panel solver; ``n_chord``/``n_span`` = 0 -> the solver's default
-    mesh; ``cd90``: face-on normal-force coefficient (None -> finite-aspect-ratio value)."""
+    mesh; ``cd90``: face-on normal-force coefficient (None -> finite-aspect-ratio value);
+    ``added_mass``: the wing's added fluid inertia in the dynamics (5 % of its own about axis 1)."""
 
     kind: Literal["panel"] = "panel"
     n_chord: Annotated[int, Field(ge=0, le=64)] = 0
     n_span: Annotated[int, Field(ge=0, le=256)] = 0
     cd90: Annotated[float, Field(gt=0, le=3)] | None = None
-    added_mass: bool | None = None
+    added_mass: bool = True
 
 
 BackendSpec = Annotated[VacuumBackendSpec | AnalyticBackendSpec | PanelBackendSpec,

@@ -53,6 +53,9 @@ class Chain:
     R0 : wing CAD axes -> joint-1 frame at theta1 = 0 (the stowed attitude).
     wing, plate : :class:`RigidBody`.
     g : gravitational acceleration [m/s^2] along -z_b.
+    added_mass_w : optional 6x6 added (fluid) inertia of the wing about P1 in W axes, acting on
+        the wing's [v_P1_w; omega_w]: fluid kinetic energy 1/2 V^T M_a V of the wing moving in
+        still air, added to M(q) (the quasi-steady aero then carries the relative-flow loads).
     """
 
     a2_b: np.ndarray
@@ -63,6 +66,7 @@ class Chain:
     wing: RigidBody
     plate: RigidBody
     g: float = 9.80665
+    added_mass_w: np.ndarray | None = None
 
     def plate_rotation(self, theta2: float) -> np.ndarray:
         """R_P: plate axes -> body axes."""
@@ -106,8 +110,14 @@ class Chain:
         p = self.pose(q)
         I_w = p.R_W @ self.wing.inertia @ p.R_W.T
         I_p = p.R_P @ self.plate.inertia @ p.R_P.T
-        return (self.wing.mass * Jv_w.T @ Jv_w + Jw_w.T @ I_w @ Jw_w
-                + self.plate.mass * Jv_p.T @ Jv_p + Jw_p.T @ I_p @ Jw_p)
+        M = (self.wing.mass * Jv_w.T @ Jv_w + Jw_w.T @ I_w @ Jw_w
+             + self.plate.mass * Jv_p.T @ Jv_p + Jw_p.T @ I_p @ Jw_p)
+        if self.added_mass_w is not None:
+            # wing 6-velocity [v_P1; omega] in W axes per unit rate of q
+            Jv_p1 = np.column_stack([np.zeros(3), np.cross(self.a2_b, p.P1_b - self.P2_b)])
+            J6 = np.vstack([p.R_W.T @ Jv_p1, p.R_W.T @ Jw_w])
+            M = M + J6.T @ self.added_mass_w @ J6
+        return M
 
     def potential_energy(self, q: np.ndarray) -> float:
         """Gravitational potential energy V(q) [J], zero at z_b = 0."""
