@@ -106,3 +106,27 @@ def test_dask_local_cluster_equals_process_pool_bit_for_bit(tmp_path):
     for cid in ra:
         for name, arr in ra[cid].items():
             assert arr.tobytes() == rb[cid][name].tobytes(), (cid, name)
+
+
+def test_ctrl_c_keeps_every_finished_case(tmp_path):
+    """SIGINT (Ctrl-C) midway: exit 130, the finished cases merged into the results file."""
+    spec = _sweep_file(tmp_path, [float(x) for x in range(1, 11)], t_end=4.0, substeps=4)
+    out = tmp_path / "res.h5"
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator", "sweep", str(spec), "--out",
+                             str(out), "--quiet"], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    pdir = parts_dir(out)
+    deadline = time.time() + 60
+    while time.time() < deadline and not (pdir.is_dir() and len(list(pdir.glob("*.h5"))) >= 2):
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted: finished results are kept" in err and "Traceback" not in err
+    assert not pdir.exists()
+    with h5py.File(out, "r") as f:
+        n = len(f["cases"])
+        assert 2 <= n < 20
+        assert all(g.attrs["status"] == "complete" for g in f["cases"].values())
+    stats = run_sweep(load_cases(spec), out, SerialExecutor(), progress=False)
+    assert (stats.skipped, stats.computed) == (n, 20 - n)
