@@ -24,6 +24,7 @@ reproduce: $(VENV)/.installed
 bench: $(VENV)/.installed
 	$(BIN)/python bench/dynamics.py
 	$(BIN)/python bench/aero.py
+	$(BIN)/python bench/sweep.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
