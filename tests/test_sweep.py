@@ -130,3 +130,12 @@ def test_ctrl_c_keeps_every_finished_case(tmp_path):
         assert all(g.attrs["status"] == "complete" for g in f["cases"].values())
     stats = run_sweep(load_cases(spec), out, SerialExecutor(), progress=False)
     assert (stats.skipped, stats.computed) == (n, 20 - n)
+
+
+def test_sweep_into_a_foreign_file_is_refused(tmp_path, cli):
+    spec = _sweep_file(tmp_path, [10.0])
+    out = tmp_path / "notes.h5"
+    out.write_text("my notes, not HDF5")
+    code, _, err = cli("sweep", spec, "--out", out, "--quiet")
+    assert code == 2 and "not a readable HDF5 file" in err
+    assert out.read_text() == "my notes, not HDF5" and not parts_dir(out).exists()

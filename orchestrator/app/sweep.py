@@ -45,6 +45,9 @@ def completed_case_ids(out: Path) -> set[str]:
     """Case ids already complete in ``out`` or in its parts folder."""
     done: set[str] = set()
     if out.exists():
+        from ..results import Results
+
+        Results(out).close()  # refuses (SpecError) a file that is not a readable results file
         done |= _complete_ids(out)
     pdir = parts_dir(out)
     if pdir.is_dir():

@@ -109,7 +109,7 @@ class _Recorder:
     def __init__(self):
         self.rows: list[tuple] = []
 
-    def add(self, t, st: ChainState, integ: ChainIntegrator, Q, iters, resid):
+    def add(self, t, st: ChainState, integ: ChainIntegrator, Q, iters, resid) -> None:
         a1, a2, td1, td2, tj1, tj2, R1, R2 = integ.loads(st.y, st.status, Q[0], Q[1])
         y = st.y
         energy = integ.dynamics.energy(y[0], y[1], y[2], y[3])
@@ -118,7 +118,6 @@ class _Recorder:
         self.rows.append((t, y[0], y[1], y[2], y[3], a1, a2, Q[0], Q[1], td1, td2, tj1, tj2,
                           R1, R2, int(st.status[0]), int(st.status[1]), y[4], y[5], y[6], y[7],
                           y[8], y[9], -G1 * y[2], -G2 * y[3], energy, iters, resid))
-        return a1, a2
 
     def arrays(self) -> dict[str, np.ndarray]:
         table = np.array(self.rows, dtype=float).reshape(-1, 28)
@@ -165,13 +164,11 @@ def run(integrator: ChainIntegrator, backend: Backend, time: TimeSettings,
     st = initial if initial is not None else integrator.initial_state()
     rec = _Recorder()
     implicit = coupling.scheme == "implicit"
-    acc = (0.0, 0.0)
     outcome, nonconv = None, 0
-    Q = (0.0, 0.0)
     try:
-        Q = _query(backend, 0, 0.0, st.y, acc)
+        Q = _query(backend, 0, 0.0, st.y, (0.0, 0.0))  # at rest: no acceleration known yet
         integrator.check_stops(st, 0.0, (0.0, dt, Q[0], Q[1], 0.0, 0.0))
-        acc = rec.add(0.0, st, integrator, Q, 1, 0.0)
+        rec.add(0.0, st, integrator, Q, 1, 0.0)
         for n in range(n_steps):
             t = n * dt
             if implicit:
@@ -185,7 +182,7 @@ def run(integrator: ChainIntegrator, backend: Backend, time: TimeSettings,
             if Q_end is None:
                 acc_end = integrator.loads(st.y, st.status, Q[0], Q[1])[:2]
                 Q_end = _query(backend, n + 1, t1, st.y, acc_end)
-            acc = rec.add(t1, st, integrator, Q_end, iters, resid)
+            rec.add(t1, st, integrator, Q_end, iters, resid)
             Q = Q_end
             if not all(abs(v) < 1e6 for v in st.y[:4]):
                 raise BackendError(f"state diverged at step {n + 1} (t={t1:.6g} s): {st.y[:4]}")
@@ -200,7 +197,6 @@ def run(integrator: ChainIntegrator, backend: Backend, time: TimeSettings,
             else "not deployed by t_end"
     if nonconv:
         outcome += f"; coupling not converged in {nonconv} steps"
-    del acc
     return RunResult(arrays=rec.arrays(), events=list(st.events), outcome=outcome,
                      arrival=(st.arrival[0], st.arrival[1]), nonconverged_steps=nonconv)
 
