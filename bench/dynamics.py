@@ -44,10 +44,11 @@ class JacobianDynamics:
         b2 = dM[0, 1] * w1 * w1 + dM[1, 1] * w1 * w2 + G2
         return M[0, 0], M[0, 1], M[1, 1], b1, b2
 
-    def energy(self, t1, t2, w1, w2):
+    def energy_and_gravity(self, t1, t2, w1, w2):
         q = np.array([t1, t2])
         w = np.array([w1, w2])
-        return 0.5 * w @ self.chain.mass_matrix(q) @ w + self.chain.potential_energy(q)
+        _, _, _, G1, G2 = self.terms(t1, t2, 0.0, 0.0)
+        return 0.5 * w @ self.chain.mass_matrix(q) @ w + self.chain.potential_energy(q), G1, G2
 
 
 def median_run_time(integ, repeats: int) -> tuple[float, int]:

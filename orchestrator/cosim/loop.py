@@ -112,8 +112,7 @@ class _Recorder:
     def add(self, t, st: ChainState, integ: ChainIntegrator, Q, iters, resid) -> None:
         a1, a2, td1, td2, tj1, tj2, R1, R2 = integ.loads(st.y, st.status, Q[0], Q[1])
         y = st.y
-        energy = integ.dynamics.energy(y[0], y[1], y[2], y[3])
-        G1, G2 = integ.dynamics.gravity(y[0], y[1])
+        energy, G1, G2 = integ.dynamics.energy_and_gravity(y[0], y[1], y[2], y[3])
         # gravity power -G.omega here; integrated over the steps (trapezoidal) in arrays()
         self.rows.append((t, y[0], y[1], y[2], y[3], a1, a2, Q[0], Q[1], td1, td2, tj1, tj2,
                           R1, R2, int(st.status[0]), int(st.status[1]), y[4], y[5], y[6], y[7],

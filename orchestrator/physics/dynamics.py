@@ -127,9 +127,14 @@ class FullDynamics:
 
     def energy(self, theta1: float, theta2: float, omega1: float, omega2: float) -> float:
         """Mechanical energy T + V [J]."""
-        m11, m12, m22, _, _ = self.terms(theta1, theta2, 0.0, 0.0)
+        return self.energy_and_gravity(theta1, theta2, omega1, omega2)[0]
+
+    def energy_and_gravity(self, theta1: float, theta2: float, omega1: float, omega2: float
+                           ) -> tuple[float, float, float]:
+        """(T + V [J], G1, G2 [N*m]) in one evaluation (what a recorded step needs)."""
+        m11, m12, m22, G1, G2 = self.terms(theta1, theta2, 0.0, 0.0)
         kinetic = 0.5 * (m11 * omega1 ** 2 + 2 * m12 * omega1 * omega2 + m22 * omega2 ** 2)
-        return kinetic + self.potential(theta1, theta2)
+        return kinetic + self.potential(theta1, theta2), G1, G2
 
 
 @dataclass(frozen=True)
@@ -210,5 +215,9 @@ class PaperDynamics:
 
     def energy(self, theta1: float, theta2: float, omega1: float, omega2: float) -> float:
         """Not conserved by this model; reported as 1/2 qd^T M qd (no potential) for reference."""
-        M11, _, M22, _, _ = self.terms(theta1, theta2, 0.0, 0.0)
-        return 0.5 * (M11 * omega1 ** 2 + M22 * omega2 ** 2)
+        return self.energy_and_gravity(theta1, theta2, omega1, omega2)[0]
+
+    def energy_and_gravity(self, theta1: float, theta2: float, omega1: float, omega2: float
+                           ) -> tuple[float, float, float]:
+        M11, _, M22, G1, G2 = self.terms(theta1, theta2, 0.0, 0.0)
+        return 0.5 * (M11 * omega1 ** 2 + M22 * omega2 ** 2), G1, G2
