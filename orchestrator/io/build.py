@@ -106,4 +106,8 @@ def backend_of(spec: CaseSpec, chain: Chain | None = None) -> Backend:
         from ..cosim.panel_backend import PanelBackend
 
         return PanelBackend.from_spec(spec, chain or chain_of(spec))
+    if kind == "surrogate":
+        from surrogate.backend import SurrogateBackend
+
+        return SurrogateBackend.from_spec(spec, chain)
     raise ValueError(f"unknown backend kind {kind!r}")

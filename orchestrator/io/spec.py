@@ -241,8 +241,21 @@ class PanelBackendSpec(_Strict):
     added_mass: bool = True
 
 
-BackendSpec = Annotated[VacuumBackendSpec | AnalyticBackendSpec | PanelBackendSpec,
-                        Field(discriminator="kind")]
+class SurrogateBackendSpec(_Strict):
+    """Hinge-moment surrogate written by ``foldwing surrogate build`` (package ``surrogate``).
+    ``file``: the HDF5 file, a path relative to the spec's folder (made absolute when the spec
+    file is loaded) or absolute; checked when the backend is built (exists, schema, wing hash).
+    ``out_of_range``: a state outside the sampled range fails the run (``refuse``) or is
+    clamped to it and counted (``clamp``). ``added_mass``: as for ``panel``."""
+
+    kind: Literal["surrogate"]
+    file: Annotated[str, Field(min_length=1, max_length=4096, pattern=r"^[^\x00]*$")]
+    out_of_range: Literal["refuse", "clamp"] = "refuse"
+    added_mass: bool = True
+
+
+BackendSpec = Annotated[VacuumBackendSpec | AnalyticBackendSpec | PanelBackendSpec
+                        | SurrogateBackendSpec, Field(discriminator="kind")]
 
 
 class CouplingSpec(_Strict):
@@ -342,7 +355,7 @@ class CaseSpec(_Strict):
 # ---------------------------------------------------------------------------------------------
 # Loading: base merge, sweep expansion, error messages
 # ---------------------------------------------------------------------------------------------
-_TAGS = {"constant", "dc_motor", "vacuum", "analytic", "panel"}
+_TAGS = {"constant", "dc_motor", "vacuum", "analytic", "panel", "surrogate"}
 _FILE_KEYS = {"base", "sweep"}
 
 
@@ -477,12 +490,24 @@ def expand_sweep(data: dict, source: str) -> list[dict]:
     return cases
 
 
+def _resolve_backend_file(case: dict, folder: Path) -> dict:
+    """A relative ``backend.file`` (surrogate) is relative to the spec's folder: make it
+    absolute, so the case runs the same from any working directory or worker process."""
+    b = case.get("backend")
+    if isinstance(b, dict) and b.get("kind") == "surrogate" and isinstance(b.get("file"), str) \
+            and b["file"] and "\x00" not in b["file"]:
+        f = Path(b["file"]).expanduser()
+        case = {**case, "backend": {**b, "file": str(f if f.is_absolute()
+                                                      else (folder / f).absolute())}}
+    return case
+
+
 def load_cases(path: str | Path) -> list[CaseSpec]:
     """All cases of a spec file (one, or the expansion of its sweep), validated."""
     p = Path(path)
     data = _read_with_base(p)
     cases, errors = [], []
-    raw = expand_sweep(data, str(p))
+    raw = [_resolve_backend_file(c, p.parent) for c in expand_sweep(data, str(p))]
     for i, case in enumerate(raw):
         src = str(p) if len(raw) == 1 else f"{p} [case {case.get('name', i)}]"
         try:

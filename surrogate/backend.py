@@ -1,0 +1,207 @@
+"""``backend: {kind: surrogate, file: S.h5}``: hinge moments from a surrogate file.
+
+Per call: the chain state -> similarity coordinates (two atan2, two sqrt) -> one multilinear
+lookup of five tabulated columns -> ``Q_i = rho U^2 (A_i + Cf(Re) B_i)`` (``surrogate.similarity``).
+Like the panel backend it is quasi-steady (``qdd`` is not used) and it hands the panel model's
+added (fluid) inertia to the dynamics as ``added_inertia_w`` (``orchestrator.io.build.setup_of``).
+
+Outside the sampled range (theta beyond the grid by more than 1e-9 rad, or a rate direction
+phi/chi outside its range) nothing is extrapolated: ``out_of_range: refuse`` (default) raises,
+so the run ends as ``failed: ... state outside the surrogate's sampled range: ...``;
+``out_of_range: clamp`` evaluates at the nearest point of the range, counts the call in
+``clamped_calls`` (worst excursion per coordinate in ``worst_excursion``), returns
+``details = {"clamped": True}`` and warns once per backend.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator.cosim.backends import HingeLoads
+from orchestrator.errors import SpecError
+from orchestrator.physics.aero.separated import friction_coefficient_scalar
+
+from .model import THETA_TOL, Surrogate, dependencies, load, wing_hash
+
+
+class OutOfRangeError(ValueError):
+    """A state outside the surrogate's sampled range (with ``out_of_range: refuse``)."""
+
+
+@functools.lru_cache(maxsize=4)
+def _load_cached(path: str, mtime_ns: int, size: int) -> Surrogate:
+    return load(path)
+
+
+def load_surrogate(path: str | Path) -> Surrogate:
+    """``load`` with a per-process cache keyed by path, modification time and size."""
+    p = Path(path)
+    try:
+        st = p.stat()
+    except OSError:
+        raise SpecError(f"{p}: no such surrogate file") from None
+    return _load_cached(str(p.resolve()), st.st_mtime_ns, st.st_size)
+
+
+def _differences(a, b, prefix: str = "") -> list[str]:
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for k in sorted(set(a) | set(b)):
+            out += _differences(a.get(k), b.get(k), f"{prefix}{k}.")
+        return out
+    return [] if a == b else [prefix.rstrip(".")]
+
+
+def check_spec(s: Surrogate, spec, where: str = "backend.file") -> None:
+    """Refuse a spec whose wing/joint geometry or joint ranges the surrogate does not cover."""
+    h = wing_hash(spec)
+    if h != s.wing_hash:
+        diff = _differences(s.dependencies, dependencies(spec)) or ["(hash only)"]
+        raise SpecError(f"{where}: {s.path} was built for another wing (wing hash {s.wing_hash}, "
+                        f"this spec {h}; differs in {', '.join(diff[:4])})")
+    for d, j in enumerate((spec.joints.axis1, spec.joints.axis2)):
+        a = s.grid.axes[d]
+        lo, hi = math.radians(j.stowed_deg), math.radians(j.deployed_deg)
+        if lo < a.lo - THETA_TOL or hi > a.hi + THETA_TOL:
+            raise SpecError(f"{where}: joint axis{d + 1} range [{j.stowed_deg:g}, "
+                            f"{j.deployed_deg:g}] deg is not inside the surrogate's "
+                            f"[{math.degrees(a.lo):g}, {math.degrees(a.hi):g}] deg")
+
+
+class SurrogateBackend:
+    name = "surrogate"
+
+    def __init__(self, surrogate: Surrogate, airspeed: float, density: float, viscosity: float,
+                 *, out_of_range: str = "refuse", added_mass: bool = True):
+        if out_of_range not in ("refuse", "clamp"):
+            raise ValueError(f"out_of_range must be refuse or clamp, got {out_of_range!r}")
+        self.surrogate = surrogate
+        self.airspeed = float(airspeed)
+        self.rho = float(density)
+        self.mu = float(viscosity)
+        self.out_of_range = out_of_range
+        self.added_inertia_w = surrogate.added_mass_per_density * density if added_mass else None
+        self.clamped_calls = 0
+        self.worst_excursion = [0.0, 0.0, 0.0, 0.0]
+        self._warned = False
+        self._lo = [a.lo for a in surrogate.grid.axes]
+        self._hi = [a.hi for a in surrogate.grid.axes]
+        self.hinge_moments = self._kernel()
+
+    @classmethod
+    def from_spec(cls, spec, chain=None) -> SurrogateBackend:
+        b = spec.backend
+        try:
+            s = load_surrogate(Path(b.file).expanduser())
+        except SpecError as exc:
+            raise SpecError(f"backend.file: {exc}") from None
+        check_spec(s, spec)
+        return cls(s, spec.airspeed, spec.air.density, spec.air.viscosity,
+                   out_of_range=b.out_of_range, added_mass=b.added_mass)
+
+    def _kernel(self):
+        """``hinge_moments(t, q, qd, qdd)`` as a closure over local constants: the
+        multilinear lookup of ``surrogate.grid.scalar_interpolator`` written out inline (the
+        tests check it against the vectorised ``Surrogate.moments`` and scipy)."""
+        sg = self.surrogate
+        T = np.ascontiguousarray(sg.table, dtype=float)
+        k = T.shape[-1]
+        (lo0, lo1, lo2, lo3) = self._lo
+        (hi0, hi1, hi2, hi3) = self._hi
+        (iv0, iv1, iv2, iv3) = (1.0 / a.step for a in sg.grid.axes)
+        (m0, m1, m2, m3) = (a.n - 2 for a in sg.grid.axes)
+        t0lo, t0hi = lo0 - THETA_TOL, hi0 + THETA_TOL
+        t1lo, t1hi = lo1 - THETA_TOL, hi1 + THETA_TOL
+        L = sg.reference_length
+        V = self.airspeed
+        VV = V * V
+        rho = self.rho
+        k_re = self.rho * sg.mean_chord / self.mu
+        buf = np.empty(16)
+        sqrt = math.sqrt
+        atan2 = math.atan2
+        cf_of = friction_coefficient_scalar
+        new = tuple.__new__
+        outside = self._outside
+
+        def hinge_moments(t, q, qd, qdd) -> HingeLoads:
+            x0 = q[0]
+            x1 = q[1]
+            a = L * qd[0]
+            b = L * qd[1]
+            h2 = VV + a * a
+            U2 = h2 + b * b
+            if U2 == 0.0:
+                return new(HingeLoads, (0.0, 0.0, None))
+            x2 = atan2(a, V)
+            x3 = atan2(b, sqrt(h2))
+            details = None
+            if not (t0lo <= x0 <= t0hi and t1lo <= x1 <= t1hi and lo2 <= x2 <= hi2
+                    and lo3 <= x3 <= hi3):
+                x0, x1, x2, x3 = outside(x0, x1, x2, x3, V, qd)
+                details = {"clamped": True}
+            u = (x0 - lo0) * iv0
+            i0 = int(u)
+            if i0 > m0:
+                i0 = m0
+            f0 = u - i0
+            u = (x1 - lo1) * iv1
+            i1 = int(u)
+            if i1 > m1:
+                i1 = m1
+            f1 = u - i1
+            u = (x2 - lo2) * iv2
+            i2 = int(u)
+            if i2 > m2:
+                i2 = m2
+            f2 = u - i2
+            u = (x3 - lo3) * iv3
+            i3 = int(u)
+            if i3 > m3:
+                i3 = m3
+            f3 = u - i3
+            g0 = 1.0 - f0
+            g2 = 1.0 - f2
+            g3 = 1.0 - f3
+            w00 = g0 * (1.0 - f1)
+            w01 = g0 * f1
+            w10 = f0 * (1.0 - f1)
+            w11 = f0 * f1
+            e = g2 * g3
+            g = g2 * f3
+            h = f2 * g3
+            j = f2 * f3
+            buf[:] = (w00 * e, w00 * g, w00 * h, w00 * j, w01 * e, w01 * g, w01 * h, w01 * j,
+                      w10 * e, w10 * g, w10 * h, w10 * j, w11 * e, w11 * g, w11 * h, w11 * j)
+            A1, A2, B1, B2, G = buf.dot(
+                T[i0:i0 + 2, i1:i1 + 2, i2:i2 + 2, i3:i3 + 2].reshape(16, k)).tolist()
+            U = sqrt(U2)
+            cf = cf_of(k_re * U * G)
+            s = rho * U2
+            return new(HingeLoads, (s * (A1 + cf * B1), s * (A2 + cf * B2), details))
+
+        return hinge_moments
+
+    def _outside(self, x0, x1, x2, x3, V, qd):
+        x = [x0, x1, x2, x3]
+        if self.out_of_range == "refuse":
+            raise OutOfRangeError(self.surrogate.describe_outside(x)
+                             + f"; V = {V:g} m/s, omega = ({float(qd[0]):.6g}, "
+                             f"{float(qd[1]):.6g}) rad/s")
+        self.clamped_calls += 1
+        for d in range(4):
+            c = min(max(x[d], self._lo[d]), self._hi[d])
+            self.worst_excursion[d] = max(self.worst_excursion[d], abs(x[d] - c))
+            x[d] = c
+        if not self._warned:
+            self._warned = True
+            warnings.warn(f"surrogate {self.surrogate.path}: "
+                          f"{self.surrogate.describe_outside([x0, x1, x2, x3])}; clamped to the "
+                          "range (out_of_range: clamp), further calls counted in clamped_calls",
+                          RuntimeWarning, stacklevel=3)
+        return x

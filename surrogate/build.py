@@ -1,0 +1,329 @@
+"""Sampling the panel backend on the similarity grid, and validating the result.
+
+``build(specs)`` (what ``foldwing surrogate build SPEC`` runs):
+
+1. the panel backend of the spec (its ``backend: panel`` options) and a twin without skin
+   friction (same options, ``skin_friction=False``);
+2. the tables on a uniform grid in (theta1, theta2, phi, chi) at one reference speed:
+   ``A = Q(no friction) / (rho U^2)`` on every node; the friction part
+   ``B = (Q - Q(no friction)) / (rho U^2 Cf(Re))`` and ``G`` on every ``friction_stride``-th
+   node (friction is a small, smooth share of the moments), interpolated onto the full grid;
+3. a check that the decomposition is exact for this kernel: at sampled nodes the tables must
+   reproduce the panel model at two other speeds (other Reynolds numbers) to round-off;
+4. validation on held-out random states (reproducible seed), stored in the file:
+   ``window`` - uniform in the sampled coordinate box, speeds log-uniform over the spec's
+   airspeeds / 2 .. x 2 (errors of the coefficients Q / (rho U^2));
+   ``envelope`` - physical states at each airspeed of the spec: theta uniform over the joint
+   ranges, omega1, omega2 uniform over ``ENVELOPE_RATES`` (errors of Q).
+
+Default ranges: theta over each joint's [stowed, deployed] (the stops and latches keep the
+chain there); phi and chi over [-0.4, pi/2] rad: every non-negative rate at every airspeed
+including still air, and reverse rates down to L|omega| = 0.42 sqrt(V^2 + ...) (e.g. -5.7
+rad/s on axis 2 at 10 m/s for the paper wing). The paper cases' trajectories stay inside
+(measured: omega1 <= 19 rad/s, omega2 <= 88 rad/s, rates >= 0; see tests/surrogate).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from orchestrator.cosim.panel_backend import PanelBackend
+from orchestrator.errors import SpecError
+from orchestrator.io.build import chain_of
+from orchestrator.io.spec import CaseSpec
+from orchestrator.physics.aero import cached_panel_model
+from orchestrator.physics.aero.separated import friction_coefficient
+
+from .grid import Axis, Grid, interpolate
+from .model import COLUMNS, Surrogate, dependencies, error_stats, wing_hash
+from .panel_batch import BatchHingeMoments
+from .similarity import COORDS, from_similarity
+
+DEFAULT_COUNTS = (25, 25, 49, 49)
+RATE_WINDOW = (-0.4, 0.5 * math.pi)
+FRICTION_STRIDE = 2
+#: rate ranges of the envelope validation [rad/s]: the paper cases' measured maxima
+#: (19 and 88 rad/s) with a margin, and small reverse rates
+ENVELOPE_RATES = ((-2.0, 25.0), (-4.0, 100.0))
+CHUNK = 20000
+
+
+def panel_backends(spec: CaseSpec, chain=None) -> tuple[PanelBackend, PanelBackend]:
+    """The spec's panel backend and its twin without skin friction (same options)."""
+    if spec.backend.kind != "panel":
+        raise SpecError(f"backend.kind: a surrogate is sampled from the panel model; the spec "
+                        f"has {spec.backend.kind!r} (use backend: {{kind: panel}})")
+    chain = chain if chain is not None else chain_of(spec)
+    on = PanelBackend.from_spec(spec, chain)
+    m = on.model
+    off_model = cached_panel_model(m.planform, m.n_chord, m.n_span,
+                                   **{**m.options, "skin_friction": False})
+    off = PanelBackend(chain, off_model, spec.airspeed, spec.air.density, spec.air.viscosity,
+                       added_mass=spec.backend.added_mass)
+    return on, off
+
+
+def panel_options(model) -> dict:
+    """The resolved options of a panel model (recorded in the surrogate file)."""
+    opts = {k: v for k, v in model.options.items() if k != "added_mass"}
+    opts.update(n_chord=model.n_chord, n_span=model.n_span, cd90=model.cd90)
+    return opts
+
+
+def reference_length(model) -> float:
+    """Distance from P1 to the planform's area centroid (mid-chord) [m]."""
+    g = model.geometry
+    c = (g.mid_points * g.area[:, None]).sum(axis=0) / g.area.sum()
+    L = float(np.linalg.norm(c))
+    return L if L > 1e-3 * model.planform.span else model.planform.span
+
+
+def friction_speed_ratio(model, v_w: np.ndarray, w_w: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """G: area-weighted mean in-plane speed |(u_x, u_z)| at the strips' mid-chord points over U
+    (the kernel's friction Reynolds number is rho U mean_chord G / mu)."""
+    g = model.geometry
+    r = g.mid_points  # (ns,3)
+    u = v_w[:, None, :] - np.cross(w_w[:, None, :], r[None, :, :])
+    ut = np.sqrt(u[..., 0] ** 2 + u[..., 2] ** 2)
+    return (ut @ g.area) / g.area.sum() / np.where(U > 0, U, 1.0)
+
+
+@functools.lru_cache(maxsize=4)
+def _evaluators(spec_json: str) -> tuple[BatchHingeMoments, BatchHingeMoments]:
+    on, off = panel_backends(CaseSpec.model_validate_json(spec_json))
+    return BatchHingeMoments(on), BatchHingeMoments(off)
+
+
+def _task(spec_json: str, friction: bool, q, qd, V) -> np.ndarray:
+    on, off = _evaluators(spec_json)
+    return (on if friction else off)(q, qd, V)
+
+
+def evaluate_panel(spec: CaseSpec, q, qd, V, *, friction: bool = True, workers: int = 1,
+                   progress=None) -> np.ndarray:
+    """Panel hinge moments (n,2) for many states, optionally on a process pool."""
+    sj = spec.canonical_json()
+    n = len(q)
+    chunks = [slice(s, min(s + CHUNK, n)) for s in range(0, n, CHUNK)]
+    out = np.empty((n, 2))
+    if workers <= 1 or len(chunks) == 1:
+        for sl in chunks:
+            out[sl] = _task(sj, friction, q[sl], qd[sl], V[sl])
+            if progress:
+                progress(sl.stop - sl.start)
+        return out
+    with ProcessPoolExecutor(workers) as pool:
+        futs = [(sl, pool.submit(_task, sj, friction, q[sl], qd[sl], V[sl])) for sl in chunks]
+        for sl, fut in futs:
+            out[sl] = fut.result()
+            if progress:
+                progress(sl.stop - sl.start)
+    return out
+
+
+def _check_specs(specs: list[CaseSpec]) -> CaseSpec:
+    if not specs:
+        raise SpecError("no cases to build a surrogate for")
+    s0 = specs[0]
+    h = wing_hash(s0)
+    for s in specs[1:]:
+        if wing_hash(s) != h:
+            raise SpecError(f"{s.name}: wing or joint geometry differs from {s0.name}'s; one "
+                            "surrogate serves one wing (build one per wing)")
+        if s.backend != s0.backend:
+            raise SpecError(f"{s.name}: backend options differ from {s0.name}'s")
+    panel_backends(s0)  # refuses a non-panel backend with a one-line error
+    return s0
+
+
+def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
+          friction_stride: int = FRICTION_STRIDE, n_validation: int = 4000, seed: int = 0,
+          workers: int = 1, progress: bool = False,
+          curvature_correction: bool = True) -> Surrogate:
+    """Sample, fit and validate a surrogate for the cases ``specs`` (one wing)."""
+    specs = [specs] if isinstance(specs, CaseSpec) else list(specs)
+    spec = _check_specs(specs)
+    t_start = time.perf_counter()
+    chain = chain_of(spec)
+    on, off = panel_backends(spec, chain)
+    model = on.model
+    rho, mu = spec.air.density, spec.air.viscosity
+    airspeeds = sorted({float(s.airspeed) for s in specs})
+    U_ref = float(math.exp(np.mean(np.log(airspeeds))))
+    L = reference_length(model)
+    j1, j2 = spec.joints.axis1, spec.joints.axis2
+    counts = tuple(int(c) for c in counts)
+    if len(counts) != 4:
+        raise SpecError(f"--grid: four point counts (theta1, theta2, phi, chi), got {counts}")
+    try:
+        grid = Grid((Axis(COORDS[0], math.radians(j1.stowed_deg), math.radians(j1.deployed_deg),
+                          counts[0]),
+                     Axis(COORDS[1], math.radians(j2.stowed_deg), math.radians(j2.deployed_deg),
+                          counts[1]),
+                     Axis(COORDS[2], float(phi[0]), float(phi[1]), counts[2]),
+                     Axis(COORDS[3], float(chi[0]), float(chi[1]), counts[3])))
+        coarse = grid.sub(friction_stride)
+    except ValueError as exc:
+        raise SpecError(f"--grid: {exc}") from None
+    if not (-0.5 * math.pi <= phi[0] and phi[1] <= 0.5 * math.pi
+            and -0.5 * math.pi <= chi[0] and chi[1] <= 0.5 * math.pi):
+        raise SpecError("phi and chi ranges must lie in [-pi/2, pi/2]")
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=grid.size + 2 * coarse.size, unit="state", desc="surrogate",
+                   dynamic_ncols=True)
+    tick = bar.update if bar is not None else None
+
+    # 1. pressure part on the full grid
+    X = grid.points()
+    q, qd, V = from_similarity(X, U_ref, L)
+    A = evaluate_panel(spec, q, qd, V, friction=False, workers=workers, progress=tick)
+    A /= rho * U_ref ** 2
+    # 2. friction part on the coarse grid
+    Xc = coarse.points()
+    qc, qdc, Vc = from_similarity(Xc, U_ref, L)
+    Q_on = evaluate_panel(spec, qc, qdc, Vc, friction=True, workers=workers, progress=tick)
+    Ac = A.reshape(grid.shape + (2,))[tuple(slice(None, None, friction_stride)
+                                            for _ in range(4))].reshape(-1, 2)
+    v_w, w_w, *_ = BatchHingeMoments(on).wing_flow(qc, qdc, Vc)
+    G = friction_speed_ratio(model, v_w, w_w, np.full(len(Xc), U_ref))
+    cf = friction_coefficient(rho * U_ref * model.geometry.mean_chord * G / mu)
+    B = (Q_on / (rho * U_ref ** 2) - Ac) / cf[:, None]
+    _check_decomposition(spec, on, Xc, Ac, B, G, L, U_ref, seed, workers, tick)
+    if bar is not None:
+        bar.close()
+    if curvature_correction:
+        A = curvature_corrected(A.reshape(grid.shape + (2,))).reshape(-1, 2)
+    coarse_table = np.concatenate((B, G[:, None]), axis=1).reshape(coarse.shape + (3,))
+    BG = interpolate(coarse, coarse_table, X)
+    table = np.concatenate((A, BG), axis=1).reshape(grid.shape + (len(COLUMNS),))
+    table = table.astype(np.float32).astype(float)  # what the file stores
+    seconds = time.perf_counter() - t_start
+
+    s = Surrogate(
+        grid=grid, table=table, reference_length=L, mean_chord=model.geometry.mean_chord,
+        added_mass_per_density=model.added_mass_matrix(1.0), wing_hash=wing_hash(spec),
+        dependencies=dependencies(spec), panel_options=panel_options(model),
+        source_spec_yaml=spec.to_yaml(),
+        sampling={"method": "tensor grid, uniform per axis, C order (last axis fastest)",
+                  "coordinates": list(COORDS), "counts": list(counts),
+                  "ranges": [[a.lo, a.hi] for a in grid.axes],
+                  "friction_stride": friction_stride, "reference_speed": U_ref,
+                  "density": rho, "viscosity": mu, "airspeeds": airspeeds,
+                  "states": grid.size + coarse.size, "seconds": seconds,
+                  "source": "panel backend (orchestrator.cosim.panel_backend), batch"},
+        fit={"method": "multilinear (tensor-product linear) interpolation on the grid, "
+                       "hand-written fast path; equal to scipy RegularGridInterpolator "
+                       "(method='linear')",
+             "friction": f"B, G sampled every {friction_stride} nodes, multilinear onto the "
+                         "grid",
+             "dtype": "float32 in the file",
+             "range_handling": "theta beyond the grid by > 1e-9 rad, or phi/chi outside: "
+                               "refused (out_of_range: refuse) or clamped and counted "
+                               "(out_of_range: clamp); never extrapolated"},
+    )
+    s.validation = validate(s, spec, airspeeds, n=n_validation, seed=seed, workers=workers)
+    return s
+
+
+def curvature_corrected(T: np.ndarray) -> np.ndarray:
+    """Node values for a multilinear *approximant* without the O(h^2) mean bias of linear
+    interpolation: ``c = f - (1/12) sum_d delta_d^2 f`` (delta_d^2 the second difference along
+    grid axis d; at the ends the neighbour's). For a smooth f the cell-mean error of linear
+    interpolation is h^2 f''/12 per axis, always of the sign of the curvature; subtracting it
+    leaves an error that averages to zero over each cell (the leading term of the
+    least-squares fit of the multilinear spline)."""
+    T = np.asarray(T, dtype=float)
+    out = T.copy()
+    for d in range(T.ndim - 1):
+        if T.shape[d] < 3:
+            continue
+        x = np.moveaxis(T, d, 0)
+        d2 = np.empty_like(x)
+        d2[1:-1] = x[2:] - 2.0 * x[1:-1] + x[:-2]
+        d2[0] = d2[1]
+        d2[-1] = d2[-2]
+        out -= np.moveaxis(d2, 0, d) / 12.0
+    return out
+
+
+def _check_decomposition(spec, on, Xc, Ac, B, G, L, U_ref, seed, workers, tick) -> None:
+    """The tables must reproduce the panel model at other speeds (other Re) to round-off."""
+    rng = np.random.default_rng(seed + 7)
+    k = rng.choice(len(Xc), size=min(500, len(Xc)), replace=False)
+    rho, mu = spec.air.density, spec.air.viscosity
+    c = on.model.geometry.mean_chord
+    worst = 0.0
+    for U in (U_ref / 4.0, U_ref * 3.0):
+        q, qd, V = from_similarity(Xc[k], U, L)
+        Q = evaluate_panel(spec, q, qd, V, friction=True, workers=1)
+        cf = friction_coefficient(rho * U * c * G[k] / mu)
+        pred = rho * U * U * (Ac[k] + cf[:, None] * B[k])
+        scale = np.abs(Q).max(axis=0) + 1e-30
+        worst = max(worst, float((np.abs(pred - Q).max(axis=0) / scale).max()))
+        if tick:
+            tick(0)
+    if worst > 1e-6:
+        raise RuntimeError(f"the panel kernel's loads are not rho U^2 (A + Cf(Re) B) "
+                           f"(relative mismatch {worst:.2g}); the similarity scaling of this "
+                           "surrogate does not hold for it")
+
+
+def validate(s: Surrogate, spec: CaseSpec, airspeeds, *, n: int = 4000, seed: int = 0,
+             workers: int = 1) -> dict:
+    """Held-out random states: the ``window`` and ``envelope`` sets (module docstring)."""
+    rho, mu = spec.air.density, spec.air.viscosity
+    rng = np.random.default_rng(seed)
+    out = {}
+    # window: uniform in the sampled coordinate box
+    X = rng.uniform(s.grid.lo, s.grid.hi, size=(n, 4))
+    U = np.exp(rng.uniform(math.log(0.5 * min(airspeeds)), math.log(2.0 * max(airspeeds)), n))
+    q, qd, V = from_similarity(X, U, s.reference_length)
+    P = evaluate_panel(spec, q, qd, V, workers=workers)
+    S = s.moments(q, qd, V, rho, mu)
+    scale = (rho * U * U)[:, None]
+    st = error_stats(P / scale, S / scale)
+    out["window"] = {"states": np.column_stack((q, qd, V)), "panel": P, "surrogate": S,
+                     "seed": seed, "rms_pct_of_range": st["rms_pct_of_range"],
+                     "max_pct_of_range": st["max_pct_of_range"], "range": st["range"],
+                     "description": "uniform in the sampled (theta1, theta2, phi, chi) box, U "
+                     "log-uniform in [0.5 min V, 2 max V]; errors of Q / (rho U^2) in % of "
+                     "its range over the set (range attr: of Q / (rho U^2))"}
+    # envelope: physical states at each airspeed
+    m = max(n // len(airspeeds), 200)
+    rows, P_all, S_all, rms, mx = [], [], [], [], []
+    for Va in airspeeds:
+        q = np.column_stack([rng.uniform(s.grid.axes[d].lo, s.grid.axes[d].hi, m)
+                             for d in (0, 1)])
+        qd = np.column_stack([rng.uniform(*ENVELOPE_RATES[d], m) for d in (0, 1)])
+        Vv = np.full(m, Va)
+        Xe, _ = s.coordinates(q, qd, Vv)
+        keep = ~s.outside(Xe).any(axis=1)
+        q, qd, Vv = q[keep], qd[keep], Vv[keep]
+        P = evaluate_panel(spec, q, qd, Vv, workers=workers)
+        S = s.moments(q, qd, Vv, rho, mu)
+        st = error_stats(P, S)
+        rows.append(np.column_stack((q, qd, Vv)))
+        P_all.append(P)
+        S_all.append(S)
+        rms.append(st["rms_pct_of_range"])
+        mx.append(st["max_pct_of_range"])
+    out["envelope"] = {
+        "states": np.concatenate(rows), "panel": np.concatenate(P_all),
+        "surrogate": np.concatenate(S_all), "seed": seed, "airspeeds": np.array(airspeeds),
+        "rms_pct_of_range": np.max(rms, axis=0), "max_pct_of_range": np.max(mx, axis=0),
+        "rms_pct_of_range_by_airspeed": np.array(rms),
+        "max_pct_of_range_by_airspeed": np.array(mx),
+        "rates": np.array(ENVELOPE_RATES),
+        "description": "per airspeed: theta uniform over the joint ranges, omega1, omega2 "
+        "uniform over the rates attr [rad/s]; errors of Q in % of its range at that airspeed "
+        "(rms/max attrs: the worst airspeed)"}
+    return out

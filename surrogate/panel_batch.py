@@ -1,0 +1,81 @@
+"""Hinge moments of the panel backend for many chain states at once.
+
+``PanelBackend.hinge_moments`` handles one state per call (~0.1 ms). Sampling a surrogate needs
+10^5-10^6 states, so this module repeats the backend's kinematics (chain state -> air velocity
+relative to P1 and wing rate, W axes) and its projection on the joint axes with numpy over a
+batch, and calls ``PanelModel.evaluate_batch`` once per chunk. Same model, same numbers: the
+tests compare it with ``PanelBackend.hinge_moments`` state by state.
+
+    Q1 = M_P1 . a1,   Q2 = (M_P1 + (P1 - P2) x F) . a2      (body axes)
+
+Like ``PanelBackend`` (which passes no accelerations to the model) the moments are
+quasi-steady: they depend on (theta1, theta2, omega1, omega2) and the flow (V, rho, mu) only.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from orchestrator.cosim.panel_backend import PanelBackend
+
+CHUNK = 4096
+
+
+def _rotations(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """(n,3,3) Rodrigues rotations about the unit ``axis`` by ``angles`` (n,)."""
+    x, y, z = axis
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    s = np.sin(angles)[:, None, None]
+    c = np.cos(angles)[:, None, None]
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+
+
+class BatchHingeMoments:
+    """Vectorised twin of a :class:`PanelBackend` (same chain, model and air).
+
+    ``airspeed`` may vary per state (the backend's own is the default), so one evaluator serves
+    every airspeed of a sweep.
+    """
+
+    def __init__(self, backend: PanelBackend):
+        self.backend = backend
+        self.chain = backend.chain
+        self.model = backend.model
+        self.rho = backend.rho
+        self.mu = backend.mu
+        self.airspeed = float(-backend.v_air_b[0])
+
+    def wing_flow(self, q: np.ndarray, qd: np.ndarray, airspeed: np.ndarray):
+        """(v_air_w, omega_w, R_W, a1_b, r_p1) for (n,2) q, qd and (n,) airspeed."""
+        c = self.chain
+        R_P = _rotations(c.a2_b, q[:, 1])
+        R_W = R_P @ _rotations(c.a1_p, q[:, 0]) @ c.R0
+        a1_b = R_P @ c.a1_p
+        r_p1 = R_P @ c.d_p
+        omega_b = qd[:, :1] * a1_b + qd[:, 1:2] * c.a2_b
+        v_p1_b = qd[:, 1:2] * np.cross(c.a2_b, r_p1)
+        v_air_b = np.zeros_like(v_p1_b)
+        v_air_b[:, 0] = -airspeed
+        RT = np.transpose(R_W, (0, 2, 1))
+        v_w = np.einsum("nij,nj->ni", RT, v_air_b - v_p1_b)
+        w_w = np.einsum("nij,nj->ni", RT, omega_b)
+        return v_w, w_w, R_W, a1_b, r_p1
+
+    def __call__(self, q, qd, airspeed=None) -> np.ndarray:
+        """Hinge moments (n,2) [N*m] for states q (n,2) [rad], qd (n,2) [rad/s]."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        qd = np.atleast_2d(np.asarray(qd, dtype=float))
+        n = len(q)
+        V = np.broadcast_to(np.asarray(self.airspeed if airspeed is None else airspeed,
+                                       dtype=float), (n,))
+        out = np.empty((n, 2))
+        a2 = self.chain.a2_b
+        for s in range(0, n, CHUNK):
+            sl = slice(s, min(s + CHUNK, n))
+            v_w, w_w, R_W, a1_b, r_p1 = self.wing_flow(q[sl], qd[sl], V[sl])
+            F_w, M_w = self.model.evaluate_batch(v_w, w_w, self.rho, self.mu)
+            F_b = np.einsum("nij,nj->ni", R_W, F_w)
+            M_b = np.einsum("nij,nj->ni", R_W, M_w)
+            out[sl, 0] = np.einsum("ni,ni->n", M_b, a1_b)
+            out[sl, 1] = (M_b + np.cross(r_p1, F_b)) @ a2
+        return out
