@@ -197,6 +197,22 @@ def cmd_ingest(args) -> int:
     return 0
 
 
+def cmd_surrogate(args) -> int:
+    from surrogate import commands
+
+    if args.surrogate_command == "build":
+        args.out_path = _out_file(args.out)
+        return commands.build_command(args)
+    return commands.check_command(args)
+
+
+def cmd_calibrate(args) -> int:
+    from surrogate import commands
+
+    args.out_path = _out_file(args.out)
+    return commands.calibrate_command(args)
+
+
 def _add_backend_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", choices=["panel", "vacuum", "analytic"],
                    help="override the spec's backend (part of the case identity)")
@@ -276,6 +292,38 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("fluent_dir")
     p.add_argument("--out", required=True, help="results file (.h5), created or updated")
     p.set_defaults(func=cmd_ingest)
+
+    p = sub.add_parser("surrogate", help="fast hinge-moment surrogate of the panel model "
+                       "(backend: {kind: surrogate, file: S.h5})")
+    ssub = p.add_subparsers(dest="surrogate_command", required=True, metavar="SUBCOMMAND")
+    q = ssub.add_parser("build", help="sample the spec's panel model and write S.h5")
+    q.add_argument("spec")
+    q.add_argument("--out", required=True, help="surrogate file (.h5)")
+    q.add_argument("--grid", help="points N1,N2,N3,N4 in theta1, theta2, phi, chi (odd; "
+                   "default 25,25,49,49)")
+    q.add_argument("--validation", type=int, default=4000, help="held-out states (default 4000)")
+    q.add_argument("--seed", type=int, default=0, help="seed of the held-out states")
+    q.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    q.add_argument("--quiet", action="store_true", help="no progress bar")
+    q.set_defaults(func=cmd_surrogate)
+    q = ssub.add_parser("check", help="show a surrogate file and recheck it against the panel "
+                        "model")
+    q.add_argument("file")
+    q.set_defaults(func=cmd_surrogate)
+
+    p = sub.add_parser("calibrate", help="fit panel-model corrections to ingested Fluent "
+                       "histories; write a runnable calibrated spec")
+    p.add_argument("results", help="results file (.h5) with ingested Fluent cases")
+    p.add_argument("--out", required=True, help="calibrated spec (.yaml); a calibrated "
+                   "surrogate (.h5) is written beside it when needed")
+    p.add_argument("--holdout", help="comma-separated case names kept out of the fit "
+                   "(default: every third case)")
+    p.add_argument("--params", help="comma-separated subset of cd90_scale,cp_shift,"
+                   "damping_scale (default: all three)")
+    p.add_argument("--grid", help="grid of the calibrated surrogate (see surrogate build)")
+    p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_calibrate)
     return ap
 
 
