@@ -94,31 +94,47 @@ def friction_speed_ratio(model, v_w: np.ndarray, w_w: np.ndarray, U: np.ndarray)
 
 
 @functools.lru_cache(maxsize=4)
-def _evaluators(spec_json: str) -> tuple[BatchHingeMoments, BatchHingeMoments]:
-    on, off = panel_backends(CaseSpec.model_validate_json(spec_json))
+def _evaluators(spec_json: str, params: tuple | None):
+    spec = CaseSpec.model_validate_json(spec_json)
+    if params:
+        from .calibrate import CalibratedPanel
+
+        model = CalibratedPanel(spec)
+        p = dict(params)
+
+        def ev(friction):
+            return lambda q, qd, V: model.moments(q, qd, V, spec.air.density, spec.air.viscosity,
+                                                  p, friction=friction)
+
+        return ev(True), ev(False)
+    on, off = panel_backends(spec)
     return BatchHingeMoments(on), BatchHingeMoments(off)
 
 
-def _task(spec_json: str, friction: bool, q, qd, V) -> np.ndarray:
-    on, off = _evaluators(spec_json)
+def _task(spec_json: str, friction: bool, q, qd, V, params: tuple | None = None) -> np.ndarray:
+    on, off = _evaluators(spec_json, params)
     return (on if friction else off)(q, qd, V)
 
 
 def evaluate_panel(spec: CaseSpec, q, qd, V, *, friction: bool = True, workers: int = 1,
-                   progress=None) -> np.ndarray:
-    """Panel hinge moments (n,2) for many states, optionally on a process pool."""
+                   progress=None, calibration: dict | None = None) -> np.ndarray:
+    """Panel hinge moments (n,2) for many states, optionally on a process pool;
+    ``calibration``: parameters of ``surrogate.calibrate.CalibratedPanel`` (None: the plain
+    panel model of the spec)."""
     sj = spec.canonical_json()
+    params = tuple(sorted(calibration.items())) if calibration else None
     n = len(q)
     chunks = [slice(s, min(s + CHUNK, n)) for s in range(0, n, CHUNK)]
     out = np.empty((n, 2))
     if workers <= 1 or len(chunks) == 1:
         for sl in chunks:
-            out[sl] = _task(sj, friction, q[sl], qd[sl], V[sl])
+            out[sl] = _task(sj, friction, q[sl], qd[sl], V[sl], params)
             if progress:
                 progress(sl.stop - sl.start)
         return out
     with ProcessPoolExecutor(workers) as pool:
-        futs = [(sl, pool.submit(_task, sj, friction, q[sl], qd[sl], V[sl])) for sl in chunks]
+        futs = [(sl, pool.submit(_task, sj, friction, q[sl], qd[sl], V[sl], params))
+                for sl in chunks]
         for sl, fut in futs:
             out[sl] = fut.result()
             if progress:
@@ -143,9 +159,10 @@ def _check_specs(specs: list[CaseSpec]) -> CaseSpec:
 
 def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
           friction_stride: int = FRICTION_STRIDE, n_validation: int = 4000, seed: int = 0,
-          workers: int = 1, progress: bool = False,
-          curvature_correction: bool = True) -> Surrogate:
-    """Sample, fit and validate a surrogate for the cases ``specs`` (one wing)."""
+          workers: int = 1, progress: bool = False, curvature_correction: bool = True,
+          calibration: dict | None = None) -> Surrogate:
+    """Sample, fit and validate a surrogate for the cases ``specs`` (one wing);
+    ``calibration``: sample the calibrated panel model (``surrogate.calibrate``) instead."""
     specs = [specs] if isinstance(specs, CaseSpec) else list(specs)
     spec = _check_specs(specs)
     t_start = time.perf_counter()
@@ -185,19 +202,22 @@ def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
     # 1. pressure part on the full grid
     X = grid.points()
     q, qd, V = from_similarity(X, U_ref, L)
-    A = evaluate_panel(spec, q, qd, V, friction=False, workers=workers, progress=tick)
+    cal = dict(calibration) if calibration else None
+    A = evaluate_panel(spec, q, qd, V, friction=False, workers=workers, progress=tick,
+                       calibration=cal)
     A /= rho * U_ref ** 2
     # 2. friction part on the coarse grid
     Xc = coarse.points()
     qc, qdc, Vc = from_similarity(Xc, U_ref, L)
-    Q_on = evaluate_panel(spec, qc, qdc, Vc, friction=True, workers=workers, progress=tick)
+    Q_on = evaluate_panel(spec, qc, qdc, Vc, friction=True, workers=workers, progress=tick,
+                          calibration=cal)
     Ac = A.reshape(grid.shape + (2,))[tuple(slice(None, None, friction_stride)
                                             for _ in range(4))].reshape(-1, 2)
     v_w, w_w, *_ = BatchHingeMoments(on).wing_flow(qc, qdc, Vc)
     G = friction_speed_ratio(model, v_w, w_w, np.full(len(Xc), U_ref))
     cf = friction_coefficient(rho * U_ref * model.geometry.mean_chord * G / mu)
     B = (Q_on / (rho * U_ref ** 2) - Ac) / cf[:, None]
-    _check_decomposition(spec, on, Xc, Ac, B, G, L, U_ref, seed, workers, tick)
+    _check_decomposition(spec, on, Xc, Ac, B, G, L, U_ref, seed, cal, tick)
     if bar is not None:
         bar.close()
     if curvature_correction:
@@ -230,7 +250,12 @@ def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
                                "refused (out_of_range: refuse) or clamped and counted "
                                "(out_of_range: clamp); never extrapolated"},
     )
-    s.validation = validate(s, spec, airspeeds, n=n_validation, seed=seed, workers=workers)
+    if cal:
+        s.panel_options["calibration"] = cal
+        s.sampling["source"] = ("calibrated panel model (surrogate.calibrate.CalibratedPanel, "
+                                "parameters in panel_options.calibration), batch")
+    s.validation = validate(s, spec, airspeeds, n=n_validation, seed=seed, workers=workers,
+                            calibration=cal)
     return s
 
 
@@ -255,7 +280,7 @@ def curvature_corrected(T: np.ndarray) -> np.ndarray:
     return out
 
 
-def _check_decomposition(spec, on, Xc, Ac, B, G, L, U_ref, seed, workers, tick) -> None:
+def _check_decomposition(spec, on, Xc, Ac, B, G, L, U_ref, seed, cal, tick) -> None:
     """The tables must reproduce the panel model at other speeds (other Re) to round-off."""
     rng = np.random.default_rng(seed + 7)
     k = rng.choice(len(Xc), size=min(500, len(Xc)), replace=False)
@@ -264,7 +289,7 @@ def _check_decomposition(spec, on, Xc, Ac, B, G, L, U_ref, seed, workers, tick) 
     worst = 0.0
     for U in (U_ref / 4.0, U_ref * 3.0):
         q, qd, V = from_similarity(Xc[k], U, L)
-        Q = evaluate_panel(spec, q, qd, V, friction=True, workers=1)
+        Q = evaluate_panel(spec, q, qd, V, friction=True, workers=1, calibration=cal)
         cf = friction_coefficient(rho * U * c * G[k] / mu)
         pred = rho * U * U * (Ac[k] + cf[:, None] * B[k])
         scale = np.abs(Q).max(axis=0) + 1e-30
@@ -278,7 +303,7 @@ def _check_decomposition(spec, on, Xc, Ac, B, G, L, U_ref, seed, workers, tick) 
 
 
 def validate(s: Surrogate, spec: CaseSpec, airspeeds, *, n: int = 4000, seed: int = 0,
-             workers: int = 1) -> dict:
+             workers: int = 1, calibration: dict | None = None) -> dict:
     """Held-out random states: the ``window`` and ``envelope`` sets (module docstring)."""
     rho, mu = spec.air.density, spec.air.viscosity
     rng = np.random.default_rng(seed)
@@ -287,7 +312,7 @@ def validate(s: Surrogate, spec: CaseSpec, airspeeds, *, n: int = 4000, seed: in
     X = rng.uniform(s.grid.lo, s.grid.hi, size=(n, 4))
     U = np.exp(rng.uniform(math.log(0.5 * min(airspeeds)), math.log(2.0 * max(airspeeds)), n))
     q, qd, V = from_similarity(X, U, s.reference_length)
-    P = evaluate_panel(spec, q, qd, V, workers=workers)
+    P = evaluate_panel(spec, q, qd, V, workers=workers, calibration=calibration)
     S = s.moments(q, qd, V, rho, mu)
     scale = (rho * U * U)[:, None]
     st = error_stats(P / scale, S / scale)
@@ -308,7 +333,7 @@ def validate(s: Surrogate, spec: CaseSpec, airspeeds, *, n: int = 4000, seed: in
         Xe, _ = s.coordinates(q, qd, Vv)
         keep = ~s.outside(Xe).any(axis=1)
         q, qd, Vv = q[keep], qd[keep], Vv[keep]
-        P = evaluate_panel(spec, q, qd, Vv, workers=workers)
+        P = evaluate_panel(spec, q, qd, Vv, workers=workers, calibration=calibration)
         S = s.moments(q, qd, Vv, rho, mu)
         st = error_stats(P, S)
         rows.append(np.column_stack((q, qd, Vv)))

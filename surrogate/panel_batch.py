@@ -63,19 +63,39 @@ class BatchHingeMoments:
 
     def __call__(self, q, qd, airspeed=None) -> np.ndarray:
         """Hinge moments (n,2) [N*m] for states q (n,2) [rad], qd (n,2) [rad/s]."""
+        return self.moments(q, qd, airspeed)
+
+    def moments(self, q, qd, airspeed=None, *, cp_shift_part: bool = False):
+        """Hinge moments (n,2); with ``cp_shift_part`` also (n,2): the hinge moments of moving
+        every strip's normal force (its +y_w component) aft by one chord, i.e. of the extra
+        moment ``-sum_k c_k F_y,k e_z`` about P1 (W axes). A centre-of-pressure shift of
+        ``d`` chords aft adds ``d`` times that part (``surrogate.calibrate``)."""
         q = np.atleast_2d(np.asarray(q, dtype=float))
         qd = np.atleast_2d(np.asarray(qd, dtype=float))
         n = len(q)
         V = np.broadcast_to(np.asarray(self.airspeed if airspeed is None else airspeed,
                                        dtype=float), (n,))
         out = np.empty((n, 2))
-        a2 = self.chain.a2_b
+        cp = np.empty((n, 2)) if cp_shift_part else None
+        chord = self.model.geometry.chord
         for s in range(0, n, CHUNK):
             sl = slice(s, min(s + CHUNK, n))
             v_w, w_w, R_W, a1_b, r_p1 = self.wing_flow(q[sl], qd[sl], V[sl])
-            F_w, M_w = self.model.evaluate_batch(v_w, w_w, self.rho, self.mu)
-            F_b = np.einsum("nij,nj->ni", R_W, F_w)
-            M_b = np.einsum("nij,nj->ni", R_W, M_w)
-            out[sl, 0] = np.einsum("ni,ni->n", M_b, a1_b)
-            out[sl, 1] = (M_b + np.cross(r_p1, F_b)) @ a2
+            if cp_shift_part:
+                st = self.model.evaluate_batch_strips(v_w, w_w, self.rho, self.mu)
+                F_w, M_w = st.force.sum(axis=-2), st.moment.sum(axis=-2)
+                M_cp = np.zeros_like(M_w)
+                M_cp[:, 2] = -(st.force[..., 1] @ chord)
+                cp[sl] = self._project(np.zeros_like(F_w), M_cp, R_W, a1_b, r_p1)
+            else:
+                F_w, M_w = self.model.evaluate_batch(v_w, w_w, self.rho, self.mu)
+            out[sl] = self._project(F_w, M_w, R_W, a1_b, r_p1)
+        return (out, cp) if cp_shift_part else out
+
+    def _project(self, F_w, M_w, R_W, a1_b, r_p1) -> np.ndarray:
+        F_b = np.einsum("nij,nj->ni", R_W, F_w)
+        M_b = np.einsum("nij,nj->ni", R_W, M_w)
+        out = np.empty((len(F_w), 2))
+        out[:, 0] = np.einsum("ni,ni->n", M_b, a1_b)
+        out[:, 1] = (M_b + np.cross(r_p1, F_b)) @ self.chain.a2_b
         return out
