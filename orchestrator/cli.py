@@ -45,20 +45,17 @@ def cmd_validate(args) -> int:
 
 
 def cmd_run(args) -> int:
+    from .app.runner import run_case
     from .app.summary import summary_text
-    from .io.build import setup_of
     from .io.hdf5 import write_run
     from .io.spec import load_case
 
     spec = load_case(args.case).with_backend(args.backend)
     out = _out_file(args.out)
-    from .cosim.loop import run
-
-    s = setup_of(spec)
-    backend = s.backend
-    result = run(s.integrator(), backend, s.time, s.coupling)
-    write_run(out, spec, result, backend=backend.name)
-    print(summary_text(spec, result, backend.name, str(out)))
+    result = run_case(spec)
+    backend = result.meta["backend"]
+    write_run(out, spec, result, backend=backend)
+    print(summary_text(spec, result, backend, str(out)))
     return 1 if result.outcome.startswith("failed") else 0
 
 

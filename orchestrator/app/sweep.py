@@ -17,18 +17,17 @@ from pathlib import Path
 
 import h5py
 
-from ..cosim.loop import RunResult, run
-from ..io.build import setup_of
+from ..cosim.loop import RunResult
 from ..io.hdf5 import atomic_h5, write_case, write_summary
 from ..io.spec import CaseSpec
+from .runner import run_case
 
 
 def simulate(spec_json: str) -> tuple[str, RunResult, str]:
     """Worker task: one case from its canonical JSON; returns (case_id, result, backend)."""
     spec = CaseSpec.model_validate_json(spec_json)
-    s = setup_of(spec)
-    result = run(s.integrator(), s.backend, s.time, s.coupling)
-    return spec.case_id, result, s.backend.name
+    result = run_case(spec)
+    return spec.case_id, result, result.meta["backend"]
 
 
 def parts_dir(out: Path) -> Path:

@@ -1,0 +1,19 @@
+"""Run one case: spec -> backend and dynamics -> co-simulation -> :class:`RunResult`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..cosim.loop import RunResult, run
+from ..io.build import setup_of
+from ..io.spec import CaseSpec, load_case
+
+
+def run_case(case: CaseSpec | str | Path, backend: str | None = None) -> RunResult:
+    """Co-simulate one case (a validated spec or a single-case spec file); ``backend`` overrides
+    the spec's backend kind (and so its case_id)."""
+    spec = case if isinstance(case, CaseSpec) else load_case(case)
+    setup = setup_of(spec.with_backend(backend))
+    result = run(setup.integrator(), setup.backend, setup.time, setup.coupling)
+    result.meta["backend"] = setup.backend.name
+    return result
