@@ -172,3 +172,14 @@ def test_base_must_stay_in_folder(tmp_path, cli):
     spec = _write(tmp_path, "base: ../etc/passwd\nname: x\n")
     code, _, err = cli("validate", spec)
     assert code == 2 and "base: must be a YAML file name in the same folder" in err
+
+
+def test_public_api_runs_a_case():
+    import orchestrator as fw
+
+    res = fw.run_case(PAPER_DIR / "fixed_first_10.yaml", backend="vacuum")
+    assert res.deployed and res.meta["backend"] == "vacuum"
+    spec = fw.load_case(PAPER_DIR / "fixed_first_10.yaml")
+    assert isinstance(spec, fw.CaseSpec) and len(fw.load_cases(PAPER_DIR / "study.yaml")) == 15
+    with pytest.raises(AttributeError):
+        fw.no_such_thing  # noqa: B018
