@@ -5,8 +5,8 @@ lookup of five tabulated columns -> ``Q_i = rho U^2 (A_i + Cf(Re) B_i)`` (``surr
 Like the panel backend it is quasi-steady (``qdd`` is not used) and it hands the panel model's
 added (fluid) inertia to the dynamics as ``added_inertia_w`` (``orchestrator.io.build.setup_of``).
 
-Outside the sampled range (theta beyond the grid by more than 1e-9 rad, or a rate direction
-phi/chi outside its range) nothing is extrapolated: ``out_of_range: refuse`` (default) raises,
+Outside the sampled range (a coordinate beyond the grid by more than 1e-9 rad, round-off)
+nothing is extrapolated: ``out_of_range: refuse`` (default) raises,
 so the run ends as ``failed: ... state outside the surrogate's sampled range: ...``;
 ``out_of_range: clamp`` evaluates at the nearest point of the range, counts the call in
 ``clamped_calls`` (worst excursion per coordinate in ``worst_excursion``), returns
@@ -26,7 +26,7 @@ from orchestrator.cosim.backends import HingeLoads
 from orchestrator.errors import SpecError
 from orchestrator.physics.aero.separated import friction_coefficient_scalar
 
-from .model import THETA_TOL, Surrogate, dependencies, load, wing_hash
+from .model import RANGE_TOL, Surrogate, dependencies, load, wing_hash
 
 
 class OutOfRangeError(ValueError):
@@ -67,7 +67,7 @@ def check_spec(s: Surrogate, spec, where: str = "backend.file") -> None:
     for d, j in enumerate((spec.joints.axis1, spec.joints.axis2)):
         a = s.grid.axes[d]
         lo, hi = math.radians(j.stowed_deg), math.radians(j.deployed_deg)
-        if lo < a.lo - THETA_TOL or hi > a.hi + THETA_TOL:
+        if lo < a.lo - RANGE_TOL or hi > a.hi + RANGE_TOL:
             raise SpecError(f"{where}: joint axis{d + 1} range [{j.stowed_deg:g}, "
                             f"{j.deployed_deg:g}] deg is not inside the surrogate's "
                             f"[{math.degrees(a.lo):g}, {math.degrees(a.hi):g}] deg")
@@ -115,8 +115,10 @@ class SurrogateBackend:
         (hi0, hi1, hi2, hi3) = self._hi
         (iv0, iv1, iv2, iv3) = (1.0 / a.step for a in sg.grid.axes)
         (m0, m1, m2, m3) = (a.n - 2 for a in sg.grid.axes)
-        t0lo, t0hi = lo0 - THETA_TOL, hi0 + THETA_TOL
-        t1lo, t1hi = lo1 - THETA_TOL, hi1 + THETA_TOL
+        t0lo, t0hi = lo0 - RANGE_TOL, hi0 + RANGE_TOL
+        t1lo, t1hi = lo1 - RANGE_TOL, hi1 + RANGE_TOL
+        t2lo, t2hi = lo2 - RANGE_TOL, hi2 + RANGE_TOL
+        t3lo, t3hi = lo3 - RANGE_TOL, hi3 + RANGE_TOL
         L = sg.reference_length
         V = self.airspeed
         VV = V * V
@@ -141,8 +143,8 @@ class SurrogateBackend:
             x2 = atan2(a, V)
             x3 = atan2(b, sqrt(h2))
             details = None
-            if not (t0lo <= x0 <= t0hi and t1lo <= x1 <= t1hi and lo2 <= x2 <= hi2
-                    and lo3 <= x3 <= hi3):
+            if not (t0lo <= x0 <= t0hi and t1lo <= x1 <= t1hi and t2lo <= x2 <= t2hi
+                    and t3lo <= x3 <= t3hi):
                 x0, x1, x2, x3 = outside(x0, x1, x2, x3, V, qd)
                 details = {"clamped": True}
             u = (x0 - lo0) * iv0

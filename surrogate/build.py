@@ -246,7 +246,7 @@ def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
              "friction": f"B, G sampled every {friction_stride} nodes, multilinear onto the "
                          "grid",
              "dtype": "float32 in the file",
-             "range_handling": "theta beyond the grid by > 1e-9 rad, or phi/chi outside: "
+             "range_handling": "a coordinate beyond the grid by > 1e-9 rad: "
                                "refused (out_of_range: refuse) or clamped and counted "
                                "(out_of_range: clamp); never extrapolated"},
     )

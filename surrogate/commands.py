@@ -169,6 +169,7 @@ def calibrate_command(args) -> int:
                            if p in cal.fitted else " (fixed)") for p in PARAMS)
             + f"; C_D90 = {cd90:.5g}")
     data.setdefault("assumptions", {})["backend"] = note[:2000]
+    data["name"] = f"{spec.name[:53]}-calibrated"
     data["description"] = (f"{spec.name} with the panel model calibrated to "
                            f"{Path(args.results).name}")[:2000]
     header = ["# Calibrated panel model (foldwing calibrate, "

@@ -52,8 +52,8 @@ COLUMNS = ("A1", "A2", "B1", "B2", "G")
 SIMILARITY = ("Q_i = rho U^2 (A_i + Cf(Re) B_i), Re = rho U mean_chord G / mu, "
               "U = sqrt(V^2 + (L w1)^2 + (L w2)^2), phi = atan2(L w1, V), "
               "chi = atan2(L w2, sqrt(V^2 + (L w1)^2)), L = reference_length")
-#: theta outside the grid by less than this [rad] is round-off, not a range excursion
-THETA_TOL = 1e-9
+#: a coordinate outside the grid by less than this [rad] is round-off, not a range excursion
+RANGE_TOL = 1e-9
 
 
 def dependencies(spec) -> dict:
@@ -95,9 +95,8 @@ class Surrogate:
         return to_similarity(q, qd, airspeed, self.reference_length)
 
     def outside(self, X: np.ndarray) -> np.ndarray:
-        """(n,4) bool: coordinate outside the sampled range (theta with a round-off margin)."""
-        tol = np.array([THETA_TOL, THETA_TOL, 0.0, 0.0])
-        return (X < self.grid.lo - tol) | (X > self.grid.hi + tol)
+        """(n,4) bool: coordinate outside the sampled range (beyond a round-off margin)."""
+        return (X < self.grid.lo - RANGE_TOL) | (X > self.grid.hi + RANGE_TOL)
 
     def moments(self, q, qd, airspeed, rho: float, mu: float, *, clamp: bool = False):
         """Hinge moments (n,2) [N*m]; states outside the range raise unless ``clamp``."""
@@ -115,8 +114,7 @@ class Surrogate:
     def describe_outside(self, x) -> str:
         parts = []
         for d, a in enumerate(self.grid.axes):
-            if x[d] < a.lo - (THETA_TOL if d < 2 else 0.0) or x[d] > a.hi + (
-                    THETA_TOL if d < 2 else 0.0):
+            if x[d] < a.lo - RANGE_TOL or x[d] > a.hi + RANGE_TOL:
                 parts.append(f"{a.name} = {x[d]:.6g} rad not in [{a.lo:.6g}, {a.hi:.6g}]")
         return ("state outside the surrogate's sampled range: " + ", ".join(parts)
                 + " (phi, chi: rate directions, see surrogate.similarity)")
