@@ -74,38 +74,36 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_mintorque(args) -> int:
-    from concurrent.futures import as_completed
-
-    from tqdm import tqdm
-
     from .app.execution import executor
-    from .app.mintorque import search_task, write_result
-    from .io.hdf5 import atomic_h5, write_summary
+    from .app.study import run_study, write_study
+    from .io.hdf5 import atomic_h5
     from .io.spec import load_cases
 
     cases = [c.with_backend(args.backend) for c in load_cases(args.spec)]
     out = _out_file(args.out)
     if not (0 < args.tol < args.cap):
         raise SpecError(f"--tol: must be in (0, --cap = {args.cap}), got {args.tol}")
-    results = {}
-    with executor(args.workers, args.scheduler) as pool:
-        futs = {pool.submit(search_task, c.canonical_json(), args.cap, args.tol,
-                            args.frontier): c for c in cases}
-        try:
-            for fut in tqdm(as_completed(futs), total=len(futs), unit="case",
-                            disable=args.quiet, desc="mintorque"):
-                results[futs[fut].case_id] = (futs[fut], fut.result())
-        finally:
-            if results:  # keep every finished search, even on Ctrl-C
-                with atomic_h5(out) as f:
-                    for spec, res in results.values():
-                        write_result(f, spec, res)
-                    write_summary(f)
+    if args.surface == 1 or args.surface < 0 or args.surface > 50:
+        raise SpecError(f"--surface: must be 0 (none) or 2..50 grid points, got {args.surface}")
+    try:
+        with executor(args.workers, args.scheduler) as pool:
+            studies = run_study(cases, pool, cap=args.cap, tol=args.tol, frontier=args.frontier,
+                                grid=args.surface, progress=not args.quiet, desc="mintorque")
+    except BaseException as exc:  # Ctrl-C or a failure: keep every finished search
+        partial = getattr(exc, "partial", None)
+        if partial and any(s.search for s in partial.values()):
+            with atomic_h5(out) as f:
+                write_study(f, partial)
+        raise
+    with atomic_h5(out) as f:
+        write_study(f, studies)
     print(f"{'case':32s} {'T*':>7s} {'T1':>7s} {'T2':>7s} {'t_d':>7s}  status")
-    for spec, res in (results[c.case_id] for c in cases):
-        print(f"{spec.name:32s} {res.T_minmax:7.2f} {res.pair[0]:7.2f} {res.pair[1]:7.2f} "
-              f"{res.deploy_time:7.3f}  {res.status}")
-    print(f"torques in N*m to {args.tol:g} N*m (T* = min of max(T1, T2)); written to {out}")
+    for st in studies.values():
+        r = st.search
+        print(f"{st.spec.name:32s} {r.T_minmax:7.2f} {r.pair[0]:7.2f} {r.pair[1]:7.2f} "
+              f"{r.deploy_time:7.3f}  {r.status}")
+    print(f"torques in N*m to {args.tol:g} N*m (T* = min of max(T1, T2)); written to {out}; "
+          f"`foldwing report {out} --out DIR` for the figures")
     return 0
 
 
@@ -253,6 +251,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cap", type=float, default=100.0, help="torque cap, N*m (default 100)")
     p.add_argument("--tol", type=float, default=0.1, help="torque tolerance, N*m (default 0.1)")
     p.add_argument("--frontier", type=int, default=4, help="frontier points (default 4)")
+    p.add_argument("--surface", type=int, default=0,
+                   help="also the deployment-time surface on an N x N torque grid (default 0)")
     _add_backend_option(p)
     _add_pool_options(p)
     p.set_defaults(func=cmd_mintorque)

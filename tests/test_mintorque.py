@@ -48,3 +48,26 @@ def test_frontier_is_decreasing_in_the_other_torque():
     res = search(spec, cap=60.0, tol=0.1, frontier_points=4)
     T1 = res.frontier[:, 0]
     assert np.all(np.isfinite(T1)) and np.all(np.diff(T1) <= 0.1)
+
+
+def test_mintorque_cli_with_surface_then_report(tmp_path, cli):
+    import h5py
+
+    from .conftest import PAPER_DIR
+
+    out = tmp_path / "mt.h5"
+    code, stdout, err = cli("mintorque", PAPER_DIR / "nonfixed_first_40.yaml", "--out", out,
+                            "--backend", "vacuum", "--surface", "3", "--frontier", "0",
+                            "--quiet")
+    assert code == 0, err
+    with h5py.File(out, "r") as f:
+        (m,) = f["mintorque"].values()
+        (s,) = f["surfaces"].values()
+        assert s["deploy_time"].shape == (3, 3) and m.attrs["status"] == "ok"
+        # the surface at the largest torques deploys, and no faster than at the minimum pair
+        assert s["deploy_time"][2, 2] <= 1.0
+    code, _, err = cli("report", out, "--out", tmp_path / "rep")
+    assert code == 0 and (tmp_path / "rep" / "surface_nonfixed_first_40.png").exists()
+    code, _, err = cli("mintorque", PAPER_DIR / "nonfixed_first_40.yaml", "--out", out,
+                       "--surface", "1")
+    assert code == 2 and "--surface" in err

@@ -7,20 +7,15 @@
 
 from __future__ import annotations
 
-import sys
 import time
-from concurrent.futures import as_completed
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import SpecError
-from ..io.hdf5 import atomic_h5, write_summary
+from ..io.hdf5 import atomic_h5
 from ..io.spec import load_case, load_cases
 from .execution import executor
-from .mintorque import search_task, write_result
 from .report import build_report
-from .surfaces import surface_task, write_surface
+from .study import run_study, write_study
 
 PAPER_DIR = Path(__file__).resolve().parents[2] / "cases" / "paper"
 
@@ -33,58 +28,26 @@ def paper_dir(override: str | None = None) -> Path:
     return d
 
 
-def surface_grid(T_star: float, n: int) -> list[float]:
-    """n torques from 0 to a cap that shows the t_max contour (at least 20 N*m)."""
-    top = max(20.0, 2.0 * T_star) if np.isfinite(T_star) else 40.0
-    return [float(x) for x in np.linspace(0.0, top, n)]
-
-
 def reproduce(out: Path, *, workers: int = 2, scheduler: str | None = None,
               cases_dir: str | None = None, cap: float = 100.0, tol: float = 0.1,
               grid: int = 6, progress: bool = True) -> dict:
-    from tqdm import tqdm
-
     d = paper_dir(cases_dir)
     specs = load_cases(d / "study.yaml")
     single = [load_case(p) for p in sorted(d.glob("*_[0-9]*.yaml"))]
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    searches, surfaces = {}, {}
     with executor(workers, scheduler) as pool:
-        futs = {pool.submit(search_task, s.canonical_json(), cap, tol, 4): ("search", s)
-                for s in specs}
-        bar = tqdm(total=2 * len(specs), unit="task", disable=not progress, desc="reproduce",
-                   file=sys.stderr)
-        pending = set(futs)
-        while pending:
-            done = next(as_completed(pending))
-            pending.discard(done)
-            kind, spec = futs[done]
-            if kind == "search":
-                res = done.result()
-                searches[spec.name] = (spec, res)
-                grid_T = surface_grid(res.T_minmax, grid)
-                f = pool.submit(surface_task, spec.canonical_json(), grid_T, grid_T,
-                                1.5 * spec.time.t_max)
-                futs[f] = ("surface", spec)
-                pending.add(f)
-            else:
-                surfaces[spec.name] = (spec, done.result())
-            bar.update(1)
-        bar.close()
+        studies = run_study(specs, pool, cap=cap, tol=tol, grid=grid, progress=progress,
+                            desc="reproduce")
     results = out / "results.h5"
     with atomic_h5(results) as f:
         f.attrs["reference_yaml"] = (d / "reference.yaml").read_text()
         f.attrs["study"] = "Wang et al. 2023, Aerospace 10(1) 26: 3 modes x 5 airspeeds"
-        for spec in specs:
-            write_result(f, spec, searches[spec.name][1])
-            _, (_, T1, T2, td) = surfaces[spec.name]
-            write_surface(f, spec, T1, T2, td)
-        write_summary(f)
+        write_study(f, studies)
     files = build_report(results, out)
     fluent = _fluent_cases(single, out / "fluent")
     return {"results": results, "files": files, "fluent": fluent,
-            "seconds": time.perf_counter() - t0, "searches": searches}
+            "seconds": time.perf_counter() - t0, "studies": studies}
 
 
 def _fluent_cases(cases, target: Path):
