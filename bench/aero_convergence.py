@@ -23,19 +23,18 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from aero import AXIS1 as X  # noqa: E402  (bench/aero.py: the paper wing and its air)
+from aero import AXIS1_POINT as O  # noqa: E402
+from aero import MU, PAPER_WING, RHO  # noqa: E402
+
 from orchestrator.physics.aero import (  # noqa: E402
     DEFAULT_N_CHORD,
     DEFAULT_N_SPAN,
     PanelModel,
-    Planform,
     hinge_moment,
     static_polar,
 )
 
-PAPER_WING = Planform(span=1.423, root_chord=0.25, tip_chord=0.25, thickness=0.012,
-                      root_le=(0.0625, 0.0, 0.03))
-RHO, MU = 1.205, 2.593e-5
-O, X = np.zeros(3), np.array([1.0, 0.0, 0.0])
 MESHES = [(2, 10), (4, 10), (4, 20), (2, 40), (4, 40), (6, 20), (6, 40), (8, 40), (6, 60),
           (6, 80), (12, 80), (6, 160)]
 

@@ -30,6 +30,13 @@ def _out_file(path: str, what: str = "--out") -> Path:
     return p
 
 
+def _out_dir(path: str) -> Path:
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise SpecError(f"--out: {path} exists and is not a folder")
+    return p
+
+
 def cmd_validate(args) -> int:
     from .io.spec import load_cases
 
@@ -112,9 +119,7 @@ def cmd_reproduce(args) -> int:
     from .app.reproduce import reproduce
     from .results import Results
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise SpecError(f"--out: {out} exists and is not a folder")
+    out = _out_dir(args.out)
     info = reproduce(out, workers=args.workers, scheduler=args.scheduler, cases_dir=args.cases,
                      grid=args.grid, progress=not args.quiet)
     with Results(info["results"]) as r:
@@ -174,9 +179,7 @@ def cmd_polar(args) -> int:
 def cmd_report(args) -> int:
     from .app.report import build_report
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise SpecError(f"--out: {out} exists and is not a folder")
+    out = _out_dir(args.out)
     files = build_report(Path(args.results), out, compare=args.compare)
     print(f"{len(files)} files written to {out}/; open {out}/index.html")
     return 0
