@@ -113,8 +113,14 @@ class SurrogateBackend:
         k = T.shape[-1]
         (lo0, lo1, lo2, lo3) = self._lo
         (hi0, hi1, hi2, hi3) = self._hi
-        (iv0, iv1, iv2, iv3) = (1.0 / a.step for a in sg.grid.axes)
-        (m0, m1, m2, m3) = (a.n - 2 for a in sg.grid.axes)
+        axes = sg.grid.axes
+        (s0, s1, s2, s3) = (a.s_lo for a in axes)
+        (iv0, iv1, iv2, iv3) = (1.0 / a.step for a in axes)
+        (m0, m1, m2, m3) = (a.n - 2 for a in axes)
+        # axes in s = asinh(x / scale) (denser nodes at zero rate) or s = x
+        (ah0, ah1, ah2, ah3) = (a.warp == "asinh" for a in axes)
+        (c0, c1, c2, c3) = (1.0 / a.scale for a in axes)
+        asinh = math.asinh
         t0lo, t0hi = lo0 - RANGE_TOL, hi0 + RANGE_TOL
         t1lo, t1hi = lo1 - RANGE_TOL, hi1 + RANGE_TOL
         t2lo, t2hi = lo2 - RANGE_TOL, hi2 + RANGE_TOL
@@ -136,36 +142,32 @@ class SurrogateBackend:
             x1 = q[1]
             a = L * qd[0]
             b = L * qd[1]
-            h2 = VV + a * a
-            U2 = h2 + b * b
+            hh = VV + a * a
+            U2 = hh + b * b
             if U2 == 0.0:
                 return new(HingeLoads, (0.0, 0.0, None))
             x2 = atan2(a, V)
-            x3 = atan2(b, sqrt(h2))
+            x3 = atan2(b, sqrt(hh))
             details = None
             if not (t0lo <= x0 <= t0hi and t1lo <= x1 <= t1hi and t2lo <= x2 <= t2hi
                     and t3lo <= x3 <= t3hi):
                 x0, x1, x2, x3 = outside(x0, x1, x2, x3, V, qd)
                 details = {"clamped": True}
-            u = (x0 - lo0) * iv0
+            u = ((asinh(x0 * c0) if ah0 else x0) - s0) * iv0
             i0 = int(u)
-            if i0 > m0:
-                i0 = m0
+            i0 = m0 if i0 > m0 else (0 if i0 < 0 else i0)
             f0 = u - i0
-            u = (x1 - lo1) * iv1
+            u = ((asinh(x1 * c1) if ah1 else x1) - s1) * iv1
             i1 = int(u)
-            if i1 > m1:
-                i1 = m1
+            i1 = m1 if i1 > m1 else (0 if i1 < 0 else i1)
             f1 = u - i1
-            u = (x2 - lo2) * iv2
+            u = ((asinh(x2 * c2) if ah2 else x2) - s2) * iv2
             i2 = int(u)
-            if i2 > m2:
-                i2 = m2
+            i2 = m2 if i2 > m2 else (0 if i2 < 0 else i2)
             f2 = u - i2
-            u = (x3 - lo3) * iv3
+            u = ((asinh(x3 * c3) if ah3 else x3) - s3) * iv3
             i3 = int(u)
-            if i3 > m3:
-                i3 = m3
+            i3 = m3 if i3 > m3 else (0 if i3 < 0 else i3)
             f3 = u - i3
             g0 = 1.0 - f0
             g2 = 1.0 - f2
@@ -193,8 +195,8 @@ class SurrogateBackend:
         x = [x0, x1, x2, x3]
         if self.out_of_range == "refuse":
             raise OutOfRangeError(self.surrogate.describe_outside(x)
-                             + f"; V = {V:g} m/s, omega = ({float(qd[0]):.6g}, "
-                             f"{float(qd[1]):.6g}) rad/s")
+                                  + f"; V = {V:g} m/s, omega = ({float(qd[0]):.6g}, "
+                                  f"{float(qd[1]):.6g}) rad/s")
         self.clamped_calls += 1
         for d in range(4):
             c = min(max(x[d], self._lo[d]), self._hi[d])

@@ -17,10 +17,13 @@
    ranges, omega1, omega2 uniform over ``ENVELOPE_RATES`` (errors of Q).
 
 Default ranges: theta over each joint's [stowed, deployed] (the stops and latches keep the
-chain there); phi and chi over [-0.4, pi/2] rad: every non-negative rate at every airspeed
-including still air, and reverse rates down to L|omega| = 0.42 sqrt(V^2 + ...) (e.g. -5.7
-rad/s on axis 2 at 10 m/s for the paper wing). The paper cases' trajectories stay inside
-(measured: omega1 <= 19 rad/s, omega2 <= 88 rad/s, rates >= 0; see tests/surrogate).
+chain there); phi and chi over [-0.41, pi/2] rad (the lower end rounded so that zero rate is a
+node): every non-negative rate at every airspeed including still air, and reverse rates down
+to L|omega| = 0.44 sqrt(V^2 + ...) (e.g. -5.9 rad/s on axis 2 at 10 m/s for the paper wing).
+The phi and chi nodes are uniform in asinh(x / ``RATE_SCALE``): densest at zero rate, where a
+deployment starts (small moments, small torque margins) and where a held or latched axis sits;
+phi and chi = 0 are nodes. The paper cases' trajectories stay inside (measured: omega1 <= 19
+rad/s, omega2 <= 88 rad/s, rates >= 0; see tests/surrogate).
 """
 
 from __future__ import annotations
@@ -47,6 +50,9 @@ from .similarity import COORDS, from_similarity
 DEFAULT_COUNTS = (25, 25, 49, 49)
 RATE_WINDOW = (-0.4, 0.5 * math.pi)
 FRICTION_STRIDE = 2
+#: > 0: rate axes uniform in asinh(x / RATE_SCALE) (spacing ~ sqrt(RATE_SCALE^2 + x^2));
+#: 0: uniform in phi, chi (the default: the denser-at-zero layout measured worse overall)
+RATE_SCALE = 0.0
 #: rate ranges of the envelope validation [rad/s]: the paper cases' measured maxima
 #: (19 and 88 rad/s) with a margin, and small reverse rates
 ENVELOPE_RATES = ((-2.0, 25.0), (-4.0, 100.0))
@@ -160,11 +166,12 @@ def _check_specs(specs: list[CaseSpec]) -> CaseSpec:
 def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
           friction_stride: int = FRICTION_STRIDE, n_validation: int = 4000, seed: int = 0,
           workers: int = 1, progress: bool = False, curvature_correction: bool = True,
-          calibration: dict | None = None) -> Surrogate:
+          rate_scale: float | None = None, calibration: dict | None = None) -> Surrogate:
     """Sample, fit and validate a surrogate for the cases ``specs`` (one wing);
     ``calibration``: sample the calibrated panel model (``surrogate.calibrate``) instead."""
     specs = [specs] if isinstance(specs, CaseSpec) else list(specs)
     spec = _check_specs(specs)
+    rate_scale = RATE_SCALE if rate_scale is None else float(rate_scale)
     t_start = time.perf_counter()
     chain = chain_of(spec)
     on, off = panel_backends(spec, chain)
@@ -182,8 +189,8 @@ def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
                           counts[0]),
                      Axis(COORDS[1], math.radians(j2.stowed_deg), math.radians(j2.deployed_deg),
                           counts[1]),
-                     Axis(COORDS[2], float(phi[0]), float(phi[1]), counts[2]),
-                     Axis(COORDS[3], float(chi[0]), float(chi[1]), counts[3])))
+                     rate_axis(COORDS[2], phi, counts[2], rate_scale),
+                     rate_axis(COORDS[3], chi, counts[3], rate_scale)))
         coarse = grid.sub(friction_stride)
     except ValueError as exc:
         raise SpecError(f"--grid: {exc}") from None
@@ -221,7 +228,7 @@ def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
     if bar is not None:
         bar.close()
     if curvature_correction:
-        A = curvature_corrected(A.reshape(grid.shape + (2,))).reshape(-1, 2)
+        A = curvature_corrected(A.reshape(grid.shape + (2,)), exact_nodes(grid)).reshape(-1, 2)
     coarse_table = np.concatenate((B, G[:, None]), axis=1).reshape(coarse.shape + (3,))
     BG = interpolate(coarse, coarse_table, X)
     table = np.concatenate((A, BG), axis=1).reshape(grid.shape + (len(COLUMNS),))
@@ -236,13 +243,17 @@ def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
         sampling={"method": "tensor grid, uniform per axis, C order (last axis fastest)",
                   "coordinates": list(COORDS), "counts": list(counts),
                   "ranges": [[a.lo, a.hi] for a in grid.axes],
+                  "warp": [[a.warp, a.scale] for a in grid.axes],
                   "friction_stride": friction_stride, "reference_speed": U_ref,
                   "density": rho, "viscosity": mu, "airspeeds": airspeeds,
                   "states": grid.size + coarse.size, "seconds": seconds,
                   "source": "panel backend (orchestrator.cosim.panel_backend), batch"},
         fit={"method": "multilinear (tensor-product linear) interpolation on the grid, "
                        "hand-written fast path; equal to scipy RegularGridInterpolator "
-                       "(method='linear')",
+                       "(method='linear') on the stored node values",
+             "node_values": ("curvature-corrected A (f - sum_d delta_d^2 f / 12: no mean "
+                             "bias; exact along theta at the stops and along phi/chi at zero "
+                             "rate)") if curvature_correction else "sampled values",
              "friction": f"B, G sampled every {friction_stride} nodes, multilinear onto the "
                          "grid",
              "dtype": "float32 in the file",
@@ -259,13 +270,44 @@ def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
     return s
 
 
-def curvature_corrected(T: np.ndarray) -> np.ndarray:
+def rate_axis(name: str, window, n: int, scale: float = 0.0) -> Axis:
+    """A rate-direction axis over ``window`` with a node at 0 (zero rate: a held or latched
+    axis), its lower end moved to the nearest node (when the window holds 0). Nodes uniform in
+    phi (chi), or for ``scale > 0`` in asinh(x / scale) (denser at zero rate)."""
+    warp, sc = ("asinh", scale) if scale > 0 else ("linear", 1.0)
+    a = Axis(name, float(window[0]), float(window[1]), n, warp, sc)
+    if a.lo < 0.0 < a.hi and n >= 3:
+        k = min(max(round((n - 1) * -a.s_lo / (a.s_hi - a.s_lo)), 1), n - 2)
+        s_lo = -k * a.s_hi / (n - 1 - k)
+        a = Axis(name, float(a.from_s(s_lo)), a.hi, n, warp, sc)
+    return a
+
+
+def exact_nodes(grid: Grid) -> list[np.ndarray]:
+    """Per axis, the nodes where the approximant stays exact along that axis: the theta
+    axes' ends (the joint stops, where a held or latched axis sits) and the rate axes' zero
+    (zero rate). On those planes the states of a held/latched axis are met exactly."""
+    out = []
+    for d, a in enumerate(grid.axes):
+        m = np.zeros(a.n, dtype=bool)
+        if d < 2:
+            m[[0, -1]] = True
+        else:
+            z = np.flatnonzero(np.abs(a.nodes) < 1e-12)
+            m[z] = True
+        out.append(m)
+    return out
+
+
+def curvature_corrected(T: np.ndarray, exact: list[np.ndarray] | None = None) -> np.ndarray:
     """Node values for a multilinear *approximant* without the O(h^2) mean bias of linear
     interpolation: ``c = f - (1/12) sum_d delta_d^2 f`` (delta_d^2 the second difference along
-    grid axis d; at the ends the neighbour's). For a smooth f the cell-mean error of linear
-    interpolation is h^2 f''/12 per axis, always of the sign of the curvature; subtracting it
-    leaves an error that averages to zero over each cell (the leading term of the
-    least-squares fit of the multilinear spline)."""
+    grid axis d, i.e. in the axis coordinate s in which the interpolation is linear; at the
+    ends the neighbour's). For a smooth f the cell-mean error of linear interpolation is
+    h^2 f''/12 per axis, always of the sign of the curvature; subtracting it leaves an error
+    that averages to zero over each cell (the leading term of the least-squares fit of the
+    multilinear spline). ``exact[d]``: nodes not corrected along axis d (the approximant then
+    equals f there in that direction)."""
     T = np.asarray(T, dtype=float)
     out = T.copy()
     for d in range(T.ndim - 1):
@@ -276,6 +318,8 @@ def curvature_corrected(T: np.ndarray) -> np.ndarray:
         d2[1:-1] = x[2:] - 2.0 * x[1:-1] + x[:-2]
         d2[0] = d2[1]
         d2[-1] = d2[-2]
+        if exact is not None:
+            d2[exact[d]] = 0.0
         out -= np.moveaxis(d2, 0, d) / 12.0
     return out
 

@@ -1,7 +1,8 @@
-"""Uniform tensor-product grids and multilinear interpolation on them.
+"""Tensor-product grids (uniform per axis in a warped coordinate) and multilinear interpolation.
 
-Two implementations of the same interpolant (tensor-product linear, i.e. what scipy's
-``RegularGridInterpolator(method="linear")`` computes; the tests check both against it):
+Two implementations of the same interpolant (tensor-product linear in the axis coordinates
+s, i.e. what scipy's ``RegularGridInterpolator(method="linear")`` computes on the s nodes; the
+tests check both against it):
 
 * :func:`interpolate` - numpy, many points at once (sampling, validation, calibration);
 * :func:`scalar_interpolator` - one point per call with a handful of Python/numpy operations,
@@ -13,6 +14,7 @@ Both expect points inside the grid: range handling (refuse or clamp) is the call
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,24 +22,52 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Axis:
+    """Nodes uniform in the axis coordinate ``s = W(x)`` between ``W(lo)`` and ``W(hi)``, and
+    interpolation linear in s: ``warp = "linear"``: s = x (uniform nodes); ``warp = "asinh"``:
+    s = asinh(x / scale) (nodes densest at x = 0, spacing ~ sqrt(scale^2 + x^2)). A closed-form
+    W keeps the one-point lookup to a few float operations."""
+
     name: str
     lo: float
     hi: float
     n: int
+    warp: str = "linear"
+    scale: float = 1.0
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.lo) and np.isfinite(self.hi) and self.hi > self.lo):
             raise ValueError(f"axis {self.name}: need finite lo < hi, got {self.lo}, {self.hi}")
         if int(self.n) != self.n or self.n < 2:
             raise ValueError(f"axis {self.name}: need at least 2 points, got {self.n}")
+        if self.warp not in ("linear", "asinh"):
+            raise ValueError(f"axis {self.name}: warp must be linear or asinh, got {self.warp}")
+        if not (np.isfinite(self.scale) and self.scale > 0):
+            raise ValueError(f"axis {self.name}: scale must be > 0, got {self.scale}")
+
+    def to_s(self, x):
+        return np.arcsinh(np.asarray(x) / self.scale) if self.warp == "asinh" else np.asarray(x)
+
+    def from_s(self, s):
+        return self.scale * np.sinh(s) if self.warp == "asinh" else np.asarray(s)
 
     @property
-    def nodes(self) -> np.ndarray:
-        return np.linspace(self.lo, self.hi, self.n)
+    def s_lo(self) -> float:
+        return float(self.to_s(self.lo))
+
+    @property
+    def s_hi(self) -> float:
+        return float(self.to_s(self.hi))
 
     @property
     def step(self) -> float:
-        return (self.hi - self.lo) / (self.n - 1)
+        """Node spacing in s."""
+        return (self.s_hi - self.s_lo) / (self.n - 1)
+
+    @property
+    def nodes(self) -> np.ndarray:
+        x = np.asarray(self.from_s(np.linspace(self.s_lo, self.s_hi, self.n)), dtype=float)
+        x[0], x[-1] = self.lo, self.hi
+        return x
 
 
 @dataclass(frozen=True)
@@ -72,15 +102,19 @@ class Grid:
             if (a.n - 1) % stride:
                 raise ValueError(f"axis {a.name}: {a.n} points is not 1 + a multiple of "
                                  f"{stride}")
-            axes.append(Axis(a.name, a.lo, a.hi, (a.n - 1) // stride + 1))
+            axes.append(Axis(a.name, a.lo, a.hi, (a.n - 1) // stride + 1, a.warp, a.scale))
         return Grid(tuple(axes))
 
 
 def _cells(grid: Grid, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    lo, step = grid.lo, np.array([a.step for a in grid.axes])
-    u = (X - lo) / step
-    i = np.clip(np.floor(u).astype(np.int64), 0, np.array(grid.shape) - 2)
-    return i, u - i
+    i = np.empty(X.shape, dtype=np.int64)
+    f = np.empty(X.shape)
+    for d, a in enumerate(grid.axes):
+        u = (a.to_s(X[:, d]) - a.s_lo) / a.step
+        k = np.clip(np.floor(u).astype(np.int64), 0, a.n - 2)
+        i[:, d] = k
+        f[:, d] = u - k
+    return i, f
 
 
 def interpolate(grid: Grid, table: np.ndarray, X) -> np.ndarray:
@@ -104,38 +138,43 @@ def interpolate(grid: Grid, table: np.ndarray, X) -> np.ndarray:
     return out
 
 
+def locator(a: Axis):
+    """``loc(x) -> (i, f)``: the cell of x on the axis and the fraction (in s) in it."""
+    lo, iv, m = a.s_lo, 1.0 / a.step, a.n - 2
+    if a.warp == "asinh":
+        asinh, inv_scale = math.asinh, 1.0 / a.scale
+
+        def loc(x: float) -> tuple[int, float]:
+            u = (asinh(x * inv_scale) - lo) * iv
+            i = int(u)
+            i = m if i > m else (0 if i < 0 else i)
+            return i, u - i
+
+        return loc
+
+    def loc(x: float) -> tuple[int, float]:
+        u = (x - lo) * iv
+        i = int(u)
+        i = m if i > m else (0 if i < 0 else i)
+        return i, u - i
+
+    return loc
+
+
 def scalar_interpolator(grid: Grid, table: np.ndarray):
     """``f(x0, x1, x2, x3) -> list of k floats`` for a 4-D grid; points must lie inside."""
     if len(grid.axes) != 4:
         raise ValueError("the fast path is written for 4-D grids")
     T = np.ascontiguousarray(table, dtype=float)
     k = T.shape[-1]
-    (lo0, lo1, lo2, lo3) = (a.lo for a in grid.axes)
-    (iv0, iv1, iv2, iv3) = (1.0 / a.step for a in grid.axes)
-    (m0, m1, m2, m3) = (a.n - 2 for a in grid.axes)
+    l0, l1, l2, l3 = (locator(a) for a in grid.axes)
     array = np.array
 
     def f(x0: float, x1: float, x2: float, x3: float) -> list[float]:
-        u = (x0 - lo0) * iv0
-        i0 = int(u)
-        if i0 > m0:
-            i0 = m0
-        f0 = u - i0
-        u = (x1 - lo1) * iv1
-        i1 = int(u)
-        if i1 > m1:
-            i1 = m1
-        f1 = u - i1
-        u = (x2 - lo2) * iv2
-        i2 = int(u)
-        if i2 > m2:
-            i2 = m2
-        f2 = u - i2
-        u = (x3 - lo3) * iv3
-        i3 = int(u)
-        if i3 > m3:
-            i3 = m3
-        f3 = u - i3
+        i0, f0 = l0(x0)
+        i1, f1 = l1(x1)
+        i2, f2 = l2(x2)
+        i3, f3 = l3(x3)
         blk = T[i0:i0 + 2, i1:i1 + 2, i2:i2 + 2, i3:i3 + 2].reshape(16, k)
         g0 = 1.0 - f0
         g2 = 1.0 - f2

@@ -142,6 +142,8 @@ class Surrogate:
             for ax, unit in zip(self.grid.axes, UNITS):
                 d = g.create_dataset(ax.name, data=ax.nodes)
                 d.attrs["units"] = unit
+                d.attrs["warp"] = ax.warp
+                d.attrs["scale"] = ax.scale
             d = f.create_dataset("table", data=self.table.astype(np.float32),
                                  chunks=True, compression="gzip", shuffle=True)
             d.attrs["columns"] = json.dumps(COLUMNS)
@@ -203,10 +205,12 @@ def load(path: str | Path) -> Surrogate:
             a = f.attrs
             axes = []
             for cname in COORDS:
-                nodes = np.asarray(f["grid"][cname][()], dtype=float)
-                ax = Axis(cname, float(nodes[0]), float(nodes[-1]), len(nodes))
+                d = f["grid"][cname]
+                nodes = np.asarray(d[()], dtype=float)
+                ax = Axis(cname, float(nodes[0]), float(nodes[-1]), len(nodes),
+                          str(d.attrs.get("warp", "linear")), float(d.attrs.get("scale", 1.0)))
                 if not np.allclose(nodes, ax.nodes, rtol=0, atol=1e-12 * (1 + abs(ax.hi))):
-                    raise ValueError(f"grid axis {cname} is not uniform")
+                    raise ValueError(f"grid axis {cname}: nodes do not follow its warp")
                 axes.append(ax)
             grid = Grid(tuple(axes))
             table = np.asarray(f["table"][()], dtype=float)

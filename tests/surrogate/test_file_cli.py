@@ -149,12 +149,14 @@ def test_build_and_check_cli(tmp_path, cli):
 
 def test_outside_the_range_refuse_raises_and_clamp_counts(small_surrogate):
     """Axis 2 turning backwards fast at 10 m/s (chi = atan2(L omega2, V) = -1.31 rad, below
-    the sampled -0.4): refuse -> an error naming the coordinate; clamp -> evaluated at the
+    the sampled range): refuse -> an error naming the coordinate; clamp -> evaluated at the
     range's edge, counted, flagged in details, one warning. Never a silent extrapolation."""
     _, path = small_surrogate
     s = load(path)
+    lo = s.grid.axes[3].lo
+    assert -0.45 < lo < -0.3
     b = SurrogateBackend(s, 10.0, 1.2, 2e-5)
-    with pytest.raises(ValueError, match=r"chi = -1.308\d* rad not in \[-0.4, 1.5708\]"):
+    with pytest.raises(ValueError, match=rf"chi = -1.308\d* rad not in \[{lo:.6g}, 1.5708\]"):
         b.hinge_moments(0.0, (0.2, 0.3), (0.0, -50.0), (0, 0))
     with pytest.raises(ValueError, match=r"theta2 = 1.7 rad not in \[0, 1.5708\]"):
         b.hinge_moments(0.0, (0.2, 1.7), (0.0, 1.0), (0, 0))
@@ -166,12 +168,12 @@ def test_outside_the_range_refuse_raises_and_clamp_counts(small_surrogate):
         Q3 = c.hinge_moments(0.0, (0.2, 0.3), (0.0, 1.0), (0, 0))  # inside: not flagged
     assert len(w) == 1 and "clamped" in str(w[0].message)
     assert c.clamped_calls == 2 and Q1.details == {"clamped": True} and Q3.details is None
-    assert c.worst_excursion[3] == pytest.approx(
-        abs(math.atan2(-60 * s.reference_length, 10.0) + 0.4), rel=1e-12)
-    # at the edge: the tables' answer at chi = -0.4 for that speed
+    chi = math.atan2(-60 * s.reference_length, 10.0)
+    assert c.worst_excursion[3] == pytest.approx(lo - chi, rel=1e-12)
+    # at the edge: the tables' answer at chi = lo for that speed
     U = math.hypot(10.0, 60 * s.reference_length)
-    edge = s.moments([(0.2, 0.3)], [(0.0, -U * math.sin(0.4) / s.reference_length)],
-                     U * math.cos(0.4), 1.2, 2e-5)
+    edge = s.moments([(0.2, 0.3)], [(0.0, U * math.sin(lo) / s.reference_length)],
+                     U * math.cos(lo), 1.2, 2e-5)
     assert Q2[:2] == pytest.approx(tuple(edge[0]), rel=1e-9)
 
 

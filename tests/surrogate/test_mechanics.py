@@ -26,16 +26,21 @@ RNG = np.random.default_rng(2024)
 
 def random_grid() -> Grid:
     return Grid((Axis("theta1", 0.0, 1.5, 7), Axis("theta2", -0.2, 1.1, 5),
-                 Axis("phi", -0.4, 1.5, 9), Axis("chi", -1.0, 0.3, 6)))
+                 Axis("phi", -0.4, 1.5, 9, "asinh", 0.3), Axis("chi", -1.0, 0.3, 6, "asinh", 2.0)))
 
 
 def test_interpolation_equals_scipy_regular_grid_interpolator():
-    """Both hand-written paths = scipy's multilinear interpolant (round-off, 1e-12)."""
+    """Both hand-written paths = scipy's multilinear interpolant in the axis coordinates s
+    (s = x, or asinh(x / scale) for the rate axes) (round-off, 1e-12)."""
     g = random_grid()
     T = RNG.normal(size=g.shape + (5,))
     X = RNG.uniform(g.lo, g.hi, size=(500, 4))
     X[:4] = [g.lo, g.hi, g.lo + 1e-15, g.hi - 1e-15]  # the corners too
-    ref = RegularGridInterpolator([a.nodes for a in g.axes], T, method="linear")(X)
+    S = np.column_stack([a.to_s(X[:, d]) for d, a in enumerate(g.axes)])
+    s_nodes = [np.linspace(a.s_lo, a.s_hi, a.n) for a in g.axes]
+    assert np.allclose(g.axes[2].to_s(g.axes[2].nodes), s_nodes[2], rtol=0, atol=1e-12)
+    ref = RegularGridInterpolator(s_nodes, T, method="linear")(np.clip(S, [n[0] for n in s_nodes],
+                                                                       [n[-1] for n in s_nodes]))
     assert np.abs(interpolate(g, T, X) - ref).max() < 1e-12
     f = scalar_interpolator(g, T)
     fast = np.array([f(*x) for x in X])
@@ -60,6 +65,28 @@ def test_curvature_correction_removes_the_mean_bias_of_linear_interpolation():
         corr = interpolate(g, Tc, X)[:, 0].mean() - (xs ** 2).mean()
         assert plain == pytest.approx(h * h / 6, rel=1e-9)
         assert abs(corr) < 1e-12
+
+
+def test_exact_planes_keep_the_sampled_values_along_their_axis(small_surrogate):
+    """The stops (theta ends) and zero rate (phi = chi = 0 nodes) are not corrected along
+    their own axis: a held or latched axis sits exactly there. Checked against the formula
+    written out for one node, and the grid really has phi = chi = 0 nodes."""
+    from surrogate.build import exact_nodes
+
+    s, _ = small_surrogate
+    ex = exact_nodes(s.grid)
+    assert ex[0][0] and ex[0][-1] and ex[1][0] and ex[1][-1] and ex[0].sum() == 2
+    for d in (2, 3):
+        (z,) = np.flatnonzero(ex[d])
+        assert s.grid.axes[d].nodes[z] == 0.0
+    T = RNG.normal(size=(5, 4, 6, 5, 1))
+    mask = [np.array([True, False, False, False, True]), np.zeros(4, bool),
+            np.array([False, False, True, False, False, False]), np.zeros(5, bool)]
+    C = curvature_corrected(T, mask)
+    i = (0, 1, 2, 3)  # exact along axes 0 and 2 here: only the axis-1 and axis-3 terms
+    d1 = T[0, 2, 2, 3] - 2 * T[0, 1, 2, 3] + T[0, 0, 2, 3]
+    d3 = T[0, 1, 2, 4] - 2 * T[0, 1, 2, 3] + T[0, 1, 2, 2]
+    assert C[i] == pytest.approx(T[i] - (d1 + d3) / 12, rel=1e-12)
 
 
 def test_similarity_coordinates_round_trip_and_cover_still_air():
