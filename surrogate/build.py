@@ -4,7 +4,8 @@
 
 1. the panel backend of the spec (its ``backend: panel`` options) and a twin without skin
    friction (same options, ``skin_friction=False``);
-2. the tables on a uniform grid in (theta1, theta2, phi, chi) at one reference speed:
+2. the tables on a uniform grid in (theta1, theta2, phi, chi) at one reference speed
+   (node values of A curvature-corrected, see ``curvature_corrected``):
    ``A = Q(no friction) / (rho U^2)`` on every node; the friction part
    ``B = (Q - Q(no friction)) / (rho U^2 Cf(Re))`` and ``G`` on every ``friction_stride``-th
    node (friction is a small, smooth share of the moments), interpolated onto the full grid;
@@ -17,13 +18,11 @@
    ranges, omega1, omega2 uniform over ``ENVELOPE_RATES`` (errors of Q).
 
 Default ranges: theta over each joint's [stowed, deployed] (the stops and latches keep the
-chain there); phi and chi over [-0.41, pi/2] rad (the lower end rounded so that zero rate is a
-node): every non-negative rate at every airspeed including still air, and reverse rates down
-to L|omega| = 0.44 sqrt(V^2 + ...) (e.g. -5.9 rad/s on axis 2 at 10 m/s for the paper wing).
-The phi and chi nodes are uniform in asinh(x / ``RATE_SCALE``): densest at zero rate, where a
-deployment starts (small moments, small torque margins) and where a held or latched axis sits;
-phi and chi = 0 are nodes. The paper cases' trajectories stay inside (measured: omega1 <= 19
-rad/s, omega2 <= 88 rad/s, rates >= 0; see tests/surrogate).
+chain there); phi and chi over [-0.42, pi/2] rad (the lower end moved to a node so that zero
+rate is a node, where a held or latched axis sits): every non-negative rate at every airspeed
+including still air, and reverse rates down to L omega1 = -0.45 V, L omega2 = -0.45 sqrt(V^2 +
+(L omega1)^2) (-6.0 rad/s at 10 m/s for the paper wing). The paper cases' trajectories stay
+inside (measured: omega1 <= 19 rad/s, omega2 <= 87 rad/s, rates >= 0; see tests/surrogate).
 """
 
 from __future__ import annotations
