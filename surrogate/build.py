@@ -179,15 +179,15 @@ def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
     airspeeds = sorted({float(s.airspeed) for s in specs})
     U_ref = float(math.exp(np.mean(np.log(airspeeds))))
     L = reference_length(model)
-    j1, j2 = spec.joints.axis1, spec.joints.axis2
+    # theta ranges: the union of the cases' joint ranges
+    th = [(min(getattr(s.joints, ax).stowed_deg for s in specs),
+           max(getattr(s.joints, ax).deployed_deg for s in specs)) for ax in ("axis1", "axis2")]
     counts = tuple(int(c) for c in counts)
     if len(counts) != 4:
         raise SpecError(f"--grid: four point counts (theta1, theta2, phi, chi), got {counts}")
     try:
-        grid = Grid((Axis(COORDS[0], math.radians(j1.stowed_deg), math.radians(j1.deployed_deg),
-                          counts[0]),
-                     Axis(COORDS[1], math.radians(j2.stowed_deg), math.radians(j2.deployed_deg),
-                          counts[1]),
+        grid = Grid((Axis(COORDS[0], math.radians(th[0][0]), math.radians(th[0][1]), counts[0]),
+                     Axis(COORDS[1], math.radians(th[1][0]), math.radians(th[1][1]), counts[1]),
                      rate_axis(COORDS[2], phi, counts[2], rate_scale),
                      rate_axis(COORDS[3], chi, counts[3], rate_scale)))
         coarse = grid.sub(friction_stride)
