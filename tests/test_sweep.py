@@ -108,12 +108,14 @@ def test_dask_local_cluster_equals_process_pool_bit_for_bit(tmp_path):
             assert arr.tobytes() == rb[cid][name].tobytes(), (cid, name)
 
 
-def test_ctrl_c_keeps_every_finished_case(tmp_path):
-    """SIGINT (Ctrl-C) midway: exit 130, the finished cases merged into the results file."""
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_ctrl_c_keeps_every_finished_case(tmp_path, workers):
+    """SIGINT (Ctrl-C, to the whole process group) midway: exit 130, the finished cases
+    merged into the results file, for in-process and pooled execution."""
     spec = _sweep_file(tmp_path, [float(x) for x in range(1, 11)], t_end=4.0, substeps=4)
     out = tmp_path / "res.h5"
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator", "sweep", str(spec), "--out",
-                             str(out), "--quiet"], start_new_session=True,
+                             str(out), "--quiet", "--workers", workers], start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     pdir = parts_dir(out)
     deadline = time.time() + 60

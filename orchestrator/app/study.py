@@ -7,13 +7,14 @@ scaled to its minimum torque is submitted as another task, so both kinds share t
 from __future__ import annotations
 
 import sys
-from concurrent.futures import Executor, as_completed
+from concurrent.futures import Executor
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..io.hdf5 import write_summary
 from ..io.spec import CaseSpec
+from .execution import completed, interruptible
 from .mintorque import MinTorqueResult, search_task, write_result
 from .surfaces import surface_task, write_surface
 
@@ -43,24 +44,23 @@ def run_study(specs: list[CaseSpec], pool: Executor, *, cap: float = 100.0, tol:
             for s in specs}
     bar = tqdm(total=len(specs) * (2 if grid > 1 else 1), unit="task", disable=not progress,
                desc=desc, file=sys.stderr)
-    pending = set(futs)
+    pending = dict.fromkeys(futs)
     try:
-        while pending:
-            done = next(as_completed(pending))
-            pending.discard(done)
-            kind, spec = futs[done]
-            if kind == "search":
-                res = done.result()
-                out[spec.case_id].search = res
-                if grid > 1:
-                    T = surface_grid(res.T_minmax, grid)
-                    f = pool.submit(surface_task, spec.canonical_json(), T, T,
-                                    1.5 * spec.time.t_max)
-                    futs[f] = ("surface", spec)
-                    pending.add(f)
-            else:
-                out[spec.case_id].surface = done.result()[1:]
-            bar.update(1)
+        with interruptible():
+            for done in completed(pending):
+                kind, spec = futs[done]
+                if kind == "search":
+                    res = done.result()
+                    out[spec.case_id].search = res
+                    if grid > 1:
+                        T = surface_grid(res.T_minmax, grid)
+                        f = pool.submit(surface_task, spec.canonical_json(), T, T,
+                                        1.5 * spec.time.t_max)
+                        futs[f] = ("surface", spec)
+                        pending[f] = None
+                else:
+                    out[spec.case_id].surface = done.result()[1:]
+                bar.update(1)
     except BaseException as exc:
         for f in pending:
             f.cancel()

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterable
-from concurrent.futures import Executor, as_completed
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +20,7 @@ import h5py
 from ..cosim.loop import RunResult
 from ..io.hdf5 import atomic_h5, write_case, write_summary
 from ..io.spec import CaseSpec
+from .execution import completed, interruptible
 from .runner import run_case
 
 
@@ -102,24 +103,25 @@ def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
 
     specs = list(specs)
     done = completed_case_ids(out)
-    todo = [s for s in specs if s.case_id not in done]
+    todo = {s.case_id: s for s in specs if s.case_id not in done}
     stats = SweepStats(total=len(specs), skipped=len(specs) - len(todo))
-    by_id = {s.case_id: s for s in todo}
     pdir = parts_dir(out)
     pdir.mkdir(exist_ok=True)
     t0 = time.perf_counter()
-    futures = [pool.submit(simulate, s.canonical_json()) for s in todo]
     bar = tqdm(total=len(todo), unit="case", disable=not progress, desc="sweep",
-               initial=0, dynamic_ncols=True)
+               dynamic_ncols=True)
+    futures = []
     try:
-        for fut in as_completed(futures):
-            cid, result, backend = fut.result()
-            with atomic_h5(pdir / f"{cid}.h5") as f:
-                g = write_case(f["cases"], by_id[cid], result, backend=backend)
-                g.attrs["computed_at"] = time.time()
-            stats.computed += 1
-            stats.failed += result.outcome.startswith("failed")
-            bar.update(1)
+        with interruptible():
+            futures = [pool.submit(simulate, s.canonical_json()) for s in todo.values()]
+            for fut in completed(futures):
+                cid, result, backend = fut.result()
+                with atomic_h5(pdir / f"{cid}.h5") as f:
+                    g = write_case(f["cases"], todo[cid], result, backend=backend)
+                    g.attrs["computed_at"] = time.time()
+                stats.computed += 1
+                stats.failed += result.outcome.startswith("failed")
+                bar.update(1)
     finally:
         bar.close()
         for fut in futures:
