@@ -25,6 +25,7 @@ bench: $(VENV)/.installed
 	$(BIN)/python bench/dynamics.py
 	$(BIN)/python bench/aero.py
 	$(BIN)/python bench/sweep.py
+	$(BIN)/python bench/surrogate.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
