@@ -29,9 +29,7 @@ import contextlib
 import hashlib
 import json
 import math
-import os
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -40,6 +38,7 @@ import numpy as np
 
 from orchestrator import __version__
 from orchestrator.errors import SpecError
+from orchestrator.io.hdf5 import atomic_h5
 from orchestrator.physics.aero.separated import friction_coefficient
 
 from .grid import Axis, Grid, interpolate
@@ -122,7 +121,7 @@ class Surrogate:
     # ------------------------------------------------------------------ file
     def save(self, path: str | Path) -> None:
         """Write atomically (temporary file + rename)."""
-        with _atomic_file(path) as f:
+        with atomic_h5(path, results=False) as f:
             a = f.attrs
             a["schema_name"] = SCHEMA_NAME
             a["schema_version"] = SCHEMA_VERSION
@@ -165,22 +164,6 @@ class Surrogate:
                 for k, val in v.items():
                     if k not in ("states", "panel", "surrogate"):
                         sg.attrs[k] = val
-
-
-@contextlib.contextmanager
-def _atomic_file(path: str | Path) -> Iterator[h5py.File]:
-    """A new HDF5 file that appears at ``path`` only once it is complete and closed."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with h5py.File(tmp, "w") as f:
-            yield f
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def load(path: str | Path) -> Surrogate:

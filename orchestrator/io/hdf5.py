@@ -126,16 +126,18 @@ def write_summary(f: h5py.File) -> None:
 
 
 @contextlib.contextmanager
-def atomic_h5(path: str | Path, update: bool = False) -> Iterator[h5py.File]:
+def atomic_h5(path: str | Path, update: bool = False, results: bool = True
+              ) -> Iterator[h5py.File]:
     """A file that appears at ``path`` only once it is complete and closed: new, or (with
-    ``update``) a copy of the existing file to modify; the original stays intact until then."""
+    ``update``) a copy of the existing file to modify; the original stays intact until then.
+    ``results``: stamp the results-file root attributes (schema, versions) when missing."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
         if update and path.exists():
             shutil.copy2(path, tmp)
         with h5py.File(tmp, "a" if update else "w") as f:
-            if "schema_name" not in f.attrs:
+            if results and "schema_name" not in f.attrs:
                 _init_root(f)
             yield f
         with open(tmp, "rb") as fh:
