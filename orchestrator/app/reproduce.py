@@ -36,14 +36,24 @@ def reproduce(out: Path, *, workers: int = 2, scheduler: str | None = None,
     single = [load_case(p) for p in sorted(d.glob("*_[0-9]*.yaml"))]
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    with executor(workers, scheduler) as pool:
-        studies = run_study(specs, pool, cap=cap, tol=tol, grid=grid, progress=progress,
-                            desc="reproduce")
     results = out / "results.h5"
-    with atomic_h5(results) as f:
-        f.attrs["reference_yaml"] = (d / "reference.yaml").read_text()
-        f.attrs["study"] = "Wang et al. 2023, Aerospace 10(1) 26: 3 modes x 5 airspeeds"
-        write_study(f, studies)
+
+    def save(studies) -> None:
+        with atomic_h5(results) as f:
+            f.attrs["reference_yaml"] = (d / "reference.yaml").read_text()
+            f.attrs["study"] = "Wang et al. 2023, Aerospace 10(1) 26: 3 modes x 5 airspeeds"
+            write_study(f, studies)
+
+    try:
+        with executor(workers, scheduler) as pool:
+            studies = run_study(specs, pool, cap=cap, tol=tol, grid=grid, progress=progress,
+                                desc="reproduce")
+    except BaseException as exc:  # Ctrl-C or a failure: keep the finished searches
+        partial = getattr(exc, "partial", None)
+        if partial and any(s.search for s in partial.values()):
+            save(partial)
+        raise
+    save(studies)
     files = build_report(results, out)
     fluent = _fluent_cases(single, out / "fluent")
     return {"results": results, "files": files, "fluent": fluent,
