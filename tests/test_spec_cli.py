@@ -79,6 +79,8 @@ BAD = [
      "drive.axis1.torque: must be a number, got 'lots'"),
     ({"joints": {"axis1": {"axis": [0, 0, 1], "deployed_deg": -10}}},
      "joints.axis1: deployed_deg must be > stowed_deg"),
+    ({"plate": {"inertia": {"frame": "wing"}}},
+     "plate.inertia: frame must be 'plate' (the plate's own axes), got 'wing'"),
 ]
 
 

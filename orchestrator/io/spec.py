@@ -45,7 +45,7 @@ class Inertia(_Strict):
     tensor entries (J_xy = -integral of x y dm), or give the whole symmetric ``matrix``."""
 
     unit: Literal["kg*m^2", "kg*mm^2"] = "kg*m^2"
-    frame: Literal["wing", "plate"] = "wing"
+    frame: Literal["wing", "plate"] | None = None   # None: the owning body's own axes
     xx: float | None = None
     yy: float | None = None
     zz: float | None = None
@@ -104,6 +104,13 @@ def _rotation_matrix(m) -> tuple:
     return m
 
 
+def _check_frame(inertia: Inertia, body: str) -> Inertia:
+    if inertia.frame not in (None, body):
+        raise ValueError(f"frame must be '{body}' (the {body}'s own axes), got "
+                         f"'{inertia.frame}'")
+    return inertia
+
+
 class Wing(_Strict):
     """The wing: ``cg`` [m] relative to P1 in the joint-1 frame (plate axes at theta1 = 0);
     ``stowed_attitude`` maps wing CAD axes to the joint-1 frame (default: the paper's)."""
@@ -119,6 +126,11 @@ class Wing(_Strict):
     def _proper_rotation(cls, v):
         return _rotation_matrix(v)
 
+    @field_validator("inertia")
+    @classmethod
+    def _wing_axes(cls, v: Inertia) -> Inertia:
+        return _check_frame(v, "wing")
+
 
 class Plate(_Strict):
     """The wing fixed plate: ``cg`` [m] relative to P2 in plate axes; inertia in plate axes."""
@@ -126,6 +138,11 @@ class Plate(_Strict):
     mass: Positive
     inertia: Inertia
     cg: Vec3 = (0.0, 0.0, 0.0)
+
+    @field_validator("inertia")
+    @classmethod
+    def _plate_axes(cls, v: Inertia) -> Inertia:
+        return _check_frame(v, "plate")
 
 
 class Joint(_Strict):
@@ -363,7 +380,7 @@ def _fmt_value(v) -> str:
     if isinstance(v, str):
         return repr(v)
     if isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
-        return str(int(v)) if not isinstance(v, bool) else str(v)
+        return str(int(v))
     return json.dumps(v) if isinstance(v, (list, dict)) else str(v)
 
 
