@@ -27,7 +27,6 @@ from .safe_yaml import load_yaml_file
 
 SCHEMA_VERSION = 1
 NAME_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
-_NAME_RE = re.compile(NAME_PATTERN)
 
 Name = Annotated[str, Field(pattern=NAME_PATTERN)]
 Vec3 = tuple[float, float, float]
@@ -551,6 +550,3 @@ def load_case(path: str | Path) -> CaseSpec:
                         "or a single-case file")
     return cases[0]
 
-
-def is_valid_name(name: str) -> bool:
-    return bool(_NAME_RE.fullmatch(name))
