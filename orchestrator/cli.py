@@ -7,6 +7,7 @@ naming the field and the allowed range; no traceback; nothing written).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -88,14 +89,24 @@ def cmd_mintorque(args) -> int:
 
     cases = [c.with_backend(args.backend) for c in load_cases(args.spec)]
     out = _out_file(args.out)
-    if not (0 < args.tol < args.cap):
-        raise SpecError(f"--tol: must be in (0, --cap = {args.cap}), got {args.tol}")
+    if not (0 < args.cap <= 1000):
+        raise SpecError(f"--cap: must be in (0, 1000] N*m, got {args.cap}")
+    if not (3 <= args.grid <= 201):
+        raise SpecError(f"--grid: must be 3..201 coarse samples per axis, got {args.grid}")
+    coarse = args.cap / (args.grid - 1)
+    if not (0 < args.tol <= coarse):
+        raise SpecError(f"--tol: must be in (0, --cap / (--grid - 1) = {coarse:g}] N*m, "
+                        f"got {args.tol}")
+    if not (args.tol <= args.topology <= args.cap):
+        raise SpecError(f"--topology: must be in [--tol = {args.tol:g}, --cap = {args.cap:g}] "
+                        f"N*m, got {args.topology}")
     if args.surface == 1 or args.surface < 0 or args.surface > 50:
         raise SpecError(f"--surface: must be 0 (none) or 2..50 grid points, got {args.surface}")
     try:
         with executor(args.workers, args.scheduler) as pool:
-            studies = run_study(cases, pool, cap=args.cap, tol=args.tol, frontier=args.frontier,
-                                grid=args.surface, progress=not args.quiet, desc="mintorque")
+            studies = run_study(cases, pool, cap=args.cap, tol=args.tol, map_grid=args.grid,
+                                topology=args.topology, grid=args.surface,
+                                progress=not args.quiet, desc="mintorque")
     except BaseException as exc:  # Ctrl-C or a failure: keep every finished search
         partial = getattr(exc, "partial", None)
         if partial and any(s.search for s in partial.values()):
@@ -104,14 +115,35 @@ def cmd_mintorque(args) -> int:
         raise
     with atomic_h5(out) as f:
         write_study(f, studies)
-    print(f"{'case':32s} {'T*':>7s} {'T1':>7s} {'T2':>7s} {'t_d':>7s}  status")
     for st in studies.values():
-        r = st.search
-        print(f"{st.spec.name:32s} {r.T_minmax:7.2f} {r.pair[0]:7.2f} {r.pair[1]:7.2f} "
-              f"{r.deploy_time:7.3f}  {r.status}")
-    print(f"torques in N*m to {args.tol:g} N*m (T* = min of max(T1, T2)); written to {out}; "
-          f"`foldwing report {out} --out DIR` for the figures")
+        print(describe_search(st.search))
+    print(f"written to {out}; `foldwing report {out} --out DIR` for the maps and figures")
     return 0
+
+
+def describe_search(r) -> str:
+    """The summary paragraph of one case's search (torques N*m, times s)."""
+    head = f"{r.name} ({r.mode}, {r.airspeed:g} m/s): "
+    if not r.found:
+        return head + r.status
+    lines = [head + f"min max(T1, T2) = {r.T_minmax:.3f} N*m at (T1, T2) = ({r.pair[0]:.3f}, "
+             f"{r.pair[1]:.3f}) N*m, deploys in {r.deploy_time:.3f} s",
+             f"  status: {r.status}",
+             f"  min T1 + T2 = {r.T_minsum:.3f} N*m at ({r.pair_sum[0]:.3f}, "
+             f"{r.pair_sum[1]:.3f}); resolution {r.tol:.3g} N*m; {r.evaluations} runs"]
+    if r.margins is not None:
+        lines.append(f"  margins of the minimum (fall/rise, other held): {r.margins.describe()}")
+    if r.robust_margins is not None:
+        lines.append(f"  most robust pair within 10 %: ({r.robust_pair[0]:.3f}, "
+                     f"{r.robust_pair[1]:.3f}) N*m, margins {r.robust_margins.describe()}")
+    if not math.isnan(r.T1_given_T2) or not math.isnan(r.T2_given_T1):
+        lines.append(f"  smallest T1 with the spec's T2 = {r.given[1]:g}: {r.T1_given_T2:.3f}; "
+                     f"smallest T2 with its T1 = {r.given[0]:g}: {r.T2_given_T1:.3f} N*m")
+    return "\n".join(lines)
+
+
+def _dash(x: float, width: int, digits: int) -> str:
+    return f"{'-':>{width}s}" if math.isnan(x) else f"{x:{width}.{digits}f}"
 
 
 def cmd_reproduce(args) -> int:
@@ -121,15 +153,16 @@ def cmd_reproduce(args) -> int:
 
     out = _out_dir(args.out)
     info = reproduce(out, workers=args.workers, scheduler=args.scheduler, cases_dir=args.cases,
-                     grid=args.grid, progress=not args.quiet)
+                     grid=args.surface, progress=not args.quiet)
     with Results(info["results"]) as r:
         rows = mintorque_rows(r)
-    print(f"{'mode':16s} {'V':>4s} {'t_d':>6s} {'T1':>6s} {'T2':>6s}   paper: {'t_d':>5s} "
-          f"{'T1':>4s} {'T2':>4s}")
+    print(f"{'mode':16s} {'V':>4s} {'t_d':>6s} {'T1':>7s} {'T2':>7s}   paper: {'t_d':>5s} "
+          f"{'T1':>4s} {'T2':>4s}   (V m/s, t_d s, T N*m)  status")
     for row in rows:
         print(f"{row['mode']:16s} {row['airspeed']:4g} {row['deploy_time_s']:6.3f} "
-              f"{row['T1_Nm']:6.2f} {row['T2_Nm']:6.2f}   paper: {row['paper_deploy_time_s']:5.2f} "
-              f"{row['paper_T1_Nm']:4.0f} {row['paper_T2_Nm']:4.0f}")
+              f"{row['T1_Nm']:7.3f} {row['T2_Nm']:7.3f}   paper: "
+              f"{_dash(row['paper_deploy_time_s'], 5, 2)} {_dash(row['paper_T1_Nm'], 4, 0)} "
+              f"{_dash(row['paper_T2_Nm'], 4, 0)}   {row['status'].split(':')[0].split(' (')[0]}")
     for o in optimal_modes(rows):
         print(f"optimal at {o['airspeed']:g} m/s: {o['mode']} (max T {o['T_max']:.2f} N*m); "
               f"paper: {o['paper_mode']} ({o['paper_T_max']:.0f} N*m)")
@@ -252,8 +285,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("spec")
     p.add_argument("--out", required=True, help="results file (.h5)")
     p.add_argument("--cap", type=float, default=100.0, help="torque cap, N*m (default 100)")
-    p.add_argument("--tol", type=float, default=0.1, help="torque tolerance, N*m (default 0.1)")
-    p.add_argument("--frontier", type=int, default=4, help="frontier points (default 4)")
+    p.add_argument("--tol", type=float, default=0.1,
+                   help="resolution of the boundary and the minima, N*m (default 0.1)")
+    p.add_argument("--grid", type=int, default=11,
+                   help="coarse samples per axis of the feasibility map (default 11)")
+    p.add_argument("--topology", type=float, default=5.0,
+                   help="smallest quadtree cell of the map, N*m (default 5)")
     p.add_argument("--surface", type=int, default=0,
                    help="also the deployment-time surface on an N x N torque grid (default 0)")
     _add_backend_option(p)
@@ -264,7 +301,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "surfaces, figures, Fluent cases")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--cases", help="folder with the paper's study.yaml and reference.yaml")
-    p.add_argument("--grid", type=int, default=6, help="surface grid points per axis")
+    p.add_argument("--surface", type=int, default=0,
+                   help="also regular deployment-time surfaces, N x N (default 0: the "
+                        "feasibility maps carry the deployment times)")
     _add_pool_options(p)
     p.set_defaults(func=cmd_reproduce, workers=2)
 

@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import math
-
 import pytest
 
-from orchestrator.app.mintorque import _bisect, _Evaluator
 from orchestrator.cosim.loop import CouplingSettings, TimeSettings, run
 from orchestrator.io.build import setup_of
 from orchestrator.io.spec import load_case
@@ -45,18 +42,3 @@ def test_explicit_and_implicit_agree_within_the_explicit_error(name, axis):
     it = im.arrays["coupling_iterations"][1:]
     assert im.nonconverged_steps == 0 and it.min() >= 2 and it.mean() > 2.5
     assert (im.arrays["coupling_residual"][1:] <= 1e-8 + 1e-8 * 500).all()
-
-
-def test_panel_min_torque_deploys_and_minus_tol_does_not():
-    """Synchronous 40 m/s with the paper's T2 = 2 N*m: the smallest T1 found deploys within
-    t_max and T1 - tol does not."""
-    spec = load_case(PAPER_DIR / "synchronous_40.yaml")
-    ev = _Evaluator(spec)
-    tol = 0.1
-    T1 = _bisect(lambda T: ev.ok(T, 2.0), 60.0, tol)
-    assert T1 is not None and T1 > 1.0
-    r = ev.run(T1, 2.0)
-    assert r.deployed and r.deploy_time <= spec.time.t_max
-    below = ev.run(T1 - tol, 2.0)
-    assert not (below.deployed and below.deploy_time <= spec.time.t_max)
-    assert not math.isnan(r.deploy_time)

@@ -33,7 +33,8 @@ def small_study(tmp_path_factory):
     with atomic_h5(path) as f:
         f.attrs["reference_yaml"] = (PAPER_DIR / "reference.yaml").read_text()
         for c in cases:
-            write_result(f, c, ex.submit(search_task, c.canonical_json(), 40.0, 0.2, 2).result())
+            write_result(f, c, ex.submit(search_task, c.canonical_json(), 40.0, 0.5, 5, 10.0)
+                         .result())
             _, T1, T2, td = surface_task(c.canonical_json(), [5.0, 15.0, 30.0], [5.0, 15.0], 1.5)
             write_surface(f, c, T1, T2, td)
         write_summary(f)

@@ -1,18 +1,21 @@
 """Minimum constant driving torques for deployment within t_max (the paper's Table 3).
 
-For one case (mode, airspeed, wing), with ``ok(T1, T2)`` = "both axes latch by t_max":
+For one case (mode, airspeed, wing) the feasible region F of constant torques (T1, T2) in
+[0, cap]^2 N*m, "both axes latch by t_max", is mapped adaptively
+(:mod:`orchestrator.app.feasibility`) and every answer is read from that map:
 
-* (a) ``T1_given_T2``: the smallest T1 with the case's own T2, and ``T2_given_T1`` likewise;
-* (b) the paper's metric: the smallest ``T* = max(T1, T2)``. Where more torque never slows the
-  deployment, a pair whose larger torque is T* is feasible iff (T*, T*) is, so T* is found on the
-  diagonal; the non-binding axis is then reduced to its own minimum, giving ``pair``;
-* (c) the frontier: the smallest T1 for a few T2 values (just-in-time deployment).
+* the paper's metric, the smallest ``T* = max(T1, T2)``, with its ``pair``; and the smallest
+  T1 + T2;
+* ``T1_given_T2``: the smallest T1 with the case's own T2 (and ``T2_given_T1`` likewise), from a
+  line search on that line (coarse steps up to the first deployment, then bisection);
+* the frontier: the smallest deploying T1 on every ``topology`` row of T2;
+* the margins of the chosen pair: how far each torque may fall and rise, the other held, and
+  still deploy (line searches from the pair); where a rise fails, the pair sits next to a
+  "more torque fails" zone and the most robust pair within 10 % of T* is recommended.
 
-Every minimum is bracketed in [0, cap] and bisected on feasibility to ``tol`` [N*m]: the value
-reported deploys by t_max and the value minus ``tol`` does not. Monotonicity is checked by
-sampling below each minimum; where the physics is not monotone (a lower torque deploys), the
-result says so. A case that cannot deploy at the cap is a result: ``cannot deploy``, with the
-furthest angles reached.
+No answer assumes that more torque never hurts. Each minimum carries a certificate: the samples
+below its level, all failing, and the spacing of the cells that cover that region. ``status``
+is ``ok (certified to h N*m)``, ``non-monotone: ...`` (with where) or ``cannot deploy``.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import numpy as np
 from ..cosim.loop import RunResult, TimeSettings, run
 from ..io.build import setup_of
 from ..io.spec import CaseSpec
+from .feasibility import Certificate, FeasibilityMap, MapSettings, Margins, find_minima
 from .surfaces import with_torques
 
 
@@ -35,24 +39,39 @@ class MinTorqueResult:
     name: str
     mode: str
     airspeed: float
-    status: str                       # 'ok' | 'cannot deploy' (+ '; non-monotone: ...')
-    tol: float
+    status: str                       # 'ok (certified ...)' | 'non-monotone: ...' | 'cannot ...'
+    tol: float                        # the lattice unit: resolution of every minimum
     cap: float
     T_minmax: float = math.nan
     pair: tuple[float, float] = (math.nan, math.nan)
     deploy_time: float = math.nan
+    T_minsum: float = math.nan
+    pair_sum: tuple[float, float] = (math.nan, math.nan)
     T1_given_T2: float = math.nan
     T2_given_T1: float = math.nan
     given: tuple[float, float] = (math.nan, math.nan)
     frontier: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    certificate: Certificate | None = None
+    margins: Margins | None = None
+    robust_pair: tuple[float, float] = (math.nan, math.nan)
+    robust_margins: Margins | None = None
+    hazard: tuple | None = None       # ((T1, T2) deploys, (T1', T2') >= it fails) or None
+    hazard_area: float = 0.0          # N*m^2 of the map that fails above a deploying pair
+    topology: dict = field(default_factory=dict)
     furthest_deg: tuple[float, float] = (math.nan, math.nan)
     evaluations: int = 0
     best_run: RunResult | None = None
+    fmap: FeasibilityMap | None = None
+    lines: list = field(default_factory=list)     # (T1, T2, deployed, t) of line searches
     notes: list[str] = field(default_factory=list)
+
+    @property
+    def found(self) -> bool:
+        return math.isfinite(self.T_minmax)
 
 
 class _Evaluator:
-    """Cached deployment runs of one case at given constant torques."""
+    """Cached deployment runs of one case at constant torques (t_end = t_max)."""
 
     def __init__(self, spec: CaseSpec):
         self.spec = spec
@@ -72,98 +91,203 @@ class _Evaluator:
         r = self.run(T1, T2)
         return r.deployed and r.deploy_time <= self.spec.time.t_max + 1e-12
 
-
-def _bisect(ok, cap: float, tol: float) -> float | None:
-    """Smallest x in [0, cap] with ok(x) (to tol), assuming monotone; None if not ok(cap)."""
-    if ok(0.0):
-        return 0.0
-    if not ok(cap):
-        return None
-    lo, hi = 0.0, cap
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if ok(mid):
-            hi = mid
-        else:
-            lo = mid
-    return hi
+    def batch(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(deployed by t_max, deploy time [s]) for an (n, 2) array of torque pairs [N*m]."""
+        ok = np.array([self.ok(a, b) for a, b in pairs], dtype=bool)
+        t = np.array([self.run(a, b).deploy_time for a, b in pairs], dtype=float)
+        return ok, np.where(ok, t, np.nan)
 
 
-def _monotone_check(ok, x: float, label: str, notes: list[str]) -> None:
-    for frac in (0.25, 0.5, 0.75):
-        if x > 0 and ok(frac * x):
-            notes.append(f"non-monotone: {label} = {frac * x:.3g} N*m also deploys "
-                         f"(below the bisected {x:.3g})")
-            return
+def line_search(ok, start: float, stop: float, step: float, unit: float
+                ) -> tuple[tuple[float, float] | None, list[tuple[float, bool]]]:
+    """Where ``ok(x)`` first changes from its value at ``start``, going toward ``stop``: sampled
+    every ``step``, the change bisected to ``unit``. Returns ((last x like the start, first x
+    unlike it), or None if nothing changes; the samples as (x, ok))."""
+    samples: list[tuple[float, bool]] = []
+
+    def probe(x):
+        v = ok(x)
+        samples.append((x, v))
+        return v
+
+    sign = 1.0 if stop >= start else -1.0
+    v0 = probe(start)
+    prev, x = start, start
+    while sign * (stop - x) > 1e-12:
+        x = min(stop, x + step) if sign > 0 else max(stop, x - step)
+        if probe(x) != v0:
+            lo, hi = prev, x
+            while abs(hi - lo) > unit * (1 + 1e-9):
+                mid = 0.5 * (lo + hi)
+                if probe(mid) == v0:
+                    lo = mid
+                else:
+                    hi = mid
+            return (lo, hi), samples
+        prev = x
+    return None, samples
 
 
-def search(spec: CaseSpec, cap: float = 100.0, tol: float = 0.1,
-           frontier_points: int = 4) -> MinTorqueResult:
-    """Minimum torques of one case (see the module docstring)."""
+def search(spec: CaseSpec, cap: float = 100.0, tol: float = 0.1, grid: int = 11,
+           topology: float = 5.0, progress=None) -> MinTorqueResult:
+    """Map the feasible torques of one case and read its minima (see the module docstring).
+
+    Parameters
+    ----------
+    spec : the case; its drive laws are replaced by constant torques.
+    cap : the map covers [0, cap]^2 N*m.
+    tol : requested resolution [N*m]; the lattice unit used (``result.tol``) is <= tol.
+    grid : coarse samples per axis. topology : smallest quadtree cell [N*m].
+    progress : optional callable(n) told of every n runs done.
+    """
+    settings = MapSettings(cap=cap, grid=grid, topology=max(topology, tol), resolution=tol)
     ev = _Evaluator(spec)
     d = spec.drive
     given = (getattr(d.axis1, "torque", math.nan), getattr(d.axis2, "torque", math.nan))
-    res = MinTorqueResult(name=spec.name, mode=spec.mode, airspeed=spec.airspeed, status="ok",
-                          tol=tol, cap=cap, given=given)
-    T_star = _bisect(lambda T: ev.ok(T, T), cap, tol)
-    if T_star is None:
+    fmap = FeasibilityMap(ev.batch, settings, progress=progress).build()
+    res = MinTorqueResult(name=spec.name, mode=spec.mode, airspeed=spec.airspeed,
+                          status="", tol=fmap.unit, cap=cap, given=given, fmap=fmap)
+    mins = find_minima(fmap)
+    res.notes += mins.notes
+    res.topology = fmap.topology()
+    if mins.minmax is None:
         r = ev.run(cap, cap)
-        res.status = "cannot deploy"
         res.furthest_deg = tuple(float(x) for x in np.degrees(np.nanmax(r.arrays["theta"], 0)))
         res.best_run = r
-        res.notes.append(f"not deployed by t_max = {spec.time.t_max:g} s with {cap:g} N*m on "
-                         f"both axes; furthest angles {res.furthest_deg[0]:.1f} / "
-                         f"{res.furthest_deg[1]:.1f} deg")
+        res.status = (f"cannot deploy: no pair up to {cap:g} N*m deploys by t_max = "
+                      f"{spec.time.t_max:g} s ({fmap.evaluations} pairs sampled); furthest "
+                      f"angles {res.furthest_deg[0]:.1f} / {res.furthest_deg[1]:.1f} deg at "
+                      f"({cap:g}, {cap:g})")
         res.evaluations = len(ev.cache)
         return res
-    _monotone_check(lambda T: ev.ok(T, T), T_star, "T1 = T2", res.notes)
-    res.T_minmax = T_star
-    T1_red = _bisect(lambda T: ev.ok(T, T_star), T_star, tol)
-    T2_red = _bisect(lambda T: ev.ok(T_star, T), T_star, tol)
-    pair = (T1_red, T_star) if T1_red < T2_red else (T_star, T2_red)
-    res.pair = pair
-    best = ev.run(*pair)
-    res.best_run, res.deploy_time = best, best.deploy_time
+    u = fmap.unit
+    res.pair = (mins.minmax[0] * u, mins.minmax[1] * u)
+    res.T_minmax = max(res.pair)
+    res.pair_sum = (mins.minsum[0] * u, mins.minsum[1] * u)
+    res.T_minsum = sum(res.pair_sum)
+    res.certificate = mins.certificate
+    res.margins = _measured_margins(ev.ok, res.pair, cap, settings, u, res.lines)
+    if mins.robust is not None:
+        res.robust_pair = (mins.robust[0] * u, mins.robust[1] * u)
+        res.robust_margins = _measured_margins(ev.ok, res.robust_pair, cap, settings, u,
+                                               res.lines)
+    res.best_run = ev.run(*res.pair)
+    res.deploy_time = res.best_run.deploy_time
+    step = cap / (settings.grid - 1)
     if not any(math.isnan(g) for g in given):
-        t1 = _bisect(lambda T: ev.ok(T, given[1]), cap, tol)
-        t2 = _bisect(lambda T: ev.ok(given[0], T), cap, tol)
-        res.T1_given_T2 = math.nan if t1 is None else t1
-        res.T2_given_T1 = math.nan if t2 is None else t2
-    rows = []
-    for T2 in np.linspace(0.0, 2.0 * T_star, frontier_points) if frontier_points else []:
-        t1 = _bisect(lambda T, T2=T2: ev.ok(T, T2), cap, tol)
-        rows.append((math.nan if t1 is None else t1, float(T2)))
-    res.frontier = np.array(rows, dtype=float).reshape(-1, 2)
-    if res.notes:
-        res.status += "; " + "; ".join(res.notes)
+        for axis, attr in ((0, "T1_given_T2"), (1, "T2_given_T1")):
+            def ok(x, axis=axis):
+                return ev.ok(x, given[1]) if axis == 0 else ev.ok(given[0], x)
+            hit, samples = line_search(ok, 0.0, cap, step, u)
+            res.lines += [(x_, given[1], v) if axis == 0 else (given[0], x_, v)
+                          for x_, v in samples]
+            x = 0.0 if samples[0][1] else (math.nan if hit is None else hit[1])
+            setattr(res, attr, x)
+    res.frontier = _frontier(fmap)
+    res.hazard = fmap.hazard_evidence()
+    res.hazard_area = float(fmap.hazard().sum()) * u * u
+    res.status = _status(res)
     res.evaluations = len(ev.cache)
     return res
 
 
+def _measured_margins(ok, pair, cap, settings: MapSettings, unit: float, lines: list
+                      ) -> Margins:
+    """Margins of ``pair`` by line searches: each torque falls to 0 and rises to the cap (the
+    other held), sampled every coarse step from the pair, the first failure bisected."""
+    step = cap / (settings.grid - 1)
+    out = []
+    for axis in (0, 1):
+        for stop in (0.0, cap):
+            def f(x, axis=axis):
+                return ok(x, pair[1]) if axis == 0 else ok(pair[0], x)
+            hit, samples = line_search(f, pair[axis], stop, step, unit)
+            lines.extend((x_, pair[1], v) if axis == 0 else (pair[0], x_, v)
+                         for x_, v in samples)
+            if hit is None:
+                out.append((abs(stop - pair[axis]), True))
+            else:   # up to the last deploying sample before the first failure
+                out.append((abs(hit[0] - pair[axis]), False))
+    (d1, z1), (u1, c1), (d2, z2), (u2, c2) = out
+    return Margins(T1_down=d1, T1_up=u1, T2_down=d2, T2_up=u2, to_zero=(z1, z2),
+                   to_cap=(c1, c2))
+
+
+def _frontier(fmap: FeasibilityMap) -> np.ndarray:
+    """(smallest deploying T1, T2) on every topology row of the map [N*m]; nan: none."""
+    r = fmap.raster()
+    rows = []
+    for j in range(0, fmap.n, fmap.top):
+        col = np.flatnonzero(r[:, j])
+        rows.append((col[0] * fmap.unit if len(col) else math.nan, j * fmap.unit))
+    return np.array(rows, dtype=float).reshape(-1, 2)
+
+
+def _status(res: MinTorqueResult) -> str:
+    cert = res.certificate.describe()
+    parts = []
+    if res.hazard is not None:
+        (a, b), (c, d) = res.hazard
+        parts.append(f"more torque fails: ({a:.3g}, {b:.3g}) deploys, ({c:.3g}, {d:.3g}) "
+                     f"does not ({res.hazard_area:.0f} N*m^2 of the map fails above a "
+                     "deploying pair)")
+    m = res.margins
+    if m is not None and ((not m.to_cap[0] and m.T1_up < res.cap) or
+                          (not m.to_cap[1] and m.T2_up < res.cap)):
+        parts.append(f"the minimum fails if a torque rises: margins {m.describe()}")
+    topo = res.topology
+    if topo.get("regions", 1) > 1:
+        parts.append(f"F has {topo['regions']} separate regions")
+    if topo.get("holes", 0):
+        parts.append(f"F has {topo['holes']} holes")
+    if not parts:
+        return f"ok ({cert})"
+    return "non-monotone: " + "; ".join(parts) + f"; minimum {cert}"
+
+
 def write_result(f, spec: CaseSpec, res: MinTorqueResult) -> None:
-    """Store ``res`` under /mintorque/<name> and its best run under /cases (HDF5 file ``f``)."""
+    """Store ``res`` under /mintorque/<name> and /feasibility/<name>, and its best run under
+    /cases (HDF5 file ``f``)."""
     from ..io.hdf5 import write_case
+    from .feasibility_io import write_map
 
     g = f.require_group("mintorque")
     if spec.name in g:
         del g[spec.name]
     m = g.create_group(spec.name)
+    cert = res.certificate
     m.attrs.update({"mode": res.mode, "airspeed": res.airspeed, "status": res.status,
                     "tol": res.tol, "cap": res.cap, "T_minmax": res.T_minmax,
                     "pair": np.array(res.pair), "deploy_time": res.deploy_time,
+                    "T_minsum": res.T_minsum, "pair_sum": np.array(res.pair_sum),
                     "T1_given_T2": res.T1_given_T2, "T2_given_T1": res.T2_given_T1,
                     "given": np.array(res.given), "furthest_deg": np.array(res.furthest_deg),
+                    "certificate_level": cert.level if cert else math.nan,
+                    "certificate_spacing": cert.spacing if cert else math.nan,
+                    "certificate_samples_below": cert.samples_below if cert else 0,
+                    "robust_pair": np.array(res.robust_pair),
+                    "hazard_area": res.hazard_area,
                     "evaluations": res.evaluations, "units": "N*m, s, deg"})
+    for key, mg in (("margins", res.margins), ("robust_margins", res.robust_margins)):
+        if mg is not None:
+            m.attrs[key] = np.array([mg.T1_down, mg.T1_up, mg.T2_down, mg.T2_up])
+            m.attrs[key + "_edge"] = np.array([*mg.to_zero, *mg.to_cap], dtype=np.int8)
+    if res.hazard is not None:
+        m.attrs["hazard_evidence"] = np.array(res.hazard, dtype=float)
     d = m.create_dataset("frontier", data=res.frontier)
     d.attrs["columns"] = "T1_min, T2"
     d.attrs["units"] = "N*m"
+    if res.fmap is not None:
+        write_map(f, spec.name, res)
     if res.best_run is not None:
-        pair = res.pair if res.status.startswith("ok") else (res.cap, res.cap)
+        pair = res.pair if res.found else (res.cap, res.cap)
         best_spec = with_torques(spec, *pair)
         g_case = write_case(f["cases"], best_spec, res.best_run)
         m.attrs["best_case_id"] = g_case.attrs["case_id"]
 
 
-def search_task(spec_json: str, cap: float, tol: float, frontier_points: int) -> MinTorqueResult:
+def search_task(spec_json: str, cap: float, tol: float, grid: int, topology: float
+                ) -> MinTorqueResult:
     """Worker entry point (picklable arguments)."""
-    return search(CaseSpec.model_validate_json(spec_json), cap, tol, frontier_points)
+    res = search(CaseSpec.model_validate_json(spec_json), cap, tol, grid, topology)
+    return res

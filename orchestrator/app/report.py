@@ -18,12 +18,16 @@ import yaml
 from ..results import Results
 
 MODES = ("synchronous", "nonfixed-first", "fixed-first")
-TABLE3_COLUMNS = ["mode", "airspeed", "deploy_time_s", "T1_Nm", "T2_Nm", "paper_deploy_time_s",
-                  "paper_T1_Nm", "paper_T2_Nm"]
+TABLE3_COLUMNS = ["mode", "airspeed", "deploy_time_s", "T1_Nm", "T2_Nm", "T1_down_Nm",
+                  "T1_up_Nm", "T2_down_Nm", "T2_up_Nm", "robust_T1_Nm", "robust_T2_Nm",
+                  "certified_to_Nm", "resolution_Nm", "paper_deploy_time_s", "paper_T1_Nm",
+                  "paper_T2_Nm", "status"]
 
 
-def _fmt(x, digits=3) -> str:
-    return "" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}g}"
+def _fmt(x, digits=3, dash=False) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-" if dash else ""
+    return f"{x:.{digits}g}"
 
 
 def reference_rows(r: Results) -> dict[tuple[str, float], dict]:
@@ -46,14 +50,22 @@ def mintorque_rows(r: Results) -> list[dict]:
         key = (str(a["mode"]), float(a["airspeed"]))
         p = ref.get(key, {})
         best = r.case(a["best_case_id"]) if "best_case_id" in a else None
-        ok = str(a["status"]).startswith("ok")
+        ok = math.isfinite(float(a["T_minmax"]))
         pair = a["pair"]
+        margins = tuple(float(x) for x in a["margins"]) if "margins" in a and ok \
+            else (math.nan,) * 4
+        robust = tuple(float(x) for x in a["robust_pair"]) if "robust_pair" in a and ok \
+            else (math.nan,) * 2
         rows.append({
             "name": name, "mode": key[0], "airspeed": key[1], "status": str(a["status"]),
             "deploy_time_s": float(a["deploy_time"]) if ok else math.nan,
             "T1_Nm": float(pair[0]) if ok else math.nan,
             "T2_Nm": float(pair[1]) if ok else math.nan,
             "T_max_Nm": float(a["T_minmax"]),
+            "T1_down_Nm": margins[0], "T1_up_Nm": margins[1], "T2_down_Nm": margins[2],
+            "T2_up_Nm": margins[3], "robust_T1_Nm": robust[0], "robust_T2_Nm": robust[1],
+            "certified_to_Nm": float(a.get("certificate_spacing", math.nan)),
+            "resolution_Nm": float(a["tol"]),
             "T1_given_T2": float(a["T1_given_T2"]), "T2_given_T1": float(a["T2_given_T1"]),
             "given": tuple(float(x) for x in a["given"]),
             "furthest_deg": tuple(float(x) for x in a["furthest_deg"]),
@@ -96,29 +108,41 @@ def write_table3(rows: list[dict], out: Path) -> tuple[Path, Path]:
         w.writerow(TABLE3_COLUMNS)
         for row in rows:
             w.writerow([row["mode"], f"{row['airspeed']:g}"] +
-                       [_fmt(row[k], 6) for k in TABLE3_COLUMNS[2:]])
+                       [_fmt(row[k], 6) for k in TABLE3_COLUMNS[2:-1]] + [row["status"]])
     lines = [
         "# Minimum driving torques for deployment within t_max (the paper's Table 3)",
         "",
-        "Ours: the pair minimizing max(T1, T2) (the paper's comparison metric), found by "
-        f"bisection to {rows[0]['tol'] if rows else 0.1:g} N*m, the non-binding axis reduced "
-        "to its own minimum; latch impact rate and absorbed energy at that pair. "
-        "Paper: Table 3 of Wang et al. (2023).",
+        "Ours: the pair minimizing max(T1, T2) (the paper's comparison metric), read from the "
+        "case's feasibility map (every torque pair in [0, cap]^2 that deploys by t_max, mapped "
+        f"adaptively, boundary and minima to {rows[0]['tol'] if rows else 0.1:.3g} N*m), with "
+        "the smaller T1 + T2 breaking ties. *certified to h*: every sampled pair below the "
+        "reported level fails, on cells of at most h N*m. Margins: how far each torque may "
+        "fall (-) and rise (+), the other held, and still deploy (measured by line searches; "
+        "'edge' = to 0 or to the cap). Robust: the pair within 10 % of the minimum whose "
+        "smallest margin is largest. Latch impact rate and absorbed energy at the minimum. "
+        "Paper: Table 3 of Wang et al. (2023). Units: m/s, s, N*m, rad/s, J.",
         "",
-        "| mode | V (m/s) | t_d (s) | T1 (N*m) | T2 (N*m) | paper t_d | paper T1 | paper T2 "
+        "| mode | V (m/s) | t_d (s) | T1 (N*m) | T2 (N*m) | margins T1 -/+, T2 -/+ (N*m) "
+        "| robust T1, T2 (N*m) | paper t_d | paper T1 | paper T2 "
         "| latch rate 1/2 (rad/s) | latch energy 1/2 (J) | status |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         lo, le = row["latch_omega"], row["latch_energy"]
-        status = row["status"] if row["status"] == "ok" else html.escape(row["status"])
+        status = html.escape(row["status"])
         if row["status"].startswith("cannot"):
             status = (f"cannot deploy (furthest {row['furthest_deg'][0]:.0f} / "
                       f"{row['furthest_deg'][1]:.0f} deg)")
+        margins = (f"{_fmt(row['T1_down_Nm'])}/{_fmt(row['T1_up_Nm'])}, "
+                   f"{_fmt(row['T2_down_Nm'])}/{_fmt(row['T2_up_Nm'])}"
+                   if math.isfinite(row["T1_Nm"]) else "")
+        robust = (f"{_fmt(row['robust_T1_Nm'])}, {_fmt(row['robust_T2_Nm'])}"
+                  if math.isfinite(row["robust_T1_Nm"]) else "")
         lines.append(
             f"| {row['mode']} | {row['airspeed']:g} | {_fmt(row['deploy_time_s'])} | "
-            f"{_fmt(row['T1_Nm'])} | {_fmt(row['T2_Nm'])} | {_fmt(row['paper_deploy_time_s'])} | "
-            f"{_fmt(row['paper_T1_Nm'])} | {_fmt(row['paper_T2_Nm'])} | "
+            f"{_fmt(row['T1_Nm'])} | {_fmt(row['T2_Nm'])} | {margins} | {robust} | "
+            f"{_fmt(row['paper_deploy_time_s'], dash=True)} | "
+            f"{_fmt(row['paper_T1_Nm'], dash=True)} | {_fmt(row['paper_T2_Nm'], dash=True)} | "
             f"{_fmt(lo[0])} / {_fmt(lo[1])} | {_fmt(le[0])} / {_fmt(le[1])} | {status} |")
     lines += ["", "## Optimal mode per airspeed (smallest max(T1, T2))", "",
               "| V (m/s) | ours | max T (N*m) | paper | paper max T (N*m) |",
@@ -199,6 +223,75 @@ def plot_surface(r: Results, name: str, path: Path, t_max: float = 1.0) -> Path:
     if (~finite).any():
         ax.legend(loc="upper right")
     fig.suptitle(f"{g.attrs['mode']}, {g.attrs['airspeed']:g} m/s")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def plot_feasibility(r: Results, name: str, path: Path) -> Path:
+    """The feasibility map of one case: where each torque pair deploys by t_max (green), fails
+    (grey) or fails although a smaller pair deploys (hatched), deployment-time contours, the
+    boundary, the minimum with its certificate square, and the most robust pair."""
+    from matplotlib.patches import Patch, Rectangle
+
+    from .feasibility_io import HAZARD, read_map
+
+    plt = _plt()
+    fm = read_map(r.group("feasibility"), name)
+    mt = r.group("mintorque")
+    m = mt[name].attrs if mt is not None and name in mt else {}
+    cap, reg = fm.cap, fm.region
+    fig, ax = plt.subplots(figsize=(7.2, 6.2))
+    from matplotlib.colors import ListedColormap
+
+    colours = ("#d4d4d4", "#a8dba0")
+    ax.imshow((reg == 1).T.astype(float), origin="lower", extent=(0, cap, 0, cap),
+              cmap=ListedColormap(colours), vmin=0, vmax=1, interpolation="nearest",
+              aspect="auto")
+    t = np.arange(reg.shape[0]) * fm.unit
+    if (reg == HAZARD).any():
+        ax.contourf(t, t, (reg == HAZARD).T.astype(float), levels=[0.5, 1.5], colors="none",
+                    hatches=["////"])
+    s = fm.samples
+    dep = (s[:, 2] > 0.5) & np.isfinite(s[:, 3])
+    if dep.sum() >= 6:
+        import matplotlib.tri as mtri
+
+        tri = mtri.Triangulation(s[dep, 0], s[dep, 1])
+        cx = s[dep, 0][tri.triangles].mean(axis=1)
+        cy = s[dep, 1][tri.triangles].mean(axis=1)
+        ix = np.clip(np.round(cx / fm.unit).astype(int), 0, reg.shape[0] - 1)
+        iy = np.clip(np.round(cy / fm.unit).astype(int), 0, reg.shape[0] - 1)
+        tri.set_mask(reg[ix, iy] != 1)
+        cs = ax.tricontour(tri, s[dep, 3], levels=8, cmap="viridis", linewidths=0.9)
+        ax.clabel(cs, fmt="%.2f s", fontsize=7)
+    for line in fm.boundary:
+        ax.plot(line[:, 0], line[:, 1], color="k", lw=1.0)
+    ax.plot(s[:, 0], s[:, 1], ",", color="0.35", alpha=0.5)
+    handles = [Patch(facecolor=colours[1], label="deploys by t_max"),
+               Patch(facecolor=colours[0], label="fails"),
+               Patch(facecolor="none", hatch="////", label="fails above a deploying pair")]
+    if "pair" in m and np.isfinite(m["T_minmax"]):
+        T1, T2 = m["pair"]
+        level = float(m["T_minmax"])
+        ax.add_patch(Rectangle((0, 0), level, level, fill=False, ls="--", color="C3", lw=1))
+        handles.append(ax.plot(T1, T2, "*", ms=14, color="C3", mec="k",
+                               label=f"min max(T1, T2): ({T1:.2f}, {T2:.2f}) N*m")[0])
+        if "robust_pair" in m and np.all(np.isfinite(m["robust_pair"])):
+            R1, R2 = m["robust_pair"]
+            handles.append(ax.plot(R1, R2, "D", ms=7, color="C0", mec="k",
+                                   label=f"most robust within 10 %: ({R1:.2f}, {R2:.2f})")[0])
+        handles.append(Rectangle((0, 0), 1, 1, fill=False, ls="--", color="C3",
+                                 label="certificate: no sample below deploys"))
+    ax.set_xlim(0, cap)
+    ax.set_ylim(0, cap)
+    ax.set_xlabel("T1, axis-1 drive torque (N*m)")
+    ax.set_ylabel("T2, axis-2 drive torque (N*m)")
+    ax.set_title(f"{fm.mode}, {fm.airspeed:g} m/s: feasible torques "
+                 f"({int(fm.attrs.get('evaluations', len(s)))} runs, "
+                 f"resolution {fm.unit:.2g} N*m)", fontsize=10)
+    ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.9)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -328,6 +421,9 @@ def build_report(results_path: Path, out: Path, compare: str | Path | None = Non
         if rows:
             files += write_table3(rows, out)
             files.append(plot_modes_vs_airspeed(rows, out / "modes_vs_airspeed.png"))
+        maps = r.group("feasibility")
+        for name in sorted(maps or []):
+            files.append(plot_feasibility(r, name, out / f"map_{name}.png"))
         surfaces = r.group("surfaces")
         for name in sorted(surfaces or []):
             files.append(plot_surface(r, name, out / f"surface_{name}.png"))

@@ -1,8 +1,9 @@
 """``foldwing reproduce``: the paper's whole study with the built-in panel backend.
 
-3 modes x 5 airspeeds: minimum-torque search per case, coarse deployment-time surfaces,
-``results.h5``, ``table3.csv``/``table3.md`` beside the paper's Table 3, the figures and an
-``index.html``, and the Fluent case folders of the 15 paper cases.
+3 modes x 5 airspeeds: the feasibility map and minimum torques of every case (optionally
+regular deployment-time surfaces), ``results.h5``, ``table3.csv``/``table3.md`` beside the
+paper's Table 3, the figures and an ``index.html``, and the Fluent case folders of the 15
+paper cases.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ def paper_dir(override: str | None = None) -> Path:
 
 def reproduce(out: Path, *, workers: int = 2, scheduler: str | None = None,
               cases_dir: str | None = None, cap: float = 100.0, tol: float = 0.1,
-              grid: int = 6, progress: bool = True) -> dict:
+              grid: int = 0, progress: bool = True) -> dict:
     d = paper_dir(cases_dir)
     specs = load_cases(d / "study.yaml")
     single = [load_case(p) for p in sorted(d.glob("*_[0-9]*.yaml"))]

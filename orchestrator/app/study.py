@@ -1,7 +1,8 @@
-"""Minimum-torque searches and deployment-time surfaces for many cases, on any executor.
+"""Feasible-region searches and deployment-time surfaces for many cases, on any executor.
 
-Each case's search is one task; when it finishes, the case's surface over a (T1, T2) grid
-scaled to its minimum torque is submitted as another task, so both kinds share the workers.
+Each case's search (its feasibility map and minima) is one task; with ``grid`` > 1, when it
+finishes, the case's surface over a regular (T1, T2) grid scaled to its minimum torque is
+submitted as another task, so both kinds share the workers.
 """
 
 from __future__ import annotations
@@ -33,14 +34,15 @@ def surface_grid(T_star: float, n: int) -> list[float]:
 
 
 def run_study(specs: list[CaseSpec], pool: Executor, *, cap: float = 100.0, tol: float = 0.1,
-              frontier: int = 4, grid: int = 0, progress: bool = True,
-              desc: str = "study") -> dict[str, CaseStudy]:
+              map_grid: int = 11, topology: float = 5.0, grid: int = 0,
+              progress: bool = True, desc: str = "study") -> dict[str, CaseStudy]:
     """Searches (and, with ``grid`` > 1, surfaces) of every case; on an interruption the
     cases finished so far are returned through the exception's ``partial`` attribute."""
     from tqdm import tqdm
 
     out = {s.case_id: CaseStudy(s) for s in specs}
-    futs = {pool.submit(search_task, s.canonical_json(), cap, tol, frontier): ("search", s)
+    futs = {pool.submit(search_task, s.canonical_json(), cap, tol, map_grid, topology):
+            ("search", s)
             for s in specs}
     bar = tqdm(total=len(specs) * (2 if grid > 1 else 1), unit="task", disable=not progress,
                desc=desc, file=sys.stderr)
