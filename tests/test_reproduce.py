@@ -1,4 +1,4 @@
-"""``foldwing reproduce``: the paper's whole study end to end (issue 6 acceptance)."""
+"""``foldwing reproduce``: the paper's whole study end to end."""
 
 from __future__ import annotations
 
@@ -28,11 +28,20 @@ def test_reproduce_produces_the_study(tmp_path, cli):
     nf40 = next(r for r in rows if r["mode"] == "nonfixed-first" and r["airspeed"] == "40")
     assert (float(nf40["paper_T1_Nm"]), float(nf40["paper_T2_Nm"])) == (15.0, 8.0)
     with h5py.File(out / "results.h5", "r") as f:
-        assert len(f["mintorque"]) == 15 and len(f["surfaces"]) == 15
+        assert len(f["mintorque"]) == 15 and len(f["feasibility"]) == 15
         for name, m in f["mintorque"].items():
             t_d = m.attrs["deploy_time"]
             assert m.attrs["status"].startswith("cannot") or t_d <= 1.0 + 1e-9, name
             assert math.isnan(t_d) or t_d > 0
+            # never a bare 'ok': a certificate, a hazard statement or 'cannot deploy'
+            status = str(m.attrs["status"])
+            assert status.startswith(("ok (certified to", "non-monotone:", "cannot deploy")), \
+                status
+            if not status.startswith("cannot"):
+                assert "certified to" in status and m.attrs["certificate_spacing"] > 0
+    for row in rows:
+        assert row["status"].startswith(("ok (certified to", "non-monotone:", "cannot deploy"))
+    assert len(list((out / "map_*.png").parent.glob("map_*.png"))) == 15
     assert len(list((out / "fluent").glob("*/motion.c"))) == 15
     assert (out / "fluent" / "submit.sh").exists()
     assert "optimal at 40 m/s" in stdout
