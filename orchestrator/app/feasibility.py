@@ -294,16 +294,26 @@ class FeasibilityMap:
         return (y[0] * u, y[1] * u), (x[0] * u, x[1] * u)
 
     def topology(self) -> dict[str, int]:
-        """Connected parts of F (``regions``) and failing parts enclosed by F (``holes``)."""
+        """Connected parts of F (``regions``) and failing parts enclosed by F (``holes``), from
+        the raster (F 8-connected, its complement 4-connected: the dual pair, so that a
+        diagonal contact never counts twice). A part counts only if a sample of its own outcome
+        lies in it and it spans more than a 2 x 2 block of lattice points: a blob made by
+        interpolating around one sample is below the map's resolution, not evidence."""
         from scipy import ndimage
 
         r = self.raster()
-        _, regions = ndimage.label(r)
-        lab, nfail = ndimage.label(~r)
+
+        def parts(mask, outcome, structure):
+            lab, n = ndimage.label(mask, structure=structure)
+            sizes = np.bincount(lab.ravel(), minlength=n + 1)
+            sampled = set(np.unique(lab[self.state == outcome])) - {0}
+            return lab, {k for k in sampled if sizes[k] > 4}
+
+        _, regions = parts(r, DEPLOYS, np.ones((3, 3), dtype=int))
+        lab, failing = parts(~r, FAILS, None)
         edge = set(np.unique(lab[0, :])) | set(np.unique(lab[:, 0])) | \
             set(np.unique(lab[-1, :])) | set(np.unique(lab[:, -1]))
-        holes = len(set(range(1, nfail + 1)) - edge)
-        return {"regions": int(regions), "holes": int(holes)}
+        return {"regions": len(regions), "holes": len(failing - edge)}
 
     def boundary(self) -> list[np.ndarray]:
         """The boundary of F as polylines [(k, 2) arrays of (T1, T2) in N*m]."""
