@@ -1,7 +1,8 @@
 """``foldwing``: the command-line interface (DESIGN section 7).
 
 Exit codes: 0 success, 1 a run or a file failed, 2 bad input (one line per problem on stderr,
-naming the field and the allowed range; no traceback; nothing written).
+naming the field and the allowed range; no traceback; nothing written), 75 the results file is
+being written by another process (the line names it; retry, or pass ``--wait``), 130 Ctrl-C.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
-from .errors import SpecError
+from .errors import BusyError, SpecError
 
 EPILOG = """examples:
   foldwing validate cases/paper/synchronous_40.yaml
@@ -21,13 +22,23 @@ EPILOG = """examples:
 """
 
 
-def _out_file(path: str, what: str = "--out") -> Path:
-    p = Path(path)
-    if p.exists() and p.is_dir():
-        raise SpecError(f"{what}: {path} is a directory; give a file name")
-    if not p.parent.exists():
-        raise SpecError(f"{what}: folder {p.parent} does not exist")
-    return p
+MAX_LINE = 300  # error lines are cut to this length (a hostile value is never echoed whole)
+
+
+def _out_file(args, kind: str) -> Path:
+    """``--out`` of a command that replaces its output: refused unless absent or (with
+    ``--force``) a file of the same kind."""
+    from .io.ownership import check_out
+
+    check_out(args.out, kind, force=args.force)
+    return Path(args.out)
+
+
+def _writer(args):
+    """The writer session of a results ``--out`` (lock, stale temporary files, ownership)."""
+    from .io.ownership import results_writer
+
+    return results_writer(args.out, force=args.force, wait=args.wait)
 
 
 def _out_dir(path: str) -> Path:
@@ -40,7 +51,7 @@ def _out_dir(path: str) -> Path:
 def cmd_validate(args) -> int:
     from .io.spec import load_cases
 
-    cases = load_cases(args.spec)
+    cases = load_cases(args.spec, max_cases=args.max_cases)
     if len(cases) == 1:
         print(f"# case_id: {cases[0].case_id}")
         print(cases[0].to_yaml(), end="")
@@ -58,10 +69,11 @@ def cmd_run(args) -> int:
     from .io.spec import load_case
 
     spec = load_case(args.case).with_backend(args.backend)
-    out = _out_file(args.out)
-    result = run_case(spec)
-    backend = result.meta["backend"]
-    write_run(out, spec, result, backend=backend)
+    out = Path(args.out)
+    with _writer(args) as update:
+        result = run_case(spec)
+        backend = result.meta["backend"]
+        write_run(out, spec, result, backend=backend, update=update)
     print(summary_text(spec, result, backend, str(out)))
     return 1 if result.outcome.startswith("failed") else 0
 
@@ -71,10 +83,11 @@ def cmd_sweep(args) -> int:
     from .app.sweep import run_sweep
     from .io.spec import load_cases
 
-    cases = [c.with_backend(args.backend) for c in load_cases(args.spec)]
-    out = _out_file(args.out)
-    with executor(args.workers, args.scheduler) as pool:
-        stats = run_sweep(cases, out, pool, progress=not args.quiet)
+    cases = [c.with_backend(args.backend)
+             for c in load_cases(args.spec, max_cases=args.max_cases)]
+    out = Path(args.out)
+    with _writer(args), executor(args.workers, args.scheduler) as pool:
+        stats = run_sweep(cases, out, pool, progress=not args.quiet, replace=args.force)
     print(f"{out}: {stats.total} cases, {stats.computed} computed, {stats.skipped} already "
           f"complete, {stats.failed} failed, {stats.seconds:.1f} s")
     return 1 if stats.failed else 0
@@ -86,24 +99,27 @@ def cmd_mintorque(args) -> int:
     from .io.hdf5 import atomic_h5
     from .io.spec import load_cases
 
-    cases = [c.with_backend(args.backend) for c in load_cases(args.spec)]
-    out = _out_file(args.out)
+    cases = [c.with_backend(args.backend)
+             for c in load_cases(args.spec, max_cases=args.max_cases)]
+    out = Path(args.out)
     if not (0 < args.tol < args.cap):
         raise SpecError(f"--tol: must be in (0, --cap = {args.cap}), got {args.tol}")
     if args.surface == 1 or args.surface < 0 or args.surface > 50:
         raise SpecError(f"--surface: must be 0 (none) or 2..50 grid points, got {args.surface}")
-    try:
-        with executor(args.workers, args.scheduler) as pool:
-            studies = run_study(cases, pool, cap=args.cap, tol=args.tol, frontier=args.frontier,
-                                grid=args.surface, progress=not args.quiet, desc="mintorque")
-    except BaseException as exc:  # Ctrl-C or a failure: keep every finished search
-        partial = getattr(exc, "partial", None)
-        if partial and any(s.search for s in partial.values()):
-            with atomic_h5(out) as f:
-                write_study(f, partial)
-        raise
-    with atomic_h5(out) as f:
-        write_study(f, studies)
+    with _writer(args) as update:
+        try:
+            with executor(args.workers, args.scheduler) as pool:
+                studies = run_study(cases, pool, cap=args.cap, tol=args.tol,
+                                    frontier=args.frontier, grid=args.surface,
+                                    progress=not args.quiet, desc="mintorque")
+        except BaseException as exc:  # Ctrl-C or a failure: keep every finished search
+            partial = getattr(exc, "partial", None)
+            if partial and any(s.search for s in partial.values()):
+                with atomic_h5(out, update=update) as f:
+                    write_study(f, partial)
+            raise
+        with atomic_h5(out, update=update) as f:
+            write_study(f, studies)
     print(f"{'case':32s} {'T*':>7s} {'T1':>7s} {'T2':>7s} {'t_d':>7s}  status")
     for st in studies.values():
         r = st.search
@@ -142,7 +158,8 @@ def cmd_generate(args) -> int:
     from .io.fluent import generate
     from .io.spec import load_cases
 
-    manifest = generate(load_cases(args.spec), Path(args.out), cores=args.cores,
+    manifest = generate(load_cases(args.spec, max_cases=args.max_cases), Path(args.out),
+                        cores=args.cores,
                         licenses=args.licenses, throttle=args.throttle)
     print(f"Fluent cases written; manifest: {manifest}")
     return 0
@@ -166,7 +183,7 @@ def cmd_polar(args) -> int:
                             f"got {args.rate!r}") from None
         if axis not in (1, 2) or not abs(rate) < 1e4:
             raise SpecError(f"--rate: OMEGA finite below 1e4 rad/s, AXIS 1 or 2, got {args.rate!r}")
-    out = _out_file(args.out)
+    out = _out_file(args, "polar")
     p = polar(spec, alphas, rate, axis)
     write_polar_csv(p, out)
     i90 = int(np.argmin(np.abs(alphas - 90.0)))
@@ -188,8 +205,10 @@ def cmd_report(args) -> int:
 def cmd_ingest(args) -> int:
     from .app.ingest import ingest
 
-    out = _out_file(args.out)
-    for line in ingest(Path(args.fluent_dir), out):
+    out = Path(args.out)
+    with _writer(args) as update:
+        lines = ingest(Path(args.fluent_dir), out, update=update)
+    for line in lines:
         print(line)
     print(f"written to {out}")
     return 0
@@ -199,7 +218,7 @@ def cmd_surrogate(args) -> int:
     from surrogate import commands
 
     if args.surrogate_command == "build":
-        args.out_path = _out_file(args.out)
+        args.out_path = _out_file(args, "surrogate")
         return commands.build_command(args)
     return commands.check_command(args)
 
@@ -207,13 +226,35 @@ def cmd_surrogate(args) -> int:
 def cmd_calibrate(args) -> int:
     from surrogate import commands
 
-    args.out_path = _out_file(args.out)
+    args.out_path = _out_file(args, "calibrated")
+    beside = args.out_path.with_suffix(".h5")  # the calibrated surrogate, when one is needed
+    if beside.exists():
+        _out_file(argparse.Namespace(out=beside, force=args.force), "surrogate")
     return commands.calibrate_command(args)
 
 
 def _add_backend_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", choices=["panel", "vacuum", "analytic"],
                    help="override the spec's backend (part of the case identity)")
+
+
+def _add_out_options(p: argparse.ArgumentParser, results: bool = True) -> None:
+    if results:
+        p.add_argument("--force", action="store_true",
+                       help="replace an existing results file instead of adding to it")
+        p.add_argument("--wait", action="store_true",
+                       help="wait while another process writes --out (default: refuse)")
+    else:
+        p.add_argument("--force", action="store_true",
+                       help="replace an existing output file written by this command")
+
+
+def _add_max_cases(p: argparse.ArgumentParser) -> None:
+    from .io.spec import DEFAULT_MAX_CASES, MAX_CASES
+
+    p.add_argument("--max-cases", type=int, default=DEFAULT_MAX_CASES, metavar="N",
+                   help=f"refuse a sweep of more than N cases (default {DEFAULT_MAX_CASES}, "
+                   f"at most {MAX_CASES})")
 
 
 def _add_pool_options(p: argparse.ArgumentParser) -> None:
@@ -232,17 +273,22 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("validate", help="check a spec and print it resolved (or its errors)")
     p.add_argument("spec")
+    _add_max_cases(p)
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("run", help="co-simulate one case and write it to HDF5")
     p.add_argument("case")
-    p.add_argument("--out", required=True, help="results file (.h5)")
+    p.add_argument("--out", required=True, help="results file (.h5); an existing one gets the "
+                   "case added")
+    _add_out_options(p)
     _add_backend_option(p)
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("sweep", help="run every case of a sweep spec; resumes after a stop")
     p.add_argument("spec")
     p.add_argument("--out", required=True, help="results file (.h5); reused to resume")
+    _add_out_options(p)
+    _add_max_cases(p)
     _add_backend_option(p)
     _add_pool_options(p)
     p.set_defaults(func=cmd_sweep)
@@ -256,6 +302,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frontier", type=int, default=4, help="frontier points (default 4)")
     p.add_argument("--surface", type=int, default=0,
                    help="also the deployment-time surface on an N x N torque grid (default 0)")
+    _add_out_options(p)
+    _add_max_cases(p)
     _add_backend_option(p)
     _add_pool_options(p)
     p.set_defaults(func=cmd_mintorque)
@@ -274,6 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cores", type=int, help="cores per case (overrides the spec)")
     p.add_argument("--licenses", type=int, help="licences per case (overrides the spec)")
     p.add_argument("--throttle", type=int, help="max. concurrent array tasks")
+    _add_max_cases(p)
     p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("polar", help="static (or steady-rotation) polar of the spec's wing")
@@ -281,6 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--alpha", required=True, help="START:STOP:STEP in degrees")
     p.add_argument("--rate", help="steady rotation OMEGA[:AXIS], rad/s about axis 1 or 2")
     p.add_argument("--out", required=True, help="CSV file")
+    _add_out_options(p, results=False)
     p.set_defaults(func=cmd_polar)
 
     p = sub.add_parser("report", help="tables, figures and index.html from a results file")
@@ -291,6 +341,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("ingest", help="Fluent case folders (hinge_history.csv, *.out) -> HDF5")
     p.add_argument("fluent_dir")
     p.add_argument("--out", required=True, help="results file (.h5), created or updated")
+    _add_out_options(p)
     p.set_defaults(func=cmd_ingest)
 
     p = sub.add_parser("surrogate", help="fast hinge-moment surrogate of the panel model "
@@ -299,6 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
     q = ssub.add_parser("build", help="sample the spec's panel model and write S.h5")
     q.add_argument("spec")
     q.add_argument("--out", required=True, help="surrogate file (.h5)")
+    _add_out_options(q, results=False)
     q.add_argument("--grid", help="points N1,N2,N3,N4 in theta1, theta2, phi, chi (odd; "
                    "default 25,25,49,49)")
     q.add_argument("--validation", type=int, default=4000, help="held-out states (default 4000)")
@@ -316,6 +368,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("results", help="results file (.h5) with ingested Fluent cases")
     p.add_argument("--out", required=True, help="calibrated spec (.yaml); a calibrated "
                    "surrogate (.h5) is written beside it when needed")
+    _add_out_options(p, results=False)
     p.add_argument("--holdout", help="comma-separated case names kept out of the fit "
                    "(default: every third case)")
     p.add_argument("--params", help="comma-separated subset of cd90_scale,cp_shift,"
@@ -327,6 +380,13 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _print_error(exc: Exception) -> None:
+    for line in str(exc).splitlines() or [type(exc).__name__]:
+        if len(line) > MAX_LINE:
+            line = line[:MAX_LINE - 3] + "..."
+        print(f"error: {line}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -336,9 +396,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except SpecError as exc:
-        for line in str(exc).splitlines():
-            print(f"error: {line}", file=sys.stderr)
+        _print_error(exc)
         return 2
+    except BusyError as exc:
+        _print_error(exc)
+        return 75
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0

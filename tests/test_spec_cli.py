@@ -103,7 +103,7 @@ def test_bad_field_gives_one_line_exit_2_no_file(tmp_path, cli, over, message):
     ("- 1\n- 2\n", "the top level must be a mapping"),
     ("name: [unclosed\n", "invalid YAML: line 2"),
     ("name: x\nmode: !!python/object/apply:os.system ['echo pwned']\n",
-     "could not determine a constructor"),
+     "is not accepted (only plain YAML data)"),
     ("a: &a [1, 2]\nb: *a\n", "anchors (&name) are not supported"),
 ])
 def test_bad_yaml(tmp_path, cli, text, message):

@@ -139,5 +139,5 @@ def test_sweep_into_a_foreign_file_is_refused(tmp_path, cli):
     out = tmp_path / "notes.h5"
     out.write_text("my notes, not HDF5")
     code, _, err = cli("sweep", spec, "--out", out, "--quiet")
-    assert code == 2 and "not a readable HDF5 file" in err
+    assert code == 2 and "is never overwritten" in err
     assert out.read_text() == "my notes, not HDF5" and not parts_dir(out).exists()

@@ -3,24 +3,32 @@
 All three expose the ``concurrent.futures.Executor`` interface; workers only compute and return
 picklable results, the parent process is the one writer of the results file.
 
-Ctrl-C: :func:`interruptible` replaces the SIGINT handler by one that only sets a flag, and
-:func:`completed` turns the flag into ``KeyboardInterrupt`` between tasks, at a point where no
-file is being written (a KeyboardInterrupt raised at an arbitrary bytecode, e.g. inside a
-weakref callback of h5py, can be swallowed by the interpreter or leave a write half done).
-Local worker processes ignore SIGINT: the parent decides.
+Ctrl-C: :func:`interruptible` replaces the SIGINT handler by one that sets a flag, and
+:func:`completed` turns the flag into ``KeyboardInterrupt`` between tasks, after the task that
+has just finished was handed over (so it is kept), at a point where no file is being written
+(a KeyboardInterrupt raised at an arbitrary bytecode, e.g. inside a weakref callback of h5py,
+can be swallowed by the interpreter or leave a write half done). A task running in-process is
+not a result yet: Ctrl-C during it raises at once. A second Ctrl-C exits the process at once
+(every file is written to a temporary name and renamed, so nothing half-written remains).
+Local worker processes ignore SIGINT (the parent decides), exit within a second when their
+parent dies, whatever the signal, and are terminated when the run is interrupted
+(:func:`abandon`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import threading
+import time
 from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 
 from ..errors import SpecError
 
 _STOP = threading.Event()
+_COMPUTING = threading.Event()   # an in-process task is running (Ctrl-C aborts it)
 
 
 class _Deferred(Future):
@@ -34,10 +42,16 @@ class _Deferred(Future):
         if self.done():
             return
         fn, args, kwargs = self._call
+        _COMPUTING.set()
         try:
-            self.set_result(fn(*args, **kwargs))
+            value = fn(*args, **kwargs)
         except Exception as exc:  # delivered through the future, as a pool would
+            _COMPUTING.clear()
             self.set_exception(exc)
+            return
+        finally:
+            _COMPUTING.clear()
+        self.set_result(value)
 
     def result(self, timeout=None):
         self.run_now()
@@ -53,7 +67,8 @@ class SerialExecutor(Executor):
 
 def completed(futures: Iterable[Future] | dict) -> Iterator[Future]:
     """Futures as they finish (in-process ones run here, in submission order); raises
-    KeyboardInterrupt between tasks once Ctrl-C was pressed inside :func:`interruptible`.
+    KeyboardInterrupt between tasks once Ctrl-C was pressed inside :func:`interruptible`
+    (the tasks finished by then are yielded first).
     Pass a dict (futures as keys) to add tasks while iterating: ``pending[f] = None``."""
     pending = futures if isinstance(futures, dict) else dict.fromkeys(futures)
     while pending:
@@ -64,12 +79,19 @@ def completed(futures: Iterable[Future] | dict) -> Iterator[Future]:
             lazy.run_now()
             done = [lazy]
         else:
-            done, _ = wait(list(pending), timeout=0.2, return_when=FIRST_COMPLETED)
-        if _STOP.is_set():
-            raise KeyboardInterrupt
+            done, _ = wait(list(pending), timeout=0.1, return_when=FIRST_COMPLETED)
         for f in done:
             pending.pop(f, None)
             yield f
+
+
+def _on_sigint(signum, frame) -> None:
+    if _STOP.is_set():  # the second Ctrl-C
+        os.write(2, b"interrupted again: exiting now; finished results are kept\n")
+        os._exit(130)
+    _STOP.set()
+    if _COMPUTING.is_set():
+        raise KeyboardInterrupt
 
 
 @contextlib.contextmanager
@@ -79,7 +101,7 @@ def interruptible() -> Iterator[None]:
         yield
         return
     _STOP.clear()
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: _STOP.set())
+    previous = signal.signal(signal.SIGINT, _on_sigint)
     try:
         yield
     finally:
@@ -87,8 +109,34 @@ def interruptible() -> Iterator[None]:
         _STOP.clear()
 
 
-def _ignore_sigint() -> None:
+def _worker_init(parent: int) -> None:
+    """Pool worker start-up: ignore Ctrl-C, and exit as soon as the parent is gone."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if os.getppid() != parent:
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="foldwing-parent-watch", daemon=True).start()
+
+
+def abandon(pool: Executor, futures: Iterable[Future] = ()) -> None:
+    """Stop a run: cancel pending tasks and, for a local pool, terminate its workers (a task
+    still running is not a result). The pool cannot be used afterwards."""
+    for f in futures:
+        f.cancel()
+    if isinstance(pool, ProcessPoolExecutor):
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            with contextlib.suppress(OSError, ValueError):
+                p.terminate()
+        for p in procs:
+            with contextlib.suppress(OSError, ValueError, AssertionError):
+                p.join(timeout=2)
 
 
 @contextlib.contextmanager
@@ -114,11 +162,12 @@ def executor(workers: int = 1, scheduler: str | None = None) -> Iterator[Executo
     if workers == 1:
         yield SerialExecutor()
         return
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
+                               initargs=(os.getpid(),))
     try:
         yield pool
     except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+        abandon(pool)
         raise
     else:
         pool.shutdown(wait=True)

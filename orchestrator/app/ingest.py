@@ -16,9 +16,12 @@ groups ``/cases/fluent-<case_id>`` with ``source = fluent``:
 After a restart the UDF replays steps, so a time that does not increase replaces the rows
 from that time on (the last row written for a time wins). A malformed, truncated or partial
 history keeps its good rows; the case is stored with
-``status = incomplete`` and the ``reason``. A history whose header is wrong is refused with a
-one-line error naming the file and line. The results file is rewritten atomically: groups of
-other cases are left exactly as they were.
+``status = incomplete`` and the ``reason``, and so is a case whose history or report file is
+not a regular file (a FIFO, a device, a folder, a symlink loop), is larger than its cap or is
+not a report file; the other cases go on. A history whose header is wrong is refused with a
+one-line error naming the file and line. Report column and file names are reduced to
+``[A-Za-z0-9_-]`` and made distinct. The results file is rewritten atomically: groups of other
+cases are left exactly as they were.
 """
 
 from __future__ import annotations
@@ -36,15 +39,20 @@ from ..io.build import dynamics_of
 from ..io.hdf5 import EVENT_DTYPE, atomic_h5, write_summary
 from ..io.safe_yaml import load_yaml_file
 from ..io.spec import CaseSpec, validate_case
+from ..io.untrusted import read_regular_text, unique_names
 
 HISTORY = "hinge_history.csv"
 HISTORY_COLUMNS = ["t", "theta1", "theta2", "omega1", "omega2", "hinge_moment_1",
                    "hinge_moment_2", "torque_1", "torque_2", "locked_1", "locked_2"]
+MAX_HISTORY_BYTES = 256 * 2 ** 20
+MAX_REPORT_BYTES = 64 * 2 ** 20
+MAX_REPORT_COLUMNS = 256
+MAX_REPORT_FILES = 64
 
 
 def read_history(path: Path) -> tuple[np.ndarray, str | None]:
     """Rows of ``hinge_history.csv`` (n, 11) up to the first bad one, and why it stopped."""
-    text = path.read_text(encoding="utf-8", errors="replace")
+    text = read_regular_text(path, MAX_HISTORY_BYTES)
     lines = text.split("\n")
     header = lines[0].strip().split(",") if lines else []
     if header != HISTORY_COLUMNS:
@@ -79,12 +87,14 @@ def read_history(path: Path) -> tuple[np.ndarray, str | None]:
 
 def read_report_file(path: Path) -> tuple[list[str], np.ndarray, str | None]:
     """Columns of a Fluent report file (``.out``): names, rows (n, k), and why it stopped."""
-    lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    lines = read_regular_text(path, MAX_REPORT_BYTES).splitlines()
     if len(lines) < 2:
         raise SpecError(f"{path}:2: not a Fluent report file (no column-name line)")
     names = re.findall(r'"([^"]*)"', lines[1])
     if not names:
         raise SpecError(f"{path}:2: not a Fluent report file (expected quoted column names)")
+    if len(names) > MAX_REPORT_COLUMNS:
+        raise SpecError(f"{path}:2: {len(names)} columns, more than {MAX_REPORT_COLUMNS}")
     start = 3 if len(lines) > 2 and lines[2].lstrip().startswith("(") else 2
     rows, problem = [], None
     for k, line in enumerate(lines[start:], start=start + 1):
@@ -146,8 +156,13 @@ def ingest_case(folder: Path, parent: h5py.Group) -> str:
     spec = validate_case(load_yaml_file(spec_path), str(spec_path))
     history = folder / HISTORY
     reasons = []
-    if history.exists():
-        h, problem = read_history(history)
+    if history.exists() or history.is_symlink():
+        try:
+            h, problem = read_history(history)
+        except SpecError as exc:
+            if ":1: wrong header" in str(exc):
+                raise
+            h, problem = np.zeros((0, len(HISTORY_COLUMNS))), str(exc).split(": ", 1)[-1]
         if problem:
             reasons.append(f"{history.name}: {problem}")
     else:
@@ -181,13 +196,20 @@ def ingest_case(folder: Path, parent: h5py.Group) -> str:
     g["alpha"].attrs["note"] = "central differences of the recorded omega"
     g["reaction_torque"].attrs["note"] = "not recorded by the motion UDF"
     g.create_dataset("events", data=np.array(events, dtype=EVENT_DTYPE))
-    for out in sorted(folder.glob("*.out")):
-        names, rows, problem = read_report_file(out)
-        rg = g.require_group("fluent_reports").create_group(out.stem)
-        for j, col in enumerate(names):
-            rg.create_dataset(col.replace("/", "_") or f"column{j}", data=rows[:, j])
+    reports = sorted(folder.glob("*.out"))
+    if len(reports) > MAX_REPORT_FILES:
+        reasons.append(f"{len(reports)} report files, only the first {MAX_REPORT_FILES} read")
+    for out, stem in zip(reports, unique_names([r.stem for r in reports], "report")):
+        try:
+            names, rows, problem = read_report_file(out)
+        except SpecError as exc:
+            reasons.append(f"{out.name[:80]}: {str(exc).split(': ', 1)[-1]}")
+            continue
+        rg = g.require_group("fluent_reports").create_group(stem)
+        for j, col in enumerate(unique_names(names)):
+            rg.create_dataset(col, data=rows[:, j])
         if problem:
-            reasons.append(f"{out.name}: {problem}")
+            reasons.append(f"{out.name[:80]}: {problem}")
     if reasons:
         g.attrs["reason"] = "; ".join(reasons)
         g.attrs["status"] = "incomplete"
@@ -203,13 +225,16 @@ def _first(events, axis, field):
     return math.nan
 
 
-def ingest(fluent_dir: Path, out: Path) -> list[str]:
-    """Every case folder of ``fluent_dir`` into ``out`` (created, or updated atomically)."""
-    folders = sorted(p for p in fluent_dir.iterdir() if (p / "case.yaml").is_file()) \
+def ingest(fluent_dir: Path, out: Path, update: bool = True) -> list[str]:
+    """Every case folder of ``fluent_dir`` into ``out`` (created, or updated atomically; a new
+    file replaces it unless ``update``). Hold the writer lock of ``out``
+    (:func:`~orchestrator.io.ownership.results_writer`)."""
+    folders = sorted(p for p in fluent_dir.iterdir()
+                     if p.is_dir() and (p / "case.yaml").is_file()) \
         if fluent_dir.is_dir() else []
     if not folders:
         raise SpecError(f"{fluent_dir}: no case folders (folders with a case.yaml) found")
-    with atomic_h5(out, update=True) as f:
+    with atomic_h5(out, update=update) as f:
         lines = [ingest_case(folder, f.require_group("cases")) for folder in folders]
         write_summary(f)
     return lines

@@ -20,7 +20,7 @@ import h5py
 from ..cosim.loop import RunResult
 from ..io.hdf5 import atomic_h5, write_case, write_summary
 from ..io.spec import CaseSpec
-from .execution import completed, interruptible
+from .execution import abandon, completed, interruptible
 from .runner import run_case
 
 
@@ -41,10 +41,11 @@ def _complete_ids(path: Path) -> set[str]:
                 if g.attrs.get("status") == "complete"}
 
 
-def completed_case_ids(out: Path) -> set[str]:
-    """Case ids already complete in ``out`` or in its parts folder."""
+def completed_case_ids(out: Path, include_out: bool = True) -> set[str]:
+    """Case ids already complete in ``out`` (unless not ``include_out``) or in its parts
+    folder."""
     done: set[str] = set()
-    if out.exists():
+    if include_out and out.exists():
         from ..results import Results
 
         Results(out).close()  # refuses (SpecError) a file that is not a readable results file
@@ -59,14 +60,15 @@ def completed_case_ids(out: Path) -> set[str]:
     return done
 
 
-def merge_parts(out: Path) -> int:
-    """Fold the parts into ``out`` (atomic replace); returns the number of parts merged."""
+def merge_parts(out: Path, keep_existing: bool = True) -> int:
+    """Fold the parts into ``out`` (atomic replace; its cases are kept unless not
+    ``keep_existing``); returns the number of parts merged."""
     pdir = parts_dir(out)
     parts = sorted(pdir.glob("*.h5")) if pdir.is_dir() else []
     if not parts:
         return 0
     with atomic_h5(out) as new:
-        if out.exists():
+        if keep_existing and out.exists():
             with h5py.File(out, "r") as old:
                 for k in ("cases", "mintorque", "surfaces"):
                     if k in old:
@@ -81,7 +83,7 @@ def merge_parts(out: Path) -> int:
         write_summary(new)
     for p in parts:
         p.unlink()
-    for stale in pdir.glob(".*.tmp-*"):  # left by a killed writer: never a result
+    for stale in pdir.glob(".*.tmp-*"):  # left by a killed writer (we hold the lock)
         stale.unlink()
     pdir.rmdir()
     return len(parts)
@@ -97,12 +99,18 @@ class SweepStats:
 
 
 def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
-              progress: bool = True) -> SweepStats:
-    """Run every case not yet complete in ``out``; keep each one as soon as it finishes."""
+              progress: bool = True, replace: bool = False) -> SweepStats:
+    """Run every case not yet complete in ``out``; keep each one as soon as it finishes.
+    ``replace``: start afresh (the existing file is replaced once the sweep is merged).
+    Call it with the writer lock of ``out`` held (:func:`~orchestrator.io.ownership.
+    results_writer`)."""
     from tqdm import tqdm
 
     specs = list(specs)
-    done = completed_case_ids(out)
+    if replace and parts_dir(out).is_dir():
+        for p in parts_dir(out).glob("*.h5"):
+            p.unlink()
+    done = completed_case_ids(out, include_out=not replace)
     todo = {s.case_id: s for s in specs if s.case_id not in done}
     stats = SweepStats(total=len(specs), skipped=len(specs) - len(todo))
     pdir = parts_dir(out)
@@ -111,8 +119,8 @@ def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
     bar = tqdm(total=len(todo), unit="case", disable=not progress, desc="sweep",
                dynamic_ncols=True)
     futures = []
-    try:
-        with interruptible():
+    with interruptible():  # a second Ctrl-C, even during the merge, exits at once
+        try:
             futures = [pool.submit(simulate, s.canonical_json()) for s in todo.values()]
             for fut in completed(futures):
                 cid, result, backend = fut.result()
@@ -122,12 +130,13 @@ def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
                 stats.computed += 1
                 stats.failed += result.outcome.startswith("failed")
                 bar.update(1)
-    finally:
-        bar.close()
-        for fut in futures:
-            fut.cancel()
-        stats.seconds = time.perf_counter() - t0
-        merge_parts(out)
-        if pdir.is_dir() and not any(pdir.iterdir()):
-            pdir.rmdir()
+        except BaseException:
+            abandon(pool, futures)  # stop computing before the merge: nothing is pending
+            raise
+        finally:
+            bar.close()
+            stats.seconds = time.perf_counter() - t0
+            merge_parts(out, keep_existing=not replace)
+            if pdir.is_dir() and not any(pdir.iterdir()):
+                pdir.rmdir()
     return stats

@@ -12,9 +12,10 @@ Layout::
     /summary              one row per complete case (rewritten after each write)
 
 ``status`` goes ``running -> complete``; it is written last, so a group whose status is not
-``complete`` is never taken for a finished case. A file for a single run is written to a
-temporary file in the same folder and renamed into place, so a killed run never leaves a
-half-written file under the final name.
+``complete`` is never taken for a finished case. A file is written to a temporary file
+``.<name>.tmp-<pid>`` in the same folder and renamed into place, so a killed run never leaves a
+half-written file under the final name (the next writer removes the temporary file of a dead
+pid, see :mod:`orchestrator.io.ownership`).
 """
 
 from __future__ import annotations
@@ -148,8 +149,9 @@ def atomic_h5(path: str | Path, update: bool = False, results: bool = True
             tmp.unlink()
 
 
-def write_run(path: str | Path, spec, result: RunResult, backend: str = "") -> None:
-    """One run in one file, written atomically."""
-    with atomic_h5(path) as f:
+def write_run(path: str | Path, spec, result: RunResult, backend: str = "",
+              update: bool = False) -> None:
+    """One run written atomically: a new file, or (``update``) added to an existing one."""
+    with atomic_h5(path, update=update) as f:
         write_case(f["cases"], spec, result, backend=backend)
         write_summary(f)

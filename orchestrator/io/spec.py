@@ -7,6 +7,13 @@ converts once to the SI objects the physics uses.
 A spec file holds one case, optionally a ``sweep`` (dotted field paths -> value lists, expanded
 as a cartesian product) and a ``base`` (a YAML file in the same folder whose content the file
 overrides key by key). See README "Spec reference".
+
+Validation is strict: a number is a YAML number (not ``true``, not the string ``"40"``), an
+integer field takes an integer, and every physical field has a plausibility bound that the
+error message states (a UAV wing is not 1e308 kg). A sweep is checked as a whole before any
+case is: its size (``max_cases``), its derived case names (sanitized, hashed when needed,
+unique), then every swept value once, and only then each case, so a refused sweep of 100,000
+cases is refused in milliseconds.
 """
 
 from __future__ import annotations
@@ -26,13 +33,34 @@ from ..errors import SpecError
 from .safe_yaml import load_yaml_file
 
 SCHEMA_VERSION = 1
-NAME_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
+NAME_PATTERN = r"^[A-Za-z0-9_][A-Za-z0-9_-]{0,63}$"   # never starts with '-' (no option)
+DEFAULT_MAX_CASES = 10_000
+MAX_CASES = 100_000
+MAX_SHOWN = 80                       # characters of a value shown in a message
 
 Name = Annotated[str, Field(pattern=NAME_PATTERN)]
-Vec3 = tuple[float, float, float]
+Coord = Annotated[float, Field(ge=-100, le=100)]         # a position [m]
+Vec3 = tuple[Coord, Coord, Coord]
+Dir3 = tuple[Annotated[float, Field(ge=-1e3, le=1e3)], Annotated[float, Field(ge=-1e3, le=1e3)],
+             Annotated[float, Field(ge=-1e3, le=1e3)]]  # a direction (normalised on load)
+Row3 = tuple[Annotated[float, Field(ge=-2, le=2)], Annotated[float, Field(ge=-2, le=2)],
+             Annotated[float, Field(ge=-2, le=2)]]      # a row of a rotation matrix
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
+Mass = Annotated[float, Field(gt=0, le=1000)]            # [kg]
+Length = Annotated[float, Field(gt=0, le=100)]           # [m]
+InertiaEntry = Annotated[float, Field(ge=-1e12, le=1e12)]
+Moment = Annotated[float, Field(ge=0, le=1e4)]           # damping, friction [N*m(*s/rad)]
+Seconds = Annotated[float, Field(gt=0, le=1e4)]
 PAPER_R0 = ((0.0, 0.0, 1.0), (0.0, -1.0, 0.0), (1.0, 0.0, 0.0))
+MAX_INERTIA_SI = 1e4                 # kg*m^2: a UAV wing or plate
+MAX_PANEL_BYTES = 4e9                # memory the panel mesh may need
+PANEL_BYTES_PER_PAIR = 260           # measured: ~260 bytes per (panel, panel) pair at set-up
+# Words of the Fluent TUI: at a prompt they act as commands, so they never name a zone.
+TUI_WORDS = frozenset({"q", "quit", "exit", "yes", "no", "y", "n", "ok", "cancel", "help",
+                       "default", "file", "define", "solve", "mesh", "report", "display",
+                       "surface", "parallel", "plot", "views", "server", "adapt", "results",
+                       "setup", "solution", "preferences", "close-fluent", "exit-fluent"})
 
 
 class _Strict(BaseModel):
@@ -45,13 +73,15 @@ class Inertia(_Strict):
 
     unit: Literal["kg*m^2", "kg*mm^2"] = "kg*m^2"
     frame: Literal["wing", "plate"] | None = None   # None: the owning body's own axes
-    xx: float | None = None
-    yy: float | None = None
-    zz: float | None = None
-    xy: float = 0.0
-    xz: float = 0.0
-    yz: float = 0.0
-    matrix: tuple[Vec3, Vec3, Vec3] | None = None
+    xx: InertiaEntry | None = None
+    yy: InertiaEntry | None = None
+    zz: InertiaEntry | None = None
+    xy: InertiaEntry = 0.0
+    xz: InertiaEntry = 0.0
+    yz: InertiaEntry = 0.0
+    matrix: tuple[tuple[InertiaEntry, InertiaEntry, InertiaEntry],
+                  tuple[InertiaEntry, InertiaEntry, InertiaEntry],
+                  tuple[InertiaEntry, InertiaEntry, InertiaEntry]] | None = None
 
     @model_validator(mode="after")
     def _physical(self) -> Inertia:
@@ -64,6 +94,11 @@ class Inertia(_Strict):
                                  f"{J.tolist()}")
         elif any(v is None for v in (self.xx, self.yy, self.zz)):
             raise ValueError("xx, yy and zz are required (or give matrix)")
+        per_si = 1e6 if self.unit == "kg*mm^2" else 1.0
+        biggest = float(np.abs(self.tensor_in_unit()).max())
+        if biggest > MAX_INERTIA_SI * per_si:
+            raise ValueError(f"entries must be <= {MAX_INERTIA_SI * per_si:g} {self.unit} in "
+                             f"magnitude (a UAV wing or plate), got {biggest:.4g}")
         lam = np.linalg.eigvalsh(self.tensor_in_unit())
         if lam[0] <= 0:
             raise ValueError(f"must be positive definite, got principal moments {lam.tolist()}")
@@ -88,10 +123,10 @@ class Planform(_Strict):
     """Wing planform in wing CAD axes W (x toward the LE, y thickness, z span toward the tip),
     lengths in m. LE unswept at x = root_le.x; ``root_le`` relative to the axis-1 point P1."""
 
-    span: Positive
-    root_chord: Positive
-    tip_chord: Positive
-    thickness: Positive
+    span: Length
+    root_chord: Length
+    tip_chord: Length
+    thickness: Annotated[float, Field(gt=0, le=10)]
     root_le: Vec3 = (0.0, 0.0, 0.0)
 
 
@@ -114,11 +149,11 @@ class Wing(_Strict):
     """The wing: ``cg`` [m] relative to P1 in the joint-1 frame (plate axes at theta1 = 0);
     ``stowed_attitude`` maps wing CAD axes to the joint-1 frame (default: the paper's)."""
 
-    mass: Positive
+    mass: Mass
     inertia: Inertia
     cg: Vec3
     planform: Planform
-    stowed_attitude: tuple[Vec3, Vec3, Vec3] = PAPER_R0
+    stowed_attitude: tuple[Row3, Row3, Row3] = PAPER_R0
 
     @field_validator("stowed_attitude")
     @classmethod
@@ -134,7 +169,7 @@ class Wing(_Strict):
 class Plate(_Strict):
     """The wing fixed plate: ``cg`` [m] relative to P2 in plate axes; inertia in plate axes."""
 
-    mass: Positive
+    mass: Mass
     inertia: Inertia
     cg: Vec3 = (0.0, 0.0, 0.0)
 
@@ -148,20 +183,20 @@ class Joint(_Strict):
     """One revolute joint. ``axis``: unit direction (normalised on load); axis 2 in body axes,
     axis 1 in plate axes. ``point``: P2 in body axes (axis 2), or P1 - P2 in plate axes (axis 1)."""
 
-    axis: Vec3
+    axis: Dir3
     point: Vec3 = (0.0, 0.0, 0.0)
     stowed_deg: Annotated[float, Field(ge=-360, le=360)] = 0.0
     deployed_deg: Annotated[float, Field(ge=-360, le=360)] = 90.0
     latch: bool = True
-    damping: NonNegative = 0.0
-    friction: NonNegative = 0.0
-    friction_speed: Positive = 0.1
+    damping: Moment = 0.0
+    friction: Moment = 0.0
+    friction_speed: Annotated[float, Field(gt=0, le=1e3)] = 0.1
 
     @field_validator("axis")
     @classmethod
-    def _unit(cls, v: Vec3) -> Vec3:
-        n = math.sqrt(sum(x * x for x in v))
-        if n < 1e-12:
+    def _unit(cls, v: Dir3) -> Dir3:
+        n = math.hypot(*v)
+        if n < 1e-9:
             raise ValueError(f"must be a non-zero direction, got {list(v)}")
         return tuple(x / n for x in v)
 
@@ -212,9 +247,9 @@ class TimeSpec(_Strict):
     """Coupling step ``dt`` [s], deployment time limit ``t_max`` [s], end of the run ``t_end``
     [s] (default t_max), dynamics sub-steps per coupling step."""
 
-    dt: Positive = 0.002
-    t_max: Positive = 1.0
-    t_end: Positive | None = None
+    dt: Annotated[float, Field(gt=0, le=10)] = 0.002
+    t_max: Seconds = 1.0
+    t_end: Seconds | None = None
     substeps: Annotated[int, Field(ge=1, le=1000)] = 1
 
     @model_validator(mode="after")
@@ -225,6 +260,9 @@ class TimeSpec(_Strict):
             raise ValueError(f"t_end must be >= dt ({self.dt}), got {self.end}")
         if self.end / self.dt > 2_000_000:
             raise ValueError(f"t_end / dt must be <= 2e6 steps, got {self.end / self.dt:.3g}")
+        if self.end / self.dt * self.substeps > 20_000_000:
+            raise ValueError(f"t_end / dt * substeps must be <= 2e7 dynamics steps, got "
+                             f"{self.end / self.dt * self.substeps:.3g}")
         return self
 
     @property
@@ -240,9 +278,11 @@ class AnalyticBackendSpec(_Strict):
     """Linear spring [N*m/rad] and damper [N*m*s/rad] per hinge about neutral angles [deg]."""
 
     kind: Literal["analytic"]
-    stiffness: tuple[NonNegative, NonNegative] = (0.0, 0.0)
-    damping: tuple[NonNegative, NonNegative] = (0.0, 0.0)
-    neutral_deg: tuple[float, float] = (0.0, 0.0)
+    stiffness: tuple[Annotated[float, Field(ge=0, le=1e6)],
+                     Annotated[float, Field(ge=0, le=1e6)]] = (0.0, 0.0)
+    damping: tuple[Moment, Moment] = (0.0, 0.0)
+    neutral_deg: tuple[Annotated[float, Field(ge=-360, le=360)],
+                       Annotated[float, Field(ge=-360, le=360)]] = (0.0, 0.0)
 
 
 class PanelBackendSpec(_Strict):
@@ -255,6 +295,20 @@ class PanelBackendSpec(_Strict):
     n_span: Annotated[int, Field(ge=0, le=256)] = 0
     cd90: Annotated[float, Field(gt=0, le=3)] | None = None
     added_mass: bool = True
+
+    @model_validator(mode="after")
+    def _memory(self) -> PanelBackendSpec:
+        from ..physics.aero.panel import DEFAULT_N_CHORD, DEFAULT_N_SPAN
+
+        n = (self.n_chord or DEFAULT_N_CHORD) * (self.n_span or DEFAULT_N_SPAN)
+        need = PANEL_BYTES_PER_PAIR * float(n) ** 2
+        if need > MAX_PANEL_BYTES:
+            raise ValueError(f"mesh n_chord x n_span = {self.n_chord or DEFAULT_N_CHORD} x "
+                             f"{self.n_span or DEFAULT_N_SPAN} = {n} panels needs about "
+                             f"{need / 1e9:.1f} GB of memory; the limit is "
+                             f"{MAX_PANEL_BYTES / 1e9:g} GB (about "
+                             f"{int(math.sqrt(MAX_PANEL_BYTES / PANEL_BYTES_PER_PAIR))} panels)")
+        return self
 
 
 class SurrogateBackendSpec(_Strict):
@@ -279,7 +333,7 @@ class CouplingSpec(_Strict):
     relaxation: Literal["aitken", "constant"] = "aitken"
     omega: Annotated[float, Field(gt=0, le=1)] = 0.5
     rtol: Annotated[float, Field(gt=0, lt=1)] = 1e-8
-    atol: NonNegative = 1e-10
+    atol: Annotated[float, Field(ge=0, le=1e4)] = 1e-10
     max_iterations: Annotated[int, Field(ge=1, le=1000)] = 50
 
 
@@ -287,7 +341,8 @@ class FluentSpec(_Strict):
     """Settings of the generated Fluent case (journal, UDF, cluster scripts)."""
 
     release: Annotated[str, Field(pattern=r"^[0-9]{2,4}(\.[0-9]+)*(R[0-9])?$")] = "2023R2"
-    case_file: Annotated[str, Field(pattern=r"^[A-Za-z0-9_-]{1,64}(\.[A-Za-z0-9]{1,8}){0,2}$")] \
+    case_file: Annotated[str, Field(
+        pattern=r"^[A-Za-z0-9_][A-Za-z0-9_-]{0,63}(\.[A-Za-z0-9]{1,8}){0,2}$")] \
         = "folding_wing.cas.h5"
     wing_zone: Name = "wing"
     plate_zone: Name = "plate"
@@ -316,6 +371,10 @@ class FluentSpec(_Strict):
                              f"({self.remesh_length_max}), got {self.remesh_length_min}")
         zones = [self.wing_zone, self.plate_zone, self.inlet_zone, self.outlet_zone,
                  *self.wall_zones]
+        tui = [z for z in zones if z.lower() in TUI_WORDS]
+        if tui:
+            raise ValueError(f"zone name {tui[0]!r} is a Fluent TUI command word; a journal "
+                             "would run it: rename the zone")
         dup = sorted({z for z in zones if zones.count(z) > 1})
         if dup:
             raise ValueError(f"zone names must be distinct, got {dup[0]!r} twice")
@@ -376,11 +435,21 @@ _FILE_KEYS = {"base", "sweep"}
 
 
 def _fmt_value(v) -> str:
+    """A value for a message, cut to :data:`MAX_SHOWN` characters."""
     if isinstance(v, str):
-        return repr(v)
-    if isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
-        return str(int(v))
-    return json.dumps(v) if isinstance(v, (list, dict)) else str(v)
+        text = repr(v[:MAX_SHOWN + 1])
+    elif isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
+        text = str(int(v))
+    elif isinstance(v, (list, dict)):
+        try:
+            text = json.dumps(v)[:MAX_SHOWN + 1]
+        except (TypeError, ValueError):
+            text = type(v).__name__
+    elif isinstance(v, bool) or v is None:
+        text = json.dumps(v)
+    else:
+        text = str(v)[:MAX_SHOWN + 1]
+    return text if len(text) <= MAX_SHOWN else text[:MAX_SHOWN - 3] + "..."
 
 
 def _describe(err: dict) -> str:
@@ -400,6 +469,11 @@ def _describe(err: dict) -> str:
     if t in ("float_parsing", "float_type", "int_parsing", "int_type", "int_from_float"):
         kind = "an integer" if t.startswith("int") else "a number"
         return f"must be {kind}, got {_fmt_value(got)}"
+    kinds = {"bool_type": "true or false", "string_type": "a string", "tuple_type": "a list",
+             "list_type": "a list", "dict_type": "a mapping", "model_type": "a mapping",
+             "model_attributes_type": "a mapping"}
+    if t in kinds:
+        return f"must be {kinds[t]}, got {_fmt_value(got)}"
     if t == "string_pattern_mismatch":
         return f"must match {ctx.get('pattern')}, got {_fmt_value(got)}"
     if t in ("union_tag_invalid", "union_tag_not_found"):
@@ -423,10 +497,38 @@ def format_validation_error(exc: ValidationError, prefix: str = "") -> list[str]
     return [f"{prefix}{_loc(e)}: {_describe(e)}" for e in exc.errors()]
 
 
+def _plain(data, path: str = "", depth: int = 0) -> None:
+    """Refuse anything a JSON document could not hold (validation is strict JSON)."""
+    if depth > 32:
+        raise SpecError(f"{path or '(top level)'}: nested too deeply")
+    if isinstance(data, dict):
+        for k, v in data.items():
+            if not isinstance(k, str):
+                raise SpecError(f"{path + '.' if path else ''}{_fmt_value(k)}: a key must be a "
+                                "string")
+            _plain(v, f"{path}.{k}" if path else k, depth + 1)
+    elif isinstance(data, (list, tuple)):
+        for i, v in enumerate(data):
+            _plain(v, f"{path}[{i}]", depth + 1)
+    elif isinstance(data, int) and not isinstance(data, bool) and abs(data) > 10 ** 18:
+        raise SpecError(f"{path}: integer {_fmt_value(data)} is too large")
+    elif not (data is None or isinstance(data, (str, int, float, bool))):
+        raise SpecError(f"{path}: must be plain data, got {type(data).__name__}")
+
+
+def _as_json(data) -> str:
+    return json.dumps(data, allow_nan=True, default=lambda o: o.item()
+                      if isinstance(o, np.generic) else str(o))
+
+
 def validate_case(data: dict, source: str = "spec") -> CaseSpec:
-    """Validate one case mapping; raises SpecError listing every problem (one per line)."""
+    """Validate one case mapping (strictly: no bool or string as a number); raises SpecError
+    listing every problem (one per line)."""
     try:
-        return CaseSpec.model_validate(data)
+        _plain(data)
+        return CaseSpec.model_validate_json(_as_json(data), strict=True)
+    except SpecError as exc:
+        raise SpecError(f"{source}: {exc}") from None
     except ValidationError as exc:
         raise SpecError("\n".join(format_validation_error(exc, f"{source}: "))) from None
 
@@ -445,10 +547,16 @@ def _read_with_base(path: Path, depth: int = 0) -> dict:
         return data
     if depth >= 3:
         raise SpecError(f"{path}: base: chain is deeper than 3 files")
-    if not isinstance(base, str) or not re.fullmatch(r"[A-Za-z0-9_-]{1,64}\.ya?ml", base):
+    if not isinstance(base, str) or not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_-]{0,63}\.ya?ml",
+                                                     base):
         raise SpecError(f"{path}: base: must be a YAML file name in the same folder "
                         f"([A-Za-z0-9_-].yaml), got {_fmt_value(base)}")
-    merged = _merge(_read_with_base(path.parent / base, depth + 1), data)
+    folder = path.parent.resolve()
+    target = (path.parent / base).resolve()
+    if target.parent != folder:
+        raise SpecError(f"{path}: base: {base} resolves to {str(target)[:MAX_SHOWN]} "
+                        "outside the spec's folder (a symlink?); copy the file here")
+    merged = _merge(_read_with_base(target, depth + 1), data)
     if "sweep" in merged and "sweep" not in data:
         merged.pop("sweep")  # a base's sweep does not apply to a file that extends it
     return merged
@@ -466,44 +574,123 @@ def _set_path(data: dict, dotted: str, value) -> dict:
     return out
 
 
-def _label(dotted: str, value) -> str:
+_SHORT = {"airspeed": "v", "drive.axis1.torque": "T1-", "drive.axis2.torque": "T2-"}
+_UNSAFE = re.compile(r"[^A-Za-z0-9_-]")
+
+
+def _label(dotted: str, value) -> tuple[str, bool]:
+    """The name part for one swept value, and whether it is exact (an unsafe character was
+    replaced: the name then gets a hash)."""
     if isinstance(value, str):
-        return value
-    text = f"{value:g}" if isinstance(value, float) else str(value)
-    short = {"airspeed": "v", "drive.axis1.torque": "T1-", "drive.axis2.torque": "T2-"}.get(
-        dotted, dotted.split(".")[-1] + "-")
-    return short + text.replace(".", "p").replace("-", "m")
+        text = value
+    else:
+        if isinstance(value, float):
+            text = f"{value:g}".replace("+", "")
+        elif isinstance(value, (list, dict)):
+            text = _as_json(value)
+        else:
+            text = str(value)
+        text = _SHORT.get(dotted, dotted.split(".")[-1] + "-") \
+            + text.replace(".", "p").replace("-", "m")
+    safe = _UNSAFE.sub("_", text)
+    return safe, safe == text
 
 
-def expand_sweep(data: dict, source: str) -> list[dict]:
-    """The cartesian product of ``data['sweep']`` as case mappings with derived names."""
-    sweep = data.pop("sweep", None)
-    if sweep is None:
-        return [data]
+def case_name(base_name: str, labels: list[tuple[str, bool]], values: tuple) -> str:
+    """``<base>-<label>-<label>...``: valid, at most 64 characters; a hash of the values is
+    appended when a label was sanitized or the name cut."""
+    full = "-".join([base_name] + [t for t, _ in labels])
+    if all(exact for _, exact in labels) and len(full) <= 64:
+        return full
+    digest = hashlib.sha256(_as_json(list(values)).encode()).hexdigest()[:8]
+    return f"{full[:55]}-{digest}"
+
+
+def _sweep_axes(sweep, source: str, max_cases: int) -> list[tuple[str, list]]:
     if not isinstance(sweep, dict) or not sweep:
         raise SpecError(f"{source}: sweep: must be a mapping of field paths to value lists")
     axes = []
     for key, values in sweep.items():
-        if not isinstance(key, str) or not re.fullmatch(r"[a-z0-9_]+(\.[a-z0-9_]+)*", key) \
+        if not isinstance(key, str) or not re.fullmatch(r"[a-z0-9_]+(\.[a-z0-9_]+){0,7}", key) \
                 or key.split(".")[0] in ("name", "sweep", "base", "schema_version"):
-            raise SpecError(f"{source}: sweep.{key}: not a sweepable field path")
+            raise SpecError(f"{source}: sweep.{_fmt_value(key)}: not a sweepable field path")
         if not isinstance(values, list) or not values or len(values) > 10000:
             raise SpecError(f"{source}: sweep.{key}: must be a non-empty list of values "
                             "(at most 10000)")
         axes.append((key, values))
     total = math.prod(len(v) for _, v in axes)
-    if total > 100000:
-        raise SpecError(f"{source}: sweep: must expand to <= 100000 cases, got {total}")
-    base_name = data.get("name", "case")
+    if total > max_cases:
+        raise SpecError(f"{source}: sweep: must expand to <= {max_cases} cases (--max-cases), "
+                        f"got {total}")
+    for key, values in axes:
+        seen: set[str] = set()
+        for v in values:
+            k = _as_json(v)
+            if k in seen:
+                raise SpecError(f"{source}: sweep.{key}: lists {_fmt_value(v)} twice")
+            seen.add(k)
+    return axes
+
+
+def _sweep_names(base_name, axes: list[tuple[str, list]], source: str) -> list | None:
+    """The derived case names of every combination (valid, unique: checked here)."""
+    if not isinstance(base_name, str):
+        return None  # the name field itself is refused by validation
+    labels = [[_label(k, v) for v in values] for k, values in axes]
+    names: list[str] = []
+    seen: set[str] = set()
+    for idx in itertools.product(*(range(len(v)) for _, v in axes)):
+        name = case_name(base_name, [labels[a][i] for a, i in enumerate(idx)],
+                         tuple(axes[a][1][i] for a, i in enumerate(idx)))
+        if name in seen:
+            raise SpecError(f"{source}: sweep: case names are not unique ({name} twice); "
+                            "shorten the base name")
+        seen.add(name)
+        names.append(name)
+    return names
+
+
+def _expand(data: dict, axes: list[tuple[str, list]], names: list | None) -> list[dict]:
     cases = []
-    for combo in itertools.product(*(v for _, v in axes)):
+    for k, values in enumerate(itertools.product(*(v for _, v in axes))):
         case = data
-        for (key, _), value in zip(axes, combo):
+        for (key, _), value in zip(axes, values):
             case = _set_path(case, key, value)
-        labels = "-".join(_label(k, v) for (k, _), v in zip(axes, combo))
-        case["name"] = f"{base_name}-{labels}"[:64] if isinstance(base_name, str) else base_name
+        if names is not None:
+            case["name"] = names[k]
         cases.append(case)
     return cases
+
+
+def expand_sweep(data: dict, source: str, max_cases: int = DEFAULT_MAX_CASES) -> list[dict]:
+    """The cartesian product of ``data['sweep']`` as case mappings with derived names (valid
+    and unique, checked before any case is built)."""
+    sweep = data.pop("sweep", None)
+    if sweep is None:
+        return [data]
+    axes = _sweep_axes(sweep, source, min(max_cases, MAX_CASES))
+    return _expand(data, axes, _sweep_names(data.get("name", "case"), axes, source))
+
+
+def _probe(data: dict, axes: list[tuple[str, list]], source: str, folder: Path) -> None:
+    """Every swept value once, with the first value of the other axes: a bad value is refused
+    after sum(len(values)) validations, not after the whole product."""
+    first = data
+    for key, values in axes:
+        first = _set_path(first, key, values[0])
+    probes = [(first, f"{source} [sweep: first values]")]
+    probes += [(_set_path(first, key, v), f"{source} [sweep.{key} = {_fmt_value(v)}]")
+               for key, values in axes for v in values[1:]]
+    errors = []
+    for case, src in probes:
+        try:
+            validate_case(_resolve_backend_file(case, folder), src)
+        except SpecError as exc:
+            errors.append(str(exc))
+            if len(errors) >= 5:
+                break
+    if errors:
+        raise SpecError("\n".join(errors))
 
 
 def _resolve_backend_file(case: dict, folder: Path) -> dict:
@@ -518,14 +705,25 @@ def _resolve_backend_file(case: dict, folder: Path) -> dict:
     return case
 
 
-def load_cases(path: str | Path) -> list[CaseSpec]:
-    """All cases of a spec file (one, or the expansion of its sweep), validated."""
+def load_cases(path: str | Path, max_cases: int = DEFAULT_MAX_CASES) -> list[CaseSpec]:
+    """All cases of a spec file (one, or the expansion of its sweep, at most ``max_cases``),
+    validated."""
     p = Path(path)
+    if not 1 <= max_cases <= MAX_CASES:
+        raise SpecError(f"--max-cases: must be in [1, {MAX_CASES}], got {max_cases}")
     data = _read_with_base(p)
+    sweep = data.pop("sweep", None)
+    if sweep is None:
+        raw = [data]
+    else:  # size, names, each value once: all before any case is validated
+        axes = _sweep_axes(sweep, str(p), max_cases)
+        names = _sweep_names(data.get("name", "case"), axes, str(p))
+        _probe(data, axes, str(p), p.parent)
+        raw = _expand(data, axes, names)
+    raw = [_resolve_backend_file(c, p.parent) for c in raw]
     cases, errors = [], []
-    raw = [_resolve_backend_file(c, p.parent) for c in expand_sweep(data, str(p))]
     for i, case in enumerate(raw):
-        src = str(p) if len(raw) == 1 else f"{p} [case {case.get('name', i)}]"
+        src = str(p) if len(raw) == 1 else f"{p} [case {_fmt_value(case.get('name', i))}]"
         try:
             cases.append(validate_case(case, src))
         except SpecError as exc:
@@ -534,11 +732,6 @@ def load_cases(path: str | Path) -> list[CaseSpec]:
                 break
     if errors:
         raise SpecError("\n".join(errors))
-    names = [c.name for c in cases]
-    if len(set(names)) != len(names):
-        dup = next(n for n in names if names.count(n) > 1)
-        raise SpecError(f"{p}: sweep: case names are not unique (e.g. {dup}); "
-                        "shorten the base name")
     return cases
 
 
@@ -549,4 +742,3 @@ def load_case(path: str | Path) -> CaseSpec:
         raise SpecError(f"{path}: holds a sweep of {len(cases)} cases; use `foldwing sweep` "
                         "or a single-case file")
     return cases[0]
-

@@ -90,6 +90,7 @@ def test_bad_surrogate_input_exits_2_with_one_line(problem, small_surrogate, tmp
         with h5py.File(f, "a") as h:
             del h["table"]
     elif problem == "results-file":
+        f.unlink()  # a surrogate file is never overwritten by a results file
         code, _, err = cli("run", PAPER / "fixed_first_10.yaml", "--out", f)
         assert code == 0, err
     elif problem == "major-version":
