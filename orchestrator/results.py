@@ -7,7 +7,9 @@
             print(c.name, c.airspeed, c.deploy_time, theta.units)
 
 A file of another schema (major) version, or one that is not a foldwing results file, raises
-:class:`~orchestrator.errors.SpecError` naming both versions; a corrupt file raises it too.
+:class:`~orchestrator.errors.SpecError` naming both versions; a corrupt file raises it too, and
+so does any attribute or dataset of the wrong type, shape or size, or a soft or external link,
+with the file and the HDF5 path in the message.
 """
 
 from __future__ import annotations
@@ -18,10 +20,12 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-import yaml
 
+from .cosim.loop import CHANNELS
 from .errors import SpecError
+from .io.h5read import MAX_TEXT, Checked, open_h5
 from .io.hdf5 import SCHEMA_NAME, SCHEMA_VERSION
+from .io.safe_yaml import load_yaml_text
 
 
 class UnitArray(np.ndarray):
@@ -47,30 +51,51 @@ class CaseInfo:
 
     @property
     def torques(self) -> tuple[float, float]:
-        d = self.spec.get("drive", {})
-        return tuple(float(d.get(a, {}).get("torque", math.nan)) for a in ("axis1", "axis2"))
+        d = self.spec.get("drive")
+        out = []
+        for a in ("axis1", "axis2"):
+            v = d.get(a) if isinstance(d, dict) else None
+            t = v.get("torque") if isinstance(v, dict) else None
+            out.append(float(t) if _is_number(t) else math.nan)
+        return tuple(out)
+
+
+_STR_ATTRS = {"name": 256, "mode": 64, "source": 64, "status": 64, "outcome": 4096}
+_MINTORQUE_NUMBERS = ("airspeed", "T_minmax", "T1_given_T2", "T2_given_T1", "tol",
+                      "deploy_time")
+_MINTORQUE_PAIRS = ("pair", "given", "furthest_deg")
 
 
 class Results:
-    """An open results file (use as a context manager)."""
+    """An open results file (use as a context manager). Every attribute and dataset read
+    through it is checked (type, shape, size; spec YAML with the spec guards): a file made by
+    someone else fails with a one-line SpecError naming the file and the HDF5 path."""
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
+        self.f = open_h5(self.path)
+        self.c = Checked(self.f, str(path))
         try:
-            self.f = h5py.File(self.path, "r")
-        except FileNotFoundError:
-            raise SpecError(f"{path}: no such file") from None
-        except OSError as exc:
-            raise SpecError(f"{path}: not a readable HDF5 file ({exc})") from None
-        name = self.f.attrs.get("schema_name")
-        version = str(self.f.attrs.get("schema_version", "?"))
-        if name != SCHEMA_NAME:
+            self._check_root()
+        except BaseException:
             self.f.close()
+            raise
+
+    def _check_root(self) -> None:
+        c, path = self.c, self.path
+        name = c.text(self.f, "schema_name", None, 64)
+        version = c.text(self.f, "schema_version", "?", 32)
+        if name != SCHEMA_NAME:
             raise SpecError(f"{path}: not a foldwing results file (schema_name {name!r})")
         if version.split(".")[0] != SCHEMA_VERSION.split(".")[0]:
-            self.f.close()
             raise SpecError(f"{path}: schema version {version} is not readable by this "
                             f"version of foldwing (reads {SCHEMA_VERSION}); no migration known")
+        if "cases" in self.f:
+            c.member(self.f, "cases")
+        ref = c.text(self.f, "reference_yaml", "", MAX_TEXT)
+        if ref:
+            _check_reference(load_yaml_text(ref, f"{path}: / attribute 'reference_yaml'"),
+                             f"{path}: / attribute 'reference_yaml'")
 
     def __enter__(self) -> Results:
         return self
@@ -82,26 +107,30 @@ class Results:
         self.f.close()
 
     def _info(self, cid: str, g: h5py.Group) -> CaseInfo:
-        a = g.attrs
+        c = self.c
+        text = {k: c.text(g, k, cid if k == "name" else "", n) for k, n in _STR_ATTRS.items()}
+        spec_yaml = c.text(g, "spec_yaml", "", MAX_TEXT)
+        spec = load_yaml_text(spec_yaml, f"{self.path}: {g.name} attribute 'spec_yaml'") \
+            if spec_yaml else {}
+        nan2 = (math.nan, math.nan)
+        return CaseInfo(case_id=cid, name=text["name"], mode=text["mode"],
+                        airspeed=c.number(g, "airspeed", math.nan),
+                        source=text["source"] or "foldwing", status=text["status"],
+                        outcome=text["outcome"],
+                        deploy_time=c.number(g, "deploy_time", math.nan),
+                        arrival=c.numbers(g, "arrival", 2, nan2),
+                        latch_omega=c.numbers(g, "latch_omega", 2, nan2),
+                        latch_energy=c.numbers(g, "latch_energy", 2, nan2), spec=spec)
 
-        def pair(key):
-            v = a.get(key, (math.nan, math.nan))
-            return (float(v[0]), float(v[1]))
-
-        return CaseInfo(case_id=cid, name=str(a.get("name", cid)), mode=str(a.get("mode", "")),
-                        airspeed=float(a.get("airspeed", math.nan)),
-                        source=str(a.get("source", "foldwing")), status=str(a.get("status", "")),
-                        outcome=str(a.get("outcome", "")),
-                        deploy_time=float(a.get("deploy_time", math.nan)),
-                        arrival=pair("arrival"), latch_omega=pair("latch_omega"),
-                        latch_energy=pair("latch_energy"),
-                        spec=yaml.safe_load(a.get("spec_yaml", "{}")) or {})
+    def _cases_group(self) -> h5py.Group | None:
+        return self.c.member(self.f, "cases") if "cases" in self.f else None
 
     def cases(self, *, mode: str | None = None, airspeed: float | None = None,
               status: str | None = None, source: str | None = None) -> list[CaseInfo]:
         """Cases, optionally filtered (airspeed to 1e-9 m/s), sorted by mode, airspeed, name."""
         out = []
-        for cid, g in self.f.get("cases", {}).items():
+        group = self._cases_group()
+        for cid, g in self.c.members(group) if group is not None else []:
             c = self._info(cid, g)
             if ((mode is None or c.mode == mode) and (status is None or c.status == status)
                     and (source is None or c.source == source)
@@ -110,23 +139,83 @@ class Results:
         return sorted(out, key=lambda c: (c.mode, c.airspeed, c.name))
 
     def case(self, case_id: str) -> CaseInfo:
-        if case_id not in self.f.get("cases", {}):
-            raise SpecError(f"{self.path}: no case {case_id}")
-        return self._info(case_id, self.f["cases"][case_id])
+        group = self._cases_group()
+        if group is None or case_id not in group:
+            raise SpecError(f"{self.path}: no case {str(case_id)[:80]}")
+        return self._info(case_id, self.c.member(group, case_id))
 
     def array(self, case_id: str, name: str) -> UnitArray:
-        g = self.f["cases"][case_id]
+        group = self._cases_group()
+        if group is None or case_id not in group:
+            raise SpecError(f"{self.path}: no case {str(case_id)[:80]}")
+        g = self.c.member(group, case_id)
         if name not in g:
             raise SpecError(f"{self.path}: case {case_id} has no dataset {name!r} "
-                            f"(has {', '.join(sorted(g))})")
-        d = g[name]
-        arr = np.asarray(d[()]).view(UnitArray)
-        arr.units = str(d.attrs.get("units", ""))
+                            f"(has {', '.join(sorted(g))[:200]})")
+        cols = CHANNELS[name][0] if name in CHANNELS else None
+        shape = {"ndim": 1} if name == "t" or cols == 1 else \
+            {"ndim": 2, "cols": cols} if cols else {}
+        arr = self.c.dataset(g, name, numeric=name != "events", **shape).view(UnitArray)
+        if shape and name != "t" and "t" in g:
+            n = self.c.member(g, "t", h5py.Dataset).shape
+            if n[:1] != arr.shape[:1]:
+                raise self.c.fail(f"{g.name}/{name}", f"has {arr.shape[0]} rows, t has "
+                                  f"{n[0] if n else 0}")
+        arr.units = self.c.text(g[name], "units", "", 200)
         return arr
 
     def group(self, name: str) -> h5py.Group | None:
-        """A top-level group such as ``mintorque`` or ``surfaces`` (None if absent)."""
-        return self.f.get(name)
+        """A top-level group such as ``mintorque`` or ``surfaces`` (None if absent), its
+        members checked for what reports read from them."""
+        if name not in self.f:
+            return None
+        g = self.c.member(self.f, name)
+        for _, m in self.c.members(g):
+            if name == "mintorque":
+                self._check_mintorque(m)
+            elif name == "surfaces":
+                self._check_surface(m)
+        return g
+
+    def _check_mintorque(self, m: h5py.Group) -> None:
+        c = self.c
+        c.text(m, "mode", max_len=64)
+        c.text(m, "status", max_len=4096)
+        c.text(m, "best_case_id", "", 64)
+        for k in _MINTORQUE_NUMBERS:
+            c.number(m, k)
+        for k in _MINTORQUE_PAIRS:
+            c.numbers(m, k, 2)
+
+    def _check_surface(self, s: h5py.Group) -> None:
+        c = self.c
+        c.text(s, "mode", max_len=64)
+        c.number(s, "airspeed")
+        t1 = c.dataset(s, "T1", ndim=1)
+        t2 = c.dataset(s, "T2", ndim=1)
+        td = c.dataset(s, "deploy_time", ndim=2)
+        if td.shape != (len(t1), len(t2)):
+            raise c.fail(f"{s.name}/deploy_time", f"must have shape ({len(t1)}, {len(t2)}), "
+                         f"got {td.shape}")
+
+
+def _check_reference(ref: dict, where: str) -> None:
+    rows = ref.get("table3", [])
+    if not isinstance(rows, list):
+        raise SpecError(f"{where}: table3: must be a list")
+    for i, row in enumerate(rows):
+        ok = isinstance(row, dict) and isinstance(row.get("mode"), str) \
+            and _is_number(row.get("airspeed")) \
+            and all(row.get(k) is None or _is_number(row.get(k))
+                    for k in ("deploy_time", "T1", "T2")) \
+            and isinstance(row.get("note", ""), str)
+        if not ok:
+            raise SpecError(f"{where}: table3[{i}]: must have mode (text), airspeed and "
+                            "optional deploy_time, T1, T2 (numbers), note (text)")
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def open_results(path: str | Path) -> Results:

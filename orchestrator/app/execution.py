@@ -117,7 +117,7 @@ def _worker_init(parent: int) -> None:
 
     def watch() -> None:
         while os.getppid() == parent:
-            time.sleep(0.5)
+            time.sleep(0.25)
         os._exit(1)
 
     threading.Thread(target=watch, name="foldwing-parent-watch", daemon=True).start()

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..io.untrusted import output_file
 from ..results import Results
 
 MODES = ("synchronous", "nonfixed-first", "fixed-first")
@@ -305,7 +306,7 @@ def write_compare(a: Results, b: Results, rows: list[dict], out: Path) -> list[P
         axes[0].legend(fontsize=7)
         fig.suptitle(f"{row['name']}: {row['mode']}, {row['airspeed']:g} m/s (solid A, dashed B)")
         fig.tight_layout()
-        png = out / f"compare_{row['name']}.png"
+        png = output_file(out, "compare_", row["name"], ".png")
         fig.savefig(png, dpi=90)
         plt.close(fig)
         files.append(png)
@@ -330,10 +331,10 @@ def build_report(results_path: Path, out: Path, compare: str | Path | None = Non
             files.append(plot_modes_vs_airspeed(rows, out / "modes_vs_airspeed.png"))
         surfaces = r.group("surfaces")
         for name in sorted(surfaces or []):
-            files.append(plot_surface(r, name, out / f"surface_{name}.png"))
+            files.append(plot_surface(r, name, output_file(out, "surface_", name, ".png")))
         cases = r.cases(status="complete")
         for c in cases:
-            files.append(plot_case(r, c.case_id, out / f"case_{c.name}.png"))
+            files.append(plot_case(r, c.case_id, output_file(out, "case_", c.name, ".png")))
         by_mode = {}
         for c in cases:
             by_mode.setdefault(c.airspeed, {}).setdefault(c.mode, c.case_id)

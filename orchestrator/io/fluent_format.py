@@ -15,8 +15,9 @@ from collections.abc import Iterable
 from ..errors import SpecError
 
 # ASCII only: explicit ranges (no \w, no IGNORECASE) so unicode look-alikes never match.
-_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
-_FILE = re.compile(r"[A-Za-z0-9_-]{1,64}(?:\.[A-Za-z0-9]{1,8}){0,2}")
+# Never a leading '-': a name must not read as an option of a command in a script.
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]{0,63}")
+_FILE = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]{0,63}(?:\.[A-Za-z0-9]{1,8}){0,2}")
 _VERSION = re.compile(r"[0-9A-Za-z.+_-]{1,40}")
 _RELEASE_R = re.compile(r"(20[0-9]{2})R([1-9])")
 _RELEASE_DOT = re.compile(r"([0-9]{2})\.([1-9])(?:\.[0-9]{1,2})?")
@@ -31,7 +32,7 @@ def safe_name(value, field: str) -> str:
     """A name used as a folder, zone or file stem: ``[A-Za-z0-9_-]{1,64}``."""
     if not isinstance(value, str) or not _NAME.fullmatch(value):
         raise SpecError(f"{field}: must be 1-64 ASCII letters, digits, '_' or '-' "
-                        f"([A-Za-z0-9_-]), got {_show(value)}")
+                        f"([A-Za-z0-9_-], not starting with '-'), got {_show(value)}")
     return value
 
 

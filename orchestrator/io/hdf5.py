@@ -99,22 +99,30 @@ def write_case(parent: h5py.Group, spec, result: RunResult, *, source: str = "fo
 
 
 def summary_row(g: h5py.Group) -> tuple:
-    """The /summary row of a case group (missing attributes read as nan / empty)."""
-    import yaml
+    """The /summary row of a case group (missing attributes read as nan / empty); a case
+    group of the wrong types (a file made elsewhere) raises SpecError naming it."""
+    from .h5read import MAX_TEXT, Checked
+    from .safe_yaml import load_yaml_text
 
-    a = g.attrs
-    spec = yaml.safe_load(a.get("spec_yaml", "{}")) or {}
+    c = Checked(g.file, g.file.filename)
+    text = c.text(g, "spec_yaml", "", MAX_TEXT)
+    spec = load_yaml_text(text, f"{g.file.filename}: {g.name} attribute 'spec_yaml'") \
+        if text else {}
     torques = []
     for axis in ("axis1", "axis2"):
-        d = spec.get("drive", {}).get(axis, {})
-        torques.append(d.get("torque", d.get("stall_torque", math.nan)))
+        drive = spec.get("drive")
+        d = drive.get(axis) if isinstance(drive, dict) else None
+        t = d.get("torque", d.get("stall_torque")) if isinstance(d, dict) else None
+        torques.append(float(t) if isinstance(t, (int, float)) and not isinstance(t, bool)
+                       else math.nan)
     nan2 = (math.nan, math.nan)
-    lo, le = a.get("latch_omega", nan2), a.get("latch_energy", nan2)
-    arr = a.get("arrival", nan2)
-    return (str(a.get("case_id", g.name.rsplit("/", 1)[-1])).encode()[:16],
-            str(a.get("name", "")).encode()[:64], str(a.get("mode", "")).encode()[:16],
-            a.get("airspeed", math.nan), torques[0], torques[1], a.get("deploy_time", math.nan),
-            arr[0], arr[1], lo[0], lo[1], le[0], le[1], str(a.get("outcome", "")).encode()[:160])
+    lo, le = c.numbers(g, "latch_omega", 2, nan2), c.numbers(g, "latch_energy", 2, nan2)
+    arr = c.numbers(g, "arrival", 2, nan2)
+    return (c.text(g, "case_id", g.name.rsplit("/", 1)[-1]).encode()[:16],
+            c.text(g, "name", "").encode()[:64], c.text(g, "mode", "").encode()[:16],
+            c.number(g, "airspeed", math.nan), torques[0], torques[1],
+            c.number(g, "deploy_time", math.nan), arr[0], arr[1], lo[0], lo[1], le[0], le[1],
+            c.text(g, "outcome", "").encode()[:160])
 
 
 def write_summary(f: h5py.File) -> None:

@@ -8,6 +8,7 @@ without blocking or reading without bound; every failure is a one-line
 from __future__ import annotations
 
 import errno
+import hashlib
 import os
 import re
 import stat
@@ -78,3 +79,13 @@ def confined(folder: Path, file_name: str) -> Path:
             or p.resolve().parent != folder.resolve():
         raise SpecError(f"{folder}: output name {file_name[:80]!r} would leave the folder")
     return p
+
+
+def output_file(folder: Path, prefix: str, name: str, suffix: str) -> Path:
+    """``folder/<prefix><name><suffix>`` for a ``name`` read from a file: reduced to
+    ``[A-Za-z0-9_-]`` (with a hash of the original when that changed it, so two names never
+    share a file) and confined to ``folder``."""
+    stem = safe_stem(name, "unnamed")
+    if stem != name:
+        stem = f"{stem[:55]}-{hashlib.sha256(str(name).encode()).hexdigest()[:8]}"
+    return confined(folder, f"{prefix}{stem}{suffix}")
