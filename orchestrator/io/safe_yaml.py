@@ -116,13 +116,10 @@ for _tag, _fn in (("null", SafeConstructor.construct_yaml_null),
 _PlainConstructor.add_constructor(None, _PlainConstructor.construct_undefined)
 
 
-class _GuardedLoader(Reader, Scanner, Parser, Composer, _PlainConstructor, _CoreResolver):
-    """Composes with caps on depth and node count; no anchors or aliases."""
+class _Guards(Composer):
+    """Composition with caps on depth and node count; no anchors or aliases."""
 
-    def __init__(self, stream):
-        Reader.__init__(self, stream)
-        Scanner.__init__(self)
-        Parser.__init__(self)
+    def _init_guards(self) -> None:
         Composer.__init__(self)
         _PlainConstructor.__init__(self)
         _CoreResolver.__init__(self)
@@ -151,12 +148,36 @@ class _GuardedLoader(Reader, Scanner, Parser, Composer, _PlainConstructor, _Core
             self._depth -= 1
 
 
+class _PyLoader(Reader, Scanner, Parser, _Guards, _PlainConstructor, _CoreResolver):
+    """The pure-Python event parser under the guards."""
+
+    def __init__(self, stream):
+        Reader.__init__(self, stream)
+        Scanner.__init__(self)
+        Parser.__init__(self)
+        self._init_guards()
+
+
+try:  # libyaml's event parser (about 10x faster), the same guards composing its events
+    from yaml._yaml import CParser
+
+    class _CLoader(_Guards, CParser, _PlainConstructor, _CoreResolver):
+        def __init__(self, stream):
+            CParser.__init__(self, stream)
+            self._init_guards()
+
+    _Loader = _CLoader
+except ImportError:  # pragma: no cover - PyYAML without libyaml
+    _Loader = _PyLoader
+
+
 def load_yaml_text(text: str, source: str) -> dict:
     """Parse ``text`` (from ``source``, for messages) into a mapping."""
     if len(text.encode("utf-8", "replace")) > MAX_SPEC_BYTES:
         raise SpecError(f"{source}: file is larger than {MAX_SPEC_BYTES} bytes; not a case spec")
-    loader = _GuardedLoader(text)
+    loader = None
     try:
+        loader = _Loader(text)
         data = loader.get_single_data()
     except SpecError as exc:
         raise SpecError(f"{source}: {exc}") from None
@@ -173,7 +194,8 @@ def load_yaml_text(text: str, source: str) -> dict:
     except (RecursionError, ValueError, OverflowError) as exc:  # belt and braces
         raise SpecError(f"{source}: not a readable case spec ({type(exc).__name__})") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     if data is None:
         raise SpecError(f"{source}: the file is empty; a case spec is a YAML mapping")
     if not isinstance(data, dict):
