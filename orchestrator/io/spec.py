@@ -613,7 +613,8 @@ def _sweep_axes(sweep, source: str, max_cases: int) -> list[tuple[str, list]]:
     for key, values in sweep.items():
         if not isinstance(key, str) or not re.fullmatch(r"[a-z0-9_]+(\.[a-z0-9_]+){0,7}", key) \
                 or key.split(".")[0] in ("name", "sweep", "base", "schema_version"):
-            raise SpecError(f"{source}: sweep.{_fmt_value(key)}: not a sweepable field path")
+            shown = key[:MAX_SHOWN] if isinstance(key, str) else _fmt_value(key)
+            raise SpecError(f"{source}: sweep.{shown}: not a sweepable field path")
         if not isinstance(values, list) or not values or len(values) > 10000:
             raise SpecError(f"{source}: sweep.{key}: must be a non-empty list of values "
                             "(at most 10000)")
