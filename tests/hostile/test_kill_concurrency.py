@@ -1,0 +1,168 @@
+"""SIGKILL and Ctrl-C of sweeps, and two writers on one file (subprocesses, vacuum backend)."""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import pytest
+import yaml
+
+from orchestrator.app.sweep import parts_dir
+
+from .helpers import PAPER_WING, REPO
+
+pytestmark = pytest.mark.slow
+
+
+def _spec(folder: Path, torques, t_end=6.0, name="k") -> Path:
+    (folder / "paper_wing.yaml").write_text(PAPER_WING)
+    p = folder / f"{name}.yaml"
+    p.write_text(yaml.safe_dump({
+        "base": "paper_wing.yaml", "name": name, "mode": "fixed-first",
+        "backend": {"kind": "vacuum"}, "time": {"t_end": t_end, "substeps": 2},
+        "sweep": {"drive.axis1.torque": torques, "mode": ["synchronous", "fixed-first"]}}))
+    return p
+
+
+def _start(*args) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "orchestrator", *map(str, args)], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                    out.append(int(d.name))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+def _cases(out: Path) -> dict[str, float]:
+    with h5py.File(out, "r") as f:
+        return {cid: float(g.attrs["computed_at"]) for cid, g in f["cases"].items()}
+
+
+def test_sigkill_five_times_loses_and_recomputes_nothing(tmp_path):
+    spec = _spec(tmp_path, [float(x) for x in range(1, 9)])
+    out = tmp_path / "res.h5"
+    rng = random.Random(14)
+    stamps: dict[str, float] = {}
+    for _ in range(5):
+        proc = _start("sweep", spec, "--out", out, "--workers", "2", "--quiet")
+        time.sleep(rng.uniform(0.8, 2.5))
+        workers = _children(proc.pid)
+        proc.kill()
+        proc.wait()
+        deadline = time.time() + 5
+        while time.time() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
+            time.sleep(0.1)
+        assert not [w for w in workers if Path(f"/proc/{w}").exists()], "a worker survived"
+        done = dict(_cases(out)) if out.exists() else {}
+        pdir = parts_dir(out)
+        for p in pdir.glob("*.h5") if pdir.is_dir() else []:
+            with h5py.File(p, "r") as f:
+                done.update({c: float(g.attrs["computed_at"]) for c, g in f["cases"].items()})
+        for cid, t in stamps.items():  # nothing finished is lost or recomputed
+            assert done[cid] == t
+        stamps = done
+    proc = _start("sweep", spec, "--out", out, "--workers", "2", "--quiet")
+    assert proc.wait(timeout=120) == 0, proc.stderr.read()
+    final = _cases(out)
+    assert len(final) == 16
+    assert all(final[c] == t for c, t in stamps.items())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["k.yaml", "paper_wing.yaml",
+                                                          "res.h5"]  # no temp file, no lock
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_ctrl_c_exits_within_2_s_and_keeps_finished_cases(workers, tmp_path):
+    spec = _spec(tmp_path, [float(x) for x in range(1, 9)], t_end=30.0)
+    out = tmp_path / "res.h5"
+    proc = _start("sweep", spec, "--out", out, "--workers", workers, "--quiet")
+    pdir = parts_dir(out)
+    deadline = time.time() + 60
+    while time.time() < deadline and not (pdir.is_dir() and list(pdir.glob("*.h5"))):
+        time.sleep(0.02)
+    finished = {p.stem for p in pdir.glob("*.h5")}
+    workers_pids = _children(proc.pid)
+    t0 = time.time()
+    proc.send_signal(signal.SIGINT)
+    code = proc.wait(timeout=10)
+    took = time.time() - t0
+    assert code == 130 and took < 2.0, (code, took)
+    assert "finished results are kept" in proc.stderr.read()
+    assert finished <= set(_cases(out))  # the case that had just finished is in the file
+    time.sleep(0.5)
+    assert not [w for w in workers_pids if Path(f"/proc/{w}").exists()]
+
+
+def test_second_ctrl_c_exits_at_once(tmp_path):
+    spec = _spec(tmp_path, [1.0, 2.0], t_end=30.0)
+    proc = _start("sweep", spec, "--out", tmp_path / "r.h5", "--workers", "2", "--quiet")
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=5) == 130
+
+
+@pytest.mark.parametrize("disjoint", [False, True])
+def test_two_sweeps_on_one_file(disjoint, tmp_path):
+    a = _spec(tmp_path, [1.0, 2.0, 3.0], t_end=20.0, name="a")
+    b = _spec(tmp_path, [4.0, 5.0, 6.0] if disjoint else [1.0, 2.0, 3.0], t_end=20.0,
+              name="b" if disjoint else "a2")
+    if not disjoint:
+        b.write_text(a.read_text())
+    out = tmp_path / "r.h5"
+    first = _start("sweep", a, "--out", out, "--quiet")
+    time.sleep(1.2)
+    refused = _start("sweep", b, "--out", out, "--quiet")
+    assert refused.wait(timeout=60) == 75
+    err = refused.stderr.read()
+    assert "being written by pid" in err and f"pid {first.pid} on host" in err \
+        and "sweep" in err and len(err.strip().splitlines()) == 1
+    waiting = _start("sweep", b, "--out", out, "--quiet", "--wait")
+    time.sleep(0.8)
+    assert first.poll() is None, "the first sweep must still be running"
+    assert first.wait(timeout=120) == 0 and waiting.wait(timeout=120) == 0
+    assert "waiting for" in waiting.stderr.read()
+    with h5py.File(out, "r") as f:
+        names = [f["cases"][c].attrs["name"] for c in f["cases"]]
+        assert len(names) == len(set(names)) == (12 if disjoint else 6)
+        assert len(f["summary"]) == len(names)
+
+
+def test_two_ingests_on_one_file(tmp_path):
+    from orchestrator.io.spec import load_cases
+
+    spec = _spec(tmp_path, [1.0, 2.0, 3.0])
+    root = tmp_path / "fluent"
+    root.mkdir()
+    for c in load_cases(spec):
+        (root / c.name).mkdir()
+        (root / c.name / "case.yaml").write_text(c.to_yaml())
+    out = tmp_path / "f.h5"
+    from orchestrator.io.lock import writer_lock
+
+    with writer_lock(out, command="test holder"):
+        refused = _start("ingest", root, "--out", out)
+        assert refused.wait(timeout=60) == 75
+        assert f"pid {os.getpid()}" in refused.stderr.read()
+        waiting = _start("ingest", root, "--out", out, "--wait")
+        time.sleep(1.5)
+        assert waiting.poll() is None  # still waiting
+    assert waiting.wait(timeout=60) == 0
+    again = _start("ingest", root, "--out", out)
+    assert again.wait(timeout=60) == 0
+    with h5py.File(out, "r") as f:
+        assert len(f["cases"]) == 6
