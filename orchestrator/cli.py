@@ -195,7 +195,12 @@ def cmd_polar(args) -> int:
 
 def cmd_report(args) -> int:
     from .app.report import build_report
+    from .results import Results
 
+    for path in (args.results, args.compare):  # refuse a bad file before writing anything
+        if path is not None:
+            with Results(path) as r:
+                r.check_all()
     out = _out_dir(args.out)
     files = build_report(Path(args.results), out, compare=args.compare)
     print(f"{len(files)} files written to {out}/; open {out}/index.html")

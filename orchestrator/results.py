@@ -177,6 +177,18 @@ class Results:
                 self._check_surface(m)
         return g
 
+    def check_all(self) -> int:
+        """Check everything a report reads (every case, the arrays of complete cases, the
+        mintorque and surfaces groups) before anything is written; returns the case count."""
+        cases = self.cases()
+        for c in cases:
+            if c.status == "complete":
+                for name in ("t", "theta", "omega", "hinge_moment_aero", "torque_drive"):
+                    self.array(c.case_id, name)
+        self.group("mintorque")
+        self.group("surfaces")
+        return len(cases)
+
     def _check_mintorque(self, m: h5py.Group) -> None:
         c = self.c
         c.text(m, "mode", max_len=64)
