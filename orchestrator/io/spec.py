@@ -682,16 +682,22 @@ def _probe(data: dict, axes: list[tuple[str, list]], source: str, folder: Path) 
     probes = [(first, f"{source} [sweep: first values]")]
     probes += [(_set_path(first, key, v), f"{source} [sweep.{key} = {_fmt_value(v)}]")
                for key, values in axes for v in values[1:]]
-    errors = []
-    for case, src in probes:
+    _validate_all([(_resolve_backend_file(case, folder), src) for case, src in probes])
+
+
+def _validate_all(cases: list[tuple[dict, str]]) -> list[CaseSpec]:
+    """Validate (case, source) pairs; raises SpecError with the first five problems."""
+    out, errors = [], []
+    for case, src in cases:
         try:
-            validate_case(_resolve_backend_file(case, folder), src)
+            out.append(validate_case(case, src))
         except SpecError as exc:
             errors.append(str(exc))
             if len(errors) >= 5:
                 break
     if errors:
         raise SpecError("\n".join(errors))
+    return out
 
 
 def _resolve_backend_file(case: dict, folder: Path) -> dict:
@@ -722,18 +728,9 @@ def load_cases(path: str | Path, max_cases: int = DEFAULT_MAX_CASES) -> list[Cas
         _probe(data, axes, str(p), p.parent)
         raw = _expand(data, axes, names)
     raw = [_resolve_backend_file(c, p.parent) for c in raw]
-    cases, errors = [], []
-    for i, case in enumerate(raw):
-        src = str(p) if len(raw) == 1 else f"{p} [case {_fmt_value(case.get('name', i))}]"
-        try:
-            cases.append(validate_case(case, src))
-        except SpecError as exc:
-            errors.append(str(exc))
-            if len(errors) >= 5:
-                break
-    if errors:
-        raise SpecError("\n".join(errors))
-    return cases
+    return _validate_all([(c, str(p) if len(raw) == 1 else
+                           f"{p} [case {_fmt_value(c.get('name', i))}]")
+                          for i, c in enumerate(raw)])
 
 
 def load_case(path: str | Path) -> CaseSpec:
