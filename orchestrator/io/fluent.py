@@ -2,11 +2,15 @@
 
 ``generate(cases, out_dir)`` writes, for every case, ``out_dir/<case name>/`` with
 
-* ``run.jou``  -- the TUI journal (mesh, air, model, BCs, dynamic mesh, UDF, transient run),
+* ``run.jou``  -- the TUI journal of a fresh run (mesh, UDF, zone checks, air, model, BCs,
+  dynamic mesh, report definitions and file, transient run),
+* ``restart.jou`` -- continues from the newest autosave (no compile, no initialization),
+* ``smoke.jou`` -- 3 steps on 2 processes with the expected prompts printed (a new release),
 * ``motion.c`` -- the UDF: the same 2-DOF dynamics, mode logic and explicit coupling as the
   Python model, constants rendered exactly from the resolved spec,
 * ``case.yaml`` -- the resolved spec (``foldwing validate case.yaml`` gives the same case_id),
-* ``run.sh``   -- runs Fluent on the journal in its own folder,
+* ``run.sh``   -- runs Fluent in its own folder: fresh or restart by what is on disk, the
+  launch line, transcript scan and a one-line ``status.txt``,
 
 and in ``out_dir`` a ``manifest.csv`` and the SLURM array script ``submit.sh``.
 
@@ -42,10 +46,19 @@ from .fluent_format import (
     c_int_array,
     integer,
     number,
-    release_codes,
     safe_file_name,
     safe_name,
     safe_version,
+)
+from .fluent_releases import (
+    REPORT_FILE,
+    REPORTS,
+    RELEASES,
+    command,
+    placeholders,
+    release_key,
+    render_call,
+    scheme_string,
 )
 from .spec import CaseSpec
 
@@ -57,13 +70,20 @@ UDF_NAMES = {
     "plate_motion": "foldwing_plate_motion",
     "read_state": "foldwing_read_state",
     "write_state": "foldwing_write_state",
+    "read_state_hdf": "foldwing_read_state_hdf",
+    "write_state_hdf": "foldwing_write_state_hdf",
+    "check_case": "foldwing_check_case",
 }
+JOURNALS = {"run.jou": "transcript.txt", "restart.jou": "transcript-restart.txt",
+            "smoke.jou": "transcript-smoke.txt"}
 TURBULENCE_TUI = {
     "k-epsilon": ("ke-standard", "standard k-epsilon (the paper's model)"),
     "k-omega-sst": ("kw-sst", "SST k-omega"),
     "laminar": ("laminar", "laminar"),
 }
-_BATCH_FIELDS = ("partition", "time_limit_hours", "license_name")
+_BATCH_FIELDS = ("partition", "time_limit_hours", "license_name", "nodes", "hpc_license_name",
+                 "hpc_licenses", "max_requeue")
+MPI = ("intel", "openmpi")
 _EXEC = stat.S_IRWXU | stat.S_IRGRP | stat.S_IXGRP | stat.S_IROTH | stat.S_IXOTH
 
 
@@ -139,6 +159,7 @@ def _c_constants(spec: CaseSpec) -> dict[str, str]:
                                 "drive.stall_torque"),
         "free_speed": c_array([x.free_speed if x.kind != "constant" else 1.0 for x in d],
                               "drive.free_speed"),
+        "case_tag": c_double(float(int(spec.case_id[:13], 16)), "case_id"),
         "first_axes": c_int_array([int(i in integ.mode.first_axes()) for i in (0, 1)], "mode"),
     }
     if isinstance(dyn, FullDynamics):
@@ -166,12 +187,14 @@ def _check_case(spec: CaseSpec) -> None:
     f = spec.fluent
     safe_name(spec.name, "name")
     for field in ("wing_zone", "plate_zone", "inlet_zone", "outlet_zone", "partition",
-                  "license_name"):
+                  "license_name", "hpc_license_name"):
         safe_name(getattr(f, field), f"fluent.{field}")
     for i, z in enumerate(f.wall_zones):
         safe_name(z, f"fluent.wall_zones[{i}]")
     safe_file_name(f.case_file, "fluent.case_file")
-    release_codes(f.release)
+    release_key(f.release)
+    if f.mpi not in MPI:
+        raise SpecError(f"fluent.mpi: must be one of {sorted(MPI)}, got {f.mpi!r}")
     if f.turbulence_model not in TURBULENCE_TUI:
         raise SpecError(f"fluent.turbulence_model: must be one of {sorted(TURBULENCE_TUI)}, "
                         f"got {f.turbulence_model!r}")
@@ -180,53 +203,107 @@ def _check_case(spec: CaseSpec) -> None:
                         f"each step); must be 'explicit', got {spec.coupling.scheme!r}")
 
 
+def _journal_values(spec: CaseSpec, release: str) -> dict[str, str]:
+    """Every placeholder of the prompt table, validated and formatted (fluent_format)."""
+    f = spec.fluent
+    ref = zone_reference_points(spec)
+    n_steps = integer(int(round(spec.time.end / spec.time.dt)), "time.t_end / time.dt", 1,
+                      2_000_000)
+    values = {
+        "tui_version": RELEASES[release].tui,
+        "case_file": f.case_file,
+        "restart_case": "restart.cas.h5",
+        "write_case": f"{spec.name}-final.cas.h5",
+        "udf_library": UDF_LIBRARY,
+        **{f"udf_{k}": f"{v}::{UDF_LIBRARY}" for k, v in UDF_NAMES.items()},
+        "wing_zone": f.wing_zone, "plate_zone": f.plate_zone,
+        "inlet_zone": f.inlet_zone, "outlet_zone": f.outlet_zone,
+        "density": number(spec.air.density, "air.density"),
+        "viscosity": number(spec.air.viscosity, "air.viscosity"),
+        "airspeed": number(spec.airspeed, "airspeed"),
+        "remesh_min": number(f.remesh_length_min, "fluent.remesh_length_min"),
+        "remesh_max": number(f.remesh_length_max, "fluent.remesh_length_max"),
+        "remesh_skew": number(f.remesh_cell_skew_max, "fluent.remesh_cell_skew_max"),
+        "dt": number(spec.time.dt, "time.dt"),
+        "n_steps": n_steps, "steps": n_steps,
+        "iterations": integer(f.iterations_per_step, "fluent.iterations_per_step", 1, 1000),
+        "autosave": integer(f.autosave_every, "fluent.autosave_every", 1, 100000),
+        "autosave_root": f"{spec.name}-autosave",
+    }
+    for zone, point in (("wing", "p1"), ("plate", "p2")):
+        for c, x in zip("xyz", ref[zone]):
+            values[f"{zone}_cg_{c}"] = values[f"{point}_{c}"] = number(
+                x, f"{zone} zone CG location {c}")
+    return values
+
+
+def _journal_env(spec: CaseSpec, release: str, transcript: str, smoke: bool) -> dict:
+    """The context of one journal template: ``tui(key)`` renders a guarded TUI call."""
+    values = {**_journal_values(spec, release), "transcript": transcript}
+
+    def tui(key: str, scheme_args: str = "", lead: bool = True, **override: str) -> str:
+        entry = command(key, release)
+        missing = placeholders(entry) - values.keys() - override.keys()
+        if missing:
+            raise KeyError(f"TUI call {key}: no value for {sorted(missing)}")
+        prompts = " | ".join(p for p, _ in entry.prompts) or "(no prompts)"
+        call = render_call(key, release, {**values, **override}, scheme_args)
+        if not lead:
+            return call
+        if smoke:
+            return f"(foldwing-expect {scheme_string(key)} {scheme_string(prompts)})\n{call}"
+        return f"; {entry.path}: {prompts}\n{call}"
+
+    exit_entry = command("exit", release)
+    return {"tui": tui, "transcript": transcript,
+            "exit_text": scheme_string(" ".join([exit_entry.path, *exit_entry.answers]))}
+
+
 def _render_case(env: jinja2.Environment, spec: CaseSpec, version: str, cores: int) -> _Rendered:
     _check_case(spec)
     f = spec.fluent
     case_id = spec.case_id
-    tui, vcode = release_codes(f.release)
+    release = release_key(f.release)
+    rel = RELEASES[release]
     dt = spec.time.dt
     n_steps = int(round(spec.time.end / dt))
-    ref = zone_reference_points(spec)
     model_cmd, model_text = TURBULENCE_TUI[f.turbulence_model]
     common = {
         "version": version,
         "case_name": spec.name,
         "case_id": case_id,
-        "release": f.release,
-        "tui_version": tui,
-        "vcode": vcode,
+        "release": release,
+        "tui_version": rel.tui,
+        "vcode": rel.code,
         "udf": UDF_NAMES,
         "udf_library": UDF_LIBRARY,
     }
-    journal = env.get_template("run.jou.j2").render(
+    context = dict(
         **common,
         case_file=f.case_file,
         mode=spec.mode,
         dynamics=spec.dynamics,
         airspeed=number(spec.airspeed, "airspeed"),
-        density=number(spec.air.density, "air.density"),
-        viscosity=number(spec.air.viscosity, "air.viscosity"),
         model_cmd=model_cmd,
         model_text=model_text,
-        model=f.turbulence_model,
         wing_zone=f.wing_zone,
         plate_zone=f.plate_zone,
         inlet_zone=f.inlet_zone,
         outlet_zone=f.outlet_zone,
-        walls=" ".join([f.wing_zone, f.plate_zone, *f.wall_zones]),
-        wing_cg=_vec(ref["wing"], "wing zone CG"),
-        plate_cg=_vec(ref["plate"], "plate zone CG"),
+        wall_zones=list(f.wall_zones),
         dt=number(dt, "time.dt"),
         n_steps=integer(n_steps, "time.t_end / time.dt", 1, 2_000_000),
         t_end=number(n_steps * dt, "time.t_end"),
         iterations=integer(f.iterations_per_step, "fluent.iterations_per_step", 1, 1000),
-        autosave=integer(f.autosave_every, "fluent.autosave_every", 1, 100000),
-        remesh_min=number(f.remesh_length_min, "fluent.remesh_length_min"),
-        remesh_max=number(f.remesh_length_max, "fluent.remesh_length_max"),
-        remesh_skew=number(f.remesh_cell_skew_max, "fluent.remesh_cell_skew_max"),
+        autosave_root=f"{spec.name}-autosave",
+        report_file=REPORT_FILE,
+        reports=[r[0] for r in REPORTS],
     )
-    motion = env.get_template("motion.c.j2").render(
+    files = {}
+    for name, transcript in JOURNALS.items():
+        files[name] = env.get_template(f"{name}.j2").render(
+            **context, **_journal_env(spec, release, transcript, name == "smoke.jou"))
+    files["motion.c"] = env.get_template("motion.c.j2").render(
         **common,
         mode=spec.mode,
         dynamics=spec.dynamics,
@@ -235,20 +312,21 @@ def _render_case(env: jinja2.Environment, spec: CaseSpec, version: str, cores: i
         n_steps_text=str(n_steps),
         c=_c_constants(spec),
     )
-    run_sh = env.get_template("run.sh.j2").render(
-        **common, case_file=f.case_file,
-        cores=integer(cores, "fluent.cores", 1, 100000))
-    case_yaml = (f"# Resolved case spec of {spec.name}: foldwing-cosim {version}\n"
-                 f"# case_id: {case_id}\n"
-                 "# `foldwing validate case.yaml` prints the same case_id.\n" + spec.to_yaml())
+    files["run.sh"] = env.get_template("run.sh.j2").render(
+        **common, case_file=f.case_file, launch=rel.launch, mpi=f.mpi,
+        cores=integer(cores, "fluent.cores", 1, 100000), n_steps=context["n_steps"],
+        autosave_root=context["autosave_root"], report_file=REPORT_FILE)
+    files["case.yaml"] = (f"# Resolved case spec of {spec.name}: foldwing-cosim {version}\n"
+                          f"# case_id: {case_id}\n"
+                          "# `foldwing validate case.yaml` prints the same case_id.\n"
+                          + spec.to_yaml())
     law1, tq1 = _drive_columns(spec.drive.axis1)
     law2, tq2 = _drive_columns(spec.drive.axis2)
     manifest = {"case_name": spec.name, "case_id": case_id, "mode": spec.mode,
                 "airspeed": number(spec.airspeed, "airspeed"), "drive_1": law1, "torque_1": tq1,
                 "drive_2": law2, "torque_2": tq2, "folder": spec.name,
                 "tool_version": version}
-    return _Rendered(spec.name, case_id, {"run.jou": journal, "motion.c": motion,
-                                          "case.yaml": case_yaml, "run.sh": run_sh}, manifest)
+    return _Rendered(spec.name, case_id, files, manifest)
 
 
 def _batch_setting(cases: list[CaseSpec], field: str, override):
@@ -311,7 +389,16 @@ def generate(cases: list[CaseSpec], out_dir: Path, *, cores: int | None = None,
         batch[field] = _batch_setting(cases, field, None)
     safe_name(batch["partition"], "fluent.partition")
     safe_name(batch["license_name"], "fluent.license_name")
+    safe_name(batch["hpc_license_name"], "fluent.hpc_license_name")
     hours = integer(batch["time_limit_hours"], "fluent.time_limit_hours", 1, 720)
+    nodes = int(integer(batch["nodes"], "fluent.nodes", 1, 1000))
+    if batch_cores % nodes:
+        raise SpecError(f"fluent.cores: must be a multiple of fluent.nodes ({nodes}): every "
+                        f"node runs cores / nodes processes, got {batch_cores}")
+    licences = f"{batch['license_name']}:{batch['licenses']}"
+    hpc = int(integer(batch["hpc_licenses"], "fluent.hpc_licenses", 0, 100000))
+    if hpc:
+        licences += f",{batch['hpc_license_name']}:{hpc}"
 
     env = _environment()
     rendered = [_render_case(env, c, version, batch_cores) for c in cases]
@@ -319,7 +406,8 @@ def generate(cases: list[CaseSpec], out_dir: Path, *, cores: int | None = None,
     submit = env.get_template("submit.sh.j2").render(
         version=version, batch_id=batch_id, n_cases=len(rendered),
         last_task=len(rendered) - 1, throttle=batch["throttle"], cores=batch["cores"],
-        licenses=batch["licenses"], license_name=batch["license_name"],
+        licences=licences, nodes=nodes, tasks_per_node=batch_cores // nodes,
+        max_requeue=integer(batch["max_requeue"], "fluent.max_requeue", 0, 20),
         partition=batch["partition"], hours=hours,
         tasks=[(i, r.name, r.case_id) for i, r in enumerate(rendered)])
     buf = io.StringIO()

@@ -308,9 +308,20 @@ class FluentSpec(_Strict):
     remesh_length_min: Annotated[float, Field(gt=0, le=100)] = 0.005
     remesh_length_max: Annotated[float, Field(gt=0, le=100)] = 0.5
     remesh_cell_skew_max: Annotated[float, Field(gt=0, lt=1)] = 0.7
+    # The cluster launch: nodes of one run (cores = nodes x tasks per node), Fluent's MPI,
+    # an optional HPC licence feature and count for SLURM, and how many times a run that hit
+    # its wall time is requeued to continue from its newest autosave.
+    nodes: Annotated[int, Field(ge=1, le=1000)] = 1
+    mpi: Literal["intel", "openmpi"] = "intel"
+    hpc_license_name: Name = "anshpc"
+    hpc_licenses: Annotated[int, Field(ge=0, le=100000)] = 0
+    max_requeue: Annotated[int, Field(ge=0, le=20)] = 2
 
     @model_validator(mode="after")
     def _fluent_consistent(self) -> FluentSpec:
+        if self.cores % self.nodes:
+            raise ValueError(f"cores ({self.cores}) must be a multiple of nodes "
+                             f"({self.nodes}): every node runs cores / nodes processes")
         if self.remesh_length_min >= self.remesh_length_max:
             raise ValueError(f"remesh_length_min must be < remesh_length_max "
                              f"({self.remesh_length_max}), got {self.remesh_length_min}")

@@ -65,15 +65,18 @@ def compile_c(sources: list[Path], out: Path, variant: str = "serial", includes=
 
 def journal_cg(journal: str, zone: str) -> list[float]:
     """The CG location given to a dynamic zone in run.jou."""
-    m = re.search(rf"^/define/dynamic-mesh/zones/create {zone} rigid-body \S+ no "
-                  r"(\S+) (\S+) (\S+) ", journal, re.M)
+    m = re.search(rf'^\(foldwing-tui "zone-\w+" \d+ "define/dynamic-mesh/zones/create '
+                  rf'{zone} rigid-body \S+ no (\S+) (\S+) (\S+) ', journal, re.M)
     assert m, f"no dynamic zone {zone} in the journal"
     return [float(x) for x in m.groups()]
 
 
 def harness_config(spec: CaseSpec, case_dir: Path, path: Path, *, steps: int | None = None,
                    calls: int = 3, dup_every: int = 7, restart_step: int = 0,
-                   restart_read: int = 1, analytic=ANALYTIC) -> Path:
+                   restart_read: int = 1, analytic=ANALYTIC, restart_format: str = "legacy",
+                   data_valid_init: int = 1, check_case: int = 0,
+                   types: tuple[int, ...] | None = None) -> Path:
+    """The harness's config file (keys documented in harness.c)."""
     chain = chain_of(spec)
     journal = (case_dir / "run.jou").read_text()
     f = spec.fluent
@@ -88,7 +91,11 @@ def harness_config(spec: CaseSpec, case_dir: Path, path: Path, *, steps: int | N
              f"neutral {vals(analytic['neutral'])}", f"a2 {vals(chain.a2_b)}",
              f"a1p {vals(chain.a1_p)}", f"r0 {vals(chain.R0)}",
              f"cg_wing {vals(journal_cg(journal, f.wing_zone))}",
-             f"cg_plate {vals(journal_cg(journal, f.plate_zone))}"]
+             f"cg_plate {vals(journal_cg(journal, f.plate_zone))}",
+             f"restart_format {dict(legacy=0, hdf=1)[restart_format]}",
+             f"data_valid_init {data_valid_init}", f"check_case {check_case}"]
+    if types is not None:
+        lines.append("types " + " ".join(map(str, types)))
     path.write_text("\n".join(lines) + "\n")
     return path
 
@@ -105,26 +112,39 @@ def run_serial(exe: Path, cfg: Path, cwd: Path) -> subprocess.CompletedProcess:
 
 
 def run_parallel(host: Path, node: Path, cfg: Path, cwd: Path, n_nodes: int = 2):
-    """One host and n_nodes node processes connected by pipes (see harness.c)."""
+    """One host and n_nodes node processes connected by pipes (see harness.c): host -> every
+    node, node 0 -> host, and node 0 <-> node i for the global reductions."""
     to_node = [os.pipe() for _ in range(n_nodes)]
     to_host = os.pipe()
+    up = [os.pipe() for _ in range(n_nodes - 1)]      # node i -> node 0
+    down = [os.pipe() for _ in range(n_nodes - 1)]    # node 0 -> node i
+
+    def csv_fds(fds):
+        return ",".join(str(x) for x in fds)
+
     procs = []
     try:
         for i in range(n_nodes):
-            env = dict(os.environ, FW_MYID=str(i), FW_TO_NODE_FDS=str(to_node[i][0]),
-                       FW_TO_HOST_FD=str(to_host[1] if i == 0 else -1))
-            fds = (to_node[i][0], to_host[1]) if i == 0 else (to_node[i][0],)
+            if i == 0:
+                peer_in, peer_out = [r for r, _ in up], [w for _, w in down]
+            else:
+                peer_in, peer_out = [down[i - 1][0]], [up[i - 1][1]]
+            env = dict(os.environ, FW_MYID=str(i), FW_N_NODES=str(n_nodes),
+                       FW_TO_NODE_FDS=str(to_node[i][0]),
+                       FW_TO_HOST_FD=str(to_host[1] if i == 0 else -1),
+                       FW_PEER_IN_FDS=csv_fds(peer_in), FW_PEER_OUT_FDS=csv_fds(peer_out))
+            fds = (to_node[i][0], *peer_in, *peer_out) + ((to_host[1],) if i == 0 else ())
             procs.append(subprocess.Popen([str(node), str(cfg)], cwd=cwd, env=env,
                                           pass_fds=fds, stderr=subprocess.PIPE, text=True))
-        env = dict(os.environ, FW_MYID="host",
-                   FW_TO_NODE_FDS=",".join(str(w) for _, w in to_node),
+        env = dict(os.environ, FW_MYID="host", FW_N_NODES=str(n_nodes),
+                   FW_TO_NODE_FDS=csv_fds(w for _, w in to_node),
                    FW_TO_HOST_FD=str(to_host[0]))
         procs.insert(0, subprocess.Popen(
             [str(host), str(cfg)], cwd=cwd, env=env,
             pass_fds=(*[w for _, w in to_node], to_host[0]), stderr=subprocess.PIPE,
             text=True))
     finally:
-        for r, w in (*to_node, to_host):
+        for r, w in (*to_node, to_host, *up, *down):
             os.close(r)
             os.close(w)
     errs = []

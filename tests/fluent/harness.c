@@ -10,9 +10,13 @@
  *      points start at the CG locations of the journal (config keys cg_wing, cg_plate).
  *   2. the end of the step: DEFINE_EXECUTE_AT_END (again every `dup_every` steps: the UDF
  *      must ignore the repeat).
- * Before step 1 the flow initialization calls DEFINE_INIT. At step `restart_step` the state
- * is written with the write-data hook, the UDF's memory wiped (a new Fluent process) and, if
- * restart_read is 1, read back with the read-data hook.
+ * Before step 1 the flow initialization calls DEFINE_INIT (with Data_Valid_P() =
+ * data_valid_init: the UDF must not ask for forces when it is 0) and, with check_case 1, the
+ * case check (DEFINE_ON_DEMAND) on zones of the types `types` (wing, plate, inlet, outlet;
+ * -1 = no such zone). At step `restart_step` the state is written with the write-data hook
+ * of `restart_format` (0 legacy DEFINE_RW_FILE, 1 CFF DEFINE_RW_HDF_FILE through the stub
+ * hdfio.h), the UDF's memory wiped (a new Fluent process) and, if restart_read is 1, read
+ * back with the matching read-data hook.
  *
  * Compute_Force_And_Moment returns the loads of an analytic spring-damper law
  *   Q_i = -k_i (theta_i - neutral_i) - c_i omega_i,
@@ -22,9 +26,11 @@
  * reference point or a stale axis direction gets other moments.
  *
  * Parallel builds (-DRP_HOST=1 / -DRP_NODE=1): one process per role, connected by pipes given
- * in the environment (FW_MYID, FW_TO_NODE_FDS = host write fds or node read fd,
- * FW_TO_HOST_FD = node 0 write fd or host read fd). Node 1 computes deliberately different
- * forces: the UDF must use node 0's values on every process.
+ * in the environment (FW_MYID, FW_N_NODES, FW_TO_NODE_FDS = host write fds or node read fd,
+ * FW_TO_HOST_FD = node 0 write fd or host read fd; for the global reductions among the nodes
+ * FW_PEER_IN_FDS / FW_PEER_OUT_FDS = node 0's read / write fds to nodes 1.. or a node's fds
+ * from / to node 0). Node i holds the share (i + 1) / sum(1..n) of every force and moment
+ * (its partition): the UDF must sum the shares over the nodes.
  *
  * Outputs in the working directory: hinge_history.csv (written by the UDF), mesh-<role>.csv
  * (the mesh angles per step), state-<role>.txt (the final UDF state, hex floats).
@@ -49,8 +55,10 @@ int myid = 0;
 
 static int h_step = 0;
 static double h_time = 0.0, h_dt = 0.002;
-static Domain h_domain = {1};
-static Thread h_wing = {7}, h_plate = {8};
+static Thread h_outlet = {10, THREAD_F_POUTLET, NULL}, h_inlet = {9, THREAD_F_VINLET, NULL};
+static Thread h_plate = {8, THREAD_F_WALL, NULL}, h_wing = {7, THREAD_F_WALL, NULL};
+static Domain h_domain = {1, NULL};
+static int h_valid = 1, h_case_ok = -1, h_n_nodes_total = 1;
 static double h_k[2], h_c[2], h_neutral[2], h_a2[3], h_a1p[3], h_r0[3][3];
 static double h_Rw[3][3], h_cw[3], h_Rp[3][3], h_cp[3];
 static const double H_WING_POINT[3] = {0.05, 0.0, 0.7};   /* wing CAD axes, from P1 */
@@ -79,8 +87,63 @@ int RP_Get_Integer(const char *name)
     if (strcmp(name, "time-step") == 0) return h_step;
     if (strcmp(name, FW_ZONE_ID_WING) == 0) return h_wing.id;
     if (strcmp(name, FW_ZONE_ID_PLATE) == 0) return h_plate.id;
+    if (strcmp(name, FW_ZONE_ID_INLET) == 0) return h_inlet.id;
+    if (strcmp(name, FW_ZONE_ID_OUTLET) == 0) return h_outlet.id;
     die("unknown integer RP variable");
     return 0;
+}
+
+void RP_Set_Integer(const char *name, int value)
+{
+#if RP_NODE
+    die("a node set an RP variable (only the host can)");
+#endif
+    if (strcmp(name, FW_CASE_OK) != 0) die("unknown RP variable set");
+    h_case_ok = value;
+}
+
+int Data_Valid_P(void)
+{
+#if RP_HOST
+    die("the host asked Data_Valid_P (it holds no mesh data)");
+#endif
+    return h_valid;
+}
+
+/* ---- the stub hdfio.h: one text file per data file, blocks "dataset PATH N" + hex floats */
+void Write_Complete_User_Dataset(char *filename, const char *path, real *data, size_t n)
+{
+    FILE *f = fopen(filename, "a");
+    size_t i;
+#if RP_NODE
+    die("a node wrote a complete dataset (the host does)");
+#endif
+    if (!f) die("cannot write the CFF data file");
+    fprintf(f, "dataset %s %lu\n", path, (unsigned long)n);
+    for (i = 0; i < n; i++) fprintf(f, "%a\n", (double)data[i]);
+    fclose(f);
+}
+
+void Read_Complete_User_Dataset(char *filename, const char *path, real *data, size_t n)
+{
+    FILE *f = fopen(filename, "r");
+    char word[32], name[256];
+    unsigned long len;
+    size_t i;
+    double v;
+#if RP_NODE
+    die("a node read a complete dataset (the host does)");
+#endif
+    if (!f) die("cannot read the CFF data file");
+    while (fscanf(f, "%31s %255s %lu", word, name, &len) == 3) {
+        int match = strcmp(word, "dataset") == 0 && strcmp(name, path) == 0 && len == n;
+        for (i = 0; i < len; i++) {
+            if (fscanf(f, "%lf", &v) != 1) die("truncated CFF dataset");
+            if (match) data[i] = v;
+        }
+        if (match) break;
+    }
+    fclose(f);
 }
 
 real RP_Get_Real(const char *name)
@@ -179,6 +242,7 @@ void Compute_Force_And_Moment(Domain *domain, Thread *thread, real *x_ref, real 
     int i;
     (void)flag;
     if (domain != &h_domain) die("Compute_Force_And_Moment: unknown domain");
+    if (!h_valid) die("Compute_Force_And_Moment called before the flow data are valid");
     analytic_moments(&Q1, &Q2);
     fw_matvec((const double (*)[3])h_Rp, h_a1p, a1);
     fw_matvec((const double (*)[3])h_Rw, H_WING_POINT, pw);
@@ -203,8 +267,8 @@ void Compute_Force_And_Moment(Domain *domain, Thread *thread, real *x_ref, real 
         die("Compute_Force_And_Moment: unknown thread");
         return;
     }
-    /* node 1 holds other numbers: the UDF must use node 0's everywhere */
-    scale = (RP_NODE && myid != 0) ? 0.5 : 1.0;
+    /* a node holds its partition's share: the UDF must sum the shares over the nodes */
+    scale = RP_NODE ? 2.0 * (myid + 1) / (h_n_nodes_total * (h_n_nodes_total + 1.0)) : 1.0;
     for (i = 0; i < 3; i++) r[i] = p[i] - x_ref[i];
     cross(r, F, mw);
     for (i = 0; i < 3; i++) {
@@ -242,34 +306,83 @@ static void to_nodes(void *v, size_t n)
 void stub_host_to_node_real(real *v, int n) { to_nodes(v, sizeof(real) * (size_t)n); }
 void stub_host_to_node_int(int *v, int n) { to_nodes(v, sizeof(int) * (size_t)n); }
 
-void stub_node_to_host_real(real *v, int n)
+static void to_host(void *v, size_t n)
 {
 #if RP_HOST
-    xfer(h_host_fd, v, sizeof(real) * (size_t)n, 0);
+    xfer(h_host_fd, v, n, 0);
 #else
-    if (myid == 0) xfer(h_host_fd, v, sizeof(real) * (size_t)n, 1);
+    if (myid == 0) xfer(h_host_fd, v, n, 1);
 #endif
 }
+
+void stub_node_to_host_real(real *v, int n) { to_host(v, sizeof(real) * (size_t)n); }
+void stub_node_to_host_int(int *v, int n) { to_host(v, sizeof(int) * (size_t)n); }
+
+static int parse_fds(const char *text, int *fds, int max)
+{
+    char *end;
+    int n = 0;
+    if (!text) return 0;
+    for (end = (char *)text; *end && n < max;) {
+        fds[n++] = (int)strtol(end, &end, 10);
+        while (*end == ',') end++;
+    }
+    return n;
+}
+
+#if RP_NODE
+static int h_peer_in[8], h_peer_out[8], h_n_peers = 0;
+
+/* node 0 combines every node's value (op 0: sum, 1: max) and sends the result back */
+static double reduce(double x, int op)
+{
+    double v;
+    int i;
+    if (myid != 0) {
+        xfer(h_peer_out[0], &x, sizeof(x), 1);
+        xfer(h_peer_in[0], &x, sizeof(x), 0);
+        return x;
+    }
+    for (i = 0; i < h_n_peers; i++) {
+        xfer(h_peer_in[i], &v, sizeof(v), 0);
+        x = op == 0 ? x + v : (v > x ? v : x);
+    }
+    for (i = 0; i < h_n_peers; i++) xfer(h_peer_out[i], &x, sizeof(x), 1);
+    return x;
+}
+
+real stub_grsum_real(real x) { return reduce(x, 0); }
+int stub_gihigh_int(int x) { return (int)reduce((double)x, 1); }
+#endif
 
 static void setup_pipes(void)
 {
     const char *ids = getenv("FW_MYID"), *to_node = getenv("FW_TO_NODE_FDS");
-    const char *to_host = getenv("FW_TO_HOST_FD");
-    char *end;
-    if (!ids || !to_node || !to_host) die("FW_MYID, FW_TO_NODE_FDS, FW_TO_HOST_FD needed");
+    const char *to_host = getenv("FW_TO_HOST_FD"), *n_nodes = getenv("FW_N_NODES");
+    if (!ids || !to_node || !to_host || !n_nodes)
+        die("FW_MYID, FW_N_NODES, FW_TO_NODE_FDS, FW_TO_HOST_FD needed");
     myid = RP_HOST ? node_host : atoi(ids);
-    for (end = (char *)to_node; *end && h_n_nodes < 8;) {
-        h_node_fds[h_n_nodes++] = (int)strtol(end, &end, 10);
-        while (*end == ',') end++;
-    }
+    h_n_nodes_total = atoi(n_nodes);
+    h_n_nodes = parse_fds(to_node, h_node_fds, 8);
     h_host_fd = atoi(to_host);
+#if RP_NODE
+    h_n_peers = parse_fds(getenv("FW_PEER_IN_FDS"), h_peer_in, 8);
+    if (parse_fds(getenv("FW_PEER_OUT_FDS"), h_peer_out, 8) != h_n_peers
+        || h_n_peers != (myid == 0 ? h_n_nodes_total - 1 : 1))
+        die("FW_PEER_IN_FDS / FW_PEER_OUT_FDS do not match FW_N_NODES");
+#endif
 }
 #endif
 
 /* ---- the driver ---- */
+static int h_data_valid_init = 1, h_check_case = 0, h_restart_format = 0, h_types[4];
+
 static void read_config(const char *path, int *steps, int *calls, int *dup_every,
                         int *restart_step, int *restart_read, double *cgw, double *cgp)
 {
+    h_types[0] = h_types[1] = THREAD_F_WALL;
+    h_types[2] = THREAD_F_VINLET;
+    h_types[3] = THREAD_F_POUTLET;
     FILE *f = fopen(path, "r");
     char key[64];
     int i;
@@ -282,6 +395,14 @@ static void read_config(const char *path, int *steps, int *calls, int *dup_every
         else if (!strcmp(key, "dup_every")) ip = dup_every;
         else if (!strcmp(key, "restart_step")) ip = restart_step;
         else if (!strcmp(key, "restart_read")) ip = restart_read;
+        else if (!strcmp(key, "data_valid_init")) ip = &h_data_valid_init;
+        else if (!strcmp(key, "check_case")) ip = &h_check_case;
+        else if (!strcmp(key, "restart_format")) ip = &h_restart_format;
+        else if (!strcmp(key, "types")) {
+            for (i = 0; i < 4; i++)
+                if (fscanf(f, "%d", &h_types[i]) != 1) die("bad integer in the config");
+            continue;
+        }
         else if (!strcmp(key, "dt")) { dst = &h_dt; n = 1; }
         else if (!strcmp(key, "k")) { dst = h_k; n = 2; }
         else if (!strcmp(key, "c")) { dst = h_c; n = 2; }
@@ -335,6 +456,14 @@ static void mesh_update(int calls)
     move_zone(h_Rp, h_cp, vp, wp);
 }
 
+/* a restart is a new Fluent process: the UDF's memory is gone */
+static void new_process(void)
+{
+    memset(&fw_S, 0, sizeof(fw_S));
+    memset(fw_R, 0, sizeof(fw_R));
+    fw_last_step = -1;
+}
+
 static void write_final_state(void)
 {
     char name[64];
@@ -343,7 +472,8 @@ static void write_final_state(void)
     snprintf(name, sizeof(name), "state-%s%d.txt", FW_HARNESS_ROLE, RP_HOST ? 0 : myid);
     f = fopen(name, "w");
     if (!f) die("cannot write the state file");
-    fprintf(f, "n %ld\nstatus %d %d\n", fw_S.n, fw_S.status[0], fw_S.status[1]);
+    fprintf(f, "n %ld\nstatus %d %d\ncase_ok %d\n", fw_S.n, fw_S.status[0], fw_S.status[1],
+            h_case_ok);
     for (i = 0; i < FW_NY; i++) fprintf(f, "y%d %a\n", i, fw_S.y[i]);
     for (i = 0; i < 3; i++)
         fprintf(f, "rates %a %a %a %a\n", fw_R[0].omega[i], fw_R[0].vel[i], fw_R[1].omega[i],
@@ -380,9 +510,24 @@ int main(int argc, char **argv)
     mesh = fopen(mesh_name, "w");
     if (!mesh) die("cannot write the mesh file");
     fprintf(mesh, "step,t,theta1,theta2,cg_wing_x,cg_wing_y,cg_wing_z\n");
+    /* the face zones of the mesh: types from the config, -1 = the zone is not there */
+    {
+        Thread *zones[4] = {&h_wing, &h_plate, &h_inlet, &h_outlet};
+        int i;
+        for (i = 3; i >= 0; i--) {
+            if (h_types[i] < 0) continue;
+            zones[i]->type = h_types[i];
+            zones[i]->next = h_domain.faces;
+            h_domain.faces = zones[i];
+        }
+    }
+    if (h_check_case)
+        foldwing_check_case();
     h_step = 0;
     h_time = 0.0;
+    h_valid = h_data_valid_init;
     foldwing_init(&h_domain);
+    h_valid = 1;
     mesh_angles(&th1, &th2);
     fprintf(mesh, "0,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", 0.0, th1, th2, h_cw[0], h_cw[1],
             h_cw[2]);
@@ -396,7 +541,14 @@ int main(int argc, char **argv)
         foldwing_step();
         if (dup_every > 0 && k % dup_every == 0)
             foldwing_step();
-        if (k == restart_step) {
+        if (k == restart_step && h_restart_format == 1) {
+            char name[] = "restart-state.dat.h5";
+            if (!RP_NODE) remove(name);
+            foldwing_write_state_hdf(name);   /* every process calls the hooks */
+            new_process();
+            if (restart_read)
+                foldwing_read_state_hdf(name);
+        } else if (k == restart_step) {
             FILE *f = NULL;
             if (!RP_NODE) {
                 f = fopen("restart-state.txt", "w");
@@ -404,9 +556,7 @@ int main(int argc, char **argv)
             }
             foldwing_write_state(f);
             if (f) fclose(f);
-            memset(&fw_S, 0, sizeof(fw_S));            /* a new Fluent process */
-            memset(fw_R, 0, sizeof(fw_R));
-            fw_last_step = -1;
+            new_process();
             if (restart_read) {
                 f = NULL;
                 if (!RP_NODE) {

@@ -1,8 +1,10 @@
 /* udf.h -- foldwing-cosim's own minimal stand-in for the Ansys Fluent UDF API.
  *
  * Written from the public signatures of the Fluent UDF manual (DEFINE_INIT,
- * DEFINE_EXECUTE_AT_END, DEFINE_CG_MOTION, DEFINE_RW_FILE, DEFINE_ON_DEMAND, the host/node
- * communication macros, RP variables) and Compute_Force_And_Moment as public UDFs call it.
+ * DEFINE_EXECUTE_AT_END, DEFINE_CG_MOTION, DEFINE_RW_FILE, DEFINE_RW_HDF_FILE,
+ * DEFINE_ON_DEMAND, the host/node communication and global reduction macros, thread loops and
+ * types, Data_Valid_P, RP variables) and Compute_Force_And_Moment as public UDFs call it.
+ * Constant values (thread types, node_host) are ours, not Fluent's.
  * No Ansys header is copied. It declares only what the generated motion.c uses; the test
  * harness (tests/fluent/harness.c) defines the functions.
  *
@@ -50,12 +52,21 @@ typedef int cxboolean;
 #endif
 #define ND_ND 3
 
+/* face-zone types the UDF checks (values are ours; Fluent's enum has its own) */
+#define THREAD_F_WALL 3
+#define THREAD_F_VINLET 10
+#define THREAD_F_POUTLET 5
+#define THREAD_F_INTERIOR 2
+
 typedef struct stub_thread {
     int id;
+    int type;
+    struct stub_thread *next;
 } Thread;
 
 typedef struct stub_domain {
     int id;
+    Thread *faces;   /* the face threads, a linked list */
 } Domain;
 
 typedef struct stub_dynamic_thread {
@@ -64,6 +75,8 @@ typedef struct stub_dynamic_thread {
 } Dynamic_Thread;
 
 #define THREAD_ID(t) ((t)->id)
+#define THREAD_TYPE(t) ((t)->type)
+#define thread_loop_f(t, d) for ((t) = (d)->faces; (t) != NULL; (t) = (t)->next)
 #define DT_THREAD(dt) ((dt)->thread)
 #define DT_CG(dt) ((dt)->cg)
 
@@ -74,6 +87,8 @@ void Compute_Force_And_Moment(Domain *domain, Thread *thread, real *x_ref, real 
                               real *moment, cxboolean flag);
 
 int RP_Get_Integer(const char *name);
+void RP_Set_Integer(const char *name, int value);
+int Data_Valid_P(void);   /* flow data allocated and initialized */
 real RP_Get_Real(const char *name);
 double RP_Get_Double(const char *name);
 #define N_TIME RP_Get_Integer("time-step")
@@ -88,6 +103,7 @@ void Message(const char *format, ...) __attribute__((format(printf, 1, 2)));
 #define DEFINE_CG_MOTION(name, dt, vel, omega, time, dtime) \
     void name(Dynamic_Thread *dt, real vel[], real omega[], real time, real dtime)
 #define DEFINE_RW_FILE(name, fp) void name(FILE *fp)
+#define DEFINE_RW_HDF_FILE(name, filename) void name(char *filename)
 
 /* ---- parallel: process ids and host <-> node messages ---- */
 extern int myid;
@@ -101,7 +117,9 @@ extern int myid;
 void stub_host_to_node_real(real *v, int n);
 void stub_host_to_node_int(int *v, int n);
 void stub_node_to_host_real(real *v, int n);
+void stub_node_to_host_int(int *v, int n);
 #define host_to_node_real(p, n) stub_host_to_node_real((p), (n))
+#define node_to_host_int_1(a) stub_node_to_host_int(&(a), 1)
 #define host_to_node_int_1(a) stub_host_to_node_int(&(a), 1)
 #define host_to_node_int_2(a, b) \
     do { int stub_v_[2]; stub_v_[0] = (a); stub_v_[1] = (b); \
@@ -115,9 +133,21 @@ void stub_node_to_host_real(real *v, int n);
 #else
 #define host_to_node_real(p, n) ((void)(p), (void)(n))
 #define host_to_node_int_1(a) ((void)0)
+#define node_to_host_int_1(a) ((void)0)
 #define host_to_node_int_2(a, b) ((void)0)
 #define host_to_node_real_2(a, b) ((void)0)
 #define node_to_host_real_2(a, b) ((void)0)
+#endif
+
+/* ---- global reductions over the compute nodes (node code only) ---- */
+#if PARALLEL && RP_NODE
+real stub_grsum_real(real x);   /* the sum over the nodes */
+int stub_gihigh_int(int x);     /* the maximum over the nodes */
+#define PRF_GRSUM1(x) stub_grsum_real(x)
+#define PRF_GIHIGH1(x) stub_gihigh_int(x)
+#else
+#define PRF_GRSUM1(x) (x)
+#define PRF_GIHIGH1(x) (x)
 #endif
 
 #endif /* FOLDWING_STUB_UDF_H */
