@@ -151,3 +151,103 @@ def test_parallel_host_and_two_nodes(tmp_path):
     MEASURED["parallel"] = dtheta
     print(f"parallel (host + 2 nodes): max |dtheta| = {dtheta:.3g} rad")
     assert not (tmp_path / "state-node2.txt").exists()
+
+
+def _histories_agree(a, b) -> float:
+    _, ha = read_csv(a)
+    _, hb = read_csv(b)
+    assert ha.shape == hb.shape
+    return float(np.abs(ha[:, 1:3] - hb[:, 1:3]).max())
+
+
+@pytest.mark.parametrize("variant", ["serial", "parallel"])
+def test_cff_restart_matches_the_uninterrupted_run(variant, tmp_path):
+    """Restart through the DEFINE_RW_HDF_FILE twins (stub hdfio.h): the restarted run's
+    history equals the uninterrupted one to 1e-12 rad (it is in fact bit for bit)."""
+    spec = paper_case("synchronous_40")
+    out = render([spec], tmp_path / "out")
+    case_dir = out / spec.name
+    runs = {}
+    for name, restart in (("straight", 0), ("restarted", RESTART_STEP)):
+        work = tmp_path / name
+        work.mkdir()
+        cfg = harness_config(spec, case_dir, work / "harness.cfg", restart_step=restart,
+                             restart_format="hdf")
+        if variant == "serial":
+            run_serial(build_harness(case_dir, tmp_path / "harness"), cfg, work)
+        else:
+            host = build_harness(case_dir, tmp_path / "harness_host", "host")
+            node = build_harness(case_dir, tmp_path / "harness_node", "node")
+            errs = run_parallel(host, node, cfg, work, n_nodes=3)
+            if restart:
+                assert "UDF state restored from the CFF data file: step 124" in errs[0]
+        runs[name] = work
+    assert (runs["restarted"] / "restart-state.dat.h5").read_text().startswith(
+        "dataset /foldwing/state 33\n")
+    assert not (runs["straight"] / "restart-state.dat.h5").exists()
+    dtheta = _histories_agree(runs["straight"] / "hinge_history.csv",
+                              runs["restarted"] / "hinge_history.csv")
+    MEASURED[f"cff-restart-{variant}"] = dtheta
+    print(f"CFF restart ({variant}): max |dtheta| vs the uninterrupted run = {dtheta:.3g} rad")
+    assert dtheta <= 1e-12
+    role = "serial0" if variant == "serial" else "node0"
+    assert (read_state(runs["straight"] / f"state-{role}.txt")["y3"]
+            == read_state(runs["restarted"] / f"state-{role}.txt")["y3"])
+
+
+def test_cff_restart_without_reading_diverges(tmp_path):
+    spec = paper_case("synchronous_40")
+    out = render([spec], tmp_path / "out")
+    case_dir = out / spec.name
+    exe = build_harness(case_dir, tmp_path / "harness")
+    for name, read in (("a", 1), ("b", 0)):
+        (tmp_path / name).mkdir()
+        cfg = harness_config(spec, case_dir, tmp_path / name / "h.cfg",
+                             restart_step=RESTART_STEP, restart_format="hdf", restart_read=read)
+        run_serial(exe, cfg, tmp_path / name)
+    assert _histories_agree(tmp_path / "a" / "hinge_history.csv",
+                            tmp_path / "b" / "hinge_history.csv") > 1e-3
+
+
+def test_no_forces_before_the_flow_data_are_valid(tmp_path):
+    """Data_Valid_P() false at initialization: the harness dies if the UDF asks for forces;
+    Q_0 = 0 and a warning; the following steps use the flow's moments again."""
+    spec = paper_case("nonfixed_first_40")
+    out = render([spec], tmp_path / "out")
+    case_dir = out / spec.name
+    exe = build_harness(case_dir, tmp_path / "harness")
+    cfg = harness_config(spec, case_dir, tmp_path / "h.cfg", data_valid_init=0, steps=20)
+    res = run_serial(exe, cfg, tmp_path)
+    assert "no valid flow data at initialization" in res.stderr
+    _, h = read_csv(tmp_path / "hinge_history.csv")
+    assert (h[0, 5:7] == 0.0).all() and np.abs(h[1:, 5:7]).max() > 0.0
+
+
+@pytest.mark.parametrize("variant", ["serial", "parallel"])
+def test_case_check(variant, tmp_path):
+    """foldwing_check_case: the zones' ids and types; case-ok 1 only when all are right."""
+    spec = paper_case("synchronous_40")
+    out = render([spec], tmp_path / "out")
+    case_dir = out / spec.name
+    wall, vinlet, poutlet = 3, 10, 5   # the stub's THREAD_F_* values
+    results = {}
+    for name, types in (("good", (wall, wall, vinlet, poutlet)),
+                        ("bad", (-1, wall, vinlet, wall))):
+        work = tmp_path / name
+        work.mkdir()
+        cfg = harness_config(spec, case_dir, work / "h.cfg", steps=3, check_case=1,
+                             types=types)
+        if variant == "serial":
+            err = run_serial(build_harness(case_dir, tmp_path / "harness"), cfg, work).stderr
+        else:
+            host = build_harness(case_dir, tmp_path / "harness_host", "host")
+            node = build_harness(case_dir, tmp_path / "harness_node", "node")
+            err = run_parallel(host, node, cfg, work)[0]
+        state = "state-serial0.txt" if variant == "serial" else "state-host0.txt"
+        results[name] = (read_state(work / state)["case_ok"], err)
+    assert results["good"][0] == [["1"]]
+    assert "case check passed: wing 7, plate 8, inlet 9, outlet 10" in results["good"][1]
+    assert results["bad"][0] == [["0"]]
+    assert "foldwing: error: zone id 7 (wing: wall) not found" in results["bad"][1]
+    assert ("foldwing: error: zone id 10 has the wrong type (needed: outlet: pressure-outlet)"
+            in results["bad"][1])

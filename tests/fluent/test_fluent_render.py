@@ -20,7 +20,7 @@ from orchestrator.io.spec import load_case, load_cases
 MODES = ("synchronous", "nonfixed_first", "fixed_first")
 SPEEDS = (10, 20, 30, 40, 50)
 PAPER_FILES = [f"{m}_{v}" for m in MODES for v in SPEEDS]
-CASE_FILES = ("run.jou", "motion.c", "case.yaml", "run.sh")
+CASE_FILES = ("run.jou", "restart.jou", "smoke.jou", "motion.c", "case.yaml", "run.sh")
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +60,7 @@ def test_study_sweep_renders(tmp_path):
     generate(specs, tmp_path / "study", cores=8, licenses=2, throttle=3)
     submit = (tmp_path / "study" / "submit.sh").read_text()
     assert "#SBATCH --array=0-14%3" in submit
-    assert "#SBATCH --ntasks=8" in submit
+    assert "#SBATCH --nodes=1" in submit and "#SBATCH --ntasks-per-node=8" in submit
     assert "#SBATCH --licenses=fluent:2" in submit
     run_sh = (tmp_path / "study" / specs[0].name / "run.sh").read_text()
     assert 'ntasks="${SLURM_NTASKS:-8}"' in run_sh
@@ -163,7 +163,9 @@ def test_udf_names_found_by_fluents_generator(paper_out):
     assert found == {
         UDF_NAMES["init"]: "INIT", UDF_NAMES["step"]: "EXECUTE_AT_END",
         UDF_NAMES["wing_motion"]: "CG_MOTION", UDF_NAMES["plate_motion"]: "CG_MOTION",
-        UDF_NAMES["write_state"]: "RW_FILE", UDF_NAMES["read_state"]: "RW_FILE"}
+        UDF_NAMES["write_state"]: "RW_FILE", UDF_NAMES["read_state"]: "RW_FILE",
+        UDF_NAMES["write_state_hdf"]: "RW_HDF_FILE", UDF_NAMES["read_state_hdf"]: "RW_HDF_FILE",
+        UDF_NAMES["check_case"]: "ON_DEMAND"}
 
 
 def test_implicit_coupling_is_refused(tmp_path):
@@ -179,4 +181,19 @@ def test_batch_settings_must_agree(tmp_path):
     with pytest.raises(SpecError, match=r"^fluent\.cores: .*--cores"):
         generate([a, b], tmp_path / "g")
     generate([a, b], tmp_path / "g", cores=16)
-    assert "#SBATCH --ntasks=16" in (tmp_path / "g" / "submit.sh").read_text()
+    assert "#SBATCH --ntasks-per-node=16" in (tmp_path / "g" / "submit.sh").read_text()
+
+
+def test_nodes_hpc_licences_and_mpi(tmp_path):
+    spec = paper_case("synchronous_40", **{"fluent.cores": 64, "fluent.nodes": 2,
+                                           "fluent.hpc_licenses": 60, "fluent.mpi": "openmpi",
+                                           "fluent.max_requeue": 5})
+    generate([spec], tmp_path / "g")
+    submit = (tmp_path / "g" / "submit.sh").read_text()
+    assert "#SBATCH --nodes=2" in submit and "#SBATCH --ntasks-per-node=32" in submit
+    assert "#SBATCH --licenses=fluent:1,anshpc:60" in submit
+    assert "max_requeue=5" in submit
+    assert "-mpi=openmpi" in (tmp_path / "g" / spec.name / "run.sh").read_text()
+    with pytest.raises(SpecError, match=r"^fluent\.cores: must be a multiple of fluent\.nodes"):
+        generate([spec], tmp_path / "h", cores=63)
+    assert not (tmp_path / "h").exists()
