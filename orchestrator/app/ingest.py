@@ -11,7 +11,15 @@ groups ``/cases/fluent-<case_id>`` with ``source = fluent``:
   central differences of omega; ``energy`` and the work integrals (trapezoidal rule) from the
   spec's dynamics; latch events at the first row where an axis is locked at its deployed angle
   (step resolution); ``reaction_torque`` is not recorded by the UDF (nan);
-* report-file columns under ``fluent_reports/<file stem>/<column>``.
+* report-file columns under ``fluent_reports/<file stem>/<column>``. Fluent's own loads,
+  ``fw-loads.out`` (force and moment about P1 and P2 of the wing and plate zones, every step;
+  earlier attempts of a restarted run kept by ``run.sh`` as ``fw-loads.out.1``, ``.2``, ...)
+  are merged (the last row of a time step wins) and cross-checked against the UDF: the hinge
+  moments recomputed from them at the UDF's recorded angles must equal the history's
+  ``hinge_moment_1/2`` (attrs ``report_check`` = ok / mismatch / not checked and
+  ``report_check_detail``; a mismatch is flagged in the summary line);
+* ``status.txt`` (one line, written by ``run.sh``): anything but ``complete: ...`` (a failed,
+  interrupted or still running run) makes the case ``incomplete`` with that line as reason.
 
 After a restart the UDF replays steps, so a time that does not increase replaces the rows
 from that time on (the last row written for a time wins). A malformed, truncated or partial
@@ -32,12 +40,16 @@ import numpy as np
 
 from ..cosim.loop import CHANNELS
 from ..errors import SpecError
-from ..io.build import dynamics_of
+from ..io.build import chain_of, dynamics_of
+from ..io.fluent import zone_reference_points
+from ..io.fluent_releases import REPORT_FILE, REPORTS
 from ..io.hdf5 import EVENT_DTYPE, atomic_h5, write_summary
 from ..io.safe_yaml import load_yaml_file
 from ..io.spec import CaseSpec, validate_case
 
 HISTORY = "hinge_history.csv"
+STATUS = "status.txt"
+REPORT_RTOL = 1e-3   # of the largest |hinge moment| of the history (report files: ~12 digits)
 HISTORY_COLUMNS = ["t", "theta1", "theta2", "omega1", "omega2", "hinge_moment_1",
                    "hinge_moment_2", "torque_1", "torque_2", "locked_1", "locked_2"]
 
@@ -100,6 +112,70 @@ def read_report_file(path: Path) -> tuple[list[str], np.ndarray, str | None]:
             break
         rows.append(values)
     return names, np.array(rows, dtype=float).reshape(-1, len(names)), problem
+
+
+def read_loads(folder: Path) -> tuple[list[str], np.ndarray, list[str]] | None:
+    """Fluent's ``fw-loads.out`` and the parts run.sh kept of earlier attempts, merged in
+    order (the last row of a time step wins); None when there is none. Returns the column
+    names, the rows and the problems met."""
+    parts = sorted((p for p in folder.glob(f"{REPORT_FILE}.out.*") if p.suffix[1:].isdigit()),
+                   key=lambda p: int(p.suffix[1:]))
+    current = folder / f"{REPORT_FILE}.out"
+    parts += [current] if current.is_file() else []
+    if not parts:
+        return None
+    names, rows, problems = None, {}, []
+    for part in parts:
+        cols, data, problem = read_report_file(part)
+        if problem:
+            problems.append(f"{part.name}: {problem}")
+        if names is None:
+            names = cols
+        elif cols != names:
+            problems.append(f"{part.name}: other columns than {parts[0].name}")
+            continue
+        for row in data:
+            rows[int(round(row[0]))] = row   # column 0: Fluent's "Time Step"
+    data = np.array([rows[k] for k in sorted(rows)]).reshape(-1, len(names))
+    return names, data, problems
+
+
+def check_reports(spec: CaseSpec, h: np.ndarray, names: list[str],
+                  rows: np.ndarray) -> tuple[str, str]:
+    """Hinge moments from Fluent's report definitions vs the UDF's history: (verdict, detail).
+
+    Q2 = a2 . (M_wing(P2) + M_plate(P2)); Q1 = a1(theta2) . (M_wing(P1_0) + (P1_0 - P1) x F_wing)
+    with P1_0 the stowed P1 (the report's moment centre) and P1, a1 at the history's angles."""
+    need = ["Time Step", *(r[0] for r in REPORTS)]
+    missing = sorted(set(need) - set(names))
+    if missing:
+        return "not checked", f"{REPORT_FILE}.out lacks the columns {missing}"
+    col = {n: rows[:, names.index(n)] for n in names}
+    dt = spec.time.dt
+    steps = col["Time Step"] if "flow-time" not in col else col["flow-time"] / dt
+    by_step = {int(round(t / dt)): i for i, t in enumerate(h[:, 0])}
+    pairs = [(j, by_step[int(round(s))]) for j, s in enumerate(steps)
+             if int(round(s)) in by_step]
+    if not pairs:
+        return "not checked", "no time step of the report file is in the history"
+
+    def vec(zone, q, point=""):
+        return np.column_stack([col[f"fw-{zone}-{q}{a}{point}"] for a in "xyz"])
+
+    chain = chain_of(spec)
+    p1_0 = zone_reference_points(spec)["wing"]
+    Fw, Mw1, Mw2, Mp2 = vec("wing", "f"), vec("wing", "m", "-p1"), vec("wing", "m", "-p2"),         vec("plate", "m", "-p2")
+    dq = np.zeros((len(pairs), 2))
+    for n, (j, i) in enumerate(pairs):
+        pose = chain.pose(h[i, 1:3])
+        q1 = pose.a1_b @ (Mw1[j] + np.cross(p1_0 - pose.P1_b, Fw[j]))
+        q2 = chain.a2_b @ (Mw2[j] + Mp2[j])
+        dq[n] = np.array([q1, q2]) - h[i, 5:7]
+    worst = np.abs(dq).max(axis=0)
+    tol = REPORT_RTOL * max(float(np.abs(h[:, 5:7]).max()), 1e-9)
+    detail = (f"max |dQ| = {worst[0]:.3g} / {worst[1]:.3g} N*m over {len(pairs)} steps "
+              f"(tolerance {tol:.3g} N*m)")
+    return ("ok" if (worst <= tol).all() else "mismatch"), detail
 
 
 def _arrays(spec: CaseSpec, h: np.ndarray) -> tuple[dict[str, np.ndarray], list[tuple]]:
@@ -181,19 +257,34 @@ def ingest_case(folder: Path, parent: h5py.Group) -> str:
     g["alpha"].attrs["note"] = "central differences of the recorded omega"
     g["reaction_torque"].attrs["note"] = "not recorded by the motion UDF"
     g.create_dataset("events", data=np.array(events, dtype=EVENT_DTYPE))
-    for out in sorted(folder.glob("*.out")):
-        names, rows, problem = read_report_file(out)
-        rg = g.require_group("fluent_reports").create_group(out.stem)
+    reports = [(out.stem, *read_report_file(out)) for out in sorted(folder.glob("*.out"))
+               if out.stem != REPORT_FILE]
+    loads = read_loads(folder)
+    check = ""
+    if loads is not None:
+        names, rows, problems = loads
+        reports.append((REPORT_FILE, names, rows, "; ".join(problems) or None))
+        verdict, detail = check_reports(spec, h, names, rows) if len(h) else (
+            "not checked", "no history rows")
+        g.attrs["report_check"], g.attrs["report_check_detail"] = verdict, detail
+        check = f"; Fluent reports vs UDF hinge moments: {verdict.upper()}, {detail}"
+    for stem, names, rows, problem in reports:
+        rg = g.require_group("fluent_reports").create_group(stem)
         for j, col in enumerate(names):
             rg.create_dataset(col.replace("/", "_") or f"column{j}", data=rows[:, j])
         if problem:
-            reasons.append(f"{out.name}: {problem}")
+            reasons.append(f"{stem}.out: {problem}")
+    status = (folder / STATUS).read_text(errors="replace").strip().split("\n")[0] \
+        if (folder / STATUS).is_file() else "complete"
+    g.attrs["run_status"] = status
+    if not status.startswith("complete"):
+        reasons.insert(0, f"run {status[:300]}")
     if reasons:
         g.attrs["reason"] = "; ".join(reasons)
         g.attrs["status"] = "incomplete"
-        return f"{spec.name}: incomplete ({'; '.join(reasons)}), {len(h)} rows kept"
+        return f"{spec.name}: incomplete ({'; '.join(reasons)}), {len(h)} rows kept{check}"
     g.attrs["status"] = "complete"
-    return f"{spec.name}: {len(h)} rows, {g.attrs['outcome']}"
+    return f"{spec.name}: {len(h)} rows, {g.attrs['outcome']}{check}"
 
 
 def _first(events, axis, field):

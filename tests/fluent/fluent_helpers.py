@@ -75,7 +75,7 @@ def harness_config(spec: CaseSpec, case_dir: Path, path: Path, *, steps: int | N
                    calls: int = 3, dup_every: int = 7, restart_step: int = 0,
                    restart_read: int = 1, analytic=ANALYTIC, restart_format: str = "legacy",
                    data_valid_init: int = 1, check_case: int = 0,
-                   types: tuple[int, ...] | None = None) -> Path:
+                   types: tuple[int, ...] | None = None, report: int = 0) -> Path:
     """The harness's config file (keys documented in harness.c)."""
     chain = chain_of(spec)
     journal = (case_dir / "run.jou").read_text()
@@ -93,7 +93,8 @@ def harness_config(spec: CaseSpec, case_dir: Path, path: Path, *, steps: int | N
              f"cg_wing {vals(journal_cg(journal, f.wing_zone))}",
              f"cg_plate {vals(journal_cg(journal, f.plate_zone))}",
              f"restart_format {dict(legacy=0, hdf=1)[restart_format]}",
-             f"data_valid_init {data_valid_init}", f"check_case {check_case}"]
+             f"data_valid_init {data_valid_init}", f"check_case {check_case}",
+             f"report {report}"]
     if types is not None:
         lines.append("types " + " ".join(map(str, types)))
     path.write_text("\n".join(lines) + "\n")

@@ -33,7 +33,9 @@
  * (its partition): the UDF must sum the shares over the nodes.
  *
  * Outputs in the working directory: hinge_history.csv (written by the UDF), mesh-<role>.csv
- * (the mesh angles per step), state-<role>.txt (the final UDF state, hex floats).
+ * (the mesh angles per step), state-<role>.txt (the final UDF state, hex floats) and, with
+ * report 1 (serial), Fluent's report file fw-loads.out: the same loads as report definitions
+ * (force, moment about the journal's P1 and P2, per zone) every step.
  */
 #include "motion.c"
 
@@ -376,6 +378,46 @@ static void setup_pipes(void)
 
 /* ---- the driver ---- */
 static int h_data_valid_init = 1, h_check_case = 0, h_restart_format = 0, h_types[4];
+static int h_report = 0;
+
+/* Fluent's report file fw-loads.out (serial only): per zone the force and the moments about
+ * the journal's P1 (stowed) and P2 on the three axes, every step, as Fluent writes it */
+static void report_row(FILE *f, int step, const double *p1, const double *p2)
+{
+    Thread *zones[2] = {&h_wing, &h_plate};
+    real F[3], M[3], x[3];
+    int z, i, j;
+    fprintf(f, "%d", step);
+    for (z = 0; z < 2; z++) {
+        for (i = 0; i < 3; i++) x[i] = p1[i];
+        Compute_Force_And_Moment(&h_domain, zones[z], x, F, M, TRUE);
+        for (i = 0; i < 3; i++) fprintf(f, " %.12e", F[i]);
+        for (i = 0; i < 3; i++) fprintf(f, " %.12e", M[i]);
+        for (i = 0; i < 3; i++) x[i] = p2[i];
+        Compute_Force_And_Moment(&h_domain, zones[z], x, F, M, TRUE);
+        for (j = 0; j < 3; j++) fprintf(f, " %.12e", M[j]);
+    }
+    fprintf(f, " %.12e\n", h_time);
+}
+
+static FILE *report_open(void)
+{
+    const char *zone[2] = {"wing", "plate"}, *ax = "xyz";
+    FILE *f = fopen("fw-loads.out", "w");
+    int z, i, pass;
+    if (!f) die("cannot write fw-loads.out");
+    fprintf(f, "\"fw-loads\"\n");
+    for (pass = 0; pass < 2; pass++) {
+        fprintf(f, pass ? "(\"Time Step\"" : "\"Time Step\"");
+        for (z = 0; z < 2; z++) {
+            for (i = 0; i < 3; i++) fprintf(f, " \"fw-%s-f%c\"", zone[z], ax[i]);
+            for (i = 0; i < 3; i++) fprintf(f, " \"fw-%s-m%c-p1\"", zone[z], ax[i]);
+            for (i = 0; i < 3; i++) fprintf(f, " \"fw-%s-m%c-p2\"", zone[z], ax[i]);
+        }
+        fprintf(f, pass ? " \"flow-time\")\n" : " \"flow-time\"\n");
+    }
+    return f;
+}
 
 static void read_config(const char *path, int *steps, int *calls, int *dup_every,
                         int *restart_step, int *restart_read, double *cgw, double *cgp)
@@ -398,6 +440,7 @@ static void read_config(const char *path, int *steps, int *calls, int *dup_every
         else if (!strcmp(key, "data_valid_init")) ip = &h_data_valid_init;
         else if (!strcmp(key, "check_case")) ip = &h_check_case;
         else if (!strcmp(key, "restart_format")) ip = &h_restart_format;
+        else if (!strcmp(key, "report")) ip = &h_report;
         else if (!strcmp(key, "types")) {
             for (i = 0; i < 4; i++)
                 if (fscanf(f, "%d", &h_types[i]) != 1) die("bad integer in the config");
@@ -489,7 +532,7 @@ int main(int argc, char **argv)
     int steps = 0, calls = 3, dup_every = 0, restart_step = 0, restart_read = 1, k;
     double cgw[3], cgp[3], th1, th2;
     char mesh_name[64];
-    FILE *mesh;
+    FILE *mesh, *report;
     if (argc != 2) die("usage: harness CONFIG");
 #if RP_HOST || RP_NODE
     setup_pipes();
@@ -531,6 +574,8 @@ int main(int argc, char **argv)
     mesh_angles(&th1, &th2);
     fprintf(mesh, "0,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", 0.0, th1, th2, h_cw[0], h_cw[1],
             h_cw[2]);
+    if (h_report && (RP_HOST || RP_NODE)) die("report 1 is for the serial harness");
+    report = h_report ? report_open() : NULL;
     for (k = 1; k <= steps; k++) {
         h_step = k;
         h_time = (double)k * h_dt;
@@ -538,6 +583,7 @@ int main(int argc, char **argv)
         mesh_angles(&th1, &th2);
         fprintf(mesh, "%d,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", k, h_time, th1, th2,
                 h_cw[0], h_cw[1], h_cw[2]);
+        if (report) report_row(report, k, cgw, cgp);   /* the flow of step k */
         foldwing_step();
         if (dup_every > 0 && k % dup_every == 0)
             foldwing_step();
@@ -569,6 +615,7 @@ int main(int argc, char **argv)
         }
     }
     fclose(mesh);
+    if (report) fclose(report);
     write_final_state();
     return 0;
 }

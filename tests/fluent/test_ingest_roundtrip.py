@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 
 import h5py
@@ -121,3 +122,92 @@ def test_restart_replay_keeps_the_last_rows(fluent_run, tmp_path):
         cid = f"fluent-{spec.case_id}"
         assert r.case(cid).status == "complete"
         assert np.array_equal(r.array(cid, "t"), rows[:, 0])
+
+
+@pytest.fixture(scope="module")
+def reported_run(tmp_path_factory):
+    """The C harness with offset hinges (P1 moves with theta2) writing Fluent's report file."""
+    if GCC is None:
+        pytest.skip("gcc not found")
+    root = tmp_path_factory.mktemp("reported")
+    spec = paper_case("synchronous_40", **{"joints.axis1.point": [0.03, 0.0, 0.02],
+                                           "joints.axis2.point": [0.0, 0.05, -0.01]})
+    cases = render([spec], root / "cases")
+    case_dir = cases / spec.name
+    exe = build_harness(case_dir, root / "harness")
+    cfg = harness_config(spec, case_dir, root / "harness.cfg", dup_every=0, report=1)
+    run_serial(exe, cfg, case_dir)
+    return spec, cases
+
+
+def test_fluent_reports_cross_check_the_udf(reported_run, tmp_path):
+    spec, cases = reported_run
+    _, h = read_csv(cases / spec.name / "hinge_history.csv")
+    assert np.ptp(h[:, 2]) > 1.0                      # theta2 sweeps: P1 and a1 move
+    (line,) = ingest(cases, tmp_path / "r.h5")
+    assert "Fluent reports vs UDF hinge moments: OK" in line and "over 500 steps" in line
+    with h5py.File(tmp_path / "r.h5", "r") as f:
+        g = f["cases"][f"fluent-{spec.case_id}"]
+        assert g.attrs["report_check"] == "ok" and g.attrs["status"] == "complete"
+        rep = g["fluent_reports"]["fw-loads"]
+        assert len(rep["fw-wing-mx-p1"]) == 500 and list(rep["Time Step"][:2]) == [1, 2]
+
+
+def _edit_column(path, name, factor):
+    lines = path.read_text().splitlines()
+    j = re.findall(r'"([^"]*)"', lines[1]).index(name)
+    for k in range(3, len(lines)):
+        v = lines[k].split()
+        v[j] = repr(float(v[j]) * factor)
+        lines[k] = " ".join(v)
+    path.write_text("\n".join(lines) + "\n")
+
+
+@pytest.mark.parametrize("column,factor", [
+    ("fw-plate-my-p2", 2.0), ("fw-wing-fy", 0.5), ("fw-wing-mx-p1", 0.5), ("fw-wing-mz-p1", 2.0)])
+def test_report_mismatch_is_flagged(reported_run, tmp_path, column, factor):
+    """A UDF summing its partitions twice, or a moment about the wrong point, shows (the
+    wing force enters Q1 through the moving P1: (P1_0 - P1) x F)."""
+    spec, cases = reported_run
+    work = tmp_path / "cases"
+    shutil.copytree(cases, work)
+    _edit_column(work / spec.name / "fw-loads.out", column, factor)
+    (line,) = ingest(work, tmp_path / "r.h5")
+    assert "Fluent reports vs UDF hinge moments: MISMATCH" in line
+    with h5py.File(tmp_path / "r.h5", "r") as f:
+        assert f["cases"][f"fluent-{spec.case_id}"].attrs["report_check"] == "mismatch"
+
+
+def test_report_parts_of_a_restarted_run_are_merged(reported_run, tmp_path):
+    spec, cases = reported_run
+    work = tmp_path / "cases"
+    shutil.copytree(cases, work)
+    rep = work / spec.name / "fw-loads.out"
+    lines = rep.read_text().splitlines(keepends=True)
+    head, body = lines[:3], lines[3:]
+    (rep.parent / "fw-loads.out.1").write_text("".join(head + body[:120]))
+    rep.write_text("".join(head + body[100:]))       # steps 101.. again after a restart
+    (line,) = ingest(work, tmp_path / "r.h5")
+    assert "OK" in line and "over 500 steps" in line
+    with h5py.File(tmp_path / "r.h5", "r") as f:
+        ts = f["cases"][f"fluent-{spec.case_id}"]["fluent_reports"]["fw-loads"]["Time Step"]
+        assert list(ts[()]) == list(range(1, 501))
+
+
+@pytest.mark.parametrize("status", [
+    "failed: 812: Update-Dynamic-Mesh failed. Negative cell volume detected. (fluent.log)",
+    "interrupted: Fluent killed by signal 9 during a fresh run; run.sh again restarts",
+    "running: a fresh run (run.jou) since 2025-01-01 10:00:00"])
+def test_run_status_is_reported(fluent_run, tmp_path, status, cli):
+    spec, cases = fluent_run
+    work = tmp_path / "cases"
+    shutil.copytree(cases, work)
+    (work / spec.name / "status.txt").write_text(status + "\n")
+    code, out, _ = cli("ingest", work, "--out", tmp_path / "r.h5")
+    assert code == 0 and f"incomplete (run {status}" in out
+    with h5py.File(tmp_path / "r.h5", "r") as f:
+        g = f["cases"][f"fluent-{spec.case_id}"]
+        assert g.attrs["status"] == "incomplete" and g.attrs["run_status"] == status
+    (work / spec.name / "status.txt").write_text("complete: a fresh run (run.jou), 500 steps\n")
+    (line,) = ingest(work, tmp_path / "s.h5")
+    assert "incomplete" not in line
