@@ -164,7 +164,8 @@ def check_reports(spec: CaseSpec, h: np.ndarray, names: list[str],
 
     chain = chain_of(spec)
     p1_0 = zone_reference_points(spec)["wing"]
-    Fw, Mw1, Mw2, Mp2 = vec("wing", "f"), vec("wing", "m", "-p1"), vec("wing", "m", "-p2"),         vec("plate", "m", "-p2")
+    Fw, Mw1 = vec("wing", "f"), vec("wing", "m", "-p1")
+    Mw2, Mp2 = vec("wing", "m", "-p2"), vec("plate", "m", "-p2")
     dq = np.zeros((len(pairs), 2))
     for n, (j, i) in enumerate(pairs):
         pose = chain.pose(h[i, 1:3])

@@ -51,9 +51,9 @@ from .fluent_format import (
     safe_version,
 )
 from .fluent_releases import (
+    RELEASES,
     REPORT_FILE,
     REPORTS,
-    RELEASES,
     command,
     placeholders,
     release_key,

@@ -10,10 +10,14 @@ answer count against this table.
 
 Each entry names its public source and how far it is checked:
 
-* ``V``: the prompt sequence (or the exact line) appears in the cited public text;
-* ``I``: inferred from cited public journals of another or an unstated release;
-* ``U``: unverified (from the Fluent documentation as remembered, or a single public script);
-  the smoke journal (``smoke.jou``) prints our expected prompts next to Fluent's.
+* ``V``: the line (same command, same number of answers) appears in the cited public source,
+  written for the release that source targets (not necessarily each of ours);
+* ``I``: inferred from a cited public line of a related form or an unstated release;
+* ``U``: unverified (from the Fluent documentation as remembered, or a single unattributed
+  public script).
+
+No entry has been run in Fluent by this project: the smoke journal (``smoke.jou``, 3 steps on
+2 processes) prints our expected prompts next to Fluent's own and is the check of a release.
 
 Per-release entries: ``COMMANDS[key]`` maps the *first* release an entry applies to onto the
 entry; a release uses the newest entry not later than itself. Adding a release whose prompts
@@ -141,7 +145,8 @@ COMMANDS: dict[str, dict[str, Tui]] = {
     "batch-options": {
         "2021R1": Tui("file/set-batch-options", _BATCH3,
                       f"{COCONUT} ('file set-batch-options n n n'); {COCONUT_TUREK}", "V"),
-        "2024R1": Tui("file/set-batch-options",
+        # CoCoNuT's v2024R1.jou still answers 3; a fourth prompt is reported for newer ones
+        "2024R2": Tui("file/set-batch-options",
                       (*_BATCH3, ("redisplay the question after an error?", "no")),
                       f"{PUBLIC_24} (4-answer form 'no no yes no')", "U"),
     },

@@ -45,7 +45,8 @@ def _hostile(spec_changes: dict):
 CASES = ([({"name": n}, r"^name: ") for n in HOSTILE_NAMES]
          + [({f"fluent.{f}": "a b"}, rf"^fluent\.{f}: ")
             for f in ("wing_zone", "plate_zone", "inlet_zone", "outlet_zone", "partition",
-                      "license_name")]
+                      "license_name", "hpc_license_name")]
+         + [({"fluent.mpi": "intel -i evil.jou"}, r"^fluent\.mpi: must be one of")]
          + [({"fluent.wall_zones": ("ok", "bad;zone")}, r"^fluent\.wall_zones\[1\]: ")]
          + [({"fluent.case_file": f}, r"^fluent\.case_file: ") for f in HOSTILE_FILES]
          + [({"fluent.release": r}, r"^fluent\.release: ")
@@ -128,6 +129,9 @@ HOSTILE_YAML = {
     "abs-mesh": "fluent: {case_file: /etc/passwd}",
     "zone-space": "fluent: {wing_zone: 'my wing'}",
     "release": "fluent: {release: '2023R2;id'}",
+    "unknown-release": "fluent: {release: '2019R3'}",
+    "mpi": "fluent: {mpi: 'intel;id'}",
+    "nodes": "fluent: {cores: 33, nodes: 2}",
     "nan": "airspeed: .nan",
 }
 

@@ -91,7 +91,8 @@ def check_journal(text: str, release: str) -> list[str]:
     for f in forms:
         if not f.startswith("("):
             problems.append(f"bare line outside a Scheme form: {f[:60]!r}")
-    wrappers = [f for f in forms if f.startswith(("(define (foldwing-fail", "(define (foldwing-tui"))]
+    wrappers = [f for f in forms
+                if f.startswith(("(define (foldwing-fail", "(define (foldwing-tui"))]
     if sum(f.count("ti-menu-load-string") for f in forms) != sum(
             f.count("ti-menu-load-string") for f in wrappers):
         problems.append("ti-menu-load-string outside the foldwing-tui / foldwing-fail wrappers")
@@ -186,7 +187,8 @@ def test_required_settings_with_the_case_values(tmp_path):
     assert _call(j, "set-tui-version")[1:] == ["24.2"]
     assert _call(j, "batch-options")[1:] == ["no", "yes", "no", "no"]
     assert _call(j, "read-case")[1:] == ["mesh_v2.msh"]
-    assert _call(j, "air")[1:] == "air air yes constant 1.1 no no yes constant 1.9e-05 no no no".split()
+    assert _call(j, "air")[1:] == ["air", "air", "yes", "constant", "1.1", "no", "no", "yes",
+                                   "constant", "1.9e-05", "no", "no", "no"]
     assert _call(j, "viscous-kw-sst")[1:] == ["yes"]
     assert _call(j, "inlet")[1:] == ["far_in", "()", "vmag", "no", "37.5", "quit"]
     assert _call(j, "outlet")[1:] == ["far_out", "()", "gauge-pressure", "no", "0", "quit"]
