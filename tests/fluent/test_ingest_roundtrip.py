@@ -38,6 +38,13 @@ def fluent_run(tmp_path_factory):
     return spec, cases
 
 
+def _copy(cases, tmp_path):
+    """A copy of the rendered (and harness-run) case folders to modify."""
+    work = tmp_path / "cases"
+    shutil.copytree(cases, work)
+    return work
+
+
 def test_round_trip_equals_the_history(fluent_run, tmp_path):
     spec, cases = fluent_run
     out = tmp_path / "fluent.h5"
@@ -59,8 +66,7 @@ def test_round_trip_equals_the_history(fluent_run, tmp_path):
 
 def test_truncated_history_keeps_good_rows_and_nothing_else_changes(fluent_run, tmp_path):
     spec, cases = fluent_run
-    work = tmp_path / "cases"
-    shutil.copytree(cases, work)
+    work = _copy(cases, tmp_path)
     out = tmp_path / "mixed.h5"
     with h5py.File(out, "w") as f:  # a file that already holds another result
         f.attrs.update({"schema_name": "foldwing-results", "schema_version": "1.0"})
@@ -82,8 +88,7 @@ def test_truncated_history_keeps_good_rows_and_nothing_else_changes(fluent_run, 
 
 def test_wrong_header_is_a_one_line_error(fluent_run, tmp_path, cli):
     spec, cases = fluent_run
-    work = tmp_path / "cases"
-    shutil.copytree(cases, work)
+    work = _copy(cases, tmp_path)
     hist = work / spec.name / "hinge_history.csv"
     hist.write_text("time,angle\n0,0\n")
     with pytest.raises(SpecError, match=r"hinge_history\.csv:1: wrong header"):
@@ -95,8 +100,7 @@ def test_wrong_header_is_a_one_line_error(fluent_run, tmp_path, cli):
 
 def test_fluent_report_file_columns_are_kept(fluent_run, tmp_path):
     spec, cases = fluent_run
-    work = tmp_path / "cases"
-    shutil.copytree(cases, work)
+    work = _copy(cases, tmp_path)
     (work / spec.name / "hinge-rfile.out").write_text(
         '"hinge-rfile"\n"Time Step" "hinge-moment-1" "flow-time"\n'
         '("Time Step" "hinge-moment-1" "flow-time")\n1 0.5 0.002\n2 0.75 0.004\n')
@@ -110,8 +114,7 @@ def test_fluent_report_file_columns_are_kept(fluent_run, tmp_path):
 def test_restart_replay_keeps_the_last_rows(fluent_run, tmp_path):
     """A restarted Fluent run appends the replayed steps again: the last row per time wins."""
     spec, cases = fluent_run
-    work = tmp_path / "cases"
-    shutil.copytree(cases, work)
+    work = _copy(cases, tmp_path)
     hist = work / spec.name / "hinge_history.csv"
     lines = hist.read_text().splitlines(keepends=True)
     replay = lines[50:60]
@@ -169,8 +172,7 @@ def test_report_mismatch_is_flagged(reported_run, tmp_path, column, factor):
     """A UDF summing its partitions twice, or a moment about the wrong point, shows (the
     wing force enters Q1 through the moving P1: (P1_0 - P1) x F)."""
     spec, cases = reported_run
-    work = tmp_path / "cases"
-    shutil.copytree(cases, work)
+    work = _copy(cases, tmp_path)
     _edit_column(work / spec.name / "fw-loads.out", column, factor)
     (line,) = ingest(work, tmp_path / "r.h5")
     assert "Fluent reports vs UDF hinge moments: MISMATCH" in line
@@ -180,8 +182,7 @@ def test_report_mismatch_is_flagged(reported_run, tmp_path, column, factor):
 
 def test_report_parts_of_a_restarted_run_are_merged(reported_run, tmp_path):
     spec, cases = reported_run
-    work = tmp_path / "cases"
-    shutil.copytree(cases, work)
+    work = _copy(cases, tmp_path)
     rep = work / spec.name / "fw-loads.out"
     lines = rep.read_text().splitlines(keepends=True)
     head, body = lines[:3], lines[3:]
@@ -200,8 +201,7 @@ def test_report_parts_of_a_restarted_run_are_merged(reported_run, tmp_path):
     "running: a fresh run (run.jou) since 2025-01-01 10:00:00"])
 def test_run_status_is_reported(fluent_run, tmp_path, status, cli):
     spec, cases = fluent_run
-    work = tmp_path / "cases"
-    shutil.copytree(cases, work)
+    work = _copy(cases, tmp_path)
     (work / spec.name / "status.txt").write_text(status + "\n")
     code, out, _ = cli("ingest", work, "--out", tmp_path / "r.h5")
     assert code == 0 and f"incomplete (run {status}" in out
