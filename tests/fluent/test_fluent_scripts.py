@@ -43,7 +43,8 @@ def answer(key):
     return m.group(2).replace('\\\\"', "").split() if m else None
 for m in re.finditer(r'^\\(foldwing-(expect|tui) "([^"]+)" ("[^"]*"|\\d+)', jou, re.M):
     print(f"foldwing-{m.group(1)} {m.group(2)}: {m.group(3)}")
-print("Fake Fluent: prompts and answers [no] would be here?")
+print("Confirm Overwrite? [yes] no")
+print("Exit on Error? [no] yes")
 total = int(re.search(r"number-of-time-steps (\\d+)|\\(- (\\d+) \\(rpgetvar", jou).group(
     1) or re.search(r"\\(- (\\d+) \\(rpgetvar", jou).group(1))
 dt = float((answer("time-step") or ["0.002"])[0])
@@ -86,7 +87,10 @@ while k < last or (name == "smoke.jou" and k < 3):
         os.kill(os.getpid(), signal.SIGKILL)
     if Path("exit-fluent").exists():
         print("exit-fluent: writing case and data, exiting")
-        save(f"{root}-{k:06d}", k)
+        stem = os.environ.get("FAKE_CHECKPOINT_AS") or f"{root}-{k:06d}"
+        for ext in ("cas.h5", "dat.h5"):
+            Path(f"{stem}.{ext}").unlink(missing_ok=True)   # replaces a symlink
+        save(stem, k)
         sys.exit(0)
     if name == "smoke.jou" and k == 2 and not os.environ.get("FAKE_NO_RESTORE"):
         save("smoke-2", 2)
@@ -342,20 +346,31 @@ def test_requeue_is_bounded(small):
     assert _times(case)[-1] == 10 and _scontrol(root) == ["requeue 77_0"] * 2
 
 
-def test_usr1_before_the_wall_time_checkpoints_and_requeues(small):
-    """SLURM's --signal=B:USR1 reaches submit.sh: Fluent is asked (exit-fluent) to write
-    case and data and stop; the task is requeued and the next run restarts from that pair."""
-    root, out, case, fakebin, spec = small
-    env = _env(root, fakebin, SLURM_ARRAY_TASK_ID="0", SLURM_JOB_ID="5", FAKE_STEP_SLEEP="0.2")
+def _usr1(out, case, root, fakebin, **extra):
+    """submit.sh on a slow fake Fluent, USR1 once it has run 3 steps; its stdout."""
+    def rows():
+        return len(_times(case)) if (case / "hinge_history.csv").exists() else 0
+
+    env = _env(root, fakebin, SLURM_ARRAY_TASK_ID="0", SLURM_JOB_ID="5", FAKE_STEP_SLEEP="0.2",
+               **extra)
+    before = rows()
     p = subprocess.Popen([BASH, str(out / "submit.sh")], env=env, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 30
-    while time.time() < deadline and not ((case / "hinge_history.csv").exists()
-                                          and len(_times(case)) >= 3):
+    while time.time() < deadline and not (rows() >= 3 and (case / "fluent.log").exists()
+                                          and rows() != before):
         time.sleep(0.05)
     p.send_signal(signal.SIGUSR1)
     stdout, stderr = p.communicate(timeout=30)
     assert p.returncode == 4, stderr
+    return stdout
+
+
+def test_usr1_before_the_wall_time_checkpoints_and_requeues(small):
+    """SLURM's --signal=B:USR1 reaches submit.sh: Fluent is asked (exit-fluent) to write
+    case and data and stop; the task is requeued and the next run restarts from that pair."""
+    root, out, case, fakebin, spec = small
+    stdout = _usr1(out, case, root, fakebin)
     assert "asked Fluent to write and exit" in stdout
     assert _status(case).startswith("interrupted: Fluent stopped before the end of run.jou")
     stopped = _times(case)[-1]
@@ -422,3 +437,19 @@ def test_smoke_run(small):
     assert not (case / "status.txt").exists() and not (case / "hinge_history.csv").exists()
     res = _run(case / "run.sh", root, fakebin, "--smoke", FAKE_NO_RESTORE="1")
     assert res.returncode == 3 and "UDF state was not restored" in _status(smoke)
+
+
+def test_checkpoint_written_under_the_restart_name_is_kept(small):
+    """A checkpoint Fluent writes as restart.cas.h5/.dat.h5 (the case it read) is the newest
+    state: run.sh keeps it as checkpoint-1 and restarts from it."""
+    root, out, case, fakebin, spec = small
+    assert _run(case / "run.sh", root, fakebin, FAKE_KILL_AT="5").returncode == 4
+    _usr1(out, case, root, fakebin, SLURM_RESTART_COUNT="1", FAKE_CHECKPOINT_AS="restart")
+    stopped = _times(case)[-1]
+    assert not (case / "restart.dat.h5").is_symlink()
+    res = _run(case / "run.sh", root, fakebin)
+    assert res.returncode == 0, res.stderr
+    assert os.readlink(case / "restart.dat.h5") == "checkpoint-1.dat.h5"
+    assert (case / "checkpoint-1.dat.h5").read_text() == f"step {stopped}\n"
+    assert _times(case)[-1] == 10 and _status(case).startswith(
+        "complete: a restart from checkpoint-1.dat.h5")
