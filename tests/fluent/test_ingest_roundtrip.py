@@ -153,7 +153,7 @@ def test_fluent_reports_cross_check_the_udf(reported_run, tmp_path):
         g = f["cases"][f"fluent-{spec.case_id}"]
         assert g.attrs["report_check"] == "ok" and g.attrs["status"] == "complete"
         rep = g["fluent_reports"]["fw-loads"]
-        assert len(rep["fw-wing-mx-p1"]) == 500 and list(rep["Time Step"][:2]) == [1, 2]
+        assert len(rep["fw-wing-mx-p1"]) == 500 and list(rep["Time_Step"][:2]) == [1, 2]
 
 
 def _edit_column(path, name, factor):
@@ -191,7 +191,7 @@ def test_report_parts_of_a_restarted_run_are_merged(reported_run, tmp_path):
     (line,) = ingest(work, tmp_path / "r.h5")
     assert "OK" in line and "over 500 steps" in line
     with h5py.File(tmp_path / "r.h5", "r") as f:
-        ts = f["cases"][f"fluent-{spec.case_id}"]["fluent_reports"]["fw-loads"]["Time Step"]
+        ts = f["cases"][f"fluent-{spec.case_id}"]["fluent_reports"]["fw-loads"]["Time_Step"]
         assert list(ts[()]) == list(range(1, 501))
 
 
