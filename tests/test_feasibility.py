@@ -101,7 +101,10 @@ def test_margins_and_robust_pair_on_the_band():
 
     f = ORACLES["band"][0]
     s = MapSettings()
-    m = _measured_margins(f, (12.421875, 0.0), s.cap, s, s.unit, [])
+
+    def on_line(axis, other):
+        return lambda xs: [f(x, other) if axis == 0 else f(other, x) for x in xs]
+    m = _measured_margins(on_line, (12.421875, 0.0), s.cap, s, s.unit, [])
     assert m.T2_up == pytest.approx(3.0, abs=s.unit) and not m.to_cap[1]
     assert m.T2_down == 0.0 and m.to_zero[1]
     assert m.T1_up == pytest.approx(100 - 12.421875) and m.to_cap[0]

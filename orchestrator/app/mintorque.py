@@ -91,6 +91,13 @@ class _Evaluator:
         r = self.run(T1, T2)
         return r.deployed and r.deploy_time <= self.spec.time.t_max + 1e-12
 
+    def on_line(self, axis: int, other: float):
+        """``ok_many`` along the line where the torque of the other axis is ``other``."""
+        def ok_many(xs):
+            pairs = [(x, other) if axis == 0 else (other, x) for x in xs]
+            return self.batch(np.array(pairs, dtype=float).reshape(-1, 2))[0]
+        return ok_many
+
     def batch(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(deployed by t_max, deploy time [s]) for an (n, 2) array of torque pairs [N*m]."""
         ok = np.array([self.ok(a, b) for a, b in pairs], dtype=bool)
@@ -98,33 +105,29 @@ class _Evaluator:
         return ok, np.where(ok, t, np.nan)
 
 
-def line_search(ok, start: float, stop: float, step: float, unit: float
+def line_search(ok_many, start: float, stop: float, step: float, unit: float
                 ) -> tuple[tuple[float, float] | None, list[tuple[float, bool]]]:
-    """Where ``ok(x)`` first changes from its value at ``start``, going toward ``stop``: sampled
-    every ``step``, the change bisected to ``unit``. Returns ((last x like the start, first x
-    unlike it), or None if nothing changes; the samples as (x, ok))."""
-    samples: list[tuple[float, bool]] = []
+    """Where the outcome first changes from its value at ``start``, going toward ``stop``.
 
-    def probe(x):
-        v = ok(x)
-        samples.append((x, v))
-        return v
-
+    ``ok_many(xs)`` returns the outcomes (bools) at the positions ``xs`` [N*m]; the line is
+    sampled every ``step`` in one call (one batch of runs), then the first change is bisected
+    to ``unit``. Returns ((last x like the start, first x unlike it), or None if nothing
+    changes; every sample as (x, outcome))."""
+    span = abs(stop - start)
     sign = 1.0 if stop >= start else -1.0
-    v0 = probe(start)
-    prev, x = start, start
-    while sign * (stop - x) > 1e-12:
-        x = min(stop, x + step) if sign > 0 else max(stop, x - step)
-        if probe(x) != v0:
-            lo, hi = prev, x
+    n = max(0, math.ceil(span / step - 1e-9))
+    xs = [start + sign * min(k * step, span) for k in range(n + 1)]
+    vals = [bool(v) for v in ok_many(xs)]
+    samples = list(zip(xs, vals))
+    for k in range(1, len(xs)):
+        if vals[k] != vals[0]:
+            lo, hi = xs[k - 1], xs[k]
             while abs(hi - lo) > unit * (1 + 1e-9):
                 mid = 0.5 * (lo + hi)
-                if probe(mid) == v0:
-                    lo = mid
-                else:
-                    hi = mid
+                v = bool(ok_many([mid])[0])
+                samples.append((mid, v))
+                lo, hi = (mid, hi) if v == vals[0] else (lo, mid)
             return (lo, hi), samples
-        prev = x
     return None, samples
 
 
@@ -166,19 +169,17 @@ def search(spec: CaseSpec, cap: float = 100.0, tol: float = 0.1, grid: int = 11,
     res.pair_sum = (mins.minsum[0] * u, mins.minsum[1] * u)
     res.T_minsum = sum(res.pair_sum)
     res.certificate = mins.certificate
-    res.margins = _measured_margins(ev.ok, res.pair, cap, settings, u, res.lines)
+    res.margins = _measured_margins(ev.on_line, res.pair, cap, settings, u, res.lines)
     if mins.robust is not None:
         res.robust_pair = (mins.robust[0] * u, mins.robust[1] * u)
-        res.robust_margins = _measured_margins(ev.ok, res.robust_pair, cap, settings, u,
+        res.robust_margins = _measured_margins(ev.on_line, res.robust_pair, cap, settings, u,
                                                res.lines)
     res.best_run = ev.run(*res.pair)
     res.deploy_time = res.best_run.deploy_time
     step = cap / (settings.grid - 1)
     if not any(math.isnan(g) for g in given):
         for axis, attr in ((0, "T1_given_T2"), (1, "T2_given_T1")):
-            def ok(x, axis=axis):
-                return ev.ok(x, given[1]) if axis == 0 else ev.ok(given[0], x)
-            hit, samples = line_search(ok, 0.0, cap, step, u)
+            hit, samples = line_search(ev.on_line(axis, given[1 - axis]), 0.0, cap, step, u)
             res.lines += [(x_, given[1], v) if axis == 0 else (given[0], x_, v)
                           for x_, v in samples]
             x = 0.0 if samples[0][1] else (math.nan if hit is None else hit[1])
@@ -191,17 +192,17 @@ def search(spec: CaseSpec, cap: float = 100.0, tol: float = 0.1, grid: int = 11,
     return res
 
 
-def _measured_margins(ok, pair, cap, settings: MapSettings, unit: float, lines: list
+def _measured_margins(on_line, pair, cap, settings: MapSettings, unit: float, lines: list
                       ) -> Margins:
     """Margins of ``pair`` by line searches: each torque falls to 0 and rises to the cap (the
-    other held), sampled every coarse step from the pair, the first failure bisected."""
+    other held), sampled every coarse step from the pair, the first failure bisected.
+    ``on_line(axis, other)`` gives the ``ok_many`` of the line (see :func:`line_search`)."""
     step = cap / (settings.grid - 1)
     out = []
     for axis in (0, 1):
         for stop in (0.0, cap):
-            def f(x, axis=axis):
-                return ok(x, pair[1]) if axis == 0 else ok(pair[0], x)
-            hit, samples = line_search(f, pair[axis], stop, step, unit)
+            hit, samples = line_search(on_line(axis, pair[1 - axis]), pair[axis], stop, step,
+                                       unit)
             lines.extend((x_, pair[1], v) if axis == 0 else (pair[0], x_, v)
                          for x_, v in samples)
             if hit is None:
