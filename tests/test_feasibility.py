@@ -51,12 +51,13 @@ def test_oracle_minima_certificates_and_hazards(name):
     mins = find_minima(fmap)
     u = fmap.unit
     assert u <= 0.1
-    # every answer is a sampled pair that deploys, no more than two lattice units above the truth
+    # every answer is a sampled pair that deploys, within the resolution of the truth (a sum of
+    # two lattice coordinates: two units)
     i, j = mins.minmax
     assert fmap.state[i, j] == 1 and f(i * u, j * u)
-    assert minmax - 1e-9 <= max(i, j) * u <= minmax + 2 * u
+    assert minmax - 1e-9 <= max(i, j) * u <= minmax + u + 1e-9
     i, j = mins.minsum
-    assert f(i * u, j * u) and minsum - 1e-9 <= (i + j) * u <= minsum + 2 * u
+    assert f(i * u, j * u) and minsum - 1e-9 <= (i + j) * u <= minsum + 2 * u + 1e-9
     # the certificate, checked on the samples independently of the code that made it
     T1, T2, ok, _ = fmap.samples()
     level = mins.certificate.level
