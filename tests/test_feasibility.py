@@ -166,3 +166,16 @@ def test_synchronous_50_hazard_zone_is_found(synchronous_maps):
     ev = _Evaluator(load_case(PAPER_DIR / "synchronous_50.yaml"))
     assert a <= c and b <= d and ev.ok(a, b) and not ev.ok(c, d)
     assert not res.margins.to_cap[1] and res.margins.T2_up < 5.0
+
+
+def test_an_island_below_the_certificate_spacing_is_missed_and_the_certificate_says_so():
+    """A disk of radius 0.9 N*m at (13.3, 17.7), between all samples of the coarse grid: the map
+    cannot see it, so the minimum comes from the main region, and the certificate's spacing must
+    be too coarse to have caught the island (the claim never exceeds what was sampled)."""
+    def f(a, b):
+        return a >= 30.0 or (a - 13.3) ** 2 + (b - 17.7) ** 2 <= 0.81
+    evaluate, _ = _oracle(f)
+    fmap = FeasibilityMap(evaluate, MapSettings()).build()
+    mins = find_minima(fmap)
+    assert max(mins.minmax) * fmap.unit == pytest.approx(30.0, abs=fmap.unit)
+    assert mins.certificate.spacing > 2 * 0.9
