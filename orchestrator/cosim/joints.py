@@ -50,7 +50,18 @@ class DriveLaw:
     def __call__(self, omega: float) -> float:
         if self.kind == "constant":
             return self.torque
-        return self.stall_torque * (1.0 - omega / self.free_speed)
+        return motor_torque(self.stall_torque, self.free_speed, omega)
+
+
+def motor_torque(stall_torque, free_speed, omega):
+    """DC-motor line T_stall (1 - omega / omega_free) [N*m]; floats or arrays (a batch)."""
+    return stall_torque * (1.0 - omega / free_speed)
+
+
+def loss_torque(omega, damping, friction, friction_speed, sqrt=math.sqrt):
+    """Damper + regularised Coulomb torque -c w - F w / sqrt(w^2 + w_f^2) [N*m] (opposes omega);
+    floats, or arrays with ``sqrt=numpy.sqrt`` (a batch)."""
+    return -damping * omega - friction * omega / sqrt(omega * omega + friction_speed ** 2)
 
 
 @dataclass(frozen=True)
@@ -74,7 +85,4 @@ class Joint:
         """Damper + friction torque on the joint [N*m] (opposes omega)."""
         if not (self.damping or self.friction):
             return 0.0
-        tau = -self.damping * omega
-        if self.friction:
-            tau -= self.friction * omega / math.sqrt(omega * omega + self.friction_speed ** 2)
-        return tau
+        return loss_torque(omega, self.damping, self.friction, self.friction_speed)

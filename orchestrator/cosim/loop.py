@@ -103,6 +103,43 @@ class RunResult:
         return self.outcome.startswith("deployed")
 
 
+ROW_WIDTH = 1 + sum(ncol for ncol, _ in CHANNELS.values())  # t, then the channels in order
+
+
+def history_row(t, y, status, Q, loads, energy_and_gravity, iters, resid) -> tuple:
+    """The recorded values at one step boundary, in :data:`CHANNELS` order after ``t``.
+
+    ``loads`` is :meth:`ChainIntegrator.loads` at (y, status, Q), ``energy_and_gravity`` the
+    dynamics' (E, G1, G2) at y. Works on floats (one run) or on arrays (lanes of a batch). The
+    ``work_gravity`` columns hold the gravity power -G_i omega_i here; :func:`history_arrays`
+    integrates them over the steps (trapezoidal).
+    """
+    a1, a2, td1, td2, tj1, tj2, R1, R2 = loads
+    energy, G1, G2 = energy_and_gravity
+    return (t, y[0], y[1], y[2], y[3], a1, a2, Q[0], Q[1], td1, td2, tj1, tj2, R1, R2,
+            status[0], status[1], y[4], y[5], y[6], y[7], y[8], y[9], -G1 * y[2], -G2 * y[3],
+            energy, iters, resid)
+
+
+def history_arrays(table: np.ndarray) -> dict[str, np.ndarray]:
+    """``RunResult.arrays`` from the (n, ROW_WIDTH) table of :func:`history_row` rows."""
+    table = np.array(table, dtype=float).reshape(-1, ROW_WIDTH)
+    power, t = table[:, 23:25], table[:, 0]
+    work = np.zeros_like(power)
+    if len(t) > 1:
+        work[1:] = np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t)[:, None], axis=0)
+    table[:, 23:25] = work
+    out = {"t": table[:, 0].copy()}
+    col = 1
+    for name, (ncol, _) in CHANNELS.items():
+        block = table[:, col:col + ncol]
+        out[name] = block.copy() if ncol > 1 else block[:, 0].copy()
+        col += ncol
+    out["joint_status"] = out["joint_status"].astype(np.int8)
+    out["coupling_iterations"] = out["coupling_iterations"].astype(np.int32)
+    return out
+
+
 class _Recorder:
     """Rows of plain floats while running (cheap), arrays at the end."""
 
@@ -110,30 +147,35 @@ class _Recorder:
         self.rows: list[tuple] = []
 
     def add(self, t, st: ChainState, integ: ChainIntegrator, Q, iters, resid) -> None:
-        a1, a2, td1, td2, tj1, tj2, R1, R2 = integ.loads(st.y, st.status, Q[0], Q[1])
         y = st.y
-        energy, G1, G2 = integ.dynamics.energy_and_gravity(y[0], y[1], y[2], y[3])
-        # gravity power -G.omega here; integrated over the steps (trapezoidal) in arrays()
-        self.rows.append((t, y[0], y[1], y[2], y[3], a1, a2, Q[0], Q[1], td1, td2, tj1, tj2,
-                          R1, R2, int(st.status[0]), int(st.status[1]), y[4], y[5], y[6], y[7],
-                          y[8], y[9], -G1 * y[2], -G2 * y[3], energy, iters, resid))
+        self.rows.append(history_row(
+            t, y, (int(st.status[0]), int(st.status[1])), Q,
+            integ.loads(y, st.status, Q[0], Q[1]),
+            integ.dynamics.energy_and_gravity(y[0], y[1], y[2], y[3]), iters, resid))
 
     def arrays(self) -> dict[str, np.ndarray]:
-        table = np.array(self.rows, dtype=float).reshape(-1, 28)
-        power, t = table[:, 23:25], table[:, 0]
-        work = np.zeros_like(power)
-        if len(t) > 1:
-            work[1:] = np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t)[:, None], axis=0)
-        table[:, 23:25] = work
-        out = {"t": table[:, 0].copy()}
-        col = 1
-        for name, (ncol, _) in CHANNELS.items():
-            block = table[:, col:col + ncol]
-            out[name] = block.copy() if ncol > 1 else block[:, 0].copy()
-            col += ncol
-        out["joint_status"] = out["joint_status"].astype(np.int8)
-        out["coupling_iterations"] = out["coupling_iterations"].astype(np.int32)
-        return out
+        return history_arrays(self.rows)
+
+
+def raised_message(name: str, n: int, t: float, y, exc) -> str:
+    """Why a run failed: backend ``name`` raised ``exc`` at step n from state y."""
+    return (f"backend '{name}' raised at step {n} (t={t:.6g} s, "
+            f"theta={y[0]:.6g},{y[1]:.6g} rad, omega={y[2]:.6g},{y[3]:.6g} rad/s): {exc}")
+
+
+def nonfinite_message(name: str, n: int, t: float, y, q1: float, q2: float) -> str:
+    """Why a run failed: backend ``name`` returned a non-finite moment at step n."""
+    return (f"backend '{name}' returned non-finite hinge moments ({q1}, {q2}) at step {n} "
+            f"(t={t:.6g} s, theta={y[0]:.6g},{y[1]:.6g} rad, omega={y[2]:.6g},{y[3]:.6g} rad/s)")
+
+
+def diverged(y) -> bool:
+    """An angle or rate beyond 1e6 (rad, rad/s) or not finite: the run has diverged."""
+    return not all(abs(v) < 1e6 for v in y[:4])
+
+
+def diverged_message(n: int, t: float, y) -> str:
+    return f"state diverged at step {n} (t={t:.6g} s): {tuple(y[:4])}"
 
 
 def _query(backend: Backend, n: int, t: float, y, acc) -> tuple[float, float]:
@@ -141,14 +183,9 @@ def _query(backend: Backend, n: int, t: float, y, acc) -> tuple[float, float]:
         loads = backend.hinge_moments(t, (y[0], y[1]), (y[2], y[3]), acc)
         q1, q2 = float(loads[0]), float(loads[1])
     except Exception as exc:  # any backend failure ends the run, history kept
-        raise BackendError(
-            f"backend '{backend.name}' raised at step {n} (t={t:.6g} s, "
-            f"theta={y[0]:.6g},{y[1]:.6g} rad, omega={y[2]:.6g},{y[3]:.6g} rad/s): {exc}"
-        ) from exc
+        raise BackendError(raised_message(backend.name, n, t, y, exc)) from exc
     if not (math.isfinite(q1) and math.isfinite(q2)):
-        raise BackendError(
-            f"backend '{backend.name}' returned non-finite hinge moments ({q1}, {q2}) at step {n} "
-            f"(t={t:.6g} s, theta={y[0]:.6g},{y[1]:.6g} rad, omega={y[2]:.6g},{y[3]:.6g} rad/s)")
+        raise BackendError(nonfinite_message(backend.name, n, t, y, q1, q2))
     return q1, q2
 
 
@@ -183,8 +220,8 @@ def run(integrator: ChainIntegrator, backend: Backend, time: TimeSettings,
                 Q_end = _query(backend, n + 1, t1, st.y, acc_end)
             rec.add(t1, st, integrator, Q_end, iters, resid)
             Q = Q_end
-            if not all(abs(v) < 1e6 for v in st.y[:4]):
-                raise BackendError(f"state diverged at step {n + 1} (t={t1:.6g} s): {st.y[:4]}")
+            if diverged(st.y):
+                raise BackendError(diverged_message(n + 1, t1, st.y))
             if progress is not None:
                 progress(t1)
             if not any(math.isnan(a) for a in st.arrival):
