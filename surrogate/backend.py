@@ -194,9 +194,7 @@ class SurrogateBackend:
     def _outside(self, x0, x1, x2, x3, V, qd):
         x = [x0, x1, x2, x3]
         if self.out_of_range == "refuse":
-            raise OutOfRangeError(self.surrogate.describe_outside(x)
-                                  + f"; V = {V:g} m/s, omega = ({float(qd[0]):.6g}, "
-                                  f"{float(qd[1]):.6g}) rad/s")
+            raise OutOfRangeError(out_of_range_text(self.surrogate, x, V, qd))
         self.clamped_calls += 1
         for d in range(4):
             c = min(max(x[d], self._lo[d]), self._hi[d])
@@ -204,8 +202,18 @@ class SurrogateBackend:
             x[d] = c
         if not self._warned:
             self._warned = True
-            warnings.warn(f"surrogate {self.surrogate.path}: "
-                          f"{self.surrogate.describe_outside([x0, x1, x2, x3])}; clamped to the "
-                          "range (out_of_range: clamp), further calls counted in clamped_calls",
-                          RuntimeWarning, stacklevel=3)
+            warn_clamped(self.surrogate, [x0, x1, x2, x3], stacklevel=4)
         return x
+
+
+def out_of_range_text(surrogate: Surrogate, x, V: float, qd) -> str:
+    """Why a state is refused: its coordinates x (4,), airspeed V [m/s], rates qd [rad/s]."""
+    return (surrogate.describe_outside(x) + f"; V = {V:g} m/s, omega = ({float(qd[0]):.6g}, "
+            f"{float(qd[1]):.6g}) rad/s")
+
+
+def warn_clamped(surrogate: Surrogate, x, stacklevel: int = 2) -> None:
+    """The one warning of a backend that clamps (``out_of_range: clamp``)."""
+    warnings.warn(f"surrogate {surrogate.path}: {surrogate.describe_outside(x)}; clamped to the "
+                  "range (out_of_range: clamp), further calls counted in clamped_calls",
+                  RuntimeWarning, stacklevel=stacklevel)

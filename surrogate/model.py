@@ -104,7 +104,12 @@ class Surrogate:
         if bad.any() and not clamp:
             k = int(np.flatnonzero(bad.any(axis=1))[0])
             raise ValueError(self.describe_outside(X[k]))
-        X = np.clip(X, self.grid.lo, self.grid.hi)
+        return self.moments_at(np.clip(X, self.grid.lo, self.grid.hi), U, rho, mu)
+
+    def moments_at(self, X, U, rho, mu) -> np.ndarray:
+        """Hinge moments (n,2) [N*m] at similarity coordinates X (n,4) inside the grid (no range
+        check; a cell index is kept in the grid, so X a round-off outside extrapolates) and flow
+        speeds U (n,) [m/s]; ``rho`` [kg/m^3] and ``mu`` [Pa*s] floats or (n,) arrays."""
         t = interpolate(self.grid, self.table, X)
         re = rho * U * self.mean_chord * t[:, 4] / mu
         cf = friction_coefficient(re)

@@ -59,5 +59,11 @@ class AnalyticBackend:
 
     def hinge_moments(self, t, q, qd, qdd) -> HingeLoads:
         k, c, n = self.stiffness, self.damping, self.neutral
-        return HingeLoads(-k[0] * (q[0] - n[0]) - c[0] * qd[0],
-                          -k[1] * (q[1] - n[1]) - c[1] * qd[1])
+        return HingeLoads(spring_damper(k[0], c[0], n[0], q[0], qd[0]),
+                          spring_damper(k[1], c[1], n[1], q[1], qd[1]))
+
+
+def spring_damper(stiffness, damping, neutral, theta, omega):
+    """-k (theta - neutral) - c omega [N*m]: one axis of :class:`AnalyticBackend`; floats or
+    arrays (a batch)."""
+    return -stiffness * (theta - neutral) - damping * omega

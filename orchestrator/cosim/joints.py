@@ -61,7 +61,8 @@ def motor_torque(stall_torque, free_speed, omega):
 def loss_torque(omega, damping, friction, friction_speed, sqrt=math.sqrt):
     """Damper + regularised Coulomb torque -c w - F w / sqrt(w^2 + w_f^2) [N*m] (opposes omega);
     floats, or arrays with ``sqrt=numpy.sqrt`` (a batch)."""
-    return -damping * omega - friction * omega / sqrt(omega * omega + friction_speed ** 2)
+    return (-damping * omega
+            - friction * omega / sqrt(omega * omega + friction_speed * friction_speed))
 
 
 @dataclass(frozen=True)

@@ -96,7 +96,8 @@ class FullDynamics:
 
         ``xp`` is ``math`` for floats or ``numpy`` for arrays of states (one lane of a batch per
         element; the coefficients may be arrays of the same shape, one wing per lane): the same
-        operations in the same order, so a lane gives the scalar path's numbers."""
+        operations in the same order, so a lane gives the scalar path's numbers (squares are
+        products: a float's ``x ** 2`` is libm's pow, an ulp away from numpy's at times)."""
         c1, s1 = xp.cos(theta1), xp.sin(theta1)
         c2, s2 = xp.cos(theta2), xp.sin(theta2)
         cc, ss = c1 * c1 - s1 * s1, 2.0 * s1 * c1
@@ -138,7 +139,8 @@ class FullDynamics:
         """(T + V [J], G1, G2 [N*m]) in one evaluation (what a recorded step needs; ``xp`` as
         in :meth:`terms`)."""
         m11, m12, m22, G1, G2 = self.terms(theta1, theta2, 0.0, 0.0, xp)
-        kinetic = 0.5 * (m11 * omega1 ** 2 + 2 * m12 * omega1 * omega2 + m22 * omega2 ** 2)
+        kinetic = 0.5 * (m11 * omega1 * omega1 + 2 * m12 * omega1 * omega2
+                         + m22 * omega2 * omega2)
         return kinetic + self.potential(theta1, theta2, xp), G1, G2
 
 
@@ -200,13 +202,13 @@ class PaperDynamics:
         :meth:`FullDynamics.terms`)."""
         c1, s1 = xp.cos(theta1), xp.sin(theta1)
         c2, s2 = xp.cos(theta2), xp.sin(theta2)
-        k1 = self.M1 * self.H1 ** 2
-        k2 = self.M2 * self.H2 ** 2
+        k1 = self.M1 * (self.H1 * self.H1)
+        k2 = self.M2 * (self.H2 * self.H2)
         I2 = k2 * c1 * c1
         M11 = k1 + self.I1
         if self.synchronous:
             M22 = k2 + I2 + k1 * c1
-            b1 = k1 * c1 * s1 * omega2 ** 2 + self.M1 * self.g * self.H1 * s1 * s2
+            b1 = k1 * c1 * s1 * (omega2 * omega2) + self.M1 * self.g * self.H1 * s1 * s2
             b2 = (-2.0 * k1 * c1 * s1 * omega2 * omega1 + self.M2 * self.g * self.H2 * s2
                   - self.M1 * self.g * self.H1 * c1 * c2)
         else:
@@ -227,4 +229,4 @@ class PaperDynamics:
     def energy_and_gravity(self, theta1: float, theta2: float, omega1: float, omega2: float,
                            xp=math) -> tuple[float, float, float]:
         M11, _, M22, G1, G2 = self.terms(theta1, theta2, 0.0, 0.0, xp)
-        return 0.5 * (M11 * omega1 ** 2 + M22 * omega2 ** 2), G1, G2
+        return 0.5 * (M11 * omega1 * omega1 + M22 * omega2 * omega2), G1, G2

@@ -1,0 +1,326 @@
+"""Batched co-simulation: many deployments of one wing advanced together, one numpy array each.
+
+A batch is a sequence of :class:`Lane` (what :func:`orchestrator.cosim.loop.run` takes for one
+case). Lanes share the coupling step dt, the dynamics sub-steps and the backend kind (and, for
+the panel and surrogate backends, the wing and its lattice or table); they may differ in
+anything else: drive laws and torques, joint stops, damping and friction, mode, airspeed, air,
+gravity, mass properties, t_end, the initial state.
+
+Every coupling step, with explicit coupling (the hinge moments of t_n held over the step):
+
+1. the lanes' chains advance together (:class:`~orchestrator.cosim.lanes.LaneIntegrator`: the
+   scalar RK4 operation for operation; a lane whose step contains a latch or stop contact is
+   redone by its own ``ChainIntegrator``, so events, impacts and mode transitions are the scalar
+   code);
+2. the backend evaluates all lanes at once (:mod:`orchestrator.cosim.lane_backends`);
+3. each lane's row is recorded, and lanes that deployed, failed (the backend raised or returned
+   a non-finite moment, or the state diverged) or reached t_end leave the batch, their histories
+   frozen. A failing lane fails alone, with the scalar run's reason.
+
+The results are the scalar loop's: one :class:`~orchestrator.cosim.loop.RunResult` per lane with
+the same :data:`~orchestrator.cosim.loop.CHANNELS`, events, arrival and outcome (to round-off
+of the batch aero kernels, ~1e-15 relative; the tests hold every lane to the scalar run within
+1e-12 rad and 1e-12 s). Lanes with implicit coupling are run one by one by the scalar loop
+(their fixed-point iterations are per lane anyway).
+
+Memory: lanes are taken from the input in chunks of :func:`lanes_per_chunk` lanes, sized so that
+a chunk's working memory (state arrays, the aero kernel's temporaries, the recorded histories)
+stays below ``memory_limit`` bytes whatever the number of lanes; only the results are kept.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from itertools import islice
+
+import numpy as np
+
+from .backends import Backend
+from .integrator import ChainIntegrator, ChainState
+from .lane_backends import bytes_per_lane, lane_backend
+from .lanes import LaneIntegrator
+from .loop import (
+    ROW_WIDTH,
+    CouplingSettings,
+    RunResult,
+    TimeSettings,
+    diverged_message,
+    history_arrays,
+    history_row,
+    nonfinite_message,
+    raised_message,
+    run,
+)
+
+#: default working-memory bound of one chunk [bytes]
+MEMORY_LIMIT = 256 * 2 ** 20
+#: largest chunk [lanes]: beyond this numpy's per-call overhead is already amortised
+MAX_CHUNK = 4096
+#: per-lane bytes besides the aero kernel and the history: integrator objects, event log,
+#: state and RK4 arrays (checked by the tests with tracemalloc)
+LANE_BYTES = 12_000
+
+
+@dataclass(frozen=True)
+class Lane:
+    """One deployment of a batch: an integrator (drives, joints, mode, dynamics), its backend
+    (flow conditions), time settings, coupling and an optional initial state (default: stowed,
+    at rest, the mode's first axes released)."""
+
+    integrator: ChainIntegrator
+    backend: Backend
+    time: TimeSettings
+    coupling: CouplingSettings = CouplingSettings()
+    initial: ChainState | None = None
+
+
+@dataclass(frozen=True)
+class Outcomes:
+    """Outcome of each lane of a batch without histories (arrays in lane order).
+
+    ``outcome`` the scalar run's text ('deployed', 'not deployed by t_end', 'failed: reason');
+    ``deployed`` (n,) bool: both axes arrived at their deployed angles within the run (the
+    outcome starts with 'deployed'); ``arrival`` (n, 2) [s]: time each axis first reached its
+    deployed angle (nan if not); ``deploy_time`` (n,) [s]: the later arrival (nan unless both
+    arrived); ``furthest_deg`` (n, 2) [deg]: the largest angle of each axis over the recorded
+    step boundaries (nan if the run failed before its first row).
+    """
+
+    outcome: tuple[str, ...]
+    deployed: np.ndarray
+    deploy_time: np.ndarray
+    arrival: np.ndarray
+    furthest_deg: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.outcome)
+
+    @property
+    def failed(self) -> np.ndarray:
+        """(n,) bool: the run failed (see ``outcome`` for the reason)."""
+        return np.array([o.startswith("failed") for o in self.outcome], dtype=bool)
+
+
+def lanes_per_chunk(lane: Lane, memory_limit: int = MEMORY_LIMIT, record: bool = True) -> int:
+    """Lanes per chunk for lanes like ``lane`` so that one chunk's working memory stays below
+    ``memory_limit`` [bytes] (at least one lane, at most :data:`MAX_CHUNK`)."""
+    per_lane = LANE_BYTES + bytes_per_lane(lane.backend)
+    if record:
+        per_lane += (_n_steps(lane.time) + 1) * ROW_WIDTH * 8
+    return int(max(1, min(MAX_CHUNK, memory_limit // per_lane)))
+
+
+def run_lanes(lanes: Iterable[Lane], *, memory_limit: int = MEMORY_LIMIT
+              ) -> Iterator[RunResult]:
+    """Co-simulate every lane; yields one :class:`RunResult` per lane, in order (lanes are
+    consumed chunk by chunk, so a generator of lanes is never held whole)."""
+    for chunk in _chunks(lanes, memory_limit, record=True):
+        yield from _run_chunk(chunk, record=True).results()
+
+
+def lane_outcomes(lanes: Iterable[Lane], *, memory_limit: int = MEMORY_LIMIT) -> Outcomes:
+    """Outcomes of every lane without recording histories (see :class:`Outcomes`)."""
+    parts = [_run_chunk(chunk, record=False) for chunk in _chunks(lanes, memory_limit, False)]
+    if not parts:
+        return Outcomes((), np.zeros(0, bool), np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2)))
+    outcome = tuple(o for p in parts for o in p.outcome)
+    arrival = np.concatenate([p.arrival for p in parts], axis=1).T
+    both = ~np.isnan(arrival).any(axis=1)
+    deploy_time = np.where(both, arrival.max(axis=1, initial=-math.inf), math.nan)
+    return Outcomes(outcome=outcome,
+                    deployed=np.array([o.startswith("deployed") for o in outcome], dtype=bool),
+                    deploy_time=deploy_time, arrival=arrival,
+                    furthest_deg=np.degrees(np.concatenate([p.furthest for p in parts],
+                                                           axis=1).T))
+
+
+def _n_steps(time: TimeSettings) -> int:
+    return int(round(time.t_end / time.dt))
+
+
+def _chunks(lanes: Iterable[Lane], memory_limit: int, record: bool) -> Iterator[list[Lane]]:
+    it = iter(lanes)
+    while True:
+        first = next(it, None)
+        if first is None:
+            return
+        yield [first, *islice(it, lanes_per_chunk(first, memory_limit, record) - 1)]
+
+
+@dataclass
+class _Chunk:
+    """What a chunk produced, per lane (chunk order)."""
+
+    lanes: list[Lane]
+    outcome: list[str]
+    arrival: np.ndarray                 # (2, n) s
+    furthest: np.ndarray                # (2, n) rad
+    events: list[list]
+    history: np.ndarray | None = None   # (rows, ROW_WIDTH, n)
+    rows: np.ndarray | None = None      # (n,) recorded rows per lane
+    scalar: dict[int, RunResult] = field(default_factory=dict)
+
+    def results(self) -> Iterator[RunResult]:
+        for k in range(len(self.lanes)):
+            if k in self.scalar:
+                yield self.scalar[k]
+                continue
+            yield RunResult(arrays=history_arrays(self.history[:self.rows[k], :, k]),
+                            events=list(self.events[k]), outcome=self.outcome[k],
+                            arrival=(float(self.arrival[0, k]), float(self.arrival[1, k])))
+
+
+def _run_chunk(lanes: list[Lane], record: bool) -> _Chunk:
+    n = len(lanes)
+    out = _Chunk(lanes=lanes, outcome=[""] * n, arrival=np.full((2, n), math.nan),
+                 furthest=np.full((2, n), math.nan), events=[[] for _ in range(n)])
+    batched = []
+    for k, lane in enumerate(lanes):
+        if lane.coupling.scheme == "implicit":   # per-lane fixed-point iterations: scalar loop
+            r = run(lane.integrator, lane.backend, lane.time, lane.coupling,
+                    initial=_copy(lane.initial))
+            out.scalar[k] = r
+            out.outcome[k] = r.outcome
+            out.arrival[:, k] = r.arrival
+            if len(r.arrays["t"]):
+                out.furthest[:, k] = np.nanmax(r.arrays["theta"], axis=0)
+        else:
+            batched.append(k)
+    if batched:
+        _Batch([lanes[k] for k in batched], record).run(out, np.array(batched))
+    return out
+
+
+def _copy(st: ChainState | None) -> ChainState | None:
+    if st is None:
+        return None
+    return ChainState(y=st.y, status=list(st.status), events=list(st.events),
+                      arrival=list(st.arrival))
+
+
+class _Batch:
+    """The explicit coupling loop of :func:`orchestrator.cosim.loop.run` over array lanes."""
+
+    def __init__(self, lanes: list[Lane], record: bool):
+        t0 = lanes[0].time
+        if any(la.time.dt != t0.dt or la.time.substeps != t0.substeps for la in lanes):
+            raise ValueError("lanes of one batch need the same dt and substeps")
+        self.lanes = lanes
+        self.dt, self.substeps = t0.dt, t0.substeps
+        self.n_steps = np.array([_n_steps(la.time) for la in lanes])
+        self.record = record
+        self.integ = LaneIntegrator([la.integrator for la in lanes])
+        self.backend = lane_backend([la.backend for la in lanes])
+
+    def run(self, out: _Chunk, where: np.ndarray) -> None:
+        """Run the lanes; results into ``out`` at chunk columns ``where``."""
+        n = len(self.lanes)
+        states = [_copy(la.initial) or la.integrator.initial_state() for la in self.lanes]
+        self.Y = np.array([st.y for st in states], dtype=float).T.copy()
+        self.S = np.array([[int(s) for s in st.status] for st in states], dtype=np.int8).T.copy()
+        self.arr = np.array([st.arrival for st in states], dtype=float).T.copy()
+        self.events = [st.events for st in states]
+        self.active_events = list(self.events)   # of the columns
+        self.ids = np.arange(n)              # batch lane of each column
+        self.out, self.where = out, where
+        for k, e in zip(where, self.events):
+            out.events[k] = e
+        if self.record:
+            out.history = np.full((int(self.n_steps.max()) + 1, ROW_WIDTH, len(out.lanes)),
+                                  math.nan)
+            out.rows = np.zeros(len(out.lanes), dtype=np.int64)
+        self.furthest = np.full((2, n), -math.inf)
+        self.rows = np.zeros(n, dtype=np.int64)
+
+        Q = self._query(0, 0.0, None)
+        self.integ.check_stops(self.Y, self.S, Q)
+        self._record(0.0, Q)
+        self._finish_ended(Q, 0)
+        dt, m = self.dt, self.substeps
+        h = dt / m
+        n_step = 0
+        while len(self.ids):
+            t = n_step * dt
+            for k in range(m):
+                self.Y = self.integ.advance(self.Y, self.S, self.arr, self.active_events,
+                                            t + k * h, h, (t, dt), self.Q)
+            t1 = (n_step + 1) * dt
+            acc = None
+            if self.backend.needs_acceleration:
+                acc = np.array(self.integ.loads(self.Y, self.S, self.Q)[:2])
+            Q = self._query(n_step + 1, t1, acc)
+            self._record(t1, Q)
+            ys = self.Y[:4]
+            bad = ~(np.abs(ys) < 1e6).all(axis=0)
+            self._finish({int(c): "failed: " + diverged_message(n_step + 1, t1,
+                                                                tuple(ys[:, c].tolist()))
+                          for c in np.flatnonzero(bad)}, Q)
+            n_step += 1
+            self._finish_ended(self.Q, n_step)
+
+    # -- pieces of the loop -------------------------------------------------------------------
+    def _query(self, n_step: int, t: float, acc):
+        """Hinge moments of the active lanes at step ``n_step``; lanes that fail leave."""
+        Q, errors = self.backend.moments(self.ids, t, self.Y, acc)
+        reasons = {}
+        for c, text in errors.items():
+            reasons[c] = "failed: " + raised_message(self._name(c), n_step, t,
+                                                     self.Y[:4, c].tolist(), text)
+        for c in np.flatnonzero(~np.isfinite(Q).all(axis=0)):
+            if int(c) not in reasons:
+                reasons[int(c)] = "failed: " + nonfinite_message(
+                    self._name(c), n_step, t, self.Y[:4, c].tolist(), float(Q[0, c]),
+                    float(Q[1, c]))
+        self.Q = Q
+        self._finish(reasons, Q)
+        return self.Q
+
+    def _name(self, c: int) -> str:
+        return self.lanes[self.ids[c]].backend.name
+
+    def _record(self, t: float, Q) -> None:
+        Y, ids = self.Y, self.ids
+        if not len(ids):
+            return
+        self.furthest[:, ids] = np.fmax(self.furthest[:, ids], Y[:2])
+        if self.record:
+            with np.errstate(all="ignore"):
+                values = history_row(
+                    t, Y, self.S, Q, self.integ.loads(Y, self.S, Q),
+                    self.integ.dynamics.energy_and_gravity(Y[0], Y[1], Y[2], Y[3], np), 1, 0.0)
+            block = np.empty((ROW_WIDTH, len(ids)))
+            for j, v in enumerate(values):
+                block[j] = v
+            cols = self.where[ids]
+            self.out.history[self.rows[ids], :, cols] = block.T
+        self.rows[ids] += 1
+
+    def _finish_ended(self, Q, n_step: int) -> None:
+        """Lanes that deployed or reached their last step leave the batch."""
+        arrived = ~np.isnan(self.arr).any(axis=0)
+        ended = self.n_steps[self.ids] <= n_step
+        self._finish({int(c): "deployed" if arrived[c] else "not deployed by t_end"
+                      for c in np.flatnonzero(arrived | ended)}, Q)
+
+    def _finish(self, reasons: dict[int, str], Q) -> None:
+        """Columns ``reasons`` leave the batch with that outcome; the arrays are compacted."""
+        if not reasons:
+            return
+        out = self.out
+        for c, why in reasons.items():
+            lane = self.ids[c]
+            k = self.where[lane]
+            out.outcome[k] = why
+            out.arrival[:, k] = self.arr[:, c]
+            rows = self.rows[lane]
+            out.furthest[:, k] = self.furthest[:, lane] if rows else math.nan
+            if self.record:
+                out.rows[k] = rows
+        keep = np.setdiff1d(np.arange(len(self.ids)), np.fromiter(reasons, dtype=np.int64))
+        self.ids = self.ids[keep]
+        self.Y, self.S, self.arr = self.Y[:, keep], self.S[:, keep], self.arr[:, keep]
+        self.Q = Q[:, keep]
+        self.integ = self.integ.take(keep)
+        self.active_events = [self.events[i] for i in self.ids]

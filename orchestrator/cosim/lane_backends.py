@@ -1,0 +1,208 @@
+"""Hinge moments for the lanes of a batch, one call per coupling step.
+
+:func:`lane_backend` turns the lanes' scalar backends (one per lane, as built for single runs)
+into one evaluator::
+
+    moments(lanes, t, Y, acc) -> (Q (2, n) [N*m], errors {column: reason})
+
+``lanes`` (n,) are indices into the backends the evaluator was built from, ``Y`` (>= 4, n) the
+lanes' states (rows theta1, theta2 [rad], omega1, omega2 [rad/s]), ``acc`` (2, n) [rad/s^2] the
+accelerations (only for evaluators with ``needs_acceleration``; the built-in backends are
+quasi-steady). Signs and frames are those of :mod:`orchestrator.cosim.backends`. A column listed
+in ``errors`` is a lane whose evaluation raised (the reason is the exception's text); its moments
+are nan and the other columns are unaffected.
+
+* ``vacuum``: zeros; ``analytic``: the spring-damper formula on arrays (per-lane constants);
+* ``panel``: :class:`surrogate.panel_batch.BatchHingeMoments` (the panel model's batch
+  kernel), lanes grouped by air (density, viscosity), airspeed per lane;
+* ``surrogate``: the surrogate's vectorised interpolation; a state outside the sampled range
+  fails its lane (``out_of_range: refuse``) or is clamped (``clamp``), as in the scalar backend;
+* anything else, or a mix of kinds: each lane's own ``hinge_moments`` (the scalar calls).
+
+Each lane's moments depend on that lane alone: the kernels are elementwise or matrix products
+with at least two rows (a one-row product would take BLAS's matrix-vector path, which sums in
+another order), so a lane's numbers do not depend on which other lanes share the call.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from .backends import AnalyticBackend, Backend, VacuumBackend, spring_damper
+
+
+def lane_backend(backends: Sequence[Backend]):
+    """The batch evaluator of ``backends`` (one per lane; see the module docstring)."""
+    kinds = {type(b) for b in backends}
+    if len(kinds) == 1:
+        kind = kinds.pop()
+        if kind is VacuumBackend:
+            return _Vacuum()
+        if kind is AnalyticBackend:
+            return _Analytic(backends)
+        if kind.__name__ == "PanelBackend":
+            return _Panel(backends)
+        if kind.__name__ == "SurrogateBackend":
+            return _Surrogate(backends)
+    return _PerLane(backends)
+
+
+class _Vacuum:
+    name = "vacuum"
+    needs_acceleration = False
+
+    def moments(self, lanes, t, Y, acc):
+        return np.zeros((2, len(lanes))), {}
+
+
+class _Analytic:
+    name = "analytic"
+    needs_acceleration = False
+
+    def __init__(self, backends):
+        self.k = np.array([b.stiffness for b in backends], dtype=float).T
+        self.c = np.array([b.damping for b in backends], dtype=float).T
+        self.n = np.array([b.neutral for b in backends], dtype=float).T
+
+    def moments(self, lanes, t, Y, acc):
+        return spring_damper(self.k[:, lanes], self.c[:, lanes], self.n[:, lanes], Y[:2],
+                             Y[2:4]), {}
+
+
+def _isolated(evaluate: Callable, n: int) -> tuple[np.ndarray, dict[int, str]]:
+    """``evaluate(cols) -> (len(cols), 2)`` for all n columns; if the batch raises, column by
+    column, so that only the columns that raise fail."""
+    try:
+        return _at_least_two(evaluate, np.arange(n)).T, {}
+    except Exception:  # find the lanes that raise
+        Q, errors = np.full((2, n), math.nan), {}
+        for c in range(n):
+            try:
+                Q[:, c] = _at_least_two(evaluate, np.array([c]))[0]
+            except Exception as exc:
+                errors[c] = str(exc)
+        return Q, errors
+
+
+def _at_least_two(evaluate: Callable, cols: np.ndarray) -> np.ndarray:
+    if len(cols) == 1:  # two identical rows: the matrix-matrix path, like any batch
+        return evaluate(np.repeat(cols, 2))[:1]
+    return evaluate(cols)
+
+
+class _Panel:
+    name = "panel"
+    needs_acceleration = False
+
+    def __init__(self, backends):
+        from surrogate.panel_batch import BatchHingeMoments
+
+        first = backends[0]
+        c0 = first.chain
+        for b in backends:
+            c = b.chain
+            if b.model is not first.model or not all(
+                    np.array_equal(getattr(c, f), getattr(c0, f))
+                    for f in ("a1_p", "a2_b", "d_p", "R0")):
+                raise ValueError("panel lanes of one batch need the same wing and lattice")
+        self.airspeed = np.array([-b.v_air_b[0] for b in backends])
+        keys: dict[tuple[float, float], int] = {}
+        self.group = np.array([keys.setdefault((b.rho, b.mu), len(keys)) for b in backends])
+        firsts = {}
+        for b, g in zip(backends, self.group):
+            firsts.setdefault(int(g), b)
+        self.kernels = [BatchHingeMoments(firsts[g]) for g in range(len(keys))]
+
+    def moments(self, lanes, t, Y, acc):
+        q, qd, V = Y[:2].T, Y[2:4].T, self.airspeed[lanes]
+        if len(self.kernels) == 1:
+            kernel = self.kernels[0]
+            return _isolated(lambda c: kernel(q[c], qd[c], V[c]), len(lanes))
+        Q, errors = np.empty((2, len(lanes))), {}
+        groups = self.group[lanes]
+        for g, kernel in enumerate(self.kernels):
+            cols = np.flatnonzero(groups == g)
+            if len(cols):
+                Qg, eg = _isolated(lambda c, cols=cols, kernel=kernel: kernel(
+                    q[cols[c]], qd[cols[c]], V[cols[c]]), len(cols))
+                Q[:, cols] = Qg
+                errors.update({int(cols[c]): e for c, e in eg.items()})
+        return Q, errors
+
+
+class _Surrogate:
+    name = "surrogate"
+    needs_acceleration = False
+
+    def __init__(self, backends):
+        first = backends[0]
+        self.surrogate = first.surrogate
+        if any(b.surrogate is not first.surrogate or b.out_of_range != first.out_of_range
+               for b in backends):
+            raise ValueError("surrogate lanes of one batch need the same surrogate file and "
+                             "out_of_range")
+        self.refuse = first.out_of_range == "refuse"
+        self.airspeed = np.array([b.airspeed for b in backends])
+        self.rho = np.array([b.rho for b in backends])
+        self.mu = np.array([b.mu for b in backends])
+        self.clamped_calls = 0
+        self._warned = False
+
+    def moments(self, lanes, t, Y, acc):
+        from surrogate.backend import out_of_range_text, warn_clamped
+
+        sg = self.surrogate
+        qd, V = Y[2:4].T, self.airspeed[lanes]
+        X, U = sg.coordinates(Y[:2].T, qd, V)
+        bad = sg.outside(X).any(axis=1)
+        errors = {}
+        if bad.any():
+            if self.refuse:
+                errors = {int(c): out_of_range_text(sg, X[c], float(V[c]), qd[c])
+                          for c in np.flatnonzero(bad)}
+            else:
+                if not self._warned:
+                    self._warned = True
+                    warn_clamped(sg, X[np.flatnonzero(bad)[0]], stacklevel=3)
+                self.clamped_calls += int(bad.sum())
+                X[bad] = np.clip(X[bad], sg.grid.lo, sg.grid.hi)
+        Q = sg.moments_at(X, U, self.rho[lanes], self.mu[lanes]).T
+        if errors:
+            Q[:, bad] = math.nan
+        return Q, errors
+
+
+class _PerLane:
+    """Each lane's own scalar backend (custom backends, mixed kinds)."""
+
+    needs_acceleration = True
+
+    def __init__(self, backends):
+        self.backends = list(backends)
+        names = {b.name for b in self.backends}
+        self.name = names.pop() if len(names) == 1 else "mixed"
+
+    def moments(self, lanes, t, Y, acc):
+        Q, errors = np.full((2, len(lanes)), math.nan), {}
+        for c, k in enumerate(lanes):
+            y = Y[:4, c].tolist()
+            a = (0.0, 0.0) if acc is None else (float(acc[0, c]), float(acc[1, c]))
+            try:
+                r = self.backends[k].hinge_moments(t, (y[0], y[1]), (y[2], y[3]), a)
+                Q[:, c] = float(r[0]), float(r[1])
+            except Exception as exc:
+                errors[c] = str(exc)
+        return Q, errors
+
+
+def bytes_per_lane(backend: Backend) -> int:
+    """Working memory [bytes] of one lane's hinge-moment evaluation in a batch: the panel
+    kernel holds ~390 B per strip and state (measured with tracemalloc: 15.6 kB at 40 strips);
+    the others a few arrays of a few columns."""
+    model = getattr(backend, "model", None)
+    if model is not None and hasattr(model, "n_span"):
+        return 400 * int(model.n_span) + 2000
+    return 2000

@@ -1,0 +1,226 @@
+"""Many chains advanced together: the lanes of a batch, RK4 as numpy arrays.
+
+A lane is one :class:`~orchestrator.cosim.integrator.ChainIntegrator` (its drives, joints, mode
+and dynamics). The lanes' states are the scalar state tuples as the columns of an array::
+
+    Y (10, n): theta1, theta2 [rad], omega1, omega2 [rad/s], W_drive1, W_drive2, W_aero1,
+               W_aero2, W_joint1, W_joint2 [J]        (row i = element i of the tuple)
+    S (2, n):  JointStatus codes of axis 1 and axis 2 (int8)
+    Q (2, n):  aero hinge moments held over the step [N*m] (explicit coupling)
+
+:class:`LaneIntegrator` repeats the scalar arithmetic operation for operation (the dynamics
+``terms`` with ``xp=numpy``, :func:`~orchestrator.cosim.joints.loss_torque`,
+:func:`~orchestrator.cosim.joints.motor_torque`, the same RK4 stages), so a step without an event
+gives each lane the scalar integrator's numbers. A step inside which a free axis reaches its
+latch or a stop is redone for that lane by its own ``ChainIntegrator.advance``: event location,
+plastic impacts and mode transitions are the scalar code itself. Stop releases (a unilateral
+stop whose reaction would have to pull) are decided here with the scalar reaction algebra.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+
+from .integrator import ChainIntegrator, ChainState
+from .joints import JointStatus, loss_torque, motor_torque
+
+FREE = int(JointStatus.FREE)
+STOP_LOW = int(JointStatus.STOP_LOW)
+STOP_HIGH = int(JointStatus.STOP_HIGH)
+_STATUS = tuple(JointStatus)
+
+
+def stack_dynamics(models: Sequence):
+    """One dynamics object for all lanes: the shared one if every lane has the same model, else
+    the same class with each coefficient an (n,) array (lane k: element k)."""
+    first = models[0]
+    if all(m is first or m == first for m in models):
+        return first
+    kinds = {(type(m), getattr(m, "synchronous", None)) for m in models}
+    if len(kinds) > 1:
+        raise ValueError("lanes of one batch need the same dynamics model")
+
+    def stack(values):
+        if isinstance(values[0], tuple):
+            return tuple(stack([v[i] for v in values]) for i in range(len(values[0])))
+        if isinstance(values[0], bool):
+            return values[0]
+        return np.array(values, dtype=float)
+
+    return dataclasses.replace(first, **{f.name: stack([getattr(m, f.name) for m in models])
+                                         for f in dataclasses.fields(first)})
+
+
+def _take_dynamics(model, keep: np.ndarray):
+    """The lanes ``keep`` of a stacked dynamics (:func:`stack_dynamics`)."""
+    def take(v):
+        if isinstance(v, tuple):
+            return tuple(take(x) for x in v)
+        return v[keep] if isinstance(v, np.ndarray) else v
+
+    return dataclasses.replace(model, **{f.name: take(getattr(model, f.name))
+                                         for f in dataclasses.fields(model)})
+
+
+@dataclasses.dataclass(frozen=True)
+class _Masks:
+    """Which lanes drive, lose and accelerate which axis (statuses fixed over a step)."""
+
+    free: np.ndarray     # (2, n) bool: FREE
+    driven: np.ndarray   # (2, n) bool: FREE or on a unilateral stop (drive pushes on the stop)
+    both: np.ndarray     # (n,) both axes free
+    only: tuple          # (axis 1 alone free, axis 2 alone free)
+    none: np.ndarray     # (n,) neither free
+
+    @classmethod
+    def of(cls, S: np.ndarray) -> _Masks:
+        free = S == FREE
+        driven = free | (S == STOP_LOW) | (S == STOP_HIGH)
+        return cls(free=free, driven=driven, both=free[0] & free[1],
+                   only=(free[0] & ~free[1], free[1] & ~free[0]), none=~(free[0] | free[1]))
+
+
+class LaneIntegrator:
+    """The vectorised twin of n ``ChainIntegrator`` objects (see the module docstring)."""
+
+    def __init__(self, integrators: Sequence[ChainIntegrator]):
+        self.integrators = list(integrators)
+        self.dynamics = stack_dynamics([ig.dynamics for ig in self.integrators])
+        self._stacked = self.dynamics is not self.integrators[0].dynamics
+
+        def per_axis(get):
+            return np.array([[get(ig, i) for ig in self.integrators] for i in (0, 1)])
+
+        self.stowed = per_axis(lambda ig, i: ig.joints[i].stowed)
+        self.deployed = per_axis(lambda ig, i: ig.joints[i].deployed)
+        self.damping = per_axis(lambda ig, i: ig.joints[i].damping)
+        self.friction = per_axis(lambda ig, i: ig.joints[i].friction)
+        self.friction_speed = per_axis(lambda ig, i: ig.joints[i].friction_speed)
+        self.torque = per_axis(lambda ig, i: ig.drives[i].torque)
+        self.stall_torque = per_axis(lambda ig, i: ig.drives[i].stall_torque)
+        self.free_speed = per_axis(lambda ig, i: ig.drives[i].free_speed)
+        self.motor = per_axis(lambda ig, i: ig.drives[i].kind != "constant")
+        self._flags()
+
+    def _flags(self) -> None:
+        self.lossy = (self.damping != 0.0) | (self.friction != 0.0)
+        self._any_motor = self.motor.any(axis=1)
+        self._any_loss = self.lossy.any(axis=1)
+
+    def take(self, keep: np.ndarray) -> LaneIntegrator:
+        """The lanes ``keep`` (indices into the current lanes), in that order."""
+        out = object.__new__(LaneIntegrator)
+        out.integrators = [self.integrators[k] for k in keep]
+        out._stacked = self._stacked
+        out.dynamics = _take_dynamics(self.dynamics, keep) if self._stacked else self.dynamics
+        for name in ("stowed", "deployed", "damping", "friction", "friction_speed", "torque",
+                     "stall_torque", "free_speed", "motor"):
+            setattr(out, name, getattr(self, name)[:, keep])
+        out._flags()
+        return out
+
+    def __len__(self) -> int:
+        return len(self.integrators)
+
+    # -- torques and accelerations ------------------------------------------------------------
+    def _drive(self, i: int, omega: np.ndarray, on: np.ndarray):
+        """Drive torque of axis i [N*m] where ``on``, else 0 (``DriveLaw.__call__``)."""
+        tau = self.torque[i]
+        if self._any_motor[i]:
+            tau = np.where(self.motor[i], motor_torque(self.stall_torque[i], self.free_speed[i],
+                                                       omega), tau)
+        return np.where(on, tau, 0.0)
+
+    def _loss(self, i: int, omega: np.ndarray, free: np.ndarray):
+        """Damper + friction torque of axis i where free (``Joint.loss_torque``)."""
+        if not self._any_loss[i]:
+            return 0.0
+        tau = loss_torque(omega, self.damping[i], self.friction[i], self.friction_speed[i],
+                          np.sqrt)
+        return np.where(free & self.lossy[i], tau, 0.0)
+
+    def _accelerations(self, y, m: _Masks, Q, driven):
+        """(a1, a2, td1, td2, tj1, tj2, f1, f2, M12) with ``ChainIntegrator.loads`` algebra;
+        ``driven`` (2, n) selects the axes whose drive acts."""
+        w1, w2 = y[2], y[3]
+        M11, M12, M22, b1, b2 = self.dynamics.terms(y[0], y[1], w1, w2, np)
+        td1 = self._drive(0, w1, driven[0])
+        td2 = self._drive(1, w2, driven[1])
+        tj1 = self._loss(0, w1, m.free[0])
+        tj2 = self._loss(1, w2, m.free[1])
+        f1 = td1 + tj1 + Q[0] - b1
+        f2 = td2 + tj2 + Q[1] - b2
+        det = M11 * M22 - M12 * M12
+        a1 = np.where(m.both, (M22 * f1 - M12 * f2) / det, np.where(m.only[0], f1 / M11, 0.0))
+        a2 = np.where(m.both, (M11 * f2 - M12 * f1) / det, np.where(m.only[1], f2 / M22, 0.0))
+        return a1, a2, td1, td2, tj1, tj2, f1, f2, M12
+
+    def loads(self, Y: np.ndarray, S: np.ndarray, Q: np.ndarray) -> tuple:
+        """``ChainIntegrator.loads`` per lane: (a1, a2, td1, td2, tj1, tj2, R1, R2), (n,) each."""
+        m = _Masks.of(S)
+        with np.errstate(all="ignore"):
+            a1, a2, td1, td2, tj1, tj2, f1, f2, M12 = self._accelerations(Y, m, Q, m.driven)
+            R1 = np.where(m.only[1], M12 * a2 - f1, np.where(m.none, -f1, 0.0))
+            R2 = np.where(m.only[0], M12 * a1 - f2, np.where(m.none, -f2, 0.0))
+        n = Y.shape[1]
+        return (a1, a2, td1 + np.zeros(n), td2 + np.zeros(n), tj1 + np.zeros(n),
+                tj2 + np.zeros(n), R1, R2)
+
+    def _rhs(self, y, m: _Masks, Q) -> np.ndarray:
+        """d(state)/dt per lane (``ChainIntegrator._rhs`` with the moments held)."""
+        w1, w2 = y[2], y[3]
+        a1, a2, td1, td2, tj1, tj2, _, _, _ = self._accelerations(y, m, Q, m.free)
+        out = np.empty_like(y)
+        out[0], out[1], out[2], out[3] = w1, w2, a1, a2
+        out[4], out[5] = td1 * w1, td2 * w2
+        out[6], out[7] = Q[0] * w1, Q[1] * w2
+        out[8], out[9] = tj1 * w1, tj2 * w2
+        return out
+
+    def _rk4(self, y, h: float, m: _Masks, Q) -> np.ndarray:
+        k1 = self._rhs(y, m, Q)
+        hh = 0.5 * h
+        k2 = self._rhs(y + hh * k1, m, Q)
+        k3 = self._rhs(y + hh * k2, m, Q)
+        k4 = self._rhs(y + h * k3, m, Q)
+        h6 = h / 6.0
+        return y + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+
+    # -- stepping -----------------------------------------------------------------------------
+    def check_stops(self, Y: np.ndarray, S: np.ndarray, Q: np.ndarray) -> None:
+        """``ChainIntegrator.check_stops`` per lane, in place on S (axis 1 first, as there)."""
+        for i in (0, 1):
+            low, high = S[i] == STOP_LOW, S[i] == STOP_HIGH
+            if not (low.any() or high.any()):
+                continue
+            R = self.loads(Y, S, Q)[6 + i]
+            S[i][(low & (R < 0.0)) | (high & (R > 0.0))] = FREE
+
+    def advance(self, Y: np.ndarray, S: np.ndarray, arrival: np.ndarray, events: list,
+                t: float, h: float, load: tuple, Q: np.ndarray) -> np.ndarray:
+        """Advance every lane from ``t`` by ``h`` [s]; returns the new Y, updates S in place.
+
+        ``load`` is the scalar load tuple without its moments, ``(t0, dt_c)``; ``Q`` (2, n) the
+        held moments. Lanes whose step contains a contact are redone by their own
+        ``ChainIntegrator.advance`` (``events[k]``: lane k's event list, ``arrival`` (2, n)
+        updated in place).
+        """
+        S0 = S.copy()
+        with np.errstate(all="ignore"):
+            self.check_stops(Y, S, Q)
+            m = _Masks.of(S)
+            Y1 = self._rk4(Y, (t + h) - t, m, Q)   # the scalar step: t_end - t, rounded
+        contact = m.free & ((Y1[:2] >= self.deployed) | (Y1[:2] < self.stowed))
+        for k in np.flatnonzero(contact[0] | contact[1]):
+            st = ChainState(y=tuple(Y[:, k].tolist()),
+                            status=[_STATUS[S0[0, k]], _STATUS[S0[1, k]]], events=events[k],
+                            arrival=arrival[:, k].tolist())
+            self.integrators[k].advance(st, t, h, (load[0], load[1], float(Q[0, k]),
+                                                   float(Q[1, k]), 0.0, 0.0))
+            Y1[:, k] = st.y
+            S[:, k] = [int(s) for s in st.status]
+            arrival[:, k] = st.arrival
+        return Y1
