@@ -3,6 +3,8 @@
     import orchestrator as fw
     result = fw.run_case("cases/paper/nonfixed_first_40.yaml")
     print(result.outcome, result.deploy_time)
+    results = fw.run_batch(["cases/paper/synchronous_40.yaml", "cases/paper/fixed_first_40.yaml"])
+    ok = fw.deploy_outcomes("cases/paper/synchronous_40.yaml", [(18, 2), (10, 2)]).deployed
 """
 
 from importlib.metadata import PackageNotFoundError, version
@@ -12,12 +14,14 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0+source"
 
-__all__ = ["CaseSpec", "RunResult", "__version__", "load_case", "load_cases", "open_results",
-           "run_case"]
+__all__ = ["CaseSpec", "Outcomes", "RunResult", "__version__", "deploy_outcomes", "load_case",
+           "load_cases", "open_results", "run_batch", "run_case"]
 
 _LAZY = {"CaseSpec": "orchestrator.io.spec", "load_case": "orchestrator.io.spec",
          "load_cases": "orchestrator.io.spec", "run_case": "orchestrator.app.runner",
-         "RunResult": "orchestrator.cosim.loop", "open_results": "orchestrator.results"}
+         "RunResult": "orchestrator.cosim.loop", "open_results": "orchestrator.results",
+         "run_batch": "orchestrator.app.batch", "deploy_outcomes": "orchestrator.app.outcomes",
+         "Outcomes": "orchestrator.cosim.batch"}
 
 
 def __getattr__(name: str):

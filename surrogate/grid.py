@@ -120,22 +120,20 @@ def _cells(grid: Grid, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def interpolate(grid: Grid, table: np.ndarray, X) -> np.ndarray:
     """Multilinear interpolation of ``table`` (grid.shape + (k,)) at X (n, ndim) -> (n, k)."""
     X = np.atleast_2d(np.asarray(X, dtype=float))
-    nd = len(grid.axes)
-    k = table.shape[-1]
+    n, k = len(X), table.shape[-1]
     flat = table.reshape(-1, k)
     strides = np.cumprod((grid.shape[1:] + (1,))[::-1])[::-1]
     i, f = _cells(grid, X)
-    base = i @ strides
-    out = np.zeros((len(X), k))
-    for corner in range(1 << nd):
-        bits = [(corner >> (nd - 1 - d)) & 1 for d in range(nd)]
-        w = np.ones(len(X))
-        off = 0
-        for d, bit in enumerate(bits):
-            w *= f[:, d] if bit else 1.0 - f[:, d]
-            off += bit * strides[d]
-        out += w[:, None] * flat[base + off]
-    return out
+    # the 2^ndim corners of each point's cell: weights (products of 1 - f and f, axis by axis)
+    # and offsets from the cell's first node, built one axis at a time
+    w = np.ones((n, 1))
+    off = np.zeros(1, dtype=np.int64)
+    for d in range(len(grid.axes)):
+        fd = f[:, d:d + 1]
+        w = np.concatenate((w * (1.0 - fd), w * fd), axis=1).reshape(n, 2, -1)
+        w = w.transpose(0, 2, 1).reshape(n, -1)
+        off = (off[:, None] + np.array([0, strides[d]])).reshape(-1)
+    return np.einsum("nc,nck->nk", w, flat[(i @ strides)[:, None] + off])
 
 
 def locator(a: Axis):

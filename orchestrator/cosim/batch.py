@@ -122,18 +122,19 @@ def run_lanes(lanes: Iterable[Lane], *, memory_limit: int = MEMORY_LIMIT
 
 def lane_outcomes(lanes: Iterable[Lane], *, memory_limit: int = MEMORY_LIMIT) -> Outcomes:
     """Outcomes of every lane without recording histories (see :class:`Outcomes`)."""
-    parts = [_run_chunk(chunk, record=False) for chunk in _chunks(lanes, memory_limit, False)]
-    if not parts:
-        return Outcomes((), np.zeros(0, bool), np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2)))
-    outcome = tuple(o for p in parts for o in p.outcome)
-    arrival = np.concatenate([p.arrival for p in parts], axis=1).T
-    both = ~np.isnan(arrival).any(axis=1)
-    deploy_time = np.where(both, arrival.max(axis=1, initial=-math.inf), math.nan)
-    return Outcomes(outcome=outcome,
+    outcome: list[str] = []
+    arrival, furthest = [np.zeros((2, 0))], [np.zeros((2, 0))]
+    for chunk in _chunks(lanes, memory_limit, record=False):
+        part = _run_chunk(chunk, record=False)   # only its arrays are kept
+        outcome += part.outcome
+        arrival.append(part.arrival)
+        furthest.append(part.furthest)
+    arr = np.concatenate(arrival, axis=1).T
+    both = ~np.isnan(arr).any(axis=1)
+    return Outcomes(outcome=tuple(outcome),
                     deployed=np.array([o.startswith("deployed") for o in outcome], dtype=bool),
-                    deploy_time=deploy_time, arrival=arrival,
-                    furthest_deg=np.degrees(np.concatenate([p.furthest for p in parts],
-                                                           axis=1).T))
+                    deploy_time=np.where(both, arr.max(axis=1, initial=-math.inf), math.nan),
+                    arrival=arr, furthest_deg=np.degrees(np.concatenate(furthest, axis=1).T))
 
 
 def _n_steps(time: TimeSettings) -> int:

@@ -67,20 +67,30 @@ def _take_dynamics(model, keep: np.ndarray):
 
 @dataclasses.dataclass(frozen=True)
 class _Masks:
-    """Which lanes drive, lose and accelerate which axis (statuses fixed over a step)."""
+    """Which lanes drive, lose and accelerate which axis (statuses are fixed over a step).
+
+    ``pattern`` names the one status case all lanes are in ('both', 'only1', 'only2', 'none'),
+    or 'mixed': a uniform batch skips the per-lane selections (same numbers, fewer operations).
+    """
 
     free: np.ndarray     # (2, n) bool: FREE
     driven: np.ndarray   # (2, n) bool: FREE or on a unilateral stop (drive pushes on the stop)
     both: np.ndarray     # (n,) both axes free
     only: tuple          # (axis 1 alone free, axis 2 alone free)
     none: np.ndarray     # (n,) neither free
+    pattern: str
+    cache: dict = dataclasses.field(default_factory=dict)
 
     @classmethod
     def of(cls, S: np.ndarray) -> _Masks:
         free = S == FREE
         driven = free | (S == STOP_LOW) | (S == STOP_HIGH)
-        return cls(free=free, driven=driven, both=free[0] & free[1],
-                   only=(free[0] & ~free[1], free[1] & ~free[0]), none=~(free[0] | free[1]))
+        both, none = free[0] & free[1], ~(free[0] | free[1])
+        only = (free[0] & ~free[1], free[1] & ~free[0])
+        cases = [name for name, mask in (("both", both), ("only1", only[0]),
+                                         ("only2", only[1]), ("none", none)) if mask.any()]
+        return cls(free=free, driven=driven, both=both, only=only, none=none,
+                   pattern=cases[0] if len(cases) == 1 else "mixed")
 
 
 class LaneIntegrator:
@@ -126,12 +136,17 @@ class LaneIntegrator:
         return len(self.integrators)
 
     # -- torques and accelerations ------------------------------------------------------------
-    def _drive(self, i: int, omega: np.ndarray, on: np.ndarray):
-        """Drive torque of axis i [N*m] where ``on``, else 0 (``DriveLaw.__call__``)."""
-        tau = self.torque[i]
-        if self._any_motor[i]:
-            tau = np.where(self.motor[i], motor_torque(self.stall_torque[i], self.free_speed[i],
-                                                       omega), tau)
+    def _drive(self, i: int, omega: np.ndarray, m: _Masks, which: str):
+        """Drive torque of axis i [N*m] on the lanes where it acts (``which``: 'free' or
+        'driven' axes of the masks), else 0 (``DriveLaw.__call__``)."""
+        on = getattr(m, which)[i]
+        if not self._any_motor[i]:  # constant torques: once per step
+            key = (i, which)
+            if key not in m.cache:
+                m.cache[key] = np.where(on, self.torque[i], 0.0)
+            return m.cache[key]
+        tau = np.where(self.motor[i], motor_torque(self.stall_torque[i], self.free_speed[i],
+                                                   omega), self.torque[i])
         return np.where(on, tau, 0.0)
 
     def _loss(self, i: int, omega: np.ndarray, free: np.ndarray):
@@ -144,25 +159,35 @@ class LaneIntegrator:
 
     def _accelerations(self, y, m: _Masks, Q, driven):
         """(a1, a2, td1, td2, tj1, tj2, f1, f2, M12) with ``ChainIntegrator.loads`` algebra;
-        ``driven`` (2, n) selects the axes whose drive acts."""
+        ``driven`` ('free' or 'driven') selects the axes whose drive acts."""
         w1, w2 = y[2], y[3]
         M11, M12, M22, b1, b2 = self.dynamics.terms(y[0], y[1], w1, w2, np)
-        td1 = self._drive(0, w1, driven[0])
-        td2 = self._drive(1, w2, driven[1])
+        td1 = self._drive(0, w1, m, driven)
+        td2 = self._drive(1, w2, m, driven)
         tj1 = self._loss(0, w1, m.free[0])
         tj2 = self._loss(1, w2, m.free[1])
         f1 = td1 + tj1 + Q[0] - b1
         f2 = td2 + tj2 + Q[1] - b2
+        zero = np.zeros_like(w1)
+        if m.pattern == "only1":
+            return f1 / M11, zero, td1, td2, tj1, tj2, f1, f2, M12
+        if m.pattern == "only2":
+            return zero, f2 / M22, td1, td2, tj1, tj2, f1, f2, M12
+        if m.pattern == "none":
+            return zero, zero, td1, td2, tj1, tj2, f1, f2, M12
         det = M11 * M22 - M12 * M12
-        a1 = np.where(m.both, (M22 * f1 - M12 * f2) / det, np.where(m.only[0], f1 / M11, 0.0))
-        a2 = np.where(m.both, (M11 * f2 - M12 * f1) / det, np.where(m.only[1], f2 / M22, 0.0))
+        a1 = (M22 * f1 - M12 * f2) / det
+        a2 = (M11 * f2 - M12 * f1) / det
+        if m.pattern == "mixed":
+            a1 = np.where(m.both, a1, np.where(m.only[0], f1 / M11, 0.0))
+            a2 = np.where(m.both, a2, np.where(m.only[1], f2 / M22, 0.0))
         return a1, a2, td1, td2, tj1, tj2, f1, f2, M12
 
     def loads(self, Y: np.ndarray, S: np.ndarray, Q: np.ndarray) -> tuple:
         """``ChainIntegrator.loads`` per lane: (a1, a2, td1, td2, tj1, tj2, R1, R2), (n,) each."""
         m = _Masks.of(S)
         with np.errstate(all="ignore"):
-            a1, a2, td1, td2, tj1, tj2, f1, f2, M12 = self._accelerations(Y, m, Q, m.driven)
+            a1, a2, td1, td2, tj1, tj2, f1, f2, M12 = self._accelerations(Y, m, Q, "driven")
             R1 = np.where(m.only[1], M12 * a2 - f1, np.where(m.none, -f1, 0.0))
             R2 = np.where(m.only[0], M12 * a1 - f2, np.where(m.none, -f2, 0.0))
         n = Y.shape[1]
@@ -172,7 +197,7 @@ class LaneIntegrator:
     def _rhs(self, y, m: _Masks, Q) -> np.ndarray:
         """d(state)/dt per lane (``ChainIntegrator._rhs`` with the moments held)."""
         w1, w2 = y[2], y[3]
-        a1, a2, td1, td2, tj1, tj2, _, _, _ = self._accelerations(y, m, Q, m.free)
+        a1, a2, td1, td2, tj1, tj2, _, _, _ = self._accelerations(y, m, Q, "free")
         out = np.empty_like(y)
         out[0], out[1], out[2], out[3] = w1, w2, a1, a2
         out[4], out[5] = td1 * w1, td2 * w2

@@ -1,0 +1,137 @@
+"""Benchmark: batched co-simulation against the scalar loop, in this run, on this machine.
+
+Lanes are deployments of the paper's synchronous 40 m/s case at constant torque pairs drawn
+(seeded) from T1 in [5, 30], T2 in [0, 10] N*m, about half of which deploy within 1 s (runs end
+at t_max = 1 s or on deployment). For N = 1, 16, 256 and 1024 lanes the batch is timed
+
+* ``record``: ``run_lanes`` (full histories, as ``run_batch`` returns them) and
+* ``outcome``: ``deploy_outcomes`` (no histories; what a feasibility map needs),
+
+and the scalar loop (``orchestrator.cosim.loop.run``) is timed on 32 of the same lanes. Reported:
+the cost per lane-step (wall time / lane-steps simulated) and the wall time per deployment, with
+the speed-up over the scalar loop (ratios of the figures measured here). Targets: >= 10x per
+deployment at N >= 256 with the panel backend, >= 30x with the surrogate.
+
+BLAS threads are pinned to one (``OPENBLAS_NUM_THREADS=1`` unless set): on a shared 2-core
+machine OpenBLAS's threads spin against the other processes and slow the panel kernel ~5x.
+
+    python bench/batch.py            # panel, then surrogate (a small grid is built first, ~20 s)
+    python bench/batch.py S.h5       # surrogate from an existing file of the paper wing
+    python bench/batch.py --panel    # panel only
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from orchestrator.app.outcomes import deploy_outcomes  # noqa: E402
+from orchestrator.app.surfaces import with_torques  # noqa: E402
+from orchestrator.cosim.batch import Lane, run_lanes  # noqa: E402
+from orchestrator.cosim.loop import run  # noqa: E402
+from orchestrator.io.build import setup_of  # noqa: E402
+from orchestrator.io.spec import CaseSpec, load_case, load_cases  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "cases" / "paper"
+SIZES = (1, 16, 256, 1024)
+N_SCALAR = 32
+
+
+def torque_pairs(n: int, seed: int = 1) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.column_stack((rng.uniform(5.0, 30.0, n), rng.uniform(0.0, 10.0, n)))
+
+
+def lanes_of(spec: CaseSpec, pairs: np.ndarray) -> list[Lane]:
+    out = []
+    for T1, T2 in pairs:
+        s = setup_of(with_torques(spec, T1, T2))
+        out.append(Lane(s.integrator(), s.backend, s.time, s.coupling))
+    return out
+
+
+def scalar(spec: CaseSpec, pairs: np.ndarray) -> tuple[float, float]:
+    """(s per deployment, s per step) of the scalar loop over these pairs."""
+    lanes = lanes_of(spec, pairs)
+    steps, t0 = 0, time.perf_counter()
+    for la in lanes:
+        r = run(la.integrator, la.backend, la.time, la.coupling)
+        steps += len(r.arrays["t"]) - 1
+    wall = time.perf_counter() - t0
+    return wall / len(lanes), wall / steps
+
+
+def batch(spec: CaseSpec, pairs: np.ndarray, mode: str) -> tuple[float, float]:
+    """(s per deployment, s per lane-step) of the batch over these pairs."""
+    if mode == "record":
+        lanes = lanes_of(spec, pairs)
+        t0 = time.perf_counter()
+        results = list(run_lanes(lanes))
+        wall = time.perf_counter() - t0
+        steps = sum(len(r.arrays["t"]) - 1 for r in results)
+    else:
+        t0 = time.perf_counter()
+        o = deploy_outcomes(spec, pairs)
+        wall = time.perf_counter() - t0
+        dt = spec.time.dt
+        end = np.where(o.deployed, o.deploy_time, spec.time.end)
+        steps = int(np.ceil(end / dt - 1e-9).sum())
+    return wall / len(pairs), wall / steps
+
+
+def report(label: str, spec: CaseSpec) -> None:
+    pairs = torque_pairs(max(SIZES))
+    setup_of(spec)  # build (and cache) the backend's model outside the timings
+    scalar(spec, pairs[:2])
+    per_dep, per_step = scalar(spec, pairs[:N_SCALAR])
+    print(f"\n{label}: scalar loop {per_dep * 1e3:.2f} ms per deployment, "
+          f"{per_step * 1e6:.1f} us per step ({N_SCALAR} lanes)")
+    print(f"{'N':>6} {'mode':>8} {'us/lane-step':>13} {'ms/deployment':>14} {'speed-up':>9}")
+    for n in SIZES:
+        for mode in ("record", "outcome"):
+            d, s = batch(spec, pairs[:n], mode)
+            print(f"{n:>6} {mode:>8} {s * 1e6:>13.2f} {d * 1e3:>14.3f} {per_dep / d:>8.1f}x")
+
+
+def surrogate_spec(spec: CaseSpec, path: Path) -> CaseSpec:
+    data = spec.model_dump(mode="json")
+    data["backend"] = {"kind": "surrogate", "file": str(path)}
+    return CaseSpec.model_validate(data)
+
+
+def main() -> None:
+    args = sys.argv[1:]
+    print(f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; lanes: synchronous 40 m/s, "
+          "T1 ~ U(5, 30), T2 ~ U(0, 10) N*m, t_end = t_max = 1 s")
+    spec = load_case(PAPER / "synchronous_40.yaml")
+    report("panel", spec)
+    if "--panel" in args:
+        return
+    files = [a for a in args if not a.startswith("--")]
+    with tempfile.TemporaryDirectory() as tmp:
+        if files:
+            path = Path(files[0])
+        else:
+            from surrogate.build import build
+
+            path = Path(tmp) / "small.h5"
+            t0 = time.perf_counter()
+            build(load_cases(PAPER / "study.yaml"), counts=(9, 9, 13, 13), workers=2).save(path)
+            print(f"\nbuilt a 9 x 9 x 13 x 13 surrogate in {time.perf_counter() - t0:.1f} s "
+                  "(the lookup costs the same on any grid)")
+        report("surrogate", surrogate_spec(spec, path))
+
+
+if __name__ == "__main__":
+    main()
