@@ -20,7 +20,7 @@ import pytest
 
 import orchestrator as fw
 from orchestrator.app.surfaces import with_torques
-from orchestrator.cosim.backends import AnalyticBackend, HingeLoads, VacuumBackend
+from orchestrator.cosim.backends import AnalyticBackend, VacuumBackend
 from orchestrator.cosim.batch import LANE_BYTES, Lane, lane_outcomes, lanes_per_chunk, run_lanes
 from orchestrator.cosim.integrator import ChainIntegrator, ChainState
 from orchestrator.cosim.joints import DriveLaw, Joint, JointStatus, Mode
@@ -31,6 +31,7 @@ from orchestrator.io.spec import validate_case
 from orchestrator.physics.dynamics import FullDynamics
 
 from .conftest import PAPER_DIR, paper_data, paper_spec, vacuum_case
+from .test_coupling import _Failing
 
 PAPER_CASES = sorted(PAPER_DIR.glob("*_[0-9]*.yaml"))
 
@@ -136,7 +137,8 @@ def test_vacuum_and_analytic_lanes_are_the_scalar_runs_bit_for_bit():
         assert_same_run(scalar_run(spec), g, exact=True)
 
 
-def _lanes(specs):
+def lanes_of(specs) -> list[Lane]:
+    """The batch lanes of these cases (what run_case would run)."""
     out = []
     for spec in specs:
         s = setup_of(spec)
@@ -151,7 +153,7 @@ def test_a_failing_lane_fails_alone_and_its_neighbours_are_bit_identical():
     from orchestrator.cosim.panel_backend import PanelBackend
 
     specs = [fw.load_case(p) for p in PAPER_CASES[::3]]
-    good = _lanes(specs)
+    good = lanes_of(specs)
     base = good[-1]
     pb = base.backend
     nan_air = PanelBackend(pb.chain, pb.model, math.nan, pb.rho, pb.mu)
@@ -169,28 +171,11 @@ def test_a_failing_lane_fails_alone_and_its_neighbours_are_bit_identical():
     assert len(without) == 5
 
 
-class _Failing:
-    """Zero moments, then raises (or returns nan) from call ``step_fail`` on."""
-
-    name = "flaky"
-
-    def __init__(self, step_fail: int, how: str):
-        self.n, self.step_fail, self.how = 0, step_fail, how
-
-    def hinge_moments(self, t, q, qd, qdd):
-        self.n += 1
-        if self.n > self.step_fail:
-            if self.how == "raise":
-                raise RuntimeError("solver diverged")
-            return HingeLoads(float("nan"), 0.0)
-        return HingeLoads(0.0, 0.0)
-
-
 @pytest.mark.parametrize("how", ["raise", "nan"])
 def test_a_custom_backend_that_fails_fails_its_lane_only(how):
     """Backends the batch does not know are called lane by lane (their own hinge_moments)."""
     specs = [vacuum_case(m, 14.0, 9.0) for m in ("synchronous", "nonfixed-first")]
-    lanes = _lanes(specs)
+    lanes = lanes_of(specs)
     flaky = Lane(lanes[0].integrator, _Failing(10, how), lanes[0].time)
     got = list(run_lanes([lanes[0], flaky, lanes[1]]))
     ref = run(lanes[0].integrator, _Failing(10, how), lanes[0].time)
@@ -214,7 +199,7 @@ def test_energy_balance_of_latching_lanes_in_one_batch():
                                                                               abs=1e-6 * work)
 
 
-def test_energy_audit_damper_dissipation_on_batch_lanes():
+def test_energy_audit_damper_dissipation_on_batchlanes_of():
     """test_coupling's audit: dampers only, gravity on, from a pose at rest with both joints
     free: -(work of the hinge moments) = E(0) - E(end) to 1e-6; explicit lanes are batched,
     the implicit lane runs in the scalar loop inside the same call."""
@@ -242,7 +227,7 @@ def test_energy_audit_damper_dissipation_on_batch_lanes():
                         r, exact=True)
 
 
-def test_latch_events_on_batch_lanes():
+def test_latch_events_on_batchlanes_of():
     """test_dynamics' latch checks in one batch: the NF-F first latch at the analytic time
     sqrt(2 I theta / T) (no gravity), and the second axis released at the first latch."""
     exact = vacuum_case("nonfixed-first", T1=6.0, T2=0.0, gravity=0.0,
@@ -322,14 +307,14 @@ def test_chunks_are_sized_from_the_memory_limit_and_do_not_change_the_results():
     time (a generator of lanes is never held whole)."""
     specs = [vacuum_case(m, 14.0 + i, 9.0) for i, m in
              enumerate(["synchronous", "nonfixed-first", "fixed-first", "synchronous"])]
-    lanes = _lanes(specs)
+    lanes = lanes_of(specs)
     rows = round(lanes[0].time.t_end / lanes[0].time.dt) + 1
     one = lanes_per_chunk(lanes[0], 1)
     assert one == 1 and lanes_per_chunk(lanes[0], 10 ** 12) == 4096
     per_lane = LANE_BYTES + 2000 + rows * 28 * 8   # lane objects, vacuum, history
     assert lanes_per_chunk(lanes[0], 2 * 10 ** 6) == 2 * 10 ** 6 // per_lane == 15
     assert lanes_per_chunk(lanes[0], 2 * 10 ** 6, record=False) == 142  # no history buffer
-    panel = _lanes([fw.load_case(PAPER_CASES[0])])[0]   # 40 strips: the kernel's 16 kB
+    panel = lanes_of([fw.load_case(PAPER_CASES[0])])[0]   # 40 strips: the kernel's 16 kB
     assert lanes_per_chunk(panel, 2 * 10 ** 6) == 2 * 10 ** 6 // (per_lane + 16_000)
     reference = list(run_lanes(lanes))
     pulled = []
@@ -373,7 +358,7 @@ def test_a_100000_lane_request_stays_within_the_memory_limit():
 
 
 def test_lanes_need_one_dt():
-    a, b = _lanes([vacuum_case("synchronous", 14.0, 9.0),
+    a, b = lanes_of([vacuum_case("synchronous", 14.0, 9.0),
                    vacuum_case("synchronous", 14.0, 9.0, time={"dt": 0.001})])
     with pytest.raises(ValueError, match="same dt"):
         list(run_lanes([a, b]))
@@ -389,7 +374,7 @@ def test_integrator_of_matches_lane_integrator_built_by_deploy_outcomes():
     assert time_of(spec).t_end == spec.time.end
 
 
-def test_outcomes_of_no_lanes():
+def test_outcomes_of_nolanes_of():
     o = lane_outcomes([])
     assert len(o) == 0 and o.arrival.shape == (0, 2) and o.furthest_deg.shape == (0, 2)
     assert VacuumBackend().name == "vacuum"

@@ -15,7 +15,7 @@ from orchestrator.cosim.integrator import ChainIntegrator
 from orchestrator.cosim.loop import run
 from orchestrator.io.build import setup_of
 
-from ..test_batch import assert_same_run
+from ..test_batch import assert_same_run, lanes_of
 from .conftest import paper, with_backend
 
 
@@ -46,17 +46,9 @@ def _overreaching(lane: Lane) -> Lane:
     return replace(lane, integrator=far)
 
 
-def _lanes(specs):
-    out = []
-    for spec in specs:
-        s = setup_of(spec)
-        out.append(Lane(s.integrator(), s.backend, s.time, s.coupling))
-    return out
-
-
 def test_a_refused_lane_fails_alone_mid_run(small_surrogate):
     _, path = small_surrogate
-    lanes = _lanes(_specs(path)[:4])
+    lanes = lanes_of(_specs(path)[:4])
     bad = _overreaching(lanes[0])
     with_bad = list(run_lanes([lanes[0], lanes[1], bad, lanes[2], lanes[3]]))
     without = list(run_lanes(lanes))
@@ -72,7 +64,7 @@ def test_a_refused_lane_fails_alone_mid_run(small_surrogate):
 
 def test_clamped_lanes_equal_the_scalar_runs_and_warn(small_surrogate):
     _, path = small_surrogate
-    lane = _overreaching(_lanes(_specs(path, "clamp")[:1])[0])
+    lane = _overreaching(lanes_of(_specs(path, "clamp")[:1])[0])
     with pytest.warns(RuntimeWarning, match="clamped to the range"):
         ref = run(lane.integrator, setup_of(_specs(path, "clamp")[0]).backend, lane.time)
     with pytest.warns(RuntimeWarning, match="clamped to the range"):
