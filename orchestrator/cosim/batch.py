@@ -159,7 +159,7 @@ class _Chunk:
     arrival: np.ndarray                 # (2, n) s
     furthest: np.ndarray                # (2, n) rad
     events: list[list]
-    history: np.ndarray | None = None   # (rows, ROW_WIDTH, n)
+    history: np.ndarray | None = None   # (n, rows, ROW_WIDTH): a lane's rows contiguous
     rows: np.ndarray | None = None      # (n,) recorded rows per lane
     scalar: dict[int, RunResult] = field(default_factory=dict)
 
@@ -168,7 +168,7 @@ class _Chunk:
             if k in self.scalar:
                 yield self.scalar[k]
                 continue
-            yield RunResult(arrays=history_arrays(self.history[:self.rows[k], :, k]),
+            yield RunResult(arrays=history_arrays(self.history[k, :self.rows[k]]),
                             events=list(self.events[k]), outcome=self.outcome[k],
                             arrival=(float(self.arrival[0, k]), float(self.arrival[1, k])))
 
@@ -229,7 +229,7 @@ class _Batch:
         for k, e in zip(where, self.events):
             out.events[k] = e
         if self.record:
-            out.history = np.full((int(self.n_steps.max()) + 1, ROW_WIDTH, len(out.lanes)),
+            out.history = np.full((len(out.lanes), int(self.n_steps.max()) + 1, ROW_WIDTH),
                                   math.nan)
             out.rows = np.zeros(len(out.lanes), dtype=np.int64)
         self.furthest = np.full((2, n), -math.inf)
@@ -291,11 +291,10 @@ class _Batch:
                 values = history_row(
                     t, Y, self.S, Q, self.integ.loads(Y, self.S, Q),
                     self.integ.dynamics.energy_and_gravity(Y[0], Y[1], Y[2], Y[3], np), 1, 0.0)
-            block = np.empty((ROW_WIDTH, len(ids)))
+            block = np.empty((len(ids), ROW_WIDTH))
             for j, v in enumerate(values):
-                block[j] = v
-            cols = self.where[ids]
-            self.out.history[self.rows[ids], :, cols] = block.T
+                block[:, j] = v
+            self.out.history[self.where[ids], self.rows[ids]] = block
         self.rows[ids] += 1
 
     def _finish_ended(self, Q, n_step: int) -> None:
