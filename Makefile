@@ -26,6 +26,7 @@ bench: $(VENV)/.installed
 	$(BIN)/python bench/aero.py
 	$(BIN)/python bench/sweep.py
 	$(BIN)/python bench/surrogate.py
+	$(BIN)/python bench/batch.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache
