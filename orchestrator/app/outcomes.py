@@ -46,7 +46,7 @@ def deploy_outcomes(spec: CaseSpec | str | Path, torque_pairs, *, t_end: float |
     Outcomes
         In the order of ``torque_pairs``: ``deployed`` (n,) bool, both axes arrived at their
         deployed angles (latched, or on a non-latching deployed stop) by the end of the run;
-        ``deploy_time`` (n,) [s], the later of the two arrivals (nan unless deployed);
+        ``deploy_time`` (n,) [s], the later of the two arrivals (nan unless both arrived);
         ``arrival`` (n, 2) [s], each axis's first arrival (nan if none); ``furthest_deg``
         (n, 2) [deg], the largest angle of each axis over the step boundaries (what
         ``mintorque`` reports for a case that cannot deploy); ``outcome`` the run's text

@@ -235,10 +235,10 @@ class _Batch:
         self.furthest = np.full((2, n), -math.inf)
         self.rows = np.zeros(n, dtype=np.int64)
 
-        Q = self._query(0, 0.0, None)
-        self.integ.check_stops(self.Y, self.S, Q)
-        self._record(0.0, Q)
-        self._finish_ended(Q, 0)
+        self._query(0, 0.0, None)
+        self.integ.check_stops(self.Y, self.S, self.Q)
+        self._record(0.0)
+        self._finish_ended(0)
         dt, m = self.dt, self.substeps
         h = dt / m
         n_step = 0
@@ -251,19 +251,20 @@ class _Batch:
             acc = None
             if self.backend.needs_acceleration:
                 acc = np.array(self.integ.loads(self.Y, self.S, self.Q)[:2])
-            Q = self._query(n_step + 1, t1, acc)
-            self._record(t1, Q)
+            self._query(n_step + 1, t1, acc)
+            self._record(t1)
             ys = self.Y[:4]
-            bad = ~(np.abs(ys) < 1e6).all(axis=0)
+            bad = ~(np.abs(ys) < 1e6).all(axis=0)   # loop.diverged, per lane
             self._finish({int(c): "failed: " + diverged_message(n_step + 1, t1,
                                                                 tuple(ys[:, c].tolist()))
-                          for c in np.flatnonzero(bad)}, Q)
+                          for c in np.flatnonzero(bad)})
             n_step += 1
-            self._finish_ended(self.Q, n_step)
+            self._finish_ended(n_step)
 
     # -- pieces of the loop -------------------------------------------------------------------
-    def _query(self, n_step: int, t: float, acc):
-        """Hinge moments of the active lanes at step ``n_step``; lanes that fail leave."""
+    def _query(self, n_step: int, t: float, acc) -> None:
+        """Hinge moments ``self.Q`` of the active lanes at step ``n_step``; lanes whose
+        evaluation fails leave the batch (``loop._query``'s reasons)."""
         Q, errors = self.backend.moments(self.ids, t, self.Y, acc)
         reasons = {}
         for c, text in errors.items():
@@ -275,14 +276,14 @@ class _Batch:
                     self._name(c), n_step, t, self.Y[:4, c].tolist(), float(Q[0, c]),
                     float(Q[1, c]))
         self.Q = Q
-        self._finish(reasons, Q)
-        return self.Q
+        self._finish(reasons)
 
     def _name(self, c: int) -> str:
         return self.lanes[self.ids[c]].backend.name
 
-    def _record(self, t: float, Q) -> None:
-        Y, ids = self.Y, self.ids
+    def _record(self, t: float) -> None:
+        """The row of step time ``t`` of every active lane (``loop._Recorder.add``)."""
+        Y, ids, Q = self.Y, self.ids, self.Q
         if not len(ids):
             return
         self.furthest[:, ids] = np.fmax(self.furthest[:, ids], Y[:2])
@@ -297,14 +298,14 @@ class _Batch:
             self.out.history[self.where[ids], self.rows[ids]] = block
         self.rows[ids] += 1
 
-    def _finish_ended(self, Q, n_step: int) -> None:
+    def _finish_ended(self, n_step: int) -> None:
         """Lanes that deployed or reached their last step leave the batch."""
         arrived = ~np.isnan(self.arr).any(axis=0)
         ended = self.n_steps[self.ids] <= n_step
         self._finish({int(c): "deployed" if arrived[c] else "not deployed by t_end"
-                      for c in np.flatnonzero(arrived | ended)}, Q)
+                      for c in np.flatnonzero(arrived | ended)})
 
-    def _finish(self, reasons: dict[int, str], Q) -> None:
+    def _finish(self, reasons: dict[int, str]) -> None:
         """Columns ``reasons`` leave the batch with that outcome; the arrays are compacted."""
         if not reasons:
             return
@@ -321,6 +322,6 @@ class _Batch:
         keep = np.setdiff1d(np.arange(len(self.ids)), np.fromiter(reasons, dtype=np.int64))
         self.ids = self.ids[keep]
         self.Y, self.S, self.arr = self.Y[:, keep], self.S[:, keep], self.arr[:, keep]
-        self.Q = Q[:, keep]
+        self.Q = self.Q[:, keep]
         self.integ = self.integ.take(keep)
         self.active_events = [self.events[i] for i in self.ids]
