@@ -12,10 +12,12 @@ the cost per lane-step (wall time / lane-steps simulated) and the wall time per 
 the speed-up over the scalar loop (ratios of the figures measured here). Targets: >= 10x per
 deployment at N >= 256 with the panel backend, >= 30x with the surrogate.
 
-BLAS threads are pinned to one (``OPENBLAS_NUM_THREADS=1`` unless set): on a shared 2-core
-machine OpenBLAS's threads spin against the other processes and slow the panel kernel ~5x.
+Small batches (fewer than ``orchestrator.cosim.batch.MIN_LANES`` lanes) normally run in the
+scalar loop; here every N takes the batch path, to show where it pays. BLAS threads are pinned
+to one (``OPENBLAS_NUM_THREADS=1`` unless set): on a shared 2-core machine OpenBLAS's threads
+spin against the other processes and slow the panel kernel ~5x.
 
-    python bench/batch.py            # panel, then surrogate (a small grid is built first, ~20 s)
+    python bench/batch.py            # panel, then surrogate (a small grid is built first, ~1 s)
     python bench/batch.py S.h5       # surrogate from an existing file of the paper wing
     python bench/batch.py --panel    # panel only
 """
@@ -37,6 +39,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from orchestrator.app.outcomes import deploy_outcomes  # noqa: E402
 from orchestrator.app.surfaces import with_torques  # noqa: E402
+from orchestrator.cosim import batch as batch_module  # noqa: E402
 from orchestrator.cosim.batch import Lane, run_lanes  # noqa: E402
 from orchestrator.cosim.loop import run  # noqa: E402
 from orchestrator.io.build import setup_of  # noqa: E402
@@ -112,6 +115,7 @@ def surrogate_spec(spec: CaseSpec, path: Path) -> CaseSpec:
 
 def main() -> None:
     args = sys.argv[1:]
+    batch_module.MIN_LANES = 1  # time the batch path at every N (small batches default to scalar)
     print(f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; lanes: synchronous 40 m/s, "
           "T1 ~ U(5, 30), T2 ~ U(0, 10) N*m, t_end = t_max = 1 s")
     spec = load_case(PAPER / "synchronous_40.yaml")

@@ -36,6 +36,12 @@ from .test_coupling import _Failing
 PAPER_CASES = sorted(PAPER_DIR.glob("*_[0-9]*.yaml"))
 
 
+@pytest.fixture(autouse=True)
+def every_batch_batched(monkeypatch):
+    """Small batches take the batch path too (by default they run in the scalar loop)."""
+    monkeypatch.setattr("orchestrator.cosim.batch.MIN_LANES", 1)
+
+
 def scalar_run(spec) -> RunResult:
     return fw.run_case(spec)
 
@@ -378,3 +384,12 @@ def test_outcomes_of_nolanes_of():
     o = lane_outcomes([])
     assert len(o) == 0 and o.arrival.shape == (0, 2) and o.furthest_deg.shape == (0, 2)
     assert VacuumBackend().name == "vacuum"
+
+
+def test_small_batches_run_in_the_scalar_loop(monkeypatch):
+    """Below MIN_LANES explicit lanes a chunk is run lane by lane: the scalar results exactly,
+    panel lanes included (a batch would differ by the kernels' round-off)."""
+    monkeypatch.setattr("orchestrator.cosim.batch.MIN_LANES", 4)
+    specs = [fw.load_case(p) for p in PAPER_CASES[:3]]
+    for spec, g in zip(specs, fw.run_batch(specs)):
+        assert_same_run(scalar_run(spec), g, exact=True)

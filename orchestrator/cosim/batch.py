@@ -58,6 +58,11 @@ from .loop import (
 MEMORY_LIMIT = 256 * 2 ** 20
 #: largest chunk [lanes]: beyond this numpy's per-call overhead is already amortised
 MAX_CHUNK = 4096
+#: fewer explicit lanes than this in a chunk run one by one in the scalar loop: a batch step
+#: costs ~0.5 ms of numpy calls whatever its size, so it pays from a dozen or two lanes
+#: (``bench/batch.py``: 16 lanes 1.1-1.8x faster than the scalar loop on the panel backend,
+#: 0.7x on the surrogate; 256 lanes 7-9x)
+MIN_LANES = 16
 #: per-lane bytes besides the aero kernel and the history: integrator objects, event log,
 #: state and RK4 arrays (checked by the tests with tracemalloc)
 LANE_BYTES = 12_000
@@ -174,21 +179,23 @@ class _Chunk:
 
 
 def _run_chunk(lanes: list[Lane], record: bool) -> _Chunk:
+    """Explicit lanes as one batch (or, fewer than :data:`MIN_LANES`, one by one); implicit
+    lanes (per-lane fixed-point iterations) one by one in the scalar loop."""
     n = len(lanes)
     out = _Chunk(lanes=lanes, outcome=[""] * n, arrival=np.full((2, n), math.nan),
                  furthest=np.full((2, n), math.nan), events=[[] for _ in range(n)])
-    batched = []
-    for k, lane in enumerate(lanes):
-        if lane.coupling.scheme == "implicit":   # per-lane fixed-point iterations: scalar loop
-            r = run(lane.integrator, lane.backend, lane.time, lane.coupling,
-                    initial=_copy(lane.initial))
-            out.scalar[k] = r
-            out.outcome[k] = r.outcome
-            out.arrival[:, k] = r.arrival
-            if len(r.arrays["t"]):
-                out.furthest[:, k] = np.nanmax(r.arrays["theta"], axis=0)
-        else:
-            batched.append(k)
+    batched = [k for k, lane in enumerate(lanes) if lane.coupling.scheme != "implicit"]
+    if len(batched) < MIN_LANES:
+        batched = []
+    for k in sorted(set(range(n)) - set(batched)):
+        lane = lanes[k]
+        r = run(lane.integrator, lane.backend, lane.time, lane.coupling,
+                initial=_copy(lane.initial))
+        out.scalar[k] = r
+        out.outcome[k] = r.outcome
+        out.arrival[:, k] = r.arrival
+        if len(r.arrays["t"]):
+            out.furthest[:, k] = np.nanmax(r.arrays["theta"], axis=0)
     if batched:
         _Batch([lanes[k] for k in batched], record).run(out, np.array(batched))
     return out

@@ -19,6 +19,11 @@ from ..test_batch import assert_same_run, lanes_of
 from .conftest import paper, with_backend
 
 
+@pytest.fixture(autouse=True)
+def every_batch_batched(monkeypatch):
+    """Small batches take the batch path too (by default they run in the scalar loop)."""
+    monkeypatch.setattr("orchestrator.cosim.batch.MIN_LANES", 1)
+
 def _specs(path, out_of_range="refuse"):
     backend = {"kind": "surrogate", "file": str(path), "out_of_range": out_of_range}
     rng = np.random.default_rng(5)
