@@ -56,7 +56,8 @@ def deploy_outcomes(spec: CaseSpec | str | Path, torque_pairs, *, t_end: float |
     Notes
     -----
     Explicit coupling is batched; implicit coupling runs pair by pair in the scalar loop (same
-    outcomes, scalar speed).
+    outcomes, scalar speed), as do fewer than ``orchestrator.cosim.batch.MIN_LANES`` pairs.
+    The signature and the meaning of the fields are stable.
     """
     spec = spec if isinstance(spec, CaseSpec) else load_case(spec)
     pairs = np.asarray(torque_pairs, dtype=float).reshape(-1, 2)
