@@ -262,7 +262,7 @@ def test_deploy_outcomes_are_the_scalar_runs_outcomes():
     for name in ("synchronous_40", "nonfixed_first_30"):
         spec = fw.load_case(PAPER_DIR / f"{name}.yaml")
         o = fw.deploy_outcomes(spec, pairs, t_end=spec.time.t_max)
-        assert len(o) == len(pairs) and o.deployed.dtype == bool
+        assert isinstance(o, fw.Outcomes) and len(o) == len(pairs) and o.deployed.dtype == bool
         setup = setup_of(spec)
         time = replace(setup.time, t_end=spec.time.t_max)
         for k, (T1, T2) in enumerate(pairs):
@@ -392,4 +392,16 @@ def test_small_batches_run_in_the_scalar_loop(monkeypatch):
     monkeypatch.setattr("orchestrator.cosim.batch.MIN_LANES", 4)
     specs = [fw.load_case(p) for p in PAPER_CASES[:3]]
     for spec, g in zip(specs, fw.run_batch(specs)):
+        assert_same_run(scalar_run(spec), g, exact=True)
+
+
+def test_lanes_of_the_papers_printed_equations_equal_the_scalar_runs():
+    """``dynamics: paper`` (the printed Eqs. (13), stepwise modes): lanes with other gravity
+    stack the model's coefficients per lane; the vacuum lanes are exact."""
+    specs = [paper_spec(name=f"p{i}", dynamics="paper", mode=m, gravity=g,
+                        backend={"kind": "vacuum"})
+             for i, (m, g) in enumerate([("nonfixed-first", 9.80665), ("nonfixed-first", 3.0),
+                                         ("fixed-first", 9.80665), ("fixed-first", 0.0)])]
+    got = fw.run_batch(specs)
+    for spec, g in zip(specs, got):
         assert_same_run(scalar_run(spec), g, exact=True)
