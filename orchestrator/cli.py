@@ -9,10 +9,15 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
-from . import __version__
+# One BLAS thread per process: the panel kernel's small products run several times slower when
+# OpenBLAS spreads them over cores that the pool workers already use (set before numpy loads).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from . import __version__  # noqa: E402
 from .errors import BusyError, SpecError
 
 EPILOG = """examples:

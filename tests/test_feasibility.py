@@ -77,6 +77,9 @@ def test_oracle_minima_certificates_and_hazards(name):
         (a, b), (c, d) = evidence
         assert f(a, b) and not f(c, d) and a <= c and b <= d
     assert fmap.topology() == {"regions": regions, "holes": holes}
+    # the most robust pair is a sampled pair that deploys, no higher than 10 % above the minimum
+    assert fmap.state[mins.robust] == 1 and f(mins.robust[0] * u, mins.robust[1] * u)
+    assert max(mins.robust) <= 1.1 * max(mins.minmax) + 1e-9
     assert sum(calls) == fmap.evaluations      # no pair evaluated twice
 
 
@@ -148,6 +151,7 @@ def test_synchronous_minimum_no_worse_than_brute_force(synchronous_maps, airspee
     assert lower[binding] < 0 or not again.ok(*lower)
     assert res.status.startswith(("ok (certified to", "non-monotone:"))
     assert "certified to" in res.status
+    assert again.ok(*res.robust_pair) and max(res.robust_pair) <= 1.1 * res.T_minmax + 1e-9
 
 
 @pytest.mark.slow

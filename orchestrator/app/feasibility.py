@@ -437,9 +437,17 @@ def find_minima(fmap: FeasibilityMap, robust_within: float = 0.10,
     best_sum, n = descend(fmap, _sum_key, max_probes)
     probes += n
     best = _best(fmap, _minmax_key)
-    runs = _all_runs(fmap)
+    for _ in range(max_probes):   # the raster's choice must be a sampled pair that deploys
+        runs = _all_runs(fmap)
+        robust = _robust(fmap, runs, max(best) * (1 + robust_within))
+        if robust is None or fmap.state[robust] == DEPLOYS:
+            break
+        fmap.sample([robust])
+        fmap.settle()
+        probes += 1
+    else:
+        robust = best
     margins = _margins_from(fmap, runs, best)
-    robust = _robust(fmap, runs, max(best) * (1 + robust_within))
     return Minima(best, best_sum, cert, margins, robust,
                   _margins_from(fmap, runs, robust) if robust else None, probes, notes)
 

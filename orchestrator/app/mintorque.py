@@ -79,6 +79,7 @@ class _Evaluator:
         t = spec.time
         self.time = TimeSettings(dt=t.dt, t_max=t.t_max, t_end=t.t_max, substeps=t.substeps)
         self.cache: dict[tuple[float, float], RunResult] = {}
+        self.outcomes: dict[tuple[float, float], tuple[bool, float]] = {}
 
     def run(self, T1: float, T2: float) -> RunResult:
         key = (round(T1, 12), round(T2, 12))
@@ -88,6 +89,7 @@ class _Evaluator:
         return self.cache[key]
 
     def ok(self, T1: float, T2: float) -> bool:
+        """Deploys by t_max (from a full run)."""
         r = self.run(T1, T2)
         return r.deployed and r.deploy_time <= self.spec.time.t_max + 1e-12
 
@@ -99,10 +101,25 @@ class _Evaluator:
         return ok_many
 
     def batch(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(deployed by t_max, deploy time [s]) for an (n, 2) array of torque pairs [N*m]."""
-        ok = np.array([self.ok(a, b) for a, b in pairs], dtype=bool)
-        t = np.array([self.run(a, b).deploy_time for a, b in pairs], dtype=float)
-        return ok, np.where(ok, t, np.nan)
+        """(deployed by t_max, deploy time [s]) for an (n, 2) array of torque pairs [N*m]: one
+        batched co-simulation of the pairs not run yet (:func:`deploy_outcomes`), cached."""
+        from .outcomes import deploy_outcomes
+
+        pairs = np.asarray(pairs, dtype=float).reshape(-1, 2)
+        keys = [(round(a, 12), round(b, 12)) for a, b in pairs]
+        todo = sorted(set(keys) - set(self.outcomes))
+        if todo:
+            out = deploy_outcomes(self.spec, np.array(todo), t_end=self.time.t_max)
+            for k, dep, t in zip(todo, out.deployed, out.deploy_time):
+                ok = bool(dep) and t <= self.spec.time.t_max + 1e-12
+                self.outcomes[k] = (ok, float(t) if ok else math.nan)
+        ok = np.array([self.outcomes[k][0] for k in keys], dtype=bool)
+        return ok, np.array([self.outcomes[k][1] for k in keys], dtype=float)
+
+    @property
+    def evaluations(self) -> int:
+        """Distinct torque pairs co-simulated (outcome-only and full runs)."""
+        return len(set(self.outcomes) | set(self.cache))
 
 
 def line_search(ok_many, start: float, stop: float, step: float, unit: float
@@ -161,7 +178,7 @@ def search(spec: CaseSpec, cap: float = 100.0, tol: float = 0.1, grid: int = 11,
                       f"{spec.time.t_max:g} s ({fmap.evaluations} pairs sampled); furthest "
                       f"angles {res.furthest_deg[0]:.1f} / {res.furthest_deg[1]:.1f} deg at "
                       f"({cap:g}, {cap:g})")
-        res.evaluations = len(ev.cache)
+        res.evaluations = ev.evaluations
         return res
     u = fmap.unit
     res.pair = (mins.minmax[0] * u, mins.minmax[1] * u)
@@ -188,15 +205,18 @@ def search(spec: CaseSpec, cap: float = 100.0, tol: float = 0.1, grid: int = 11,
     res.hazard = fmap.hazard_evidence()
     res.hazard_area = float(fmap.hazard().sum()) * u * u
     res.status = _status(res)
-    res.evaluations = len(ev.cache)
+    res.evaluations = ev.evaluations
     return res
 
 
 def _measured_margins(on_line, pair, cap, settings: MapSettings, unit: float, lines: list
                       ) -> Margins:
-    """Margins of ``pair`` by line searches: each torque falls to 0 and rises to the cap (the
-    other held), sampled every coarse step from the pair, the first failure bisected.
-    ``on_line(axis, other)`` gives the ``ok_many`` of the line (see :func:`line_search`)."""
+    """Margins of ``pair`` (which deploys) by line searches: each torque falls to 0 and rises
+    to the cap (the other held), sampled every coarse step from the pair, the first failure
+    bisected. ``on_line(axis, other)`` gives the ``ok_many`` of the line (see
+    :func:`line_search`)."""
+    if not on_line(0, pair[1])([pair[0]])[0]:
+        raise ValueError(f"margins of ({pair[0]:g}, {pair[1]:g}): the pair does not deploy")
     step = cap / (settings.grid - 1)
     out = []
     for axis in (0, 1):
