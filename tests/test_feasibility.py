@@ -99,20 +99,23 @@ def test_settings_refuse_bad_values():
             MapSettings(**kwargs)
 
 
-def test_margins_and_robust_pair_on_the_band():
+def test_margins_on_the_band_by_line_searches():
     """At the band's minimum (12.34, 0) T2 may rise to 3 only: the line searches measure it."""
-    from orchestrator.app.mintorque import _measured_margins
+    from orchestrator.app.mintorque import _margin_lines, _margins, search_lines
 
     f = ORACLES["band"][0]
     s = MapSettings()
-
-    def on_line(axis, other):
-        return lambda xs: [f(x, other) if axis == 0 else f(other, x) for x in xs]
-    m = _measured_margins(on_line, (12.421875, 0.0), s.cap, s, s.unit, [])
+    evaluate, _ = _oracle(f)
+    pair = (12.421875, 0.0)
+    lines = _margin_lines(pair, s.cap)
+    m = _margins(lines, search_lines(evaluate, lines, 10.0, s.unit))
     assert m.T2_up == pytest.approx(3.0, abs=s.unit) and not m.to_cap[1]
     assert m.T2_down == 0.0 and m.to_zero[1]
     assert m.T1_up == pytest.approx(100 - 12.421875) and m.to_cap[0]
     assert m.T1_down == pytest.approx(12.421875 - 12.34, abs=s.unit)
+    with pytest.raises(ValueError, match="does not deploy"):
+        lines = _margin_lines((5.0, 5.0), s.cap)
+        _margins(lines, search_lines(evaluate, lines, 10.0, s.unit))
 
 
 # ------------------------------------------------------------------------------ physics

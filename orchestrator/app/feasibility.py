@@ -377,35 +377,21 @@ def _runs(r: np.ndarray, axis: int, reverse: bool) -> np.ndarray:
 
 @dataclass
 class Minima:
-    """Minima read from a settled map, each as a lattice index pair (or None)."""
+    """Minima read from a settled map, each as a lattice index pair (or None); ``robust``: the
+    sampled deploying pair within 10 % of the min-max level whose smallest run of deploying
+    lattice points along its row and column (either way) is longest."""
 
     minmax: tuple[int, int] | None
     minsum: tuple[int, int] | None
     certificate: Certificate | None
-    margins: Margins | None
     robust: tuple[int, int] | None
-    robust_margins: Margins | None
     probes: int = 0
     notes: list[str] = field(default_factory=list)
-
-
-def margins_at(fmap: FeasibilityMap, ij: tuple[int, int]) -> Margins:
-    """Per-axis margins of the pair at lattice index ``ij`` (from the raster)."""
-    return _margins_from(fmap, _all_runs(fmap), ij)
 
 
 def _all_runs(fmap: FeasibilityMap):
     r = fmap.raster()
     return [_runs(r, 0, True), _runs(r, 0, False), _runs(r, 1, True), _runs(r, 1, False)]
-
-
-def _margins_from(fmap, runs, ij) -> Margins:
-    i, j = ij
-    u, last = fmap.unit, fmap.n - 1
-    down1, up1, down2, up2 = (int(runs[k][i, j]) - 1 for k in range(4))
-    return Margins(T1_down=down1 * u, T1_up=up1 * u, T2_down=down2 * u, T2_up=up2 * u,
-                   to_zero=(i - down1 == 0, j - down2 == 0),
-                   to_cap=(i + up1 == last, j + up2 == last))
 
 
 def find_minima(fmap: FeasibilityMap, robust_within: float = 0.10,
@@ -423,7 +409,7 @@ def find_minima(fmap: FeasibilityMap, robust_within: float = 0.10,
         best, n = descend(fmap, _minmax_key, max_probes)
         probes += n
         if best is None:
-            return Minima(None, None, None, None, None, None, probes, notes)
+            return Minima(None, None, None, None, probes, notes)
         level = max(best) * fmap.unit
         spacing = max(fmap.unit, min(fmap.coarse * fmap.unit, level / fmap.settings.certify))
         if fmap.cell_size_below(level) > spacing * (1 + 1e-9) and \
@@ -447,9 +433,7 @@ def find_minima(fmap: FeasibilityMap, robust_within: float = 0.10,
         probes += 1
     else:
         robust = best
-    margins = _margins_from(fmap, runs, best)
-    return Minima(best, best_sum, cert, margins, robust,
-                  _margins_from(fmap, runs, robust) if robust else None, probes, notes)
+    return Minima(best, best_sum, cert, robust, probes, notes)
 
 
 def _minmax_key(i, j):

@@ -93,13 +93,6 @@ class _Evaluator:
         r = self.run(T1, T2)
         return r.deployed and r.deploy_time <= self.spec.time.t_max + 1e-12
 
-    def on_line(self, axis: int, other: float):
-        """``ok_many`` along the line where the torque of the other axis is ``other``."""
-        def ok_many(xs):
-            pairs = [(x, other) if axis == 0 else (other, x) for x in xs]
-            return self.batch(np.array(pairs, dtype=float).reshape(-1, 2))[0]
-        return ok_many
-
     def batch(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(deployed by t_max, deploy time [s]) for an (n, 2) array of torque pairs [N*m]: one
         batched co-simulation of the pairs not run yet (:func:`deploy_outcomes`), cached."""
@@ -122,30 +115,52 @@ class _Evaluator:
         return len(set(self.outcomes) | set(self.cache))
 
 
-def line_search(ok_many, start: float, stop: float, step: float, unit: float
-                ) -> tuple[tuple[float, float] | None, list[tuple[float, bool]]]:
-    """Where the outcome first changes from its value at ``start``, going toward ``stop``.
+@dataclass(frozen=True)
+class Line:
+    """The torque of ``axis`` (0: T1, 1: T2) going from ``start`` to ``stop`` [N*m], the other
+    axis held at ``other``."""
 
-    ``ok_many(xs)`` returns the outcomes (bools) at the positions ``xs`` [N*m]; the line is
-    sampled every ``step`` in one call (one batch of runs), then the first change is bisected
-    to ``unit``. Returns ((last x like the start, first x unlike it), or None if nothing
-    changes; every sample as (x, outcome))."""
-    span = abs(stop - start)
-    sign = 1.0 if stop >= start else -1.0
-    n = max(0, math.ceil(span / step - 1e-9))
-    xs = [start + sign * min(k * step, span) for k in range(n + 1)]
-    vals = [bool(v) for v in ok_many(xs)]
-    samples = list(zip(xs, vals))
-    for k in range(1, len(xs)):
-        if vals[k] != vals[0]:
-            lo, hi = xs[k - 1], xs[k]
-            while abs(hi - lo) > unit * (1 + 1e-9):
-                mid = 0.5 * (lo + hi)
-                v = bool(ok_many([mid])[0])
-                samples.append((mid, v))
-                lo, hi = (mid, hi) if v == vals[0] else (lo, mid)
-            return (lo, hi), samples
-    return None, samples
+    axis: int
+    other: float
+    start: float
+    stop: float
+
+    def pair(self, x: float) -> tuple[float, float]:
+        return (x, self.other) if self.axis == 0 else (self.other, x)
+
+
+def search_lines(evaluate, lines: list[Line], step: float, unit: float
+                 ) -> list[tuple[tuple[float, float] | None, list[tuple[float, bool]]]]:
+    """Where the outcome first changes from its value at the start, along each line.
+
+    Every line is sampled every ``step`` and all of them in one call of ``evaluate`` (one batch
+    of runs); then every first change is bisected to ``unit``, one batch per round. Returns per
+    line ((last x like the start, first x unlike it), or None if nothing changes; every sample
+    as (x, outcome))."""
+    coarse = []
+    for ln in lines:
+        span, sign = abs(ln.stop - ln.start), (1.0 if ln.stop >= ln.start else -1.0)
+        n = max(0, math.ceil(span / step - 1e-9))
+        coarse.append([ln.start + sign * min(k * step, span) for k in range(n + 1)])
+    flat = [ln.pair(x) for ln, xs in zip(lines, coarse) for x in xs]
+    ok = iter(evaluate(np.array(flat, dtype=float).reshape(-1, 2))[0])
+    samples = [[(x, bool(next(ok))) for x in xs] for xs in coarse]
+    brackets = []
+    for smp in samples:
+        k = next((k for k in range(1, len(smp)) if smp[k][1] != smp[0][1]), None)
+        brackets.append(None if k is None else [smp[k - 1][0], smp[k][0]])
+    while True:
+        open_ = [i for i, b in enumerate(brackets)
+                 if b is not None and abs(b[1] - b[0]) > unit * (1 + 1e-9)]
+        if not open_:
+            break
+        mids = [0.5 * sum(brackets[i]) for i in open_]
+        res = evaluate(np.array([lines[i].pair(m) for i, m in zip(open_, mids)], dtype=float))[0]
+        for i, m, v in zip(open_, mids, res):
+            samples[i].append((m, bool(v)))
+            brackets[i] = [m, brackets[i][1]] if bool(v) == samples[i][0][1] else \
+                [brackets[i][0], m]
+    return [(None if b is None else (b[0], b[1]), smp) for b, smp in zip(brackets, samples)]
 
 
 def search(spec: CaseSpec, cap: float = 100.0, tol: float = 0.1, grid: int = 11,
@@ -186,21 +201,22 @@ def search(spec: CaseSpec, cap: float = 100.0, tol: float = 0.1, grid: int = 11,
     res.pair_sum = (mins.minsum[0] * u, mins.minsum[1] * u)
     res.T_minsum = sum(res.pair_sum)
     res.certificate = mins.certificate
-    res.margins = _measured_margins(ev.on_line, res.pair, cap, settings, u, res.lines)
-    if mins.robust is not None:
-        res.robust_pair = (mins.robust[0] * u, mins.robust[1] * u)
-        res.robust_margins = _measured_margins(ev.on_line, res.robust_pair, cap, settings, u,
-                                               res.lines)
+    res.robust_pair = (mins.robust[0] * u, mins.robust[1] * u)
+    step = cap / (settings.grid - 1)
+    lines = _margin_lines(res.pair, cap) + _margin_lines(res.robust_pair, cap)
+    have_given = not any(math.isnan(g) for g in given)
+    if have_given:
+        lines += [Line(0, given[1], 0.0, cap), Line(1, given[0], 0.0, cap)]
+    found = search_lines(ev.batch, lines, step, u)
+    for ln, (_, smp) in zip(lines, found):
+        res.lines += [(*ln.pair(x), v) for x, v in smp]
+    res.margins = _margins(lines[:4], found[:4])
+    res.robust_margins = _margins(lines[4:8], found[4:8])
+    if have_given:
+        for attr, (hit, smp) in zip(("T1_given_T2", "T2_given_T1"), found[8:]):
+            setattr(res, attr, 0.0 if smp[0][1] else (math.nan if hit is None else hit[1]))
     res.best_run = ev.run(*res.pair)
     res.deploy_time = res.best_run.deploy_time
-    step = cap / (settings.grid - 1)
-    if not any(math.isnan(g) for g in given):
-        for axis, attr in ((0, "T1_given_T2"), (1, "T2_given_T1")):
-            hit, samples = line_search(ev.on_line(axis, given[1 - axis]), 0.0, cap, step, u)
-            res.lines += [(x_, given[1], v) if axis == 0 else (given[0], x_, v)
-                          for x_, v in samples]
-            x = 0.0 if samples[0][1] else (math.nan if hit is None else hit[1])
-            setattr(res, attr, x)
     res.frontier = _frontier(fmap)
     res.hazard = fmap.hazard_evidence()
     res.hazard_area = float(fmap.hazard().sum()) * u * u
@@ -209,26 +225,21 @@ def search(spec: CaseSpec, cap: float = 100.0, tol: float = 0.1, grid: int = 11,
     return res
 
 
-def _measured_margins(on_line, pair, cap, settings: MapSettings, unit: float, lines: list
-                      ) -> Margins:
-    """Margins of ``pair`` (which deploys) by line searches: each torque falls to 0 and rises
-    to the cap (the other held), sampled every coarse step from the pair, the first failure
-    bisected. ``on_line(axis, other)`` gives the ``ok_many`` of the line (see
-    :func:`line_search`)."""
-    if not on_line(0, pair[1])([pair[0]])[0]:
-        raise ValueError(f"margins of ({pair[0]:g}, {pair[1]:g}): the pair does not deploy")
-    step = cap / (settings.grid - 1)
+def _margin_lines(pair: tuple[float, float], cap: float) -> list[Line]:
+    """T1 falling to 0 and rising to the cap with T2 held, then the same for T2."""
+    return [Line(axis, pair[1 - axis], pair[axis], stop) for axis in (0, 1)
+            for stop in (0.0, cap)]
+
+
+def _margins(lines: list[Line], found) -> Margins:
+    """Margins from the four line searches of :func:`_margin_lines` (the pair must deploy):
+    up to the last deploying sample before the first failure, or to the edge."""
     out = []
-    for axis in (0, 1):
-        for stop in (0.0, cap):
-            hit, samples = line_search(on_line(axis, pair[1 - axis]), pair[axis], stop, step,
-                                       unit)
-            lines.extend((x_, pair[1], v) if axis == 0 else (pair[0], x_, v)
-                         for x_, v in samples)
-            if hit is None:
-                out.append((abs(stop - pair[axis]), True))
-            else:   # up to the last deploying sample before the first failure
-                out.append((abs(hit[0] - pair[axis]), False))
+    for ln, (hit, smp) in zip(lines, found):
+        if not smp[0][1]:
+            raise ValueError(f"margins of {ln.pair(ln.start)}: the pair does not deploy")
+        out.append((abs(ln.stop - ln.start), True) if hit is None
+                   else (abs(hit[0] - ln.start), False))
     (d1, z1), (u1, c1), (d2, z2), (u2, c2) = out
     return Margins(T1_down=d1, T1_up=u1, T2_down=d2, T2_up=u2, to_zero=(z1, z2),
                    to_cap=(c1, c2))
