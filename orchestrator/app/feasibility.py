@@ -453,27 +453,29 @@ def _best(fmap: FeasibilityMap, key) -> tuple[int, int] | None:
     return int(ok[b, 0]), int(ok[b, 1])
 
 
-def descend(fmap: FeasibilityMap, key, max_probes: int = 200):
+def descend(fmap: FeasibilityMap, key, max_probes: int = 200, per_round: int = 8):
     """The deploying sample that minimises ``key`` after local probing.
 
-    Each probe samples the unknown lattice point with the smallest key that the raster (the
-    map's interpolation of its samples) takes to deploy, within one ``topology`` cell of the
-    current best; when there is none, the unknown lower neighbours of the best. A probe that
-    deploys becomes the best and the map settles again. Returns (best or None, probes).
+    Each round samples, as one batch, up to ``per_round`` unknown lattice points within one
+    ``topology`` cell of the current best that have a smaller key and that the raster (the
+    map's interpolation of its samples) takes to deploy, spread over their range of keys; when
+    there is none, the unknown lower neighbours of the best. A probe that deploys becomes the
+    best and the map settles again; the search ends when no candidate is left, so the best's
+    lower neighbours have all been run. Returns (best or None, probes).
     """
-    for n in range(max_probes + 1):
+    n = 0
+    while True:
         best = _best(fmap, key)
-        if best is None or n == max_probes:
+        if best is None or n >= max_probes:
             return best, n
-        cand = _candidates(fmap, best, key)
-        if cand is None:
+        cand = _candidates(fmap, best, key, per_round)
+        if not cand:
             return best, n
-        fmap.sample([cand])
+        n += fmap.sample(cand)
         fmap.settle()
-    return _best(fmap, key), max_probes
 
 
-def _candidates(fmap: FeasibilityMap, best, key):
+def _candidates(fmap: FeasibilityMap, best, key, k: int) -> list[tuple[int, int]]:
     i, j = best
     w = fmap.top
     lo_i, lo_j = max(0, i - w), max(0, j - w)
@@ -488,9 +490,10 @@ def _candidates(fmap: FeasibilityMap, best, key):
     for mask in (guess, near):
         if mask.any():
             sel = np.flatnonzero(mask)
-            o = np.lexsort((k2.flat[sel], k1.flat[sel]))[0]
-            return int(ii.flat[sel[o]]), int(jj.flat[sel[o]])
-    return None
+            sel = sel[np.lexsort((k2.flat[sel], k1.flat[sel]))]
+            pick = np.unique(np.linspace(0, len(sel) - 1, min(k, len(sel))).round().astype(int))
+            return [(int(ii.flat[sel[p]]), int(jj.flat[sel[p]])) for p in pick]
+    return []
 
 
 def _certificate(fmap: FeasibilityMap, level: float) -> Certificate:
