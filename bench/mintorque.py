@@ -3,7 +3,7 @@
 For each case: the runs the map needed and its wall time, and the runs a brute-force grid at the
 map's lattice unit over [0, cap]^2 would need. The brute force's cost is not run (1.6 million
 runs); its per-run cost is measured in this run on a random sample of the same case's pairs, so
-the quoted time ratio compares like with like.
+the quoted time ratio compares like with like (the brute force batched 256 lanes wide).
 
     python bench/mintorque.py            # synchronous 40 and 50, nonfixed-first 40, fixed-first 50
     python bench/mintorque.py --all      # the 15 paper cases
@@ -26,9 +26,9 @@ PAPER = Path(__file__).resolve().parents[1] / "cases" / "paper"
 DEFAULT = ["synchronous_40", "synchronous_50", "nonfixed_first_40", "fixed_first_50"]
 
 
-def per_run_cost(spec, cap: float, n: int = 40, seed: int = 1) -> float:
-    """Mean wall time [s] of one run at uniformly random pairs in [0, cap]^2 (what a brute-force
-    grid would pay per point)."""
+def per_run_cost(spec, cap: float, n: int = 256, seed: int = 1) -> float:
+    """Mean wall time [s] of one run at uniformly random pairs in [0, cap]^2, as one batch of
+    ``n`` lanes (what a brute-force grid, batched as widely, would pay per point)."""
     ev = _Evaluator(spec)
     pairs = np.random.default_rng(seed).uniform(0.0, cap, size=(n, 2))
     t0 = time.perf_counter()
