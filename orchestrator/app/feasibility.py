@@ -241,10 +241,9 @@ class FeasibilityMap:
 
             pts = np.argwhere(self.state != UNKNOWN)
             vals = (self.state[pts[:, 0], pts[:, 1]] == DEPLOYS).astype(float)
-            if len(pts) >= 3 and np.linalg.matrix_rank(pts[1:] - pts[0]) == 2:
-                v = LinearNDInterpolator(pts, vals)(gap)
-            else:
-                v = np.full(len(gap), np.nan)
+            d = pts[1:] - pts[0]   # a triangulation needs samples that are not all on a line
+            spread = len(pts) >= 3 and bool(np.any(d[:, 0] * d[-1, 1] - d[:, 1] * d[-1, 0]))
+            v = LinearNDInterpolator(pts, vals)(gap) if spread else np.full(len(gap), np.nan)
             bad = ~np.isfinite(v)
             if bad.any():
                 v[bad] = NearestNDInterpolator(pts, vals)(gap[bad])
