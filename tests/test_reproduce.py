@@ -41,7 +41,7 @@ def test_reproduce_produces_the_study(tmp_path, cli):
                 assert "certified to" in status and m.attrs["certificate_spacing"] > 0
     for row in rows:
         assert row["status"].startswith(("ok (certified to", "non-monotone:", "cannot deploy"))
-    assert len(list((out / "map_*.png").parent.glob("map_*.png"))) == 15
+    assert len(list(out.glob("map_*.png"))) == 15
     assert len(list((out / "fluent").glob("*/motion.c"))) == 15
     assert (out / "fluent" / "submit.sh").exists()
     assert "optimal at 40 m/s" in stdout
