@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from .joints import DriveLaw, Joint, JointStatus, Mode
 
@@ -44,6 +45,14 @@ class Event:
     kind: str            # 'latch', 'stop_high', 'stop_low', 'release'
     omega: float         # rate of the axis just before contact [rad/s]
     energy: float        # kinetic energy absorbed by the contact [J]
+
+
+class Contact(NamedTuple):
+    """Where :meth:`ChainIntegrator.advance` stopped: time [s], axis (0, 1), event kind."""
+
+    time: float
+    axis: int
+    kind: str
 
 
 @dataclass
@@ -150,8 +159,13 @@ class ChainIntegrator:
                       for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)])
 
     # -- stepping with events ------------------------------------------------------------------
-    def advance(self, st: ChainState, t: float, h: float, load: Load) -> None:
-        """Advance ``st`` in place from ``t`` by ``h`` [s], handling every event inside."""
+    def advance(self, st: ChainState, t: float, h: float, load: Load,
+                until_contact: bool = False) -> Contact | None:
+        """Advance ``st`` in place from ``t`` by ``h`` [s], handling every event inside.
+
+        ``until_contact``: stop at the first latch or stop contact instead, leaving ``st`` at the
+        pre-impact state there (the axis exactly on its stop, its rate not yet zeroed) and
+        returning the :class:`Contact`; :meth:`impact` then applies it. None if no contact."""
         t_end = t + h
         self.check_stops(st, t, load)
         while t_end - t > 1e-15:
@@ -159,15 +173,23 @@ class ChainIntegrator:
             hit = self._first_crossing(st, y1, t_end - t)
             if hit is None:
                 st.y = y1
-                return
+                return None
             s, axis, target, kind = hit
             tau = self._locate(st, t, t_end - t, load, axis, target, s)
             ye = list(self._rk4(st.y, t, tau, load, st.status))
             ye[axis] = target
             st.y = tuple(ye)
             t += tau
-            self._contact(st, t, axis, kind)
-            self.check_stops(st, t, load)
+            if until_contact:
+                return Contact(t, axis, kind)
+            self.impact(st, Contact(t, axis, kind), load)
+        return None
+
+    def impact(self, st: ChainState, contact: Contact, load: Load) -> None:
+        """Apply ``contact`` to the pre-impact state ``st`` (plastic impact, mode logic), then
+        release the axes whose stop would have to pull under ``load``."""
+        self._contact(st, contact.time, contact.axis, contact.kind)
+        self.check_stops(st, contact.time, load)
 
     def _first_crossing(self, st: ChainState, y1: State, h: float):
         """Earliest crossing (s, axis, target angle, kind) between st.y and y1; s in [0, 1] is the

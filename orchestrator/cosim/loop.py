@@ -245,45 +245,126 @@ def _advance(integ: ChainIntegrator, st: ChainState, t: float, dt: float, m: int
         integ.advance(st, t + k * h, h, load)
 
 
-def _implicit_window(integ, backend, st: ChainState, n, t, dt, m, Q0, cs: CouplingSettings):
-    """One implicit coupling step; split at a latch or stop contact inside it.
+def _checkpoint(st: ChainState):
+    return st.y, list(st.status), len(st.events), list(st.arrival)
 
-    A contact makes the hinge moments jump (they depend on the rates), so a linear waveform
-    across it would carry an O(dt) impulse error: the step is redone as two windows that end
-    and start at the contact time (the backend is then queried at the contact state too).
-    """
-    saved = (st.y, list(st.status), len(st.events), list(st.arrival))
-    result = _implicit_step(integ, backend, st, n, t, dt, m, Q0, cs)
-    contacts = [e.time for e in st.events[saved[2]:] if e.kind != "release"
-                and t + 1e-9 * dt < e.time < t + dt * (1 - 1e-9)]
-    if not contacts:
-        return result
+
+def _restore(st: ChainState, saved) -> None:
     st.y, st.status, st.arrival = saved[0], list(saved[1]), list(saved[3])
     del st.events[saved[2]:]
-    t_e = contacts[0]
-    Q_e, it1, _, ok1 = _implicit_step(integ, backend, st, n, t, t_e - t, m, Q0, cs)
-    Q_end, it2, resid, ok2 = _implicit_step(integ, backend, st, n, t_e, t + dt - t_e, m, Q_e,
-                                            cs)
-    return Q_end, it1 + it2, resid, ok1 and ok2
+
+
+def _implicit_window(integ, backend, st: ChainState, n, t, dt, m, Q0, cs: CouplingSettings):
+    """One implicit coupling step [t, t + dt], split at every latch or stop contact inside it.
+
+    A contact makes the hinge moments jump (they depend on the rates: the latching rate drops
+    to zero), so a linear waveform across it would carry an O(dt) impulse error. A step whose
+    converged full-step attempt has a contact is redone as windows: the first ends exactly at
+    the contact located with its own waveform (:func:`_implicit_to_contact`), the impact is
+    applied, the backend is queried afresh at the post-impact state, and the iterations restart
+    for the rest of the step (which may hold the next contact). Returns (Q_end, iterations,
+    residual, converged); iterations count every backend query of the step.
+    """
+    t_stop, iters, ok = t + dt, 0, True
+    while True:
+        saved = _checkpoint(st)
+        Q_end, k, resid, conv = _implicit_step(integ, backend, st, n, t, t_stop - t, m, Q0, cs)
+        iters += k
+        if not _contacts_inside(st, saved, t, t_stop, dt):
+            return Q_end, iters, resid, ok and conv
+        t_guess = next(e.time for e in st.events[saved[2]:] if e.kind != "release")
+        _restore(st, saved)
+        contact, Q_e, k, conv = _implicit_to_contact(integ, backend, st, n, t, t_stop, m, Q0, cs,
+                                                     t_guess)
+        iters += k
+        ok = ok and conv
+        if contact is None:  # with the window's own waveform the contact is not reached
+            _restore(st, saved)
+            Q_end, k, resid, conv = _implicit_step(integ, backend, st, n, t, t_stop - t, m, Q0,
+                                                   cs)
+            return Q_end, iters + k, resid, ok and conv
+        integ.impact(st, contact, (contact.time, 1.0, Q_e[0], Q_e[1], 0.0, 0.0))
+        t = contact.time
+        acc = integ.loads(st.y, st.status, Q_e[0], Q_e[1])[:2]
+        Q0 = _query(backend, n + 1, t, st.y, acc)
+        iters += 1
+
+
+def _contacts_inside(st: ChainState, saved, t: float, t_stop: float, dt: float) -> bool:
+    """A latch or stop contact logged since ``saved`` strictly inside (t, t_stop)."""
+    eps = 1e-9 * dt
+    return any(e.kind != "release" and t + eps < e.time < t_stop - eps
+               for e in st.events[saved[2]:])
+
+
+def _implicit_to_contact(integ, backend, st: ChainState, n, t, t_stop, m, Q0,
+                         cs: CouplingSettings, t_guess: float):
+    """The window from ``t`` to the first contact before ``t_stop``, its end located with its
+    own waveform: the moments ramp linearly from Q0 at t to Q^k at t + tau^k (the ramp
+    continued past it), the dynamics stop at the first contact t_c, the backend answers at the
+    pre-impact state there, and tau^{k+1} = t_c - t (tau^0 = t_guess - t, the full-step
+    attempt's contact). Iterated on Q^k until the moment residual
+    and the change of tau (below 1e-10 of the window) both converge.
+
+    Returns (contact or None, Q at the pre-impact state, iterations, converged); ``st`` is left
+    at the pre-impact state."""
+    saved = _checkpoint(st)
+    h = (t_stop - t) / m
+    tau = [t_guess - t]
+    found: list = [None]
+
+    def window(Qk):
+        _restore(st, saved)
+        load = (t, tau[0], Q0[0], Q0[1], Qk[0] - Q0[0], Qk[1] - Q0[1])
+        contact = None
+        for k in range(m):
+            contact = integ.advance(st, t + k * h, h, load, until_contact=True)
+            if contact is not None:
+                break
+        found[0] = contact
+        if contact is None:
+            return None, False
+        settled = abs(contact.time - t - tau[0]) <= 1e-10 * (t_stop - t)
+        tau[0] = contact.time - t
+        acc = integ.loads(st.y, st.status, Qk[0], Qk[1])[:2]
+        return _query(backend, n + 1, contact.time, st.y, acc), settled
+
+    Q_e, k, _, ok = _fixed_point(window, Q0, cs)
+    return found[0], Q_e, k, ok
 
 
 def _implicit_step(integ, backend, st: ChainState, n, t, dt, m, Q0, cs: CouplingSettings):
     """Fixed-point iterations on the end-of-step hinge moments.
 
     Returns (Q_end, iterations, residual, converged)."""
-    saved = (st.y, list(st.status), len(st.events), list(st.arrival))
-    Qk = Q0
-    r_prev, w = None, cs.omega
-    resid = math.inf
-    for k in range(1, cs.max_iterations + 1):
-        st.y, st.status, st.arrival = saved[0], list(saved[1]), list(saved[3])
-        del st.events[saved[2]:]
+    saved = _checkpoint(st)
+
+    def step(Qk):
+        _restore(st, saved)
         _advance(integ, st, t, dt, m, Q0, Qk)
         acc = integ.loads(st.y, st.status, Qk[0], Qk[1])[:2]
-        Qt = _query(backend, n + 1, t + dt, st.y, acc)
+        return _query(backend, n + 1, t + dt, st.y, acc), True
+
+    return _fixed_point(step, Q0, cs)
+
+
+def _fixed_point(evaluate, Q0, cs: CouplingSettings):
+    """Relaxed fixed-point iterations Q^{k+1} = Q^k + w (Q~(Q^k) - Q^k) from Q^0 = Q0.
+
+    ``evaluate(Q^k) -> (Q~, settled)``: the backend's answer at the window's end state (None:
+    the window is gone, stop) and whether the window's other unknowns have settled. Converged
+    when settled and ``|Q~ - Q^k| <= atol + rtol |Q~|``. Returns (Q~, iterations, residual,
+    converged)."""
+    Qk = Q0
+    r_prev, w = None, cs.omega
+    resid, Qt = math.inf, Q0
+    for k in range(1, cs.max_iterations + 1):
+        Qt, settled = evaluate(Qk)
+        if Qt is None:
+            return Qk, k, resid, False
         r = (Qt[0] - Qk[0], Qt[1] - Qk[1])
         resid = math.hypot(*r)
-        if resid <= cs.atol + cs.rtol * math.hypot(*Qt):
+        if settled and resid <= cs.atol + cs.rtol * math.hypot(*Qt):
             return Qt, k, resid, True
         if cs.relaxation == "aitken" and r_prev is not None:
             dr = (r[0] - r_prev[0], r[1] - r_prev[1])
