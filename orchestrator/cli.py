@@ -77,7 +77,7 @@ def cmd_run(args) -> int:
     spec = load_case(args.case).with_backend(args.backend)
     out = Path(args.out)
     with _writer(args) as update:
-        result = run_case(spec)
+        result = run_case(spec, error_estimate=args.error_estimate)
         backend = result.meta["backend"]
         write_run(out, spec, result, backend=backend, update=update)
     print(summary_text(spec, result, backend, str(out)))
@@ -196,11 +196,35 @@ def cmd_generate(args) -> int:
     from .io.fluent import generate
     from .io.spec import load_cases
 
-    manifest = generate(load_cases(args.spec, max_cases=args.max_cases), Path(args.out),
-                        cores=args.cores,
+    cases = load_cases(args.spec, max_cases=args.max_cases)
+    manifest = generate(cases, Path(args.out), cores=args.cores,
                         licenses=args.licenses, throttle=args.throttle)
     print(f"Fluent cases written; manifest: {manifest}")
+    for line in fluent_lag_lines(cases):
+        print(line)
     return 0
+
+
+def fluent_lag_lines(cases) -> list[str]:
+    """What the Fluent UDF's one-step lag costs, per case: the explicit coupling-error estimate
+    at the Fluent dt (the spec's time.dt), from built-in co-simulations with the spec's backend
+    at dt and dt/2."""
+    from dataclasses import replace as with_fields
+
+    from .cosim.error_estimate import estimate_coupling_error
+    from .cosim.loop import run
+    from .io.build import setup_of
+
+    lines = []
+    for spec in cases:
+        setup = setup_of(spec)
+        explicit = with_fields(setup.coupling, scheme="explicit")
+        result = run(setup.integrator(), setup.backend, setup.time, explicit)
+        est = estimate_coupling_error(setup.integrator, setup.backend, setup.time, explicit,
+                                      result)
+        lines.append(f"{spec.name} (explicit coupling as in the UDF, {setup.backend.name} "
+                     f"backend): {est.text()}")
+    return lines
 
 
 def cmd_polar(args) -> int:
@@ -323,6 +347,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("case")
     p.add_argument("--out", required=True, help="results file (.h5); an existing one gets the "
                    "case added")
+    p.add_argument("--error-estimate", action="store_true",
+                   help="also run the case at dt/2 and report the coupling-error estimate "
+                        "(Richardson) of deploy time and angles at the latches")
     _add_out_options(p)
     _add_backend_option(p)
     p.set_defaults(func=cmd_run)

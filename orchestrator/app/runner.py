@@ -4,16 +4,23 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..cosim.error_estimate import estimate_coupling_error
 from ..cosim.loop import RunResult, run
 from ..io.build import setup_of
 from ..io.spec import CaseSpec, load_case
 
 
-def run_case(case: CaseSpec | str | Path, backend: str | None = None) -> RunResult:
+def run_case(case: CaseSpec | str | Path, backend: str | None = None,
+             error_estimate: bool = False) -> RunResult:
     """Co-simulate one case (a validated spec or a single-case spec file); ``backend`` overrides
-    the spec's backend kind (and so its case_id)."""
+    the spec's backend kind (and so its case_id). ``error_estimate``: also run it at dt/2 and
+    keep the coupling-error estimate (:class:`CouplingErrorEstimate`) in
+    ``result.meta['error_estimate']``."""
     spec = case if isinstance(case, CaseSpec) else load_case(case)
     setup = setup_of(spec.with_backend(backend))
     result = run(setup.integrator(), setup.backend, setup.time, setup.coupling)
     result.meta["backend"] = setup.backend.name
+    if error_estimate:
+        result.meta["error_estimate"] = estimate_coupling_error(
+            setup.integrator, setup.backend, setup.time, setup.coupling, result)
     return result

@@ -57,5 +57,7 @@ def summary_text(spec, result: RunResult, backend: str, out: str) -> str:
     parts.append(f"Peak |drive torque| {pt[0]:.3g} / {pt[1]:.3g} N*m, peak |aero hinge moment| "
                  f"{pq[0]:.3g} / {pq[1]:.3g} N*m, peak |lock reaction| {pr[0]:.3g} / {pr[1]:.3g} "
                  f"N*m (axis 1 / axis 2).")
+    if "error_estimate" in result.meta:
+        parts.append(result.meta["error_estimate"].text())
     parts.append(f"Energy balance residual {f['energy_residual']:.2e} J. Written to {out}.")
     return " ".join(parts)

@@ -45,6 +45,7 @@ class Event:
     kind: str            # 'latch', 'stop_high', 'stop_low', 'release'
     omega: float         # rate of the axis just before contact [rad/s]
     energy: float        # kinetic energy absorbed by the contact [J]
+    theta: tuple[float, float] = (math.nan, math.nan)  # both angles at the event [rad]
 
 
 class Contact(NamedTuple):
@@ -240,7 +241,7 @@ class ChainIntegrator:
         ke_after = 0.5 * (M11 * y[2] ** 2 + 2 * M12 * y[2] * y[3] + M22 * y[3] ** 2)
         st.y = tuple(y)
         st.events.append(Event(time=t, axis=axis, kind=kind, omega=w,
-                               energy=ke_before - ke_after))
+                               energy=ke_before - ke_after, theta=(y[0], y[1])))
         if kind == "stop_low":
             st.status[axis] = JointStatus.STOP_LOW
             return
@@ -253,7 +254,8 @@ class ChainIntegrator:
     def _release(self, st: ChainState, axis: int, t: float) -> None:
         """Start driving ``axis`` (mode logic); it rests on its stowed stop until pushed off."""
         st.status[axis] = JointStatus.STOP_LOW
-        st.events.append(Event(time=t, axis=axis, kind="release", omega=0.0, energy=0.0))
+        st.events.append(Event(time=t, axis=axis, kind="release", omega=0.0, energy=0.0,
+                               theta=(st.y[0], st.y[1])))
 
     def check_stops(self, st: ChainState, t: float, load: Load) -> None:
         """Free axes resting on a unilateral stop whose reaction would have to pull."""

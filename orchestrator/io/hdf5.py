@@ -4,7 +4,11 @@ Layout::
 
     /                     attrs: schema_name, schema_version, tool_version, created
     /cases/<case_id>/     attrs: case_id, name, mode, airspeed, source, backend, coupling,
-                                 spec_yaml, outcome, deploy_time, arrival (2,), status
+                                 spec_yaml, outcome, deploy_time, arrival (2,), status;
+                                 with a coupling-error estimate also error_dt, error_order,
+                                 error_deploy_time, error_contact_times (n,),
+                                 error_contact_theta (n, 2), error_contact_omega (n,),
+                                 error_contact_kinds, error_note
                           datasets (units attr): t, theta, omega, alpha, hinge_moment_aero,
                                  torque_drive, torque_joint, reaction_torque, joint_status,
                                  work_drive, work_aero, work_joint, energy,
@@ -67,6 +71,17 @@ def latch_summary(result: RunResult) -> dict[str, tuple[float, float]]:
     return {"latch_omega": tuple(omega), "latch_energy": tuple(energy)}
 
 
+def error_attrs(est) -> dict:
+    """Case attributes of a :class:`~orchestrator.cosim.error_estimate.CouplingErrorEstimate`
+    (errors of the run at dt: s for times, rad for angles, rad/s for rates; signed,
+    value(dt) - converged)."""
+    return {"error_dt": est.dt, "error_order": est.order, "error_deploy_time": est.deploy_time,
+            "error_contact_times": np.array(est.contact_times, dtype=float),
+            "error_contact_theta": np.array(est.contact_theta, dtype=float).reshape(-1, 2),
+            "error_contact_omega": np.array(est.contact_omega, dtype=float),
+            "error_contact_kinds": ", ".join(est.contact_kinds), "error_note": est.note}
+
+
 def write_case(parent: h5py.Group, spec, result: RunResult, *, source: str = "foldwing",
                backend: str = "") -> h5py.Group:
     """Write one case group (replacing an older group of the same case_id); status last."""
@@ -84,6 +99,8 @@ def write_case(parent: h5py.Group, spec, result: RunResult, *, source: str = "fo
                     "nonconverged_steps": int(result.nonconverged_steps)})
     for k, v in latch_summary(result).items():
         g.attrs[k] = np.array(v, dtype=float)
+    if "error_estimate" in result.meta:
+        g.attrs.update(error_attrs(result.meta["error_estimate"]))
     n = len(result.arrays["t"])
     chunk_rows = max(1, min(n, 4096))
     for name, arr in result.arrays.items():
