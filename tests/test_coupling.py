@@ -182,3 +182,67 @@ def test_backend_failure_keeps_partial_history(tmp_path, how, text):
         (g,) = f["cases"].values()
         assert g.attrs["status"] == "complete" and g.attrs["outcome"].startswith("failed")
         assert g["t"].shape == (10,)
+
+
+LATCH1, LATCH2 = 0.7, 0.62  # rad: axis 1 latches first (at ~0.31 s), then axis 2 (~0.94 s)
+
+
+@pytest.fixture(scope="module")
+def latch_ref():
+    """Monolithic DOP853 reference through both latches (rtol = atol = 1e-12): both axes free
+    until theta1 = LATCH1; plastic impact (omega1 -> 0, generalized momentum of axis 2 kept:
+    omega2 += M21 omega1 / M22); axis 2 alone until theta2 = LATCH2. Returns the dynamics,
+    the latch times [s] and theta2 at t = 0.5 s [rad] (between the latches)."""
+    dyn = _dynamics(gravity=0.0)
+
+    def f(t, y, locked):
+        M11, M12, M22, b1, b2 = dyn.terms(*y)
+        Q = SPRING.hinge_moments(t, y[:2], y[2:], (0, 0))
+        if locked:
+            return [0.0, y[3], 0.0, (Q[1] - b2) / M22]
+        a = np.linalg.solve([[M11, M12], [M12, M22]], [Q[0] - b1, Q[1] - b2])
+        return [y[2], y[3], a[0], a[1]]
+
+    def hit(axis, angle):
+        ev = lambda t, y, locked: y[axis] - angle  # noqa: E731
+        ev.terminal, ev.direction = True, 1
+        return ev
+
+    kw = {"method": "DOP853", "rtol": 1e-12, "atol": 1e-12}
+    free = solve_ivp(f, (0, 1), [Q0[0], Q0[1], 0, 0], args=(False,), events=hit(0, LATCH1), **kw)
+    t1, y = free.t_events[0][0], free.y_events[0][0].copy()
+    M11, M12, M22, _, _ = dyn.terms(*y)
+    y[3] += M12 * y[2] / M22
+    y[2] = 0.0
+    locked = solve_ivp(f, (t1, 1), y, args=(True,), events=hit(1, LATCH2), dense_output=True,
+                       **kw)
+    return dyn, (t1, locked.t_events[0][0]), float(locked.sol(0.5)[1])
+
+
+def _latch_run(dyn, dt, scheme):
+    integ = ChainIntegrator(dyn, (Joint(-3.0, LATCH1), Joint(-3.0, LATCH2)), NO_DRIVE,
+                            Mode.SYNCHRONOUS)
+    return run(integ, SPRING, TimeSettings(dt=dt, t_end=1.0),
+               CouplingSettings(scheme=scheme, rtol=1e-12, atol=1e-12, max_iterations=100),
+               initial=_start())
+
+
+@pytest.mark.parametrize("scheme,ratio,tol", [("implicit", 4.0, 0.2), ("explicit", 2.0, 0.1)])
+def test_coupling_order_holds_through_latch_impacts(latch_ref, scheme, ratio, tol):
+    """Error ratios per halving of dt (4, 2, 1 ms) on theta2 between the latches and on both
+    latch times: second order implicit, first order explicit, after the impacts as before.
+    The implicit window before a contact ends at the contact located with its own waveform and
+    the backend is asked again after the impact; ending it at the full-step attempt's contact
+    time instead left the load ramp across the jump (ratios ~1 after the first latch)."""
+    dyn, latches, theta2 = latch_ref
+    errs = []
+    for dt in (0.004, 0.002, 0.001):
+        res = _latch_run(dyn, dt, scheme)
+        times = [e.time for e in res.events if e.kind == "latch"]
+        assert len(times) == 2 and res.deployed
+        errs.append([abs(res.arrays["theta"][int(round(0.5 / dt)), 1] - theta2),
+                     abs(times[0] - latches[0]), abs(times[1] - latches[1])])
+    errs = np.array(errs)
+    assert errs.min() > 1e-9  # well above the reference's and the integrator's own error
+    ratios = errs[:-1] / errs[1:]
+    assert np.all(np.abs(ratios - ratio) <= tol), ratios
