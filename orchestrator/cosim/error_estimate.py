@@ -10,7 +10,7 @@ coupling (trapezoidal load), before and after latch impacts. With the run repeat
 error of the run at dt, positive when its value is above the converged one. It is estimated for
 the deployment time and, at every latch or stop contact, for the contact time, the angles of
 both axes at the contact (the contacting axis sits exactly on its stop, so its own entry is 0;
-in the sequential modes the other axis is locked too) and the impact rate. An estimate is only
+in the sequential modes the other axis is locked too). An estimate is only
 as good as the asymptotic range: a load transient resolved by a couple of steps (the fast flip
 of axis 2 in the non-fixed-first cases at dt = 2 ms) leaves it within a factor ~1.3 of the true
 error rather than exact, still well within a factor 2.
@@ -36,8 +36,7 @@ class CouplingErrorEstimate:
 
     ``deploy_time`` [s] (nan when either run did not deploy); per latch or stop contact, in
     order: ``contact_times`` [s] and ``contact_theta`` ((theta1, theta2) at the contact [rad]);
-    ``contact_omega`` (the contacting axis's rate just before it [rad/s]) and ``contact_kinds``
-    ('axis1 latch', ...). Empty when the two runs' contact sequences differ
+    ``contact_kinds`` ('axis1 latch', ...). Empty when the two runs' contact sequences differ
     (``note`` says so). All are errors of the run at dt: value(dt) - converged value.
     """
 
@@ -46,7 +45,6 @@ class CouplingErrorEstimate:
     deploy_time: float
     contact_times: tuple[float, ...] = ()
     contact_theta: tuple[tuple[float, float], ...] = ()
-    contact_omega: tuple[float, ...] = ()
     contact_kinds: tuple[str, ...] = ()
     note: str = ""
 
@@ -63,8 +61,6 @@ class CouplingErrorEstimate:
         if self.contact_times:
             out += ", contact times " + ", ".join(
                 f"{k} {_ms(e)}" for k, e in zip(self.contact_kinds, self.contact_times))
-            out += ", impact rates " + ", ".join(f"{e:+.3g}" for e in self.contact_omega)
-            out += " rad/s"
             if self.theta_at_contacts > 0.0:
                 out += (", angles at the contacts up to "
                         f"{math.degrees(self.theta_at_contacts):.3g} deg")
@@ -94,7 +90,6 @@ def richardson(coarse: RunResult, fine: RunResult, dt: float, scheme: str
         contact_times=tuple(factor * (a.time - b.time) for a, b in zip(c, f)),
         contact_theta=tuple((factor * (a.theta[0] - b.theta[0]),
                              factor * (a.theta[1] - b.theta[1])) for a, b in zip(c, f)),
-        contact_omega=tuple(factor * (a.omega - b.omega) for a, b in zip(c, f)),
         contact_kinds=tuple(f"axis{a.axis + 1} {a.kind}" for a in c))
 
 

@@ -7,7 +7,7 @@ Layout::
                                  spec_yaml, outcome, deploy_time, arrival (2,), status;
                                  with a coupling-error estimate also error_dt, error_order,
                                  error_deploy_time, error_contact_times (n,),
-                                 error_contact_theta (n, 2), error_contact_omega (n,),
+                                 error_contact_theta (n, 2),
                                  error_contact_kinds, error_note
                           datasets (units attr): t, theta, omega, alpha, hinge_moment_aero,
                                  torque_drive, torque_joint, reaction_torque, joint_status,
@@ -73,12 +73,10 @@ def latch_summary(result: RunResult) -> dict[str, tuple[float, float]]:
 
 def error_attrs(est) -> dict:
     """Case attributes of a :class:`~orchestrator.cosim.error_estimate.CouplingErrorEstimate`
-    (errors of the run at dt: s for times, rad for angles, rad/s for rates; signed,
-    value(dt) - converged)."""
+    (errors of the run at dt: s for times, rad for angles; signed, value(dt) - converged)."""
     return {"error_dt": est.dt, "error_order": est.order, "error_deploy_time": est.deploy_time,
             "error_contact_times": np.array(est.contact_times, dtype=float),
             "error_contact_theta": np.array(est.contact_theta, dtype=float).reshape(-1, 2),
-            "error_contact_omega": np.array(est.contact_omega, dtype=float),
             "error_contact_kinds": ", ".join(est.contact_kinds), "error_note": est.note}
 
 
