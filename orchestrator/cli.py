@@ -217,11 +217,16 @@ def fluent_lag_lines(cases) -> list[str]:
 
     lines = []
     for spec in cases:
-        setup = setup_of(spec)
-        explicit = with_fields(setup.coupling, scheme="explicit")
-        result = run(setup.integrator(), setup.backend, setup.time, explicit)
-        est = estimate_coupling_error(setup.integrator, setup.backend, setup.time, explicit,
-                                      result)
+        try:
+            setup = setup_of(spec)
+            explicit = with_fields(setup.coupling, scheme="explicit")
+            result = run(setup.integrator(), setup.backend, setup.time, explicit)
+            est = estimate_coupling_error(setup.integrator, setup.backend, setup.time,
+                                          explicit, result)
+        except Exception as exc:  # the Fluent cases are written; the estimate is a bonus
+            reason = " ".join(str(exc).split())[:MAX_LINE]
+            lines.append(f"{spec.name}: no coupling-error estimate ({reason})")
+            continue
         lines.append(f"{spec.name} (explicit coupling as in the UDF, {setup.backend.name} "
                      f"backend): {est.text()}")
     return lines

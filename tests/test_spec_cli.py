@@ -185,3 +185,45 @@ def test_public_api_runs_a_case():
     assert isinstance(spec, fw.CaseSpec) and len(fw.load_cases(PAPER_DIR / "study.yaml")) == 15
     with pytest.raises(AttributeError):
         fw.no_such_thing  # noqa: B018
+
+
+def test_run_error_estimate_is_richardson_from_half_step(tmp_path, cli):
+    """``run --error-estimate``: the explicit estimate is 2 (t(dt) - t(dt/2)) for the deploy
+    and latch times, recomputed here from two independent runs, stored and printed."""
+    from dataclasses import replace
+
+    from orchestrator.cosim.loop import run
+    from orchestrator.io.build import setup_of
+
+    case = PAPER_DIR / "nonfixed_first_40.yaml"
+    out = tmp_path / "run.h5"
+    code, stdout, err = cli("run", case, "--out", out, "--error-estimate")
+    assert code == 0, err
+    setup = setup_of(load_case(case))
+    assert setup.coupling.scheme == "explicit"
+    t = [run(setup.integrator(), setup.backend, replace(setup.time, dt=dt), setup.coupling)
+         for dt in (setup.time.dt, setup.time.dt / 2)]
+    expected = 2.0 * (t[0].deploy_time - t[1].deploy_time)
+    assert 5e-4 < expected < 3e-3  # the UDF's lag costs about a millisecond here
+    with h5py.File(out) as f:
+        (g,) = f["cases"].values()
+        assert math.isclose(g.attrs["error_deploy_time"], expected, rel_tol=1e-9)
+        assert g.attrs["error_order"] == 1 and g.attrs["error_dt"] == setup.time.dt
+        assert g.attrs["error_contact_kinds"] == "axis1 latch, axis2 latch"
+        first = [e.time for e in t[0].events if e.kind == "latch"][0]
+        first_half = [e.time for e in t[1].events if e.kind == "latch"][0]
+        assert np.allclose(g.attrs["error_contact_times"],
+                           [2.0 * (first - first_half), expected], rtol=1e-9)
+        assert g.attrs["error_contact_theta"].shape == (2, 2)
+    assert f"deploy time {expected * 1e3:+.3g} ms" in stdout
+
+
+def test_generate_prints_the_fluent_lag_estimate(tmp_path, cli):
+    code, stdout, err = cli("generate", PAPER_DIR / "synchronous_40.yaml", "--out",
+                            tmp_path / "fluent")
+    assert code == 0, err
+    line = [s for s in stdout.splitlines() if s.startswith("synchronous_40 (explicit")]
+    assert len(line) == 1 and "Coupling-error estimate at dt = 2 ms (order 1" in line[0]
+    # the explicit deploy-time error at the paper's dt is about -5 ms on this case
+    ms = float(line[0].split("deploy time ")[1].split(" ms")[0])
+    assert -7.0 < ms < -3.5, line
