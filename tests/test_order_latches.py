@@ -24,14 +24,15 @@ from .conftest import PAPER_DIR
 DTS = (0.002, 0.001, 0.0005)
 REF_DT = 0.002 / 32
 
-# case: (t_theta [s]: a step boundary after the first latch, t_end [s], final latch in the claim)
+# case: (t_before, t_theta [s]: step boundaries before and after the first latch, t_end [s],
+#        final latch in the claim)
 CASES = {
     # flip latch of axis 2 at 0.342 s (44 rad/s), axis 1 latches at 0.492 s at 0.53 rad/s
-    "synchronous_40": (0.348, 0.498, True),
+    "synchronous_40": (0.3, 0.348, 0.498, True),
     # axis 2 latches at 0.317 s (9.4 rad/s), then axis 1 at 0.962 s (2.7 rad/s)
-    "fixed_first_10": (0.338, 0.966, True),
+    "fixed_first_10": (0.3, 0.338, 0.966, True),
     # axis 1 latches at 0.442 s (9.1 rad/s), then axis 2 flips and latches at 0.475 s (89 rad/s)
-    "nonfixed_first_20": (0.464, 0.480, False),
+    "nonfixed_first_20": (0.4, 0.464, 0.480, False),
 }
 
 
@@ -42,7 +43,7 @@ def _contacts(res):
 @pytest.fixture(scope="module", params=sorted(CASES))
 def study(request):
     name = request.param
-    t_theta, t_end, final = CASES[name]
+    t_before, t_theta, t_end, final = CASES[name]
     setup = setup_of(load_case(PAPER_DIR / f"{name}.yaml"))
 
     def go(dt, scheme):
@@ -52,20 +53,27 @@ def study(request):
         return res
 
     runs = {(dt, s): go(dt, s) for dt in DTS for s in ("implicit", "explicit")}
-    return name, t_theta, final, go(REF_DT, "implicit"), go(2 * REF_DT, "implicit"), runs
+    return (name, (t_before, t_theta), final, go(REF_DT, "implicit"), go(2 * REF_DT, "implicit"),
+            runs)
 
 
-def _errors(res, ref, dt, t_theta):
-    """(max |theta - theta_ref| at t_theta [rad], |final latch time - reference| [s])."""
-    i, i_ref = int(round(t_theta / dt)), int(round(t_theta / REF_DT))
-    assert math.isclose(res.arrays["t"][i], t_theta) and len(_contacts(res)) == 2
-    return (float(np.abs(res.arrays["theta"][i] - ref.arrays["theta"][i_ref]).max()),
-            abs(res.deploy_time - ref.deploy_time))
+def _errors(res, ref, dt, times):
+    """max |theta - theta_ref| [rad] at each of ``times`` (step boundaries), then |final latch
+    time - reference| [s]."""
+    assert len(_contacts(res)) == 2
+    out = []
+    for t in times:
+        i, i_ref = int(round(t / dt)), int(round(t / REF_DT))
+        assert math.isclose(res.arrays["t"][i], t) and math.isclose(ref.arrays["t"][i_ref], t)
+        out.append(float(np.abs(res.arrays["theta"][i] - ref.arrays["theta"][i_ref]).max()))
+    return out + [abs(res.deploy_time - ref.deploy_time)]
 
 
 def _ratios(study, scheme):
-    name, t_theta, _, ref, _, runs = study
-    e = np.array([_errors(runs[dt, scheme], ref, dt, t_theta) for dt in DTS])
+    """Error ratios per halving of dt, rows (2/1 ms, 1/0.5 ms), columns (theta before the
+    first latch, theta after it, final latch time); and the errors, rows per dt."""
+    name, times, _, ref, _, runs = study
+    e = np.array([_errors(runs[dt, scheme], ref, dt, times) for dt in DTS])
     assert e.min() > 1e-9  # far above the reference's own error (next test)
     return e[:-1] / e[1:], e
 
@@ -80,7 +88,7 @@ def test_reference_converges(study):
 
 @pytest.mark.slow
 def test_implicit_stays_second_order_after_latches(study):
-    """Ratio 4 +- 0.6 on theta after the first latch and on the final latch time.
+    """Ratio 4 +- 0.6 on theta before and after the first latch and on the final latch time.
 
     Not claimed for the non-fixed-first final latch: there axis 2 flips through 90 deg in
     ~30 ms and, at ~70 deg, the panel model's hinge moment has a slope discontinuity (the
@@ -93,11 +101,11 @@ def test_implicit_stays_second_order_after_latches(study):
     halvings (first order would give 4)."""
     name, _, final, *_ = study
     ratios, e = _ratios(study, "implicit")
-    assert np.all(np.abs(ratios[:, 0] - 4.0) <= 0.6), (name, ratios, e)
+    assert np.all(np.abs(ratios[:, :2] - 4.0) <= 0.6), (name, ratios, e)
     if final:
-        assert np.all(np.abs(ratios[:, 1] - 4.0) <= 0.6), (name, ratios, e)
+        assert np.all(np.abs(ratios[:, 2] - 4.0) <= 0.6), (name, ratios, e)
     else:
-        assert e[0, 1] / e[-1, 1] > 10.0, (name, ratios, e)
+        assert e[0, 2] / e[-1, 2] > 10.0, (name, ratios, e)
 
 
 @pytest.mark.slow

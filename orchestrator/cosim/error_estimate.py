@@ -10,10 +10,11 @@ coupling (trapezoidal load), before and after latch impacts. With the run repeat
 error of the run at dt, positive when its value is above the converged one. It is estimated for
 the deployment time and, at every latch or stop contact, for the contact time, the angles of
 both axes at the contact (the contacting axis sits exactly on its stop, so its own entry is 0;
-in the sequential modes the other axis is locked too). An estimate is only
-as good as the asymptotic range: a load transient resolved by a couple of steps (the fast flip
-of axis 2 in the non-fixed-first cases at dt = 2 ms) leaves it within a factor ~1.3 of the true
-error rather than exact, still well within a factor 2.
+in the sequential modes the other axis is locked too). Measured against a reference at dt = 1/16 ms
+(``tests/test_order_latches.py``, dt = 2 and 1 ms, both schemes): estimate / true error 0.96-1.32
+on synchronous 40 m/s, fixed-first 10 m/s and nonfixed-first 20 m/s. It is only as good as the
+asymptotic range: for explicit coupling on nonfixed-first 40 m/s, whose error ratio per halving
+after the first latch is 1.3-4.4, the deploy-time estimate is 1.5 times the true error.
 """
 
 from __future__ import annotations
