@@ -7,11 +7,13 @@ Coupling schemes (reference/cosim.md, preCICE terminology):
   coupling error is first order in dt.
 * ``implicit`` (serial-implicit with fixed-point iterations): the moments over step n vary
   linearly from Q(t_n) to the end value Q_{n+1} (a step with a latch or stop contact inside is
-  split into two windows at the contact), and Q_{n+1} is iterated until
+  split into windows that end exactly at the contact, located with the window's own waveform,
+  and restart from a fresh backend query after the impact), and Q_{n+1} is iterated until
   ``|Q~ - Q^k| <= atol + rtol |Q~|`` where ``Q~`` is the backend's answer at the end state;
   the dynamics state is checkpointed and restored between iterations. Under-relaxation is
   constant (``Q^{k+1} = Q^k + w r``) or Aitken's dynamic factor. Converged, the load is
-  integrated by the trapezoidal rule in time, so the coupled scheme is second order in dt.
+  integrated by the trapezoidal rule in time, so the coupled scheme is second order in dt,
+  after latch impacts as before them (``tests/test_order_latches.py``).
 
 The dynamics may sub-step inside a coupling step (``substeps``); the coupling step stays dt.
 """
@@ -277,14 +279,17 @@ def _implicit_window(integ, backend, st: ChainState, n, t, dt, m, Q0, cs: Coupli
         contact, Q_e, k, conv = _implicit_to_contact(integ, backend, st, n, t, t_stop, m, Q0, cs,
                                                      t_guess)
         iters += k
-        ok = ok and conv
-        if contact is None:  # with the window's own waveform the contact is not reached
+        if contact is None or contact.time <= t + 1e-9 * dt:
+            # with the window's own waveform the contact is not reached inside the step (or
+            # only at its start): one window over the rest of the step, as without a contact
             _restore(st, saved)
             Q_end, k, resid, conv = _implicit_step(integ, backend, st, n, t, t_stop - t, m, Q0,
                                                    cs)
             return Q_end, iters + k, resid, ok and conv
+        ok = ok and conv
         integ.impact(st, contact, (contact.time, 1.0, Q_e[0], Q_e[1], 0.0, 0.0))
         t = contact.time
+        # the post-impact accelerations under the pre-impact moments (a backend's only hint)
         acc = integ.loads(st.y, st.status, Q_e[0], Q_e[1])[:2]
         Q0 = _query(backend, n + 1, t, st.y, acc)
         iters += 1
@@ -303,8 +308,8 @@ def _implicit_to_contact(integ, backend, st: ChainState, n, t, t_stop, m, Q0,
     own waveform: the moments ramp linearly from Q0 at t to Q^k at t + tau^k (the ramp
     continued past it), the dynamics stop at the first contact t_c, the backend answers at the
     pre-impact state there, and tau^{k+1} = t_c - t (tau^0 = t_guess - t, the full-step
-    attempt's contact). Iterated on Q^k until the moment residual
-    and the change of tau (below 1e-10 of the window) both converge.
+    attempt's contact). Iterated on Q^k until the moment residual and the change of tau (below
+    1e-10 of the window) both converge.
 
     Returns (contact or None, Q at the pre-impact state, iterations, converged); ``st`` is left
     at the pre-impact state."""
