@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import csv
 import re
+import shutil
+from html.parser import HTMLParser
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -54,7 +57,7 @@ def test_report_files_links_and_data(small_study, tmp_path):
         if f.suffix == ".png":
             assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     page = (out / "index.html").read_text()
-    for ref in re.findall(r"src='([^']+)'", page):
+    for ref in re.findall(r'src="([^"]+)"', page):
         assert (out / ref).exists(), ref
     with open(out / "table3.csv") as fh:
         rows = list(csv.DictReader(fh))
@@ -110,3 +113,103 @@ def test_results_api_filters_and_units(small_study):
         th = r.array(sync[0].case_id, "theta")
         assert th.units == "rad" and th.shape[1] == 2
         assert r.cases(airspeed=10.0) == []
+
+
+class _Page(HTMLParser):
+    """Collects links, images, ids, figures with their captions and the table headers."""
+
+    def __init__(self):
+        super().__init__()
+        self.links, self.images, self.ids, self.figures = [], [], set(), []
+        self.th: dict[str, list[str]] = {}
+        self._section, self._fig, self._cap, self._th = None, None, False, None
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if "id" in a:
+            self.ids.add(a["id"])
+        if tag == "section":
+            self._section = a.get("id")
+        elif tag == "a" and "href" in a:
+            self.links.append(a["href"])
+        elif tag == "figure":
+            self._fig = {"img": None, "caption": ""}
+        elif tag == "img":
+            self.images.append(a["src"])
+            if self._fig is not None:
+                self._fig["img"] = a["src"]
+        elif tag == "figcaption":
+            self._cap = True
+        elif tag == "th":
+            self._th = ""
+
+    def handle_endtag(self, tag):
+        if tag == "figure":
+            self.figures.append(self._fig)
+            self._fig = None
+        elif tag == "figcaption":
+            self._cap = False
+        elif tag == "th":
+            self.th.setdefault(self._section, []).append(self._th)
+            self._th = None
+
+    def handle_data(self, data):
+        if self._cap and self._fig is not None:
+            self._fig["caption"] += data
+        if self._th is not None:
+            self._th += data
+
+
+def _parse(page: str) -> _Page:
+    p = _Page()
+    p.feed(page)
+    p.close()
+    return p
+
+
+def test_index_html_links_figures_captions_and_table(small_study, tmp_path):
+    out = tmp_path / "rep"
+    files = build_report(small_study, out, compare=small_study)
+    p = _parse((out / "index.html").read_text(encoding="utf-8"))
+    pngs = sorted(f.name for f in files if f.suffix == ".png")
+    assert sorted(p.images) == pngs and len(pngs) >= 6
+    for src in p.images:
+        assert (out / src).is_file(), src
+    for href in p.links:
+        if href.startswith("#"):
+            assert href[1:] in p.ids, href
+        else:
+            assert (out / href).exists(), href
+    targets = {Path(h).name for h in p.links}
+    assert {small_study.name, "table3.csv", "table3.md", "compare.csv"} <= targets
+    assert len(p.figures) == len(p.images)
+    for fig in p.figures:
+        assert fig["img"] and len(fig["caption"].split()) >= 12, fig
+    maps = [f for f in p.figures if f["img"].startswith("map_")]
+    assert len(maps) == 2
+    for fig in maps:
+        assert "hatched" in fig["caption"] and "star" in fig["caption"] and "N·m" in fig["caption"]
+    heads = p.th["table3"]
+    assert heads[0] == "mode" and heads[-1] == "status"
+    for unit in ("(m/s)", "(s)", "(N·m)", "(rad/s)", "(J)"):
+        assert any(h.endswith(unit) for h in heads), unit
+    assert any(h.startswith("paper T1") for h in heads)
+    assert "(m/s)" in "".join(p.th["compare"])
+    page = (out / "index.html").read_text(encoding="utf-8")
+    assert "foldwing-cosim" in page and "<details>" in page and "paper-synchronous-v40" in page
+
+
+def test_index_html_escapes_stored_text(small_study, tmp_path):
+    copy = tmp_path / "evil.h5"
+    shutil.copy(small_study, copy)
+    with h5py.File(copy, "a") as f:
+        ref = f.attrs["reference_yaml"].replace(
+            "lower torques did not deploy at all (text)", "<script>alert(1)</script> & co")
+        assert ref != f.attrs["reference_yaml"]
+        f.attrs["reference_yaml"] = ref
+        f.attrs["study"] = "<img src=x onerror=alert(2)>"
+    build_report(copy, tmp_path / "rep")
+    page = (tmp_path / "rep" / "index.html").read_text(encoding="utf-8")
+    assert "<script>" not in page and "<img src=x" not in page
+    assert "&lt;script&gt;alert(1)&lt;/script&gt; &amp; co" in page
+    assert "&lt;img src=x onerror=alert(2)&gt;" in page

@@ -415,9 +415,11 @@ def build_report(results_path: Path, out: Path, compare: str | Path | None = Non
     out.mkdir(parents=True, exist_ok=True)
     files: list[Path] = []
     with Results(results_path) as r:
+        crows, cnames = None, None
         if compare is not None:
             with Results(compare) as b:
-                files += write_compare(r, b, compare_rows(r, b), out)
+                crows, cnames = compare_rows(r, b), (r.path.name, b.path.name)
+                files += write_compare(r, b, crows, out)
         rows = mintorque_rows(r)
         if rows:
             files += write_table3(rows, out)
@@ -438,50 +440,18 @@ def build_report(results_path: Path, out: Path, compare: str | Path | None = Non
             ids = [by_mode[40.0]["synchronous"], by_mode[40.0]["nonfixed-first"]]
             files.append(plot_two_modes(r, ids, out / "fig26_modes_40.png",
                                         "Deployment angles at 40 m/s (cf. the paper's Fig. 26)"))
-        files.append(write_index(out, files, r))
+        files.append(write_index(out, files, r, rows=rows, compare=crows,
+                                 compare_names=cnames))
     return files
 
 
-def write_index(out: Path, files: list[Path], r: Results) -> Path:
-    """A single offline page: the table (if any) and every figure, relative links only."""
-    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>foldwing report</title>",
-             "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}"
-             "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:3px 6px}"
-             "img{max-width:100%}</style></head><body>",
-             f"<h1>foldwing report: {html.escape(r.path.name)}</h1>"]
-    for md in (out / "table3.md", out / "compare.md"):
-        if md in files:
-            parts.append(_markdown_tables_to_html(md.read_text()))
-    for f in files:
-        if f.suffix == ".png":
-            parts.append(f"<h3>{html.escape(f.stem)}</h3><img src='{html.escape(f.name)}' "
-                         f"alt='{html.escape(f.stem)}'>")
-    parts.append("</body></html>")
-    path = out / "index.html"
-    path.write_text("\n".join(parts))
-    return path
+def write_index(out: Path, files: list[Path], r: Results, *, rows: list[dict] | None = None,
+                compare: list[dict] | None = None, compare_names: tuple[str, str] | None = None
+                ) -> Path:
+    """A single offline page (``templates/report.html.j2``): provenance, Table 3, notes, every
+    figure with its caption and the data files, relative links only."""
+    from .report_html import render_index
 
-
-def _markdown_tables_to_html(text: str) -> str:
-    out, in_table = [], False
-    for line in text.splitlines():
-        if line.startswith("|"):
-            cells = [c.strip() for c in line.strip("|").split("|")]
-            if all(set(c) <= {"-"} for c in cells):
-                continue
-            if not in_table:
-                out.append("<table>")
-                in_table = True
-            out.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
-            continue
-        if in_table:
-            out.append("</table>")
-            in_table = False
-        if line.startswith("#"):
-            level = len(line) - len(line.lstrip("#"))
-            out.append(f"<h{level + 1}>{html.escape(line.lstrip('# '))}</h{level + 1}>")
-        elif line.strip():
-            out.append(f"<p>{html.escape(line)}</p>")
-    if in_table:
-        out.append("</table>")
-    return "\n".join(out)
+    rows = mintorque_rows(r) if rows is None else rows
+    return render_index(out, files, r, rows=rows, optimal=optimal_modes(rows), compare=compare,
+                        compare_names=compare_names)

@@ -55,8 +55,8 @@ def reproduce(out: Path, *, workers: int = 2, scheduler: str | None = None,
             save(partial)
         raise
     save(studies)
+    fluent = _fluent_cases(single, out / "fluent")  # before the report, which links to it
     files = build_report(results, out)
-    fluent = _fluent_cases(single, out / "fluent")
     return {"results": results, "files": files, "fluent": fluent,
             "seconds": time.perf_counter() - t0, "studies": studies}
 
