@@ -12,7 +12,7 @@ import h5py
 import numpy as np
 import pytest
 
-from orchestrator.app.report import TABLE3_COLUMNS, build_report
+from orchestrator.app.report import TABLE3_COLUMNS, build_report, plot_modes_vs_airspeed
 from orchestrator.errors import SpecError
 from orchestrator.results import open_results
 
@@ -48,8 +48,8 @@ def test_report_files_links_and_data(small_study, tmp_path):
     out = tmp_path / "rep"
     files = build_report(small_study, out)
     names = {f.name for f in files}
-    assert {"table3.csv", "table3.md", "index.html", "modes_vs_airspeed.png",
-            "fig26_modes_40.png"} <= names
+    assert {"table3.csv", "table3.md", "index.html", "fig26_modes_40.png"} <= names
+    assert "modes_vs_airspeed.png" not in names  # one airspeed: no chart of single points
     assert any(n.startswith("surface_") for n in names)
     assert any(n.startswith("case_") for n in names)
     for f in files:
@@ -213,3 +213,68 @@ def test_index_html_escapes_stored_text(small_study, tmp_path):
     assert "<script>" not in page and "<img src=x" not in page
     assert "&lt;script&gt;alert(1)&lt;/script&gt; &amp; co" in page
     assert "&lt;img src=x onerror=alert(2)&gt;" in page
+
+
+def test_modes_chart_needs_two_airspeeds_and_labels_only_drawn_series(tmp_path, monkeypatch):
+    nan = float("nan")
+
+    def row(mode, v, t1, p1):
+        return {"mode": mode, "airspeed": v, "T1_Nm": t1, "T2_Nm": 0.0, "paper_T1_Nm": p1,
+                "paper_T2_Nm": p1}
+
+    assert plot_modes_vs_airspeed([row("synchronous", 40.0, 10.0, 18.0)],
+                                  tmp_path / "one.png") is None
+    assert not (tmp_path / "one.png").exists()
+    import matplotlib.axes
+
+    labels = []
+    legend = matplotlib.axes.Axes.legend
+
+    def spy(self, *a, **k):
+        labels.extend(self.get_legend_handles_labels()[1])
+        return legend(self, *a, **k)
+
+    monkeypatch.setattr(matplotlib.axes.Axes, "legend", spy)
+    rows = [row("synchronous", 10.0, 16.0, 14.0), row("synchronous", 40.0, 10.0, 18.0),
+            row("fixed-first", 10.0, 24.0, nan), row("fixed-first", 40.0, 60.0, nan)]
+    assert plot_modes_vs_airspeed(rows, tmp_path / "two.png").exists()
+    assert labels == ["synchronous (ours)", "synchronous (paper)", "fixed-first (ours)"]
+
+
+def test_surface_never_colours_undeployed_pairs_with_a_time(tmp_path, monkeypatch):
+    """The contour data hold only stored times; the undeployed cells are hatched patches."""
+    import matplotlib.axes
+    import matplotlib.patches
+
+    from orchestrator.app.report import plot_surface
+
+    T1, T2 = np.array([0.0, 10.0, 20.0, 30.0]), np.array([0.0, 10.0, 20.0])
+    td = np.array([[np.nan, np.nan, np.nan], [np.nan, 1.4, np.nan],
+                   [0.9, 0.7, 0.6], [0.5, 0.45, 0.4]])
+    with h5py.File(tmp_path / "s.h5", "w") as f:
+        g = f.create_group("surfaces/x")
+        g["T1"], g["T2"], g["deploy_time"] = T1, T2, td
+        g.attrs["mode"], g.attrs["airspeed"] = "synchronous", 40.0
+        seen, patches = [], []
+        contourf, add_patch = matplotlib.axes.Axes.contourf, matplotlib.axes.Axes.add_patch
+
+        def spy(self, X, Y, Z, *a, **k):
+            seen.append(np.asarray(Z, dtype=float))
+            return contourf(self, X, Y, Z, *a, **k)
+
+        def spy_patch(self, p):
+            if isinstance(p, matplotlib.patches.Rectangle) and p.get_hatch():
+                patches.append(p)
+            return add_patch(self, p)
+
+        monkeypatch.setattr(matplotlib.axes.Axes, "contourf", spy)
+        monkeypatch.setattr(matplotlib.axes.Axes, "add_patch", spy_patch)
+
+        class R:
+            def group(self, name):
+                return f[name]
+
+        plot_surface(R(), "x", tmp_path / "s.png", t_max=1.0)
+    assert (tmp_path / "s.png").exists() and seen
+    assert set(np.unique(seen[0])) <= set(td[np.isfinite(td)])  # stored times only
+    assert len(patches) == int(np.isnan(td).sum())

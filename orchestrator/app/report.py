@@ -187,47 +187,81 @@ def plot_case(r: Results, case_id: str, path: Path) -> Path:
         ax.grid(alpha=0.3)
     for ax in axes[1]:
         ax.set_xlabel("time (s)")
-    axes[0, 0].legend()
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="lower center", ncol=2,
+               frameon=False)
     T1, T2 = c.torques
     fig.suptitle(f"{c.name}: {c.mode}, {c.airspeed:g} m/s, T1/T2 = {_fmt(T1)}/{_fmt(T2)} N*m, "
                  f"{c.outcome}" + (f" in {c.deploy_time:.3f} s" if c.outcome == "deployed" else ""))
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
 
 
 def plot_surface(r: Results, name: str, path: Path, t_max: float = 1.0) -> Path:
-    """Deployment time over (T1, T2): 3-D surface and contour with the t_max line (Figs. 12-25)."""
+    """Deployment time over (T1, T2) on the stored grid: a 3-D surface and filled contours
+    (Figs. 12-25). Pairs that do not deploy are a hatched "not deployed" area, never a value;
+    the t = t_max line is drawn only where the deployed data cross it."""
+    from matplotlib.patches import Patch
+
     plt = _plt()
     g = r.group("surfaces")[name]
     T1, T2, td = g["T1"][()], g["T2"][()], g["deploy_time"][()]
     X, Y = np.meshgrid(T1, T2, indexing="ij")
-    fig = plt.figure(figsize=(11, 4.5))
-    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
-    ax3.plot_surface(X, Y, np.where(np.isfinite(td), td, np.nan), cmap="viridis")
-    ax3.set_xlabel("T1 (N*m)")
-    ax3.set_ylabel("T2 (N*m)")
-    ax3.set_zlabel("deployment time (s)")
-    ax = fig.add_subplot(1, 2, 2)
     finite = np.isfinite(td)
-    if finite.sum() >= 4:
-        cs = ax.contourf(X, Y, np.where(finite, td, np.nanmax(td[finite]) * 1.05), levels=12,
-                         cmap="viridis")
+    tdm = np.ma.masked_invalid(td)
+    fig = plt.figure(figsize=(12, 5))
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    if finite.any():
+        ax3.plot_surface(X, Y, np.where(finite, td, np.nan), cmap="viridis",
+                         vmin=np.nanmin(td), vmax=np.nanmax(td))
+    ax3.set_xlabel("T1, axis-1 torque (N*m)")
+    ax3.set_ylabel("T2, axis-2 torque (N*m)")
+    ax3.set_zlabel("deployment time (s)")
+    ax3.set_title("deployed pairs only", fontsize=9)
+    ax = fig.add_subplot(1, 2, 2)
+    handles = []
+    if finite.sum() >= 4 and np.ptp(td[finite]) > 0:
+        # colour the whole plane from the deployed samples only (nearest deployed value
+        # outside them), then cover every not-deployed sample's cell: no time is invented
+        from scipy.interpolate import griddata
+
+        filled = np.where(finite, td, griddata((X[finite], Y[finite]), td[finite], (X, Y),
+                                               method="nearest"))
+        cs = ax.contourf(X, Y, filled, levels=12, cmap="viridis")
         fig.colorbar(cs, ax=ax, label="deployment time (s)")
         if np.nanmin(td) < t_max < np.nanmax(td):
-            ax.contour(X, Y, np.where(finite, td, 1e9), levels=[t_max], colors="red")
-    ax.scatter(X[~finite], Y[~finite], marker="x", color="k", s=14, label="not deployed")
-    ax.set_xlabel("T1 (N*m)")
-    ax.set_ylabel("T2 (N*m)")
-    ax.set_title(f"red: t = {t_max:g} s")
+            ax.contour(X, Y, tdm, levels=[t_max], colors="red", linewidths=1.5)
+            handles.append(plt.Line2D([], [], color="red", label=f"t = {t_max:g} s"))
     if (~finite).any():
-        ax.legend(loc="upper right")
-    fig.suptitle(f"{g.attrs['mode']}, {g.attrs['airspeed']:g} m/s")
+        from matplotlib.patches import Rectangle
+
+        e1, e2 = _cell_edges(T1), _cell_edges(T2)
+        for i, j in zip(*np.nonzero(~finite)):
+            ax.add_patch(Rectangle((e1[i], e2[j]), e1[i + 1] - e1[i], e2[j + 1] - e2[j],
+                                   facecolor="0.85", edgecolor="0.6", hatch="xx", lw=0))
+        ax.plot(X[~finite], Y[~finite], "x", color="0.3", ms=4)
+        handles.append(Patch(facecolor="0.85", hatch="xx", label="not deployed"))
+    ax.set_xlim(T1.min(), T1.max())
+    ax.set_ylim(T2.min(), T2.max())
+    ax.plot(X[finite], Y[finite], ".", color="k", ms=3)
+    handles.append(plt.Line2D([], [], ls="", marker=".", color="k", label="computed pair"))
+    ax.set_xlabel("T1, axis-1 torque (N*m)")
+    ax.set_ylabel("T2, axis-2 torque (N*m)")
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=3,
+              fontsize=8, frameon=False)
+    fig.suptitle(f"{g.attrs['mode']}, {g.attrs['airspeed']:g} m/s: deployment time over "
+                 f"{len(T1)} x {len(T2)} torque pairs")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
+
+
+def _cell_edges(x: np.ndarray) -> np.ndarray:
+    """Edges of the cells around grid points ``x`` (midpoints, clipped to the grid's range)."""
+    mid = (x[1:] + x[:-1]) / 2 if len(x) > 1 else np.array([])
+    return np.concatenate([[x[0]], mid, [x[-1]]])
 
 
 def plot_feasibility(r: Results, name: str, path: Path) -> Path:
@@ -243,7 +277,7 @@ def plot_feasibility(r: Results, name: str, path: Path) -> Path:
     mt = r.group("mintorque")
     m = mt[name].attrs if mt is not None and name in mt else {}
     cap, reg = fm.cap, fm.region
-    fig, ax = plt.subplots(figsize=(7.2, 6.2))
+    fig, ax = plt.subplots(figsize=(7.2, 7.2))
     from matplotlib.colors import ListedColormap
 
     colours = ("#d4d4d4", "#a8dba0")
@@ -292,7 +326,8 @@ def plot_feasibility(r: Results, name: str, path: Path) -> Path:
     ax.set_title(f"{fm.mode}, {fm.airspeed:g} m/s: feasible torques "
                  f"({int(fm.attrs.get('evaluations', len(s)))} runs, "
                  f"resolution {fm.unit:.2g} N*m)", fontsize=10)
-    ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.9)
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=2,
+              fontsize=7, frameon=False)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -302,7 +337,7 @@ def plot_feasibility(r: Results, name: str, path: Path) -> Path:
 def plot_two_modes(r: Results, ids: list[str], path: Path, title: str) -> Path:
     """Angle vs time of several cases (the paper's Fig. 26)."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    fig, ax = plt.subplots(figsize=(9, 4.5))
     for cid in ids:
         c = r.case(cid)
         t, th = r.array(cid, "t"), np.degrees(r.array(cid, "theta"))
@@ -312,28 +347,33 @@ def plot_two_modes(r: Results, ids: list[str], path: Path, title: str) -> Path:
     ax.set_ylabel("deployment angle (deg)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1), fontsize=8, frameon=False)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
 
 
-def plot_modes_vs_airspeed(rows: list[dict], path: Path) -> Path:
+def plot_modes_vs_airspeed(rows: list[dict], path: Path) -> Path | None:
+    """max(T1, T2) of the minimum against airspeed per mode, ours and the paper's; only the
+    series with data are drawn and labelled. None (no file) when fewer than two airspeeds."""
+    if len({row["airspeed"] for row in rows}) < 2:
+        return None
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    fig, ax = plt.subplots(figsize=(9, 4.5))
     for i, mode in enumerate(MODES):
         sel = [row for row in rows if row["mode"] == mode]
         v = [row["airspeed"] for row in sel]
-        ax.plot(v, [max(row["T1_Nm"], row["T2_Nm"]) for row in sel], "o-", color=f"C{i}",
-                label=f"{mode} (ours)")
-        ax.plot(v, [max(row["paper_T1_Nm"], row["paper_T2_Nm"]) for row in sel], "s:",
-                color=f"C{i}", alpha=0.6, label=f"{mode} (paper)")
+        for keys, style, alpha, who in ((("T1_Nm", "T2_Nm"), "o-", 1.0, "ours"),
+                                        (("paper_T1_Nm", "paper_T2_Nm"), "s:", 0.6, "paper")):
+            y = [max(row[keys[0]], row[keys[1]]) for row in sel]
+            if any(math.isfinite(x) for x in y):
+                ax.plot(v, y, style, color=f"C{i}", alpha=alpha, label=f"{mode} ({who})")
     ax.set_xlabel("airspeed (m/s)")
     ax.set_ylabel("max(T1, T2) to deploy within t_max (N*m)")
     ax.set_title("Optimal mode: lowest curve at each airspeed")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1), fontsize=8, frameon=False)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -396,9 +436,10 @@ def write_compare(a: Results, b: Results, rows: list[dict], out: Path) -> list[P
         for ax in axes:
             ax.set_xlabel("time (s)")
             ax.grid(alpha=0.3)
-        axes[0].legend(fontsize=7)
+        fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=4, fontsize=7,
+                   frameon=False)
         fig.suptitle(f"{row['name']}: {row['mode']}, {row['airspeed']:g} m/s (solid A, dashed B)")
-        fig.tight_layout()
+        fig.tight_layout(rect=(0, 0.07, 1, 1))
         png = output_file(out, "compare_", row["name"], ".png")
         fig.savefig(png, dpi=90)
         plt.close(fig)
@@ -423,7 +464,9 @@ def build_report(results_path: Path, out: Path, compare: str | Path | None = Non
         rows = mintorque_rows(r)
         if rows:
             files += write_table3(rows, out)
-            files.append(plot_modes_vs_airspeed(rows, out / "modes_vs_airspeed.png"))
+            chart = plot_modes_vs_airspeed(rows, out / "modes_vs_airspeed.png")
+            if chart is not None:
+                files.append(chart)
         maps = r.group("feasibility")
         for name in sorted(maps or []):
             files.append(plot_feasibility(r, name, out / f"map_{name}.png"))
