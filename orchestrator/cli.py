@@ -1,4 +1,4 @@
-"""``foldwing``: the command-line interface (DESIGN section 7).
+"""``foldwing``: the command-line interface.
 
 Exit codes: 0 success, 1 a run or a file failed, 2 bad input (one line per problem on stderr,
 naming the field and the allowed range; no traceback; nothing written), 75 the results file is
@@ -28,6 +28,40 @@ EPILOG = """examples:
 """
 
 
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Appends the parser's real default to every option's help (``(default: X)``), so that
+    ``--help`` cannot disagree with the code; flags and options without a default get none."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if ("%(default)" not in text and action.option_strings
+                and action.default is not None and action.default is not False
+                and action.default != argparse.SUPPRESS):
+            text += " (default: %(default)s)"
+        return text
+
+
+def show_progress(args: argparse.Namespace, stream=None) -> bool:
+    """Whether to draw progress bars: ``--progress``/``--no-progress`` (or ``--quiet``) when
+    given, else only when ``stream`` (default stderr, where tqdm writes) is a terminal."""
+    if getattr(args, "quiet", False):
+        return False
+    forced = getattr(args, "progress", None)
+    if forced is not None:
+        return bool(forced)
+    stream = sys.stderr if stream is None else stream
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # closed or replaced stream
+        return False
+
+
+def warn(message: str) -> None:
+    """One warning line on stderr."""
+    print(f"warning: {message}", file=sys.stderr)
+
+
+REPRODUCE_WORKERS = 2  # the paper's study is 15 independent cases: use both cores of a laptop
 MAX_LINE = 300  # error lines are cut to this length (a hostile value is never echoed whole)
 
 
@@ -167,8 +201,32 @@ def _dash(x: float, width: int, digits: int) -> str:
     return f"{'-':>{width}s}" if math.isnan(x) else f"{x:{width}.{digits}f}"
 
 
+def table3_lines(rows: list[dict]) -> list[str]:
+    """Table 3 for the terminal: ours beside the paper's with units in the header, a dash for
+    a missing value (no deploying pair, or no value in the paper), then the optimal modes."""
+    from .app.report import optimal_modes
+
+    lines = [f"{'mode':16s} {'V':>5s} {'t_d':>6s} {'T1':>7s} {'T2':>7s}   paper: {'t_d':>5s} "
+             f"{'T1':>4s} {'T2':>4s}   status",
+             f"{'':16s} {'(m/s)':>5s} {'(s)':>6s} {'(N*m)':>7s} {'(N*m)':>7s}   {'':6s} "
+             f"{'(s)':>5s} {'(N*m)':>4s} {'(N*m)':>4s}"]
+    for row in rows:
+        lines.append(
+            f"{row['mode']:16s} {row['airspeed']:5g} {_dash(row['deploy_time_s'], 6, 3)} "
+            f"{_dash(row['T1_Nm'], 7, 3)} {_dash(row['T2_Nm'], 7, 3)}   paper: "
+            f"{_dash(row['paper_deploy_time_s'], 5, 2)} {_dash(row['paper_T1_Nm'], 4, 0)} "
+            f"{_dash(row['paper_T2_Nm'], 4, 0)}   {row['status'].split(':')[0].split(' (')[0]}")
+    for o in optimal_modes(rows):
+        ours = (f"{o['mode']} (max T {o['T_max']:.2f} N*m)" if math.isfinite(o["T_max"])
+                else "none deploys")
+        paper = (f"{o['paper_mode']} ({o['paper_T_max']:.0f} N*m)"
+                 if math.isfinite(o["paper_T_max"]) else "-")
+        lines.append(f"optimal at {o['airspeed']:g} m/s: {ours}; paper: {paper}")
+    return lines
+
+
 def cmd_reproduce(args) -> int:
-    from .app.report import mintorque_rows, optimal_modes
+    from .app.report import mintorque_rows
     from .app.reproduce import reproduce
     from .results import Results
 
@@ -177,16 +235,8 @@ def cmd_reproduce(args) -> int:
                      grid=args.surface, progress=not args.quiet)
     with Results(info["results"]) as r:
         rows = mintorque_rows(r)
-    print(f"{'mode':16s} {'V':>4s} {'t_d':>6s} {'T1':>7s} {'T2':>7s}   paper: {'t_d':>5s} "
-          f"{'T1':>4s} {'T2':>4s}   (V m/s, t_d s, T N*m)  status")
-    for row in rows:
-        print(f"{row['mode']:16s} {row['airspeed']:4g} {row['deploy_time_s']:6.3f} "
-              f"{row['T1_Nm']:7.3f} {row['T2_Nm']:7.3f}   paper: "
-              f"{_dash(row['paper_deploy_time_s'], 5, 2)} {_dash(row['paper_T1_Nm'], 4, 0)} "
-              f"{_dash(row['paper_T2_Nm'], 4, 0)}   {row['status'].split(':')[0].split(' (')[0]}")
-    for o in optimal_modes(rows):
-        print(f"optimal at {o['airspeed']:g} m/s: {o['mode']} (max T {o['T_max']:.2f} N*m); "
-              f"paper: {o['paper_mode']} ({o['paper_T_max']:.0f} N*m)")
+    for line in table3_lines(rows):
+        print(line)
     print(f"{len(info['files'])} report files, results and Fluent cases in {out}/ "
           f"({info['seconds']:.0f} s); open {out}/index.html")
     return 0
@@ -232,21 +282,29 @@ def cmd_polar(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .app.report import build_report
+    from .app.report import build_report, compare_rows
     from .results import Results
 
     for path in (args.results, args.compare):  # refuse a bad file before writing anything
         if path is not None:
             with Results(path) as r:
                 r.check_all()
+    common = 1
+    if args.compare is not None:
+        with Results(args.results) as a, Results(args.compare) as b:
+            common = len(compare_rows(a, b))
     out = _out_dir(args.out)
     files = build_report(Path(args.results), out, compare=args.compare)
     print(f"{len(files)} files written to {out}/; open {out}/index.html")
+    if not common:
+        warn(f"--compare: no complete case of {args.results} has a complete case of the same "
+             f"name in {args.compare}; the comparison is empty")
+        return 1
     return 0
 
 
 def cmd_ingest(args) -> int:
-    from .app.ingest import ingest
+    from .app.ingest import ingest, is_complete
 
     out = Path(args.out)
     with _writer(args) as update:
@@ -254,6 +312,11 @@ def cmd_ingest(args) -> int:
     for line in lines:
         print(line)
     print(f"written to {out}")
+    if not any(is_complete(line) for line in lines):
+        warn(f"{args.fluent_dir}: none of the {len(lines)} case folders holds a complete "
+             "Fluent history (run the cases first: bash CASE/run.sh or submit.sh); nothing "
+             "usable was ingested")
+        return 1
     return 0
 
 
@@ -296,31 +359,46 @@ def _add_max_cases(p: argparse.ArgumentParser) -> None:
     from .io.spec import DEFAULT_MAX_CASES, MAX_CASES
 
     p.add_argument("--max-cases", type=int, default=DEFAULT_MAX_CASES, metavar="N",
-                   help=f"refuse a sweep of more than N cases (default {DEFAULT_MAX_CASES}, "
-                   f"at most {MAX_CASES})")
+                   help=f"refuse a sweep of more than N cases (at most {MAX_CASES})")
 
 
-def _add_pool_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+def _add_progress_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="draw a progress bar on stderr (default: only when stderr is a "
+                   "terminal)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar (= --no-progress)")
+
+
+def _add_pool_options(p: argparse.ArgumentParser, workers: int = 1) -> None:
+    p.add_argument("--workers", type=int, default=workers, help="local worker processes")
     p.add_argument("--scheduler", help="dask.distributed scheduler address (optional extra)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_progress_options(p)
+
+
+class _SubParser(argparse.ArgumentParser):
+    """Sub-command parsers share the help formatter of the main one."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="foldwing", description="Co-simulation of orthogonal biaxial folding-wing "
         "deployment: Fluent case generation, built-in panel co-simulation, HDF5 reports.",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=EPILOG, formatter_class=HelpFormatter)
     ap.add_argument("--version", action="version", version=f"foldwing {__version__}")
-    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                         parser_class=_SubParser)
 
     p = sub.add_parser("validate", help="check a spec and print it resolved (or its errors)")
-    p.add_argument("spec")
+    p.add_argument("spec", help="case or sweep spec (.yaml)")
     _add_max_cases(p)
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("run", help="co-simulate one case and write it to HDF5")
-    p.add_argument("case")
+    p.add_argument("case", help="case spec (.yaml), one case")
     p.add_argument("--out", required=True, help="results file (.h5); an existing one gets the "
                    "case added")
     _add_out_options(p)
@@ -328,7 +406,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("sweep", help="run every case of a sweep spec; resumes after a stop")
-    p.add_argument("spec")
+    p.add_argument("spec", help="case or sweep spec (.yaml)")
     p.add_argument("--out", required=True, help="results file (.h5); reused to resume")
     _add_out_options(p)
     _add_max_cases(p)
@@ -338,17 +416,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("mintorque", help="minimum constant drive torques for deployment "
                        "within t_max (per case of the spec)")
-    p.add_argument("spec")
+    p.add_argument("spec", help="case or sweep spec (.yaml)")
     p.add_argument("--out", required=True, help="results file (.h5)")
-    p.add_argument("--cap", type=float, default=100.0, help="torque cap, N*m (default 100)")
+    p.add_argument("--cap", type=float, default=100.0, help="torque cap, N*m")
     p.add_argument("--tol", type=float, default=0.1,
-                   help="resolution of the boundary and the minima, N*m (default 0.1)")
+                   help="resolution of the boundary and the minima, N*m")
     p.add_argument("--grid", type=int, default=11,
-                   help="coarse samples per axis of the feasibility map (default 11)")
+                   help="coarse samples per axis of the feasibility map")
     p.add_argument("--topology", type=float, default=5.0,
-                   help="smallest quadtree cell of the map, N*m (default 5)")
+                   help="smallest quadtree cell of the map, N*m")
     p.add_argument("--surface", type=int, default=0,
-                   help="also the deployment-time surface on an N x N torque grid (default 0)")
+                   help="also the deployment-time surface on an N x N torque grid (0: none)")
     _add_out_options(p)
     _add_max_cases(p)
     _add_backend_option(p)
@@ -360,13 +438,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--cases", help="folder with the paper's study.yaml and reference.yaml")
     p.add_argument("--surface", type=int, default=0,
-                   help="also regular deployment-time surfaces, N x N (default 0: the "
+                   help="also regular deployment-time surfaces, N x N (0: none, the "
                         "feasibility maps carry the deployment times)")
-    _add_pool_options(p)
-    p.set_defaults(func=cmd_reproduce, workers=2)
+    _add_pool_options(p, workers=REPRODUCE_WORKERS)
+    p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("generate", help="Fluent case folders (journal, motion UDF, scripts)")
-    p.add_argument("spec")
+    p.add_argument("spec", help="case or sweep spec (.yaml)")
     p.add_argument("--out", required=True, help="new (or empty) output folder")
     p.add_argument("--cores", type=int, help="cores per case (overrides the spec)")
     p.add_argument("--licenses", type=int, help="licences per case (overrides the spec)")
@@ -375,7 +453,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("polar", help="static (or steady-rotation) polar of the spec's wing")
-    p.add_argument("spec")
+    p.add_argument("spec", help="case or sweep spec (.yaml)")
     p.add_argument("--alpha", required=True, help="START:STOP:STEP in degrees")
     p.add_argument("--rate", help="steady rotation OMEGA[:AXIS], rad/s about axis 1 or 2")
     p.add_argument("--out", required=True, help="CSV file")
@@ -383,12 +461,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_polar)
 
     p = sub.add_parser("report", help="tables, figures and index.html from a results file")
-    p.add_argument("results")
+    p.add_argument("results", help="results file (.h5)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--compare", help="a second results file to overlay (same cases)")
     p.set_defaults(func=cmd_report)
     p = sub.add_parser("ingest", help="Fluent case folders (hinge_history.csv, *.out) -> HDF5")
-    p.add_argument("fluent_dir")
+    p.add_argument("fluent_dir", help="folder of Fluent case folders (as written by "
+                   "`foldwing generate`, after the runs)")
     p.add_argument("--out", required=True, help="results file (.h5), created or updated")
     _add_out_options(p)
     p.set_defaults(func=cmd_ingest)
@@ -397,19 +476,19 @@ def build_parser() -> argparse.ArgumentParser:
                        "(backend: {kind: surrogate, file: S.h5})")
     ssub = p.add_subparsers(dest="surrogate_command", required=True, metavar="SUBCOMMAND")
     q = ssub.add_parser("build", help="sample the spec's panel model and write S.h5")
-    q.add_argument("spec")
+    q.add_argument("spec", help="spec (.yaml) of the wing to tabulate")
     q.add_argument("--out", required=True, help="surrogate file (.h5)")
     _add_out_options(q, results=False)
     q.add_argument("--grid", help="points N1,N2,N3,N4 in theta1, theta2, phi, chi (odd; "
                    "default 25,25,49,49)")
-    q.add_argument("--validation", type=int, default=4000, help="held-out states (default 4000)")
+    q.add_argument("--validation", type=int, default=4000, help="held-out states")
     q.add_argument("--seed", type=int, default=0, help="seed of the held-out states")
-    q.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
-    q.add_argument("--quiet", action="store_true", help="no progress bar")
+    q.add_argument("--workers", type=int, default=1, help="local worker processes")
+    _add_progress_options(q)
     q.set_defaults(func=cmd_surrogate)
     q = ssub.add_parser("check", help="show a surrogate file and recheck it against the panel "
                         "model")
-    q.add_argument("file")
+    q.add_argument("file", help="surrogate file (.h5)")
     q.set_defaults(func=cmd_surrogate)
 
     p = sub.add_parser("calibrate", help="fit panel-model corrections to ingested Fluent "
@@ -423,8 +502,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", help="comma-separated subset of cd90_scale,cp_shift,"
                    "damping_scale (default: all three)")
     p.add_argument("--grid", help="grid of the calibrated surrogate (see surrogate build)")
-    p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--workers", type=int, default=1, help="local worker processes")
+    _add_progress_options(p)
     p.set_defaults(func=cmd_calibrate)
     return ap
 
@@ -442,6 +521,8 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: usage errors exit 2, --help exits 0
         return int(exc.code or 0)
+    if hasattr(args, "quiet"):  # one decision, read by every command as ``not args.quiet``
+        args.quiet = not show_progress(args)
     try:
         return args.func(args)
     except SpecError as exc:

@@ -326,6 +326,12 @@ def _first(events, axis, field):
     return math.nan
 
 
+def is_complete(line: str) -> bool:
+    """Whether a status line of :func:`ingest_case` reports a complete history."""
+    name, sep, rest = line.partition(": ")
+    return bool(sep) and not rest.startswith("incomplete (")
+
+
 def ingest(fluent_dir: Path, out: Path, update: bool = True) -> list[str]:
     """Every case folder of ``fluent_dir`` into ``out`` (created, or updated atomically; a new
     file replaces it unless ``update``). Hold the writer lock of ``out``

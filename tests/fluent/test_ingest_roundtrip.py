@@ -204,7 +204,7 @@ def test_run_status_is_reported(fluent_run, tmp_path, status, cli):
     work = _copy(cases, tmp_path)
     (work / spec.name / "status.txt").write_text(status + "\n")
     code, out, _ = cli("ingest", work, "--out", tmp_path / "r.h5")
-    assert code == 0 and f"incomplete (run {status}" in out
+    assert code == 1 and f"incomplete (run {status}" in out  # nothing usable: exit 1
     with h5py.File(tmp_path / "r.h5", "r") as f:
         g = f["cases"][f"fluent-{spec.case_id}"]
         assert g.attrs["status"] == "incomplete" and g.attrs["run_status"] == status
