@@ -18,14 +18,41 @@ from .execution import executor
 from .report import build_report
 from .study import run_study, write_study
 
-PAPER_DIR = Path(__file__).resolve().parents[2] / "cases" / "paper"
+#: The paper's cases in a source checkout (``cases/paper``).
+REPO_PAPER_DIR = Path(__file__).resolve().parents[2] / "cases" / "paper"
+#: The same files shipped in a wheel as the package data ``orchestrator.paper_cases``.
+PAPER_PACKAGE = "orchestrator.paper_cases"
+
+
+def installed_paper_dir() -> Path | None:
+    """The folder of the paper's cases installed with the package, or None (an editable
+    install or a source tree maps them to ``cases/paper`` instead)."""
+    from importlib.resources import files
+
+    try:  # a namespace package: files() is a MultiplexedPath, its entries are real paths
+        study = Path(str(files(PAPER_PACKAGE).joinpath("study.yaml")))
+    except (ModuleNotFoundError, TypeError, FileNotFoundError):
+        return None
+    return study.parent if study.is_file() else None
+
+
+def default_paper_dir() -> Path:
+    """``cases/paper`` of the source checkout when there is one, else the installed copy."""
+    if (REPO_PAPER_DIR / "study.yaml").is_file():
+        return REPO_PAPER_DIR
+    return installed_paper_dir() or REPO_PAPER_DIR
+
+
+PAPER_DIR = default_paper_dir()
 
 
 def paper_dir(override: str | None = None) -> Path:
-    d = Path(override) if override else PAPER_DIR
+    """The folder with the paper's ``study.yaml`` and ``reference.yaml``: ``override``
+    (``--cases``) or the default (:func:`default_paper_dir`)."""
+    d = Path(override) if override else default_paper_dir()
     if not (d / "study.yaml").is_file() or not (d / "reference.yaml").is_file():
         raise SpecError(f"--cases: {d} does not hold study.yaml and reference.yaml (the paper's "
-                        "cases of the repository); run from a source checkout or pass --cases")
+                        "cases); pass --cases FOLDER")
     return d
 
 

@@ -1,0 +1,83 @@
+"""A wheel installed in a fresh virtual environment runs ``foldwing`` from its package data."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import sysconfig
+import venv
+import zipfile
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def wheel_env(tmp_path_factory):
+    """(python of a temp venv with the wheel installed, a work folder outside the repo).
+    The dependencies come from this environment's site-packages through a .pth path line
+    (which is not processed as a site dir, so this environment's editable install stays out)."""
+    d = tmp_path_factory.mktemp("wheel")
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w",
+                    str(d / "dist"), str(REPO)], check=True, timeout=300, capture_output=True)
+    (whl,) = (d / "dist").glob("foldwing_cosim-*.whl")
+    venv.create(d / "env", with_pip=True)
+    py = d / "env" / "bin" / "python"
+    site = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()"
+                           "['purelib'])"], capture_output=True, text=True, check=True).stdout
+    deps = sysconfig.get_paths()["purelib"]
+    (Path(site.strip()) / "zz_deps.pth").write_text(deps + "\n")
+    subprocess.run([str(py), "-m", "pip", "install", "--no-deps", "--no-index", "-q", str(whl)],
+                   check=True, timeout=300, capture_output=True)
+    work = d / "work"
+    work.mkdir()
+    return py, work, whl
+
+
+def _run(args, cwd, timeout=120):
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    return subprocess.run(args, cwd=cwd, capture_output=True, text=True, timeout=timeout,
+                          env=env)
+
+
+def test_wheel_ships_cases_templates_license_and_types(wheel_env):
+    _, _, whl = wheel_env
+    names = set(zipfile.ZipFile(whl).namelist())
+    for name in ("orchestrator/paper_cases/study.yaml", "orchestrator/paper_cases/reference.yaml",
+                 "orchestrator/paper_cases/paper_wing.yaml",
+                 "orchestrator/paper_cases/synchronous_40.yaml",
+                 "orchestrator/app/templates/report.html.j2", "orchestrator/py.typed",
+                 "udf_templates/motion.c.j2"):
+        assert name in names, name
+    assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
+    meta = zipfile.ZipFile(whl).read(next(n for n in names if n.endswith("METADATA"))).decode()
+    assert "License-Expression: MIT" in meta and "Classifier: Typing :: Typed" in meta
+
+
+def test_installed_package_finds_its_paper_cases(wheel_env):
+    py, work, _ = wheel_env
+    proc = _run([str(py), "-c", "import orchestrator.app.reproduce as r, orchestrator as o; "
+                 "print(o.__file__); print(r.paper_dir()); "
+                 "from orchestrator.io.spec import load_cases; "
+                 "print(len(load_cases(r.paper_dir() / 'study.yaml')))"], work)
+    assert proc.returncode == 0, proc.stderr
+    pkg, cases, n = proc.stdout.split()
+    assert str(REPO) not in pkg and Path(cases).is_relative_to(Path(pkg).parent)
+    assert Path(cases).name == "paper_cases" and n == "15"
+    help_ = _run([str(py.parent / "foldwing"), "reproduce", "--help"], work)
+    assert help_.returncode == 0 and "(default: 2)" in help_.stdout
+
+
+@pytest.mark.slow
+def test_wheel_runs_reproduce_to_completion(wheel_env):
+    py, work, _ = wheel_env
+    proc = _run([str(py.parent / "foldwing"), "reproduce", "--out", "study"], work,
+                timeout=3600)
+    assert proc.returncode == 0, proc.stderr
+    out = work / "study"
+    for name in ("results.h5", "table3.csv", "table3.md", "index.html"):
+        assert (out / name).stat().st_size > 0
+    assert len(list(out.glob("map_*.png"))) == 15 and "optimal at 40 m/s" in proc.stdout
