@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= reproduce-out
 
-.PHONY: test reproduce lint bench clean
+.PHONY: test test-fast reproduce lint bench clean
 
 $(BIN)/activate:
 	$(PY) -m venv $(VENV)
@@ -18,6 +18,10 @@ test: $(VENV)/.installed
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
 
+test-fast: $(VENV)/.installed
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest -q -m "not slow"
+
 reproduce: $(VENV)/.installed
 	$(BIN)/foldwing reproduce --out $(OUT)
 
@@ -30,4 +34,4 @@ bench: $(VENV)/.installed
 	$(BIN)/python bench/batch.py
 
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache
+	rm -rf $(VENV) $(OUT) .pytest_cache build dist

@@ -1,4 +1,4 @@
-"""Speed of the built-in panel solver: precomputed evaluation vs. rebuild-and-solve (issue 3).
+"""Speed of the built-in panel solver: precomputed evaluation vs. rebuild-and-solve.
 
 Run ``python bench/aero.py``. For the paper's wing at the default mesh and at a 200-panel mesh it
 prints, measured in the same run on the same mid-deployment state (30 m/s, local incidences spread
@@ -10,7 +10,7 @@ over the stall blend by the rotation):
   the bound-leg velocity tensor, solve, and apply the same strip model (``evaluate_direct``),
 - their ratio, plus the one-off build time and the per-state cost of ``evaluate_batch``.
 
-Targets (issue 3): <= 50 us per evaluation at the default mesh and >= 100x faster than rebuilding.
+Targets: <= 50 us per evaluation at the default mesh and >= 100x faster than rebuilding.
 Timings are wall-clock medians; other load on the machine inflates them (the minimum is also shown).
 """
 

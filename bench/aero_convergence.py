@@ -1,4 +1,4 @@
-"""Panel-count convergence of the built-in panel solver on the paper's wing (issue 3).
+"""Panel-count convergence of the built-in panel solver on the paper's wing.
 
 Run ``python bench/aero_convergence.py`` (a few seconds). For chordwise x spanwise cosine meshes it
 prints a markdown table of

@@ -3,7 +3,7 @@
 Prints the median wall time of one run and the cost per step, for our dynamics (exact
 trigonometric coefficients, scalar math) and, in the same process, for a baseline that
 evaluates M(q), h and G from the general Jacobians at every right-hand-side call (what a
-straightforward numpy implementation does). Target (issue 2): <= 10 ms per 1-s run.
+straightforward numpy implementation does). Target: <= 10 ms per 1-s run.
 
     python bench/dynamics.py
 """

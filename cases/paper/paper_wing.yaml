@@ -1,7 +1,7 @@
 # The paper's folding wing: Wang et al., "Deployment Modes and Aerodynamic Analysis of UAV
 # Orthogonal Biaxial Folding Wing", Aerospace 2023, 10(1), 26.
 # Table 1 gives the wing mass and centroidal inertia, Table 2 the air. Everything the paper
-# does not give is an assumption, chosen as in shared/reference/paper-model.md section 6 and
+# does not give is an assumption, chosen as in docs/paper-model.md section 6 and
 # listed under `assumptions` (each one names the field it sets).
 # The 15 case files of this folder extend this one (`base: paper_wing.yaml`).
 schema_version: 1

@@ -2,7 +2,7 @@
 # Table 3: minimum constant driving torque per axis (N*m) for deployment within 1 s, and the
 # deployment time (s), per mode and airspeed (m/s). `text` gives the values of section 3.1 where
 # they differ from the table, with a note. Parsing of the extracted table is explained in
-# shared/reference/paper-model.md section 8.
+# docs/paper-model.md section 8.
 source: "Wang G. et al., Deployment Modes and Aerodynamic Analysis of UAV Orthogonal Biaxial Folding Wing, Aerospace 2023, 10(1), 26, Table 3 and sections 3.1-3.2"
 table3:
   - {mode: synchronous, airspeed: 10, deploy_time: 1.0, T1: 14, T2: 14}

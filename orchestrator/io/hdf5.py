@@ -1,4 +1,4 @@
-"""HDF5 results files (DESIGN section 6).
+"""HDF5 results files (layout: README, "HDF5 layout").
 
 Layout::
 

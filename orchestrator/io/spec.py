@@ -356,7 +356,7 @@ class FluentSpec(_Strict):
     partition: Name = "compute"
     time_limit_hours: Annotated[int, Field(ge=1, le=720)] = 24
     autosave_every: Annotated[int, Field(ge=1, le=100000)] = 50
-    # Added for the journal (issue 5): further stationary no-slip walls of the mesh, the SLURM
+    # For the journal: further stationary no-slip walls of the mesh, the SLURM
     # licence name, and the remeshing length scales [m] and skewness of the mesh.
     wall_zones: Annotated[tuple[Name, ...], Field(max_length=32)] = ()
     license_name: Name = "fluent"

@@ -1,4 +1,4 @@
-"""Kinematics of the orthogonal biaxial folding-wing chain (DESIGN section 2).
+"""Kinematics of the orthogonal biaxial folding-wing chain (conventions: README, "Conventions").
 
 Frames (all right-handed):
 

@@ -1,4 +1,4 @@
-"""Built-in quasi-steady panel solver (issue 3): rigid flat wing in its own frame W.
+"""Built-in quasi-steady panel solver: rigid flat wing in its own frame W.
 
 Public API: ``Planform``, ``PanelModel``, ``WingLoads``, ``StripLoads``, ``hinge_moment``,
 ``static_polar``, ``cached_panel_model``. Frames, units and signs: see ``panel`` and ``planform``.

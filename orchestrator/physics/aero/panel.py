@@ -21,7 +21,7 @@ wing (face-on flow along -y_w pushes the wing toward -y_w). Use ``hinge_moment``
 about
 any axis. Signs of strip diagnostics are defined in ``strips``.
 
-Model (issue 3; details and sources in README.md of this package):
+Model (details and sources in README.md of this package):
 attached branch = horseshoe vortex lattice with a wake fixed in W (forward lattice for flow from the
 LE, mirrored lattice for flow from the TE), full local velocity in the boundary condition and in the
 Kutta-Joukowski forces, precomputed as per-strip quadratic forms of the state (AVL-style unit

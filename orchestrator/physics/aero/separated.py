@@ -4,7 +4,7 @@ Angles in radians. ``alpha_f`` is the *folded* incidence in [0, pi/2]: the angle
 in-plane (chordwise-normal) velocity and the plate, regardless of which edge faces the flow.
 Coefficients are per unit in-plane dynamic pressure 0.5*rho*(u_c^2 + u_n^2) and per strip area.
 
-Sources (see ``/work/shared/reference/aero.md``):
+Sources (see ``docs/aero-sources.md`` in the repository):
 
 - C_D90 of a finite plate: Viterna & Corrigan (1982) C_D,max = 1.11 + 0.018 AR (2-D limit 2.01),
   as implemented in WISDEM/AirfoilPreppy; AR 5.7 -> 1.21, inside the recommended 1.20 +- 0.05 band
