@@ -94,7 +94,9 @@ def cmd_validate(args) -> int:
     cases = load_cases(args.spec, max_cases=args.max_cases)
     if len(cases) == 1:
         print(f"# case_id: {cases[0].case_id}")
-        print(cases[0].to_yaml(), end="")
+        print("# resolved: every default explicit; SI units (inertia kg*m^2), angles in degrees "
+              "(*_deg)")
+        print(cases[0].resolved_yaml(), end="")
     else:
         print(f"# {args.spec}: valid sweep of {len(cases)} cases")
         for c in cases:

@@ -437,6 +437,68 @@ class CaseSpec(_Strict):
 
         return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
 
+    def resolved(self) -> dict:
+        """The values a run uses, every default explicit: inertia tensors in kg*m^2 (all six
+        entries, in the body's own axes), ``time.t_end`` [s], the panel mesh and its face-on
+        coefficient ``cd90`` when the spec leaves them to the solver. Lengths, masses, speeds,
+        torques and times are SI; angles stay in degrees (the ``*_deg`` fields). Still a
+        valid spec of the same case (its ``case_id`` differs where the units were rewritten).
+        """
+        data = self.model_dump(mode="json")
+        for body in ("wing", "plate"):
+            inertia = getattr(self, body).inertia
+            J = [[float(f"{x:.12g}") for x in row] for row in inertia.tensor_si()]
+            data[body]["inertia"] = {
+                "unit": "kg*m^2", "frame": inertia.frame or body,
+                "xx": J[0][0], "yy": J[1][1], "zz": J[2][2],
+                "xy": J[0][1], "xz": J[0][2], "yz": J[1][2]}
+        data["time"]["t_end"] = self.time.end
+        b = self.backend
+        if b.kind == "panel":
+            from ..physics.aero.panel import DEFAULT_N_CHORD, DEFAULT_N_SPAN
+            from ..physics.aero.separated import cd90_finite_ar
+
+            p = self.wing.planform
+            aspect = p.span ** 2 / (0.5 * p.span * (p.root_chord + p.tip_chord))
+            data["backend"].update(n_chord=b.n_chord or DEFAULT_N_CHORD,
+                                   n_span=b.n_span or DEFAULT_N_SPAN,
+                                   cd90=float(cd90_finite_ar(aspect)) if b.cd90 is None
+                                   else b.cd90)
+        return data
+
+    def resolved_yaml(self) -> str:
+        """:meth:`resolved` as YAML, in the order of the spec reference."""
+        import yaml
+
+        return yaml.safe_dump(self.resolved(), sort_keys=False)
+
+    def replace(self, **changes) -> CaseSpec:
+        """This case with fields changed by dotted path, validated like a spec file, and
+        renamed after the changes (unless ``name`` is among them)::
+
+            spec.replace(airspeed=30.0)                      # synchronous_40 -> ..._40-v30
+            spec.replace(**{"drive.axis1.torque": 12.0})     # or drive__axis1__torque=12.0
+
+        A name that carries the old value's label (``paper-synchronous-v40``, as sweeps name
+        their cases) gets it replaced (``paper-synchronous-v30``); otherwise the new labels are
+        appended, as a sweep would. Raises :class:`SpecError` naming the field and the range
+        for a bad value (``airspeed=-30``) or an unknown field.
+        """
+        if not changes:
+            return self
+        data = self.model_dump(mode="json")
+        edits = [(key.replace("__", "."), value) for key, value in changes.items()]
+        for key, value in edits:
+            node = data
+            for k in key.split(".")[:-1]:
+                node = node.get(k) if isinstance(node, dict) else None
+                if not isinstance(node, dict):
+                    raise SpecError(f"replace: {key}: no such field")
+            data = _set_path(data, key, value)
+        if "name" not in dict(edits):
+            data["name"] = _renamed(self, edits)
+        return validate_case(data, f"{self.name} (replace)")
+
 
 # ---------------------------------------------------------------------------------------------
 # Loading: base merge, sweep expansion, error messages
@@ -615,6 +677,34 @@ def case_name(base_name: str, labels: list[tuple[str, bool]], values: tuple) -> 
         return full
     digest = hashlib.sha256(_as_json(list(values)).encode()).hexdigest()[:8]
     return f"{full[:55]}-{digest}"
+
+
+def _old_value(spec: CaseSpec, dotted: str):
+    node = spec.model_dump(mode="json")
+    for k in dotted.split("."):
+        if not isinstance(node, dict) or k not in node:
+            return None
+        node = node[k]
+    return node
+
+
+def _renamed(spec: CaseSpec, edits: list[tuple[str, object]]) -> str:
+    """The name of ``spec`` after ``edits`` (dotted path, value): each old value's label in
+    the name replaced by the new one, else the new labels appended (see :func:`case_name`)."""
+    name, appended = spec.name, []
+    for key, value in edits:
+        old = _old_value(spec, key)
+        if old == value:
+            continue
+        old_label, new_label = _label(key, old)[0], _label(key, value)
+        pattern = rf"(?<![A-Za-z0-9]){re.escape(old_label)}(?![A-Za-z0-9])"
+        if old is not None and new_label[1] and re.search(pattern, name):
+            name = re.sub(pattern, new_label[0], name, count=1)
+        else:
+            appended.append((key, value, new_label))
+    if not appended and len(name) <= 64:
+        return name
+    return case_name(name, [lab for _, _, lab in appended], tuple(v for _, v, _ in appended))
 
 
 def _sweep_axes(sweep, source: str, max_cases: int) -> list[tuple[str, list]]:

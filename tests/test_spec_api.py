@@ -1,0 +1,52 @@
+"""`foldwing validate` prints the values a run uses; `CaseSpec.replace` validates, renames."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from orchestrator.errors import SpecError
+from orchestrator.io.build import backend_of, chain_of
+from orchestrator.io.spec import load_case, validate_case
+
+from .conftest import PAPER_DIR
+
+
+def test_validate_prints_the_resolved_spec_in_si(cli):
+    spec = load_case(PAPER_DIR / "synchronous_40.yaml")
+    assert spec.wing.inertia.unit == "kg*mm^2" and spec.backend.cd90 is None
+    code, out, _ = cli("validate", PAPER_DIR / "synchronous_40.yaml")
+    assert code == 0 and out.startswith(f"# case_id: {spec.case_id}\n")
+    data = yaml.safe_load(out)
+    inertia = data["wing"]["inertia"]
+    assert inertia["unit"] == "kg*m^2" and "matrix" not in inertia
+    assert np.allclose([inertia["xx"], inertia["yy"], inertia["zz"]],
+                       np.diag(spec.wing.inertia.tensor_si()), rtol=1e-12)
+    assert data["time"]["t_end"] == spec.time.end == 1.0
+    model = backend_of(spec, chain_of(spec)).model  # the numbers the run uses
+    b = data["backend"]
+    assert b["cd90"] == pytest.approx(model.cd90, rel=1e-12)
+    assert (b["n_chord"], b["n_span"]) == (6, 40) and b["n_chord"] * b["n_span"] > 0
+    assert "null" not in out.split("assumptions:")[0]
+    again = validate_case(data, "resolved")  # still a valid spec of the same physics
+    assert np.allclose(again.wing.inertia.tensor_si(), spec.wing.inertia.tensor_si())
+    assert again.resolved() == data
+
+
+def test_replace_validates_and_renames():
+    spec = load_case(PAPER_DIR / "synchronous_40.yaml")
+    slow = spec.replace(airspeed=30.0)
+    assert slow.airspeed == 30.0 and slow.name != spec.name and "v30" in slow.name
+    assert slow.case_id != spec.case_id and spec.airspeed == 40.0  # the original is untouched
+    with pytest.raises(SpecError, match=r"airspeed.*> 0"):
+        spec.replace(airspeed=-30.0)
+    with pytest.raises(SpecError, match="nope"):
+        spec.replace(**{"wing.nope": 1.0})
+    t = spec.replace(**{"drive.axis1.torque": 12.0}, drive__axis2__torque=3.0)
+    assert t.drive.axis1.torque == 12.0 and t.drive.axis2.torque == 3.0
+    assert t.name.startswith("synchronous_40-T1-12-T2-3")
+    assert spec.replace(airspeed=30.0, name="mine").name == "mine"
+    swept = validate_case(spec.replace(name="paper-synchronous-v40").model_dump(mode="json"))
+    assert swept.replace(airspeed=30.0).name == "paper-synchronous-v30"
+    assert spec.replace() is spec
