@@ -201,7 +201,8 @@ def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=grid.size + 2 * coarse.size, unit="state", desc="surrogate",
+        check = 2 * min(CHECK_STATES, coarse.size)  # _check_decomposition: two speeds
+        bar = tqdm(total=grid.size + coarse.size + check, unit="state", desc="surrogate",
                    dynamic_ncols=True)
     tick = bar.update if bar is not None else None
 
@@ -323,10 +324,13 @@ def curvature_corrected(T: np.ndarray, exact: list[np.ndarray] | None = None) ->
     return out
 
 
+CHECK_STATES = 500  # coarse states re-evaluated at two other speeds by _check_decomposition
+
+
 def _check_decomposition(spec, on, Xc, Ac, B, G, L, U_ref, seed, cal, tick) -> None:
     """The tables must reproduce the panel model at other speeds (other Re) to round-off."""
     rng = np.random.default_rng(seed + 7)
-    k = rng.choice(len(Xc), size=min(500, len(Xc)), replace=False)
+    k = rng.choice(len(Xc), size=min(CHECK_STATES, len(Xc)), replace=False)
     rho, mu = spec.air.density, spec.air.viscosity
     c = on.model.geometry.mean_chord
     worst = 0.0
@@ -338,7 +342,7 @@ def _check_decomposition(spec, on, Xc, Ac, B, G, L, U_ref, seed, cal, tick) -> N
         scale = np.abs(Q).max(axis=0) + 1e-30
         worst = max(worst, float((np.abs(pred - Q).max(axis=0) / scale).max()))
         if tick:
-            tick(0)
+            tick(len(k))
     if worst > 1e-6:
         raise RuntimeError(f"the panel kernel's loads are not rho U^2 (A + Cf(Re) B) "
                            f"(relative mismatch {worst:.2g}); the similarity scaling of this "

@@ -198,3 +198,26 @@ def test_added_inertia_is_the_panel_backends(small_surrogate, tmp_path):
     off = setup_of(with_backend(spec, {"kind": "surrogate", "file": str(path),
                                        "added_mass": False})).backend
     assert off.added_inertia_w is None
+
+
+def test_build_progress_bar_ends_at_its_total(study, monkeypatch):
+    """Every state the build evaluates is counted once: the bar closes at 100 %."""
+    import tqdm
+
+    from surrogate.build import build
+
+    bars = []
+
+    class Spy(tqdm.tqdm):
+        def __init__(self, *a, **k):
+            super().__init__(*a, **{**k, "disable": True})
+            self.done = 0
+            bars.append(self)
+
+        def update(self, n=1):
+            self.done += n
+
+    monkeypatch.setattr(tqdm, "tqdm", Spy)
+    build(study[:1], counts=(5, 5, 5, 5), n_validation=100, progress=True)
+    (bar,) = bars
+    assert bar.total > 625 and bar.done == bar.total
