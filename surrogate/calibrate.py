@@ -158,7 +158,8 @@ def read_fluent_cases(path) -> list[CaseData]:
 
     out = []
     with Results(path) as r:
-        for c in r.cases(source="fluent"):
+        ingested = r.cases(source="fluent")
+        for c in ingested:
             if c.status not in ("complete", "incomplete"):
                 continue
             g = r.f["cases"][c.case_id]
@@ -177,9 +178,13 @@ def read_fluent_cases(path) -> list[CaseData]:
                 continue
             out.append(CaseData(c.name, spec, theta[:n][ok], omega[:n][ok], Q[:n][ok],
                                 c.status))
+    if not out and ingested:
+        raise SpecError(f"{path}: none of the {len(ingested)} ingested Fluent cases has a "
+                        "history of at least 5 rows: the Fluent runs have not produced output "
+                        "yet (run CASE/run.sh or submit.sh, then `foldwing ingest` again)")
     if not out:
-        raise SpecError(f"{path}: no ingested Fluent histories (cases with source = fluent "
-                        "and at least 5 rows); run `foldwing ingest` first")
+        raise SpecError(f"{path}: no ingested Fluent histories (cases with source = fluent); "
+                        "run `foldwing ingest` on the Fluent case folders first")
     h = wing_hash(out[0].spec)
     for c in out[1:]:
         if wing_hash(c.spec) != h:

@@ -119,6 +119,8 @@ def test_ingest_of_folders_without_fluent_output_warns_and_exits_1(tmp_path, cli
     code, out, err = cli("ingest", tmp_path / "fl", "--out", tmp_path / "f.h5")
     assert code == 1 and "incomplete" in out
     assert err.startswith("warning: ") and "nothing usable was ingested" in err
+    code, _, err = cli("calibrate", tmp_path / "f.h5", "--out", tmp_path / "c.yaml")
+    assert code == 2 and "have not produced output yet" in err and "first" not in err
 
 
 def test_report_compare_without_common_case_warns_and_exits_1(tmp_path, cli):
