@@ -67,6 +67,26 @@ def latch_summary(result: RunResult) -> dict[str, tuple[float, float]]:
     return {"latch_omega": tuple(omega), "latch_energy": tuple(energy)}
 
 
+def attach_scales(g: h5py.Group, n: int) -> None:
+    """Dimension scales of a case group, so that netCDF readers (xarray with h5netcdf) see
+    coordinates: ``t`` [s] for the rows of every channel, ``axis`` (1, 2) for the columns of
+    the per-axis channels."""
+    if "t" not in g:
+        return
+    t = g["t"]
+    t.make_scale("t")
+    ax = g.create_dataset("axis", data=np.array([1, 2], dtype=np.int32))
+    ax.attrs["long_name"] = "joint axis (1: non-fixed, 2: fixed)"
+    ax.make_scale("axis")
+    for name, d in g.items():
+        if name in ("t", "axis") or not isinstance(d, h5py.Dataset) or d.ndim == 0 \
+                or d.shape[0] != n or d.dtype.names is not None:
+            continue
+        d.dims[0].attach_scale(t)
+        if d.ndim == 2 and d.shape[1] == 2:
+            d.dims[1].attach_scale(ax)
+
+
 def write_case(parent: h5py.Group, spec, result: RunResult, *, source: str = "foldwing",
                backend: str = "") -> h5py.Group:
     """Write one case group (replacing an older group of the same case_id); status last."""
@@ -92,6 +112,7 @@ def write_case(parent: h5py.Group, spec, result: RunResult, *, source: str = "fo
         d = g.create_dataset(name, data=arr, chunks=chunks, compression="gzip" if n else None,
                              shuffle=bool(n))
         d.attrs["units"] = unit
+    attach_scales(g, n)
     ev = g.create_dataset("events", data=events_table(result))
     ev.attrs["units"] = "time: s, omega: rad/s, energy: J"
     g.attrs["status"] = "complete"
