@@ -169,8 +169,10 @@ def _parse(page: str) -> _Page:
 
 def test_index_html_links_figures_captions_and_table(small_study, tmp_path):
     out = tmp_path / "rep"
+    (out / "fluent" / "synchronous_40").mkdir(parents=True)  # as reproduce writes them
     files = build_report(small_study, out, compare=small_study)
     p = _parse((out / "index.html").read_text(encoding="utf-8"))
+    assert "fluent/synchronous_40/" in p.links and "fluent" in {Path(h).name for h in p.links}
     pngs = sorted(f.name for f in files if f.suffix == ".png")
     assert sorted(p.images) == pngs and len(pngs) >= 6
     for src in p.images:
