@@ -305,7 +305,22 @@ def test_run_batch_keeps_the_order_groups_by_wing_and_writes_the_same_hdf5(tmp_p
             assert sorted(gs) == sorted(gb) and sorted(gs.attrs) == sorted(gb.attrs)
             for k in gs:
                 assert gs[k].shape == gb[k].shape and gs[k].dtype == gb[k].dtype, k
-                assert dict(gs[k].attrs) == dict(gb[k].attrs), k
+                assert _plain_attrs(gs[k]) == _plain_attrs(gb[k]), k
+                assert _scales(gs[k]) == _scales(gb[k]), k
+
+
+_SCALE_ATTRS = {"DIMENSION_LIST", "REFERENCE_LIST", "CLASS", "NAME"}
+
+
+def _plain_attrs(d: h5py.Dataset) -> dict:
+    """A dataset's attributes without the dimension-scale bookkeeping (object references,
+    which differ from file to file)."""
+    return {k: v for k, v in d.attrs.items() if k not in _SCALE_ATTRS}
+
+
+def _scales(d: h5py.Dataset) -> list[list[str]]:
+    """The names of the dimension scales attached to each dimension of ``d``."""
+    return [[s.name for s in dim.values()] for dim in d.dims]
 
 
 def test_chunks_are_sized_from_the_memory_limit_and_do_not_change_the_results():
