@@ -44,3 +44,29 @@ def test_xarray_reads_t_as_a_coordinate(run_file):
         with h5py.File(out, "r") as f:
             assert last == f["cases"][cid]["theta"][-1, 1]
             assert np.array_equal(ds["t"].values, f["cases"][cid]["t"][()])
+
+
+def _scales_resolve(path) -> int:
+    n = 0
+    with h5py.File(path, "r") as f:
+        for g in f["cases"].values():
+            theta = g["theta"]
+            assert theta.dims[0][0].name == g["t"].name and theta.dims[1][0].name == g["axis"].name
+            n += 1
+    return n
+
+
+def test_sweep_merges_keep_the_scales(tmp_path, cli):
+    """Sweep parts are copied into the results file (and kept cases into its replacement):
+    the scales must point into the new file, not the part that was deleted."""
+    import shutil
+
+    shutil.copy(PAPER_DIR / "paper_wing.yaml", tmp_path / "paper_wing.yaml")
+    spec = tmp_path / "s.yaml"
+    out = tmp_path / "o.h5"
+    for speeds in ("[10.0, 20.0]", "[10.0, 20.0, 30.0]"):
+        spec.write_text("base: paper_wing.yaml\nname: s\nbackend: {kind: vacuum}\n"
+                        f"time: {{t_max: 0.2}}\nsweep:\n  airspeed: {speeds}\n")
+        code, _, err = cli("sweep", spec, "--out", out, "--workers", "2", "--no-progress")
+        assert code == 0, err
+    assert _scales_resolve(out) == 3

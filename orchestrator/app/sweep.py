@@ -18,7 +18,7 @@ from pathlib import Path
 import h5py
 
 from ..cosim.loop import RunResult
-from ..io.hdf5 import atomic_h5, write_case, write_summary
+from ..io.hdf5 import atomic_h5, copy_case, write_case, write_summary
 from ..io.spec import CaseSpec
 from .execution import abandon, completed, interruptible
 from .runner import run_case
@@ -73,13 +73,16 @@ def merge_parts(out: Path, keep_existing: bool = True) -> int:
                 for k in ("cases", "mintorque", "surfaces"):
                     if k in old:
                         for name in old[k]:
-                            old.copy(old[k][name], new.require_group(k), name=name)
+                            if k == "cases":
+                                copy_case(old[k][name], new.require_group(k), name)
+                            else:
+                                old.copy(old[k][name], new.require_group(k), name=name)
         for p in parts:
             with h5py.File(p, "r") as part:
                 for cid in part["cases"]:
                     if cid in new["cases"]:
                         del new["cases"][cid]
-                    part.copy(part["cases"][cid], new["cases"], name=cid)
+                    copy_case(part["cases"][cid], new["cases"], cid)
         write_summary(new)
     for p in parts:
         p.unlink()

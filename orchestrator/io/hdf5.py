@@ -75,7 +75,8 @@ def attach_scales(g: h5py.Group, n: int) -> None:
         return
     t = g["t"]
     t.make_scale("t")
-    ax = g.create_dataset("axis", data=np.array([1, 2], dtype=np.int32))
+    ax = g["axis"] if "axis" in g else g.create_dataset("axis", data=np.array([1, 2],
+                                                                               dtype=np.int32))
     ax.attrs["long_name"] = "joint axis (1: non-fixed, 2: fixed)"
     ax.make_scale("axis")
     for name, d in g.items():
@@ -85,6 +86,24 @@ def attach_scales(g: h5py.Group, n: int) -> None:
         d.dims[0].attach_scale(t)
         if d.ndim == 2 and d.shape[1] == 2:
             d.dims[1].attach_scale(ax)
+
+
+_SCALE_ATTRS = ("DIMENSION_LIST", "REFERENCE_LIST", "CLASS", "NAME")
+
+
+def copy_case(src: h5py.Group, parent: h5py.Group, name: str) -> h5py.Group:
+    """Copy a case group into ``parent`` (possibly of another file) and attach its dimension
+    scales again: HDF5 copies the scale references as they are, pointing into the source."""
+    src.file.copy(src, parent, name=name)
+    g = parent[name]
+    if "t" in g:
+        for d in g.values():
+            if isinstance(d, h5py.Dataset):
+                for k in _SCALE_ATTRS:
+                    if k in d.attrs:
+                        del d.attrs[k]
+        attach_scales(g, len(g["t"]))
+    return g
 
 
 def write_case(parent: h5py.Group, spec, result: RunResult, *, source: str = "foldwing",
