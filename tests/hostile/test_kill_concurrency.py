@@ -161,8 +161,10 @@ def test_two_ingests_on_one_file(tmp_path):
         waiting = _start("ingest", root, "--out", out, "--wait")
         time.sleep(1.5)
         assert waiting.poll() is None  # still waiting
-    assert waiting.wait(timeout=60) == 0
+    # the folders hold no Fluent output: each ingest writes its file, warns and exits 1
+    assert waiting.wait(timeout=60) == 1 and out.exists()
+    assert "nothing usable was ingested" in waiting.stderr.read()
     again = _start("ingest", root, "--out", out)
-    assert again.wait(timeout=60) == 0
+    assert again.wait(timeout=60) == 1
     with h5py.File(out, "r") as f:
         assert len(f["cases"]) == 6
