@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import csv
 import re
+import shutil
+from html.parser import HTMLParser
+from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 
-from orchestrator.app.report import TABLE3_COLUMNS, build_report
+from orchestrator.app.report import TABLE3_COLUMNS, build_report, plot_modes_vs_airspeed
 from orchestrator.errors import SpecError
 from orchestrator.results import open_results
 
@@ -45,8 +48,8 @@ def test_report_files_links_and_data(small_study, tmp_path):
     out = tmp_path / "rep"
     files = build_report(small_study, out)
     names = {f.name for f in files}
-    assert {"table3.csv", "table3.md", "index.html", "modes_vs_airspeed.png",
-            "fig26_modes_40.png"} <= names
+    assert {"table3.csv", "table3.md", "index.html", "fig26_modes_40.png"} <= names
+    assert "modes_vs_airspeed.png" not in names  # one airspeed: no chart of single points
     assert any(n.startswith("surface_") for n in names)
     assert any(n.startswith("case_") for n in names)
     for f in files:
@@ -54,7 +57,7 @@ def test_report_files_links_and_data(small_study, tmp_path):
         if f.suffix == ".png":
             assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     page = (out / "index.html").read_text()
-    for ref in re.findall(r"src='([^']+)'", page):
+    for ref in re.findall(r'src="([^"]+)"', page):
         assert (out / ref).exists(), ref
     with open(out / "table3.csv") as fh:
         rows = list(csv.DictReader(fh))
@@ -110,3 +113,170 @@ def test_results_api_filters_and_units(small_study):
         th = r.array(sync[0].case_id, "theta")
         assert th.units == "rad" and th.shape[1] == 2
         assert r.cases(airspeed=10.0) == []
+
+
+class _Page(HTMLParser):
+    """Collects links, images, ids, figures with their captions and the table headers."""
+
+    def __init__(self):
+        super().__init__()
+        self.links, self.images, self.ids, self.figures = [], [], set(), []
+        self.th: dict[str, list[str]] = {}
+        self._section, self._fig, self._cap, self._th = None, None, False, None
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if "id" in a:
+            self.ids.add(a["id"])
+        if tag == "section":
+            self._section = a.get("id")
+        elif tag == "a" and "href" in a:
+            self.links.append(a["href"])
+        elif tag == "figure":
+            self._fig = {"img": None, "caption": ""}
+        elif tag == "img":
+            self.images.append(a["src"])
+            if self._fig is not None:
+                self._fig["img"] = a["src"]
+        elif tag == "figcaption":
+            self._cap = True
+        elif tag == "th":
+            self._th = ""
+
+    def handle_endtag(self, tag):
+        if tag == "figure":
+            self.figures.append(self._fig)
+            self._fig = None
+        elif tag == "figcaption":
+            self._cap = False
+        elif tag == "th":
+            self.th.setdefault(self._section, []).append(self._th)
+            self._th = None
+
+    def handle_data(self, data):
+        if self._cap and self._fig is not None:
+            self._fig["caption"] += data
+        if self._th is not None:
+            self._th += data
+
+
+def _parse(page: str) -> _Page:
+    p = _Page()
+    p.feed(page)
+    p.close()
+    return p
+
+
+def test_index_html_links_figures_captions_and_table(small_study, tmp_path):
+    out = tmp_path / "rep"
+    (out / "fluent" / "synchronous_40").mkdir(parents=True)  # as reproduce writes them
+    files = build_report(small_study, out, compare=small_study)
+    p = _parse((out / "index.html").read_text(encoding="utf-8"))
+    assert "fluent/synchronous_40/" in p.links and "fluent" in {Path(h).name for h in p.links}
+    pngs = sorted(f.name for f in files if f.suffix == ".png")
+    assert sorted(p.images) == pngs and len(pngs) >= 6
+    for src in p.images:
+        assert (out / src).is_file(), src
+    for href in p.links:
+        if href.startswith("#"):
+            assert href[1:] in p.ids, href
+        else:
+            assert (out / href).exists(), href
+    targets = {Path(h).name for h in p.links}
+    assert {small_study.name, "table3.csv", "table3.md", "compare.csv"} <= targets
+    assert len(p.figures) == len(p.images)
+    for fig in p.figures:
+        assert fig["img"] and len(fig["caption"].split()) >= 12, fig
+    maps = [f for f in p.figures if f["img"].startswith("map_")]
+    assert len(maps) == 2
+    for fig in maps:
+        assert "hatched" in fig["caption"] and "star" in fig["caption"] and "N·m" in fig["caption"]
+    heads = p.th["table3"]
+    assert heads[0] == "mode" and heads[-1] == "status"
+    for unit in ("(m/s)", "(s)", "(N·m)", "(rad/s)", "(J)"):
+        assert any(h.endswith(unit) for h in heads), unit
+    assert any(h.startswith("paper T1") for h in heads)
+    assert "(m/s)" in "".join(p.th["compare"])
+    page = (out / "index.html").read_text(encoding="utf-8")
+    assert "foldwing-cosim" in page and "<details>" in page and "paper-synchronous-v40" in page
+
+
+def test_index_html_escapes_stored_text(small_study, tmp_path):
+    copy = tmp_path / "evil.h5"
+    shutil.copy(small_study, copy)
+    with h5py.File(copy, "a") as f:
+        ref = f.attrs["reference_yaml"].replace(
+            "lower torques did not deploy at all (text)", "<script>alert(1)</script> & co")
+        assert ref != f.attrs["reference_yaml"]
+        f.attrs["reference_yaml"] = ref
+        f.attrs["study"] = "<img src=x onerror=alert(2)>"
+    build_report(copy, tmp_path / "rep")
+    page = (tmp_path / "rep" / "index.html").read_text(encoding="utf-8")
+    assert "<script>" not in page and "<img src=x" not in page
+    assert "&lt;script&gt;alert(1)&lt;/script&gt; &amp; co" in page
+    assert "&lt;img src=x onerror=alert(2)&gt;" in page
+
+
+def test_modes_chart_needs_two_airspeeds_and_labels_only_drawn_series(tmp_path, monkeypatch):
+    nan = float("nan")
+
+    def row(mode, v, t1, p1):
+        return {"mode": mode, "airspeed": v, "T1_Nm": t1, "T2_Nm": 0.0, "paper_T1_Nm": p1,
+                "paper_T2_Nm": p1}
+
+    assert plot_modes_vs_airspeed([row("synchronous", 40.0, 10.0, 18.0)],
+                                  tmp_path / "one.png") is None
+    assert not (tmp_path / "one.png").exists()
+    import matplotlib.axes
+
+    labels = []
+    legend = matplotlib.axes.Axes.legend
+
+    def spy(self, *a, **k):
+        labels.extend(self.get_legend_handles_labels()[1])
+        return legend(self, *a, **k)
+
+    monkeypatch.setattr(matplotlib.axes.Axes, "legend", spy)
+    rows = [row("synchronous", 10.0, 16.0, 14.0), row("synchronous", 40.0, 10.0, 18.0),
+            row("fixed-first", 10.0, 24.0, nan), row("fixed-first", 40.0, 60.0, nan)]
+    assert plot_modes_vs_airspeed(rows, tmp_path / "two.png").exists()
+    assert labels == ["synchronous (ours)", "synchronous (paper)", "fixed-first (ours)"]
+
+
+def test_surface_never_colours_undeployed_pairs_with_a_time(tmp_path, monkeypatch):
+    """The contour data hold only stored times; the undeployed cells are hatched patches."""
+    import matplotlib.axes
+    import matplotlib.patches
+
+    from orchestrator.app.report import plot_surface
+
+    T1, T2 = np.array([0.0, 10.0, 20.0, 30.0]), np.array([0.0, 10.0, 20.0])
+    td = np.array([[np.nan, np.nan, np.nan], [np.nan, 1.4, np.nan],
+                   [0.9, 0.7, 0.6], [0.5, 0.45, 0.4]])
+    with h5py.File(tmp_path / "s.h5", "w") as f:
+        g = f.create_group("surfaces/x")
+        g["T1"], g["T2"], g["deploy_time"] = T1, T2, td
+        g.attrs["mode"], g.attrs["airspeed"] = "synchronous", 40.0
+        seen, patches = [], []
+        contourf, add_patch = matplotlib.axes.Axes.contourf, matplotlib.axes.Axes.add_patch
+
+        def spy(self, X, Y, Z, *a, **k):
+            seen.append(np.asarray(Z, dtype=float))
+            return contourf(self, X, Y, Z, *a, **k)
+
+        def spy_patch(self, p):
+            if isinstance(p, matplotlib.patches.Rectangle) and p.get_hatch():
+                patches.append(p)
+            return add_patch(self, p)
+
+        monkeypatch.setattr(matplotlib.axes.Axes, "contourf", spy)
+        monkeypatch.setattr(matplotlib.axes.Axes, "add_patch", spy_patch)
+
+        class R:
+            def group(self, name):
+                return f[name]
+
+        plot_surface(R(), "x", tmp_path / "s.png", t_max=1.0)
+    assert (tmp_path / "s.png").exists() and seen
+    assert set(np.unique(seen[0])) <= set(td[np.isfinite(td)])  # stored times only
+    assert len(patches) == int(np.isnan(td).sum())

@@ -1,4 +1,4 @@
-"""HDF5 results files (DESIGN section 6).
+"""HDF5 results files (layout: README, "HDF5 layout").
 
 Layout::
 
@@ -80,6 +80,45 @@ def error_attrs(est) -> dict:
             "error_contact_kinds": ", ".join(est.contact_kinds), "error_note": est.note}
 
 
+def attach_scales(g: h5py.Group, n: int) -> None:
+    """Dimension scales of a case group, so that netCDF readers (xarray with h5netcdf) see
+    coordinates: ``t`` [s] for the rows of every channel, ``axis`` (1, 2) for the columns of
+    the per-axis channels."""
+    if "t" not in g:
+        return
+    t = g["t"]
+    t.make_scale("t")
+    ax = g["axis"] if "axis" in g else g.create_dataset("axis", data=np.array([1, 2],
+                                                                               dtype=np.int32))
+    ax.attrs["long_name"] = "joint axis (1: non-fixed, 2: fixed)"
+    ax.make_scale("axis")
+    for name, d in g.items():
+        if name in ("t", "axis") or not isinstance(d, h5py.Dataset) or d.ndim == 0 \
+                or d.shape[0] != n or d.dtype.names is not None:
+            continue
+        d.dims[0].attach_scale(t)
+        if d.ndim == 2 and d.shape[1] == 2:
+            d.dims[1].attach_scale(ax)
+
+
+_SCALE_ATTRS = ("DIMENSION_LIST", "REFERENCE_LIST", "CLASS", "NAME")
+
+
+def copy_case(src: h5py.Group, parent: h5py.Group, name: str) -> h5py.Group:
+    """Copy a case group into ``parent`` (possibly of another file) and attach its dimension
+    scales again: HDF5 copies the scale references as they are, pointing into the source."""
+    src.file.copy(src, parent, name=name)
+    g = parent[name]
+    if "t" in g:
+        for d in g.values():
+            if isinstance(d, h5py.Dataset):
+                for k in _SCALE_ATTRS:
+                    if k in d.attrs:
+                        del d.attrs[k]
+        attach_scales(g, len(g["t"]))
+    return g
+
+
 def write_case(parent: h5py.Group, spec, result: RunResult, *, source: str = "foldwing",
                backend: str = "") -> h5py.Group:
     """Write one case group (replacing an older group of the same case_id); status last."""
@@ -107,6 +146,7 @@ def write_case(parent: h5py.Group, spec, result: RunResult, *, source: str = "fo
         d = g.create_dataset(name, data=arr, chunks=chunks, compression="gzip" if n else None,
                              shuffle=bool(n))
         d.attrs["units"] = unit
+    attach_scales(g, n)
     ev = g.create_dataset("events", data=events_table(result))
     ev.attrs["units"] = "time: s, omega: rad/s, energy: J"
     g.attrs["status"] = "complete"
