@@ -22,7 +22,7 @@ class JointStatus(IntEnum):
 
 
 class Mode(str, Enum):
-    """Deployment sequence (DESIGN section 2)."""
+    """Deployment sequence: which axes start free, and which axis a latch releases."""
 
     SYNCHRONOUS = "synchronous"
     NONFIXED_FIRST = "nonfixed-first"   # axis 1 to its latch, then axis 2
