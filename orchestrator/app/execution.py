@@ -87,8 +87,7 @@ def completed(futures: Iterable[Future] | dict) -> Iterator[Future]:
 
 def _on_sigint(signum, frame) -> None:
     if _STOP.is_set():  # the second Ctrl-C
-        os.write(2, b"interrupted again: exiting now; finished results are kept\n")
-        os._exit(130)
+        _exit_now(signum, frame)
     _STOP.set()
     if _COMPUTING.is_set():
         raise KeyboardInterrupt
@@ -105,8 +104,15 @@ def interruptible() -> Iterator[None]:
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        # after a Ctrl-C the process is on its way out: a second one (even while the first
+        # unwinds and the pool shuts down) exits at once instead of raising at a random place
+        signal.signal(signal.SIGINT, _exit_now if _STOP.is_set() else previous)
         _STOP.clear()
+
+
+def _exit_now(signum, frame) -> None:
+    os.write(2, b"interrupted again: exiting now; finished results are kept\n")
+    os._exit(130)
 
 
 def _worker_init(parent: int) -> None:

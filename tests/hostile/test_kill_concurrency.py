@@ -108,12 +108,19 @@ def test_ctrl_c_exits_within_2_s_and_keeps_finished_cases(workers, tmp_path):
 
 
 def test_second_ctrl_c_exits_at_once(tmp_path):
-    spec = _spec(tmp_path, [1.0, 2.0], t_end=30.0)
-    proc = _start("sweep", spec, "--out", tmp_path / "r.h5", "--workers", "2", "--quiet")
-    time.sleep(2.0)
+    """Two Ctrl-C while the sweep is demonstrably running (a case has landed and others are
+    computing): exit code 130 at once, whichever of the two the process sees first."""
+    spec = _spec(tmp_path, [float(x) for x in range(1, 9)], t_end=30.0)
+    out = tmp_path / "r.h5"
+    proc = _start("sweep", spec, "--out", out, "--workers", "2", "--quiet")
+    pdir = parts_dir(out)
+    deadline = time.time() + 60
+    while time.time() < deadline and not (pdir.is_dir() and list(pdir.glob("*.h5"))):
+        time.sleep(0.02)
+    assert proc.poll() is None, "the sweep ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
     proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=5) == 130
+    assert proc.wait(timeout=5) == 130, proc.stderr.read()
 
 
 @pytest.mark.parametrize("disjoint", [False, True])
