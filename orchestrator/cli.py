@@ -570,7 +570,21 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except KeyboardInterrupt:
         print("interrupted: finished results are kept", file=sys.stderr)
+        _leave_after_interrupt()
         return 130
+
+
+def _leave_after_interrupt() -> None:
+    """Exit 130 now if threads of an abandoned process pool are still alive: at interpreter exit
+    ``concurrent.futures`` joins its manager thread without a timeout, and after its workers
+    were terminated that join can hang for ever. Every result file was closed while the
+    interrupt unwound, so nothing is lost by skipping the exit handlers."""
+    import threading
+
+    if threading.active_count() > 1:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
 
 
 if __name__ == "__main__":
