@@ -7,7 +7,13 @@
     ok = fw.deploy_outcomes("cases/paper/synchronous_40.yaml", [(18, 2), (10, 2)]).deployed
 """
 
+import os
 from importlib.metadata import PackageNotFoundError, version
+
+# One BLAS thread per process unless the user chose otherwise (read when numpy first loads, so
+# set here, before any module of the package imports it): the panel kernel's small products run
+# several times slower when OpenBLAS spreads them over cores that pool workers already use.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 try:
     __version__ = version("foldwing-cosim")

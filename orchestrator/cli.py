@@ -13,11 +13,7 @@ import os
 import sys
 from pathlib import Path
 
-# One BLAS thread per process: the panel kernel's small products run several times slower when
-# OpenBLAS spreads them over cores that the pool workers already use (set before numpy loads).
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
-from . import __version__  # noqa: E402
+from . import __version__
 from .errors import BusyError, SpecError
 
 EPILOG = """examples:

@@ -3,16 +3,11 @@
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
-# One BLAS thread per process, before numpy loads (as the CLI does): the panel kernel's small
-# products run several times slower when OpenBLAS threads compete with the test's processes.
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import pytest
 
-import pytest  # noqa: E402
-
-from orchestrator.io.spec import CaseSpec, _merge, _read_with_base, validate_case  # noqa: E402
+from orchestrator.io.spec import CaseSpec, _merge, _read_with_base, validate_case
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER_DIR = REPO / "cases" / "paper"

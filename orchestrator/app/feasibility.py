@@ -181,10 +181,11 @@ class FeasibilityMap:
         return known.size > 0 and known.min() != known.max()
 
     def _split(self, which) -> bool:
-        chosen = [leaf for leaf in self.leaves if which(leaf)]
+        chosen, keep = [], []
+        for leaf in self.leaves:
+            (chosen if which(leaf) else keep).append(leaf)
         if not chosen:
             return False
-        keep = [leaf for leaf in self.leaves if not which(leaf)]
         new_pts = []
         for leaf in chosen:
             h = leaf.s // 2
@@ -346,9 +347,6 @@ class Margins:
     T2_up: float
     to_zero: tuple[bool, bool] = (False, False)
     to_cap: tuple[bool, bool] = (False, False)
-
-    def smallest(self) -> float:
-        return min(self.T1_down, self.T1_up, self.T2_down, self.T2_up)
 
     def describe(self) -> str:
         def side(v, edge, sign):

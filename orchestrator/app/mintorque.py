@@ -321,5 +321,4 @@ def write_result(f, spec: CaseSpec, res: MinTorqueResult) -> None:
 def search_task(spec_json: str, cap: float, tol: float, grid: int, topology: float
                 ) -> MinTorqueResult:
     """Worker entry point (picklable arguments)."""
-    res = search(CaseSpec.model_validate_json(spec_json), cap, tol, grid, topology)
-    return res
+    return search(CaseSpec.model_validate_json(spec_json), cap, tol, grid, topology)
