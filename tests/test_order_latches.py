@@ -31,7 +31,8 @@ CASES = {
     "synchronous_40": (0.3, 0.348, 0.498, True),
     # axis 2 latches at 0.317 s (9.4 rad/s), then axis 1 at 0.962 s (2.7 rad/s)
     "fixed_first_10": (0.3, 0.338, 0.966, True),
-    # axis 1 latches at 0.442 s (9.1 rad/s), then axis 2 flips and latches at 0.475 s (89 rad/s)
+    # axis 1 latches at 0.442 s (9.1 rad/s), then axis 2 flips and latches at 0.475 s (89 rad/s);
+    # the final latch is claimed from dt = 1 ms on (see the implicit test)
     "nonfixed_first_20": (0.4, 0.464, 0.480, False),
 }
 
@@ -53,6 +54,8 @@ def study(request):
         return res
 
     runs = {(dt, s): go(dt, s) for dt in DTS for s in ("implicit", "explicit")}
+    if not final:
+        runs[DTS[-1] / 2, "implicit"] = go(DTS[-1] / 2, "implicit")
     return (name, (t_before, t_theta), final, go(REF_DT, "implicit"), go(2 * REF_DT, "implicit"),
             runs)
 
@@ -69,11 +72,11 @@ def _errors(res, ref, dt, times):
     return out + [abs(res.deploy_time - ref.deploy_time)]
 
 
-def _ratios(study, scheme):
-    """Error ratios per halving of dt, rows (2/1 ms, 1/0.5 ms), columns (theta before the
+def _ratios(study, scheme, dts=DTS):
+    """Error ratios per halving of dt, rows (2/1 ms, 1/0.5 ms, ...), columns (theta before the
     first latch, theta after it, final latch time); and the errors, rows per dt."""
     name, times, _, ref, _, runs = study
-    e = np.array([_errors(runs[dt, scheme], ref, dt, times) for dt in DTS])
+    e = np.array([_errors(runs[dt, scheme], ref, dt, times) for dt in dts])
     assert e.min() > 1e-9  # far above the reference's own error (next test)
     return e[:-1] / e[1:], e
 
@@ -90,22 +93,22 @@ def test_reference_converges(study):
 def test_implicit_stays_second_order_after_latches(study):
     """Ratio 4 +- 0.6 on theta before and after the first latch and on the final latch time.
 
-    Not claimed for the non-fixed-first final latch: there axis 2 flips through 90 deg in
-    ~30 ms and, at ~70 deg, the panel model's hinge moment has a slope discontinuity (the
-    onset of the separated-flow blend; on nonfixed_first_40 its second difference jumps
-    tenfold at 0.4048 s). Integrated across a kink the trapezoidal load keeps an O(dt^2)
-    error whose constant depends on where the kink falls inside the step, so the ratio per
-    halving wanders though the error stays second order in size. Measured on
-    nonfixed_first_20: 4.14 and 4.74 (final latch; 40 m/s: 12.9 and 2.1); every non-fixed-first
-    case has this flip. Asserted there instead: the error shrinks by more than 10 over two
-    halvings (first order would give 4)."""
+    The non-fixed-first final latch is claimed from dt = 1 ms on. There axis 2 flips through
+    90 deg in ~30 ms (89 rad/s at the latch), so a 2 ms step spans ~18 deg of the flip, and the
+    flip crosses the edges of the stall blend window, where the smoothstep weight is C1 but its
+    second derivative jumps: the O(dt^3) part of the error still depends on where those edges
+    fall in the step. Measured on nonfixed_first_20, halvings 2/1, 1/0.5, 0.5/0.25 ms: 5.84,
+    4.02, 4.12 (the 2/1 ms ratio is outside 4 +- 0.6). On nonfixed_first_40: 12.8, 2.17, 3.72.
+    Before the centre-of-pressure ramp's corner was rounded (a slope discontinuity of the hinge
+    moment at ~69 and ~82 deg of the flip) they were 4.14 and 4.74 and did not settle."""
     name, _, final, *_ = study
     ratios, e = _ratios(study, "implicit")
     assert np.all(np.abs(ratios[:, :2] - 4.0) <= 0.6), (name, ratios, e)
     if final:
         assert np.all(np.abs(ratios[:, 2] - 4.0) <= 0.6), (name, ratios, e)
     else:
-        assert e[0, 2] / e[-1, 2] > 10.0, (name, ratios, e)
+        fine, e_fine = _ratios(study, "implicit", DTS[1:] + (DTS[-1] / 2,))
+        assert np.all(np.abs(fine[:, 2] - 4.0) <= 0.6), (name, fine, e_fine)
 
 
 @pytest.mark.slow

@@ -127,3 +127,28 @@ def test_normal_force_has_no_stall_drop_for_other_aspect_ratios():
         model = PanelModel(rectangular(ar, 0.25))
         cn = polar(model, np.arange(0.0, 90.001, 0.1))["CN"]
         assert np.diff(cn).min() >= -1e-12
+
+
+def test_cp_ramp_has_no_corner():
+    """The centre-of-pressure law is C1 at the blend's start (a corner there is a slope
+    discontinuity of the hinge moment, which spoils the coupling's order), equals the linear law
+    in sin(alpha) away from it, and stays within [0.25, 0.5] of the chord."""
+    from orchestrator.physics.aero.separated import CP_RAMP_ROUNDING, cp_from_windward
+
+    a_lo = np.radians(7.0)
+    s0 = np.sin(a_lo)
+    eps = CP_RAMP_ROUNDING
+    a = np.arcsin(np.linspace(0.0, 1.0, 20001))
+    cp = cp_from_windward(a, a_lo)
+    linear = 0.25 + 0.25 * np.maximum((np.sin(a) - s0) / (1 - s0), 0.0)
+    far = np.abs((np.sin(a) - s0) / (1 - s0)) >= eps
+    assert np.array_equal(cp[far], linear[far])
+    assert 0.0 < (cp - linear).max() <= 0.25 * eps / 4 + 1e-15
+    assert cp.min() == 0.25 and abs(cp.max() - 0.5) < 1e-15
+    # one-sided slopes in sin(alpha) agree at both ends of the rounding and at its middle
+    for x in (-eps, 0.0, eps):
+        s = s0 + x * (1 - s0)
+        h = 1e-7
+        left = (cp_from_windward(np.arcsin(s), a_lo) - cp_from_windward(np.arcsin(s - h), a_lo))
+        right = (cp_from_windward(np.arcsin(s + h), a_lo) - cp_from_windward(np.arcsin(s), a_lo))
+        assert abs(left - right) / h < 1e-4, x

@@ -15,7 +15,8 @@ Sources (see ``docs/aero-sources.md`` in the repository):
   would make a stall drop; here ``k`` is fitted so the law passes through the wing's own attached
   C_N at the stall angle (``fit_shape_k``), which makes C_N(alpha) continuous and monotone.
 - Centre of pressure: x_cp/c = 0.25 + 0.25 s(alpha) from the windward edge, s rising 0 -> 1 from
-  the start of the blend to 90 deg (AirfoilPreppy's C_M extrapolation also reaches 0.5c at 90 deg).
+  the start of the blend to 90 deg, linear in sin(alpha) with its starting corner rounded to C1
+  (AirfoilPreppy's C_M extrapolation also reaches 0.5c at 90 deg).
 - Skin friction: flat-plate laminar (Blasius 1.328/sqrt(Re)) or mixed laminar-turbulent
   (Prandtl-Schlichting 0.074 Re^-0.2 - 1742/Re, transition at Re 5e5; Schlichting, Boundary-Layer
   Theory, ch. 21), whichever is larger, per face,
@@ -75,11 +76,32 @@ def separation_weight(sin2_alpha: np.ndarray, table: tuple[np.ndarray, np.ndarra
     return np.interp(sin2_alpha, table[0], table[1])
 
 
+#: half width of the quadratic rounding of the centre-of-pressure ramp's start (ramp units)
+CP_RAMP_ROUNDING = 0.05
+
+
+def smooth_ramp(x: np.ndarray, eps: float = CP_RAMP_ROUNDING) -> np.ndarray:
+    """max(x, 0) with its corner rounded: (x + eps)^2 / (4 eps) for |x| < eps, so it is C1.
+
+    Equal to max(x, 0) for |x| >= eps and above it by at most eps/4 (at x = 0). A corner in a
+    load law is a slope discontinuity of the hinge moment: integrated across it, the coupling's
+    trapezoidal load keeps an O(dt^2) error whose constant depends on where the corner falls in
+    the step, so the error ratio per halving of dt never settles at 4.
+    """
+    x = np.asarray(x, dtype=float)
+    r = np.maximum(x, 0.0)
+    near = np.abs(x) < eps
+    if np.any(near):
+        r = np.where(near, (x + eps) ** 2 / (4.0 * eps), r)
+    return r
+
+
 def cp_from_windward(alpha_f: np.ndarray, alpha_lo: float) -> np.ndarray:
-    """Separated-branch centre of pressure, fraction of chord from the windward edge."""
+    """Separated-branch centre of pressure, fraction of chord from the windward edge: 0.25 at
+    the blend's start ``alpha_lo``, rising linearly in sin(alpha_f) to 0.5 at 90 deg (the start's
+    corner rounded, ``smooth_ramp``; sin <= 1 keeps it <= 0.5)."""
     s0 = np.sin(alpha_lo)
-    s = np.clip((np.sin(alpha_f) - s0) / (1.0 - s0), 0.0, 1.0)
-    return 0.25 + 0.25 * s
+    return 0.25 + 0.25 * smooth_ramp((np.sin(alpha_f) - s0) / (1.0 - s0))
 
 
 def friction_coefficient(reynolds: np.ndarray) -> np.ndarray:

@@ -44,6 +44,7 @@ from .separated import (
     normal_coefficient,
     separation_weight,
     separation_weight_table,
+    smooth_ramp,
 )
 
 _friction_cf = friction_coefficient_scalar
@@ -204,7 +205,7 @@ class StripKernel:
             wn = w * nsep
             sa *= inv_1ms0
             sa -= s0_1ms0
-            np.maximum(sa, 0.0, out=sa)  # cp law blend s(alpha_f) (<= 1 since sin <= 1)
+            sa = smooth_ramp(sa)  # cp law blend s(alpha_f) (<= 1 since sin <= 1)
             sn, szn, sxn = wn @ g_n
             if all_fwd:
                 m_cp = sxn - (sa * c_q) @ wn
