@@ -245,12 +245,58 @@ def cmd_generate(args) -> int:
     from .io.spec import load_cases
 
     cases = load_cases(args.spec, max_cases=args.max_cases)
+    if args.solver == "openfoam":
+        return generate_openfoam(args, cases)
     manifest = generate(cases, Path(args.out), cores=args.cores,
                         licenses=args.licenses, throttle=args.throttle)
     print(f"Fluent cases written; manifest: {manifest}")
     for line in fluent_lag_lines(cases):
         print(line)
     return 0
+
+
+def generate_openfoam(args, cases) -> int:
+    from .io.openfoam import generate
+
+    given = [f"--{k}" for k in ("cores", "licenses", "throttle") if getattr(args, k) is not None]
+    if given:
+        raise SpecError(f"{given[0]}: a Fluent setting; OpenFOAM cases take openfoam.ranks "
+                        "from the spec (or `foldwing cfd run --ranks N`)")
+    manifest = generate(cases, Path(args.out))
+    print(f"OpenFOAM cases written; manifest: {manifest}")
+    print(f"run them: foldwing cfd run {args.out}   (or sbatch {args.out}/submit.sh)")
+    return 0
+
+
+def cmd_cfd_run(args) -> int:
+    from .app.cfd import run_folder
+
+    out = Path(args.folder)
+    if args.slurm:
+        from .io.untrusted import read_regular_text
+
+        print(read_regular_text(out / "submit.sh", 1 << 20), end="")
+        return 0
+    bar = None
+    if show_progress(args):
+        from tqdm import tqdm
+
+        bar = tqdm(total=1, unit="it", desc="OpenFOAM", leave=True)
+
+    def progress(done: int, total: int, label: str) -> None:
+        bar.total = total
+        bar.n = done
+        bar.set_postfix_str(label, refresh=False)
+        bar.refresh()
+
+    try:
+        lines = run_folder(out, ranks=args.ranks, progress=progress if bar else None)
+    finally:
+        if bar is not None:
+            bar.close()
+    for line in lines:
+        print(line)
+    return 0 if all(": finished" in line for line in lines) else 1
 
 
 def fluent_lag_lines(cases) -> list[str]:
@@ -334,6 +380,9 @@ def cmd_ingest(args) -> int:
     from .app.ingest import ingest, is_complete
 
     out = Path(args.out)
+    if (Path(args.fluent_dir) / "manifest.csv").is_file() and \
+            _is_openfoam_tree(Path(args.fluent_dir)):
+        return ingest_openfoam(args, out)
     with _writer(args) as update:
         lines = ingest(Path(args.fluent_dir), out, update=update)
     for line in lines:
@@ -343,6 +392,29 @@ def cmd_ingest(args) -> int:
         warn(f"{args.fluent_dir}: none of the {len(lines)} case folders holds a complete "
              "Fluent history (run the cases first: bash CASE/run.sh or submit.sh); nothing "
              "usable was ingested")
+        return 1
+    return 0
+
+
+def _is_openfoam_tree(folder: Path) -> bool:
+    from .io.untrusted import read_regular_text
+
+    header = read_regular_text(folder / "manifest.csv", 1 << 22).partition("\n")[0]
+    return "pose" in header.split(",")
+
+
+def ingest_openfoam(args, out: Path) -> int:
+    from .app.cfd import ingest_poses
+    from .io.hdf5 import atomic_h5
+
+    with _writer(args) as update, atomic_h5(out, update=update) as f:
+        lines = ingest_poses(Path(args.fluent_dir), f)
+    for line in lines:
+        print(line)
+    print(f"written to {out}")
+    if not any(": complete" in line for line in lines):
+        warn(f"{args.fluent_dir}: none of the {len(lines)} OpenFOAM poses has finished (run "
+             "them first: foldwing cfd run FOLDER)")
         return 1
     return 0
 
@@ -479,8 +551,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cores", type=int, help="cores per case (overrides the spec)")
     p.add_argument("--licenses", type=int, help="licences per case (overrides the spec)")
     p.add_argument("--throttle", type=int, help="max. concurrent array tasks")
+    p.add_argument("--solver", choices=("fluent", "openfoam"), default="fluent",
+                   help="Fluent journals and UDFs, or OpenFOAM static-pose cases")
     _add_max_cases(p)
     p.set_defaults(func=cmd_generate)
+
+    p = sub.add_parser("cfd", help="run generated OpenFOAM cases")
+    csub = p.add_subparsers(dest="cfd_command", required=True, metavar="SUBCOMMAND")
+    c = csub.add_parser("run", help="run every pose folder (finished ones are skipped, "
+                        "interrupted ones continue)")
+    c.add_argument("folder", help="folder written by `foldwing generate --solver openfoam`")
+    c.add_argument("--ranks", type=int, help="MPI processes per run (default: the spec's "
+                   "openfoam.ranks)")
+    c.add_argument("--slurm", action="store_true",
+                   help="print the SLURM array script instead of running")
+    _add_progress_options(c)
+    c.set_defaults(func=cmd_cfd_run)
 
     p = sub.add_parser("polar", help="static (or steady-rotation) polar of the spec's wing")
     p.add_argument("spec", help="case or sweep spec (.yaml)")
@@ -495,9 +581,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--compare", help="a second results file to overlay (same cases)")
     p.set_defaults(func=cmd_report)
-    p = sub.add_parser("ingest", help="Fluent case folders (hinge_history.csv, *.out) -> HDF5")
-    p.add_argument("fluent_dir", help="folder of Fluent case folders (as written by "
-                   "`foldwing generate`, after the runs)")
+    p = sub.add_parser("ingest", help="Fluent case folders (hinge_history.csv, *.out) or "
+                       "OpenFOAM pose folders (postProcessing/forces) -> HDF5")
+    p.add_argument("fluent_dir", help="folder of Fluent or OpenFOAM case folders (as written "
+                   "by `foldwing generate`, after the runs)")
     p.add_argument("--out", required=True, help="results file (.h5), created or updated")
     _add_out_options(p)
     p.set_defaults(func=cmd_ingest)

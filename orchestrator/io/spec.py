@@ -392,6 +392,41 @@ class FluentSpec(_Strict):
         return self
 
 
+class StaticPose(_Strict):
+    """One static pose of an OpenFOAM case: joint angles [deg] (the wing held still) and the
+    airspeed [m/s] (None: the case's)."""
+
+    theta1_deg: Annotated[float, Field(ge=-360, le=360)]
+    theta2_deg: Annotated[float, Field(ge=-360, le=360)]
+    airspeed: Annotated[float, Field(gt=0, le=400)] | None = None
+
+
+class OpenFoamSpec(_Strict):
+    """Settings of generated OpenFOAM cases (``foldwing generate --solver openfoam``).
+
+    ``mesh``: block-structured box around the plate (a zero-thickness baffle), cells per chord
+    tiny 4 (smoke tests only), coarse 8, medium 12, fine 18; ``iterations`` of steady
+    simpleFoam, forces averaged over the last ``average_last`` of them; ``ranks`` MPI
+    processes; ``time_limit_minutes`` per pose (the run is stopped and reported after it).
+    """
+
+    mesh: Literal["tiny", "coarse", "medium", "fine"] = "coarse"
+    poses: Annotated[tuple[StaticPose, ...], Field(min_length=1, max_length=64)] = (
+        StaticPose(theta1_deg=0.0, theta2_deg=0.0),)
+    iterations: Annotated[int, Field(ge=1, le=100000)] = 500
+    average_last: Annotated[int, Field(ge=1, le=100000)] = 100
+    turbulence_model: Literal["k-omega-sst", "laminar"] = "k-omega-sst"
+    ranks: Annotated[int, Field(ge=1, le=4096)] = 2
+    time_limit_minutes: Annotated[float, Field(gt=0, le=10080)] = 120.0
+
+    @model_validator(mode="after")
+    def _window(self) -> OpenFoamSpec:
+        if self.average_last > self.iterations:
+            raise ValueError(f"average_last must be <= iterations ({self.iterations}), got "
+                             f"{self.average_last}")
+        return self
+
+
 class CaseSpec(_Strict):
     """One co-simulation case (one mode, one airspeed, one pair of drive laws)."""
 
@@ -411,11 +446,18 @@ class CaseSpec(_Strict):
     backend: BackendSpec = PanelBackendSpec()
     coupling: CouplingSpec = CouplingSpec()
     fluent: FluentSpec = FluentSpec()
+    #: OpenFOAM case settings; not part of ``case_id`` while absent
+    openfoam: OpenFoamSpec | None = None
     assumptions: dict[Annotated[str, Field(max_length=200)],
                       Annotated[str, Field(max_length=2000)]] = {}
 
+    def data(self) -> dict:
+        """The spec as JSON-able data (``openfoam`` left out while absent)."""
+        return self.model_dump(mode="json",
+                               exclude={"openfoam"} if self.openfoam is None else None)
+
     def canonical_json(self) -> str:
-        return json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+        return json.dumps(self.data(), sort_keys=True, separators=(",", ":"))
 
     @property
     def case_id(self) -> str:
@@ -428,14 +470,14 @@ class CaseSpec(_Strict):
         """This case with another backend kind (its defaults); part of the case identity."""
         if kind is None or kind == self.backend.kind:
             return self
-        data = self.model_dump(mode="json")
+        data = self.data()
         data["backend"] = {"kind": kind}
         return CaseSpec.model_validate(data)
 
     def to_yaml(self) -> str:
         import yaml
 
-        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+        return yaml.safe_dump(self.data(), sort_keys=False)
 
     def resolved(self) -> dict:
         """The values a run uses, every default explicit: inertia tensors in kg*m^2 (all six
@@ -444,7 +486,7 @@ class CaseSpec(_Strict):
         torques and times are SI; angles stay in degrees (the ``*_deg`` fields). Still a
         valid spec of the same case (its ``case_id`` differs where the units were rewritten).
         """
-        data = self.model_dump(mode="json")
+        data = self.data()
         for body in ("wing", "plate"):
             inertia = getattr(self, body).inertia
             J = [[float(f"{x:.12g}") for x in row] for row in inertia.tensor_si()]
@@ -486,7 +528,7 @@ class CaseSpec(_Strict):
         """
         if not changes:
             return self
-        data = self.model_dump(mode="json")
+        data = self.data()
         edits = [(key.replace("__", "."), value) for key, value in changes.items()]
         for key, value in edits:
             node = data

@@ -1,0 +1,271 @@
+"""Running generated OpenFOAM cases locally and ingesting their static-pose loads.
+
+``run_folder(out_dir)`` runs every pose folder listed in ``manifest.csv`` through its
+``Allrun`` (one after another, each on N ranks): a folder whose ``status.txt`` says
+``finished`` is skipped, an interrupted one continues from its newest written iteration. A
+progress bar counts iterations across all runs.
+
+``ingest_poses(out_dir, results)`` turns each case's poses into a pose table: the loads
+averaged over the last ``openfoam.average_last`` iterations (their standard deviation and
+range kept as the spread), the hinge moments (Q1 about P1 along axis 1, Q2 about P2 along
+axis 2, sign convention of the co-simulation: positive drives theta positive), and beside them
+the built-in panel model's loads at the same pose and airspeed with the wing held still.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import re
+import shutil
+import subprocess
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from ..errors import SpecError
+from ..io.build import chain_of, setup_of
+from ..io.fluent_format import safe_name
+from ..io.openfoam import mesh_of, pose_flow
+from ..io.openfoam_forces import read_forces
+from ..io.spec import CaseSpec, OpenFoamSpec, load_case
+from ..io.untrusted import read_regular_text
+
+TOOLS = ("blockMesh", "topoSet", "createBaffles", "decomposePar", "simpleFoam")
+INSTALL_HINT = "Debian/Ubuntu: apt-get install openfoam (or `make openfoam`)"
+OPENFOAM_DIR = "/usr/share/openfoam"
+MAX_MANIFEST_BYTES = 4 * 2**20
+_ITER = re.compile(rb"^Time = ([0-9.eE+-]+)\s*$", re.M)
+
+
+def openfoam_missing() -> str | None:
+    """Why OpenFOAM cannot run here (a one-line reason), or None when it can."""
+    for tool in TOOLS:
+        if shutil.which(tool) is None:
+            return f"OpenFOAM not found: {tool} is not on PATH ({INSTALL_HINT})"
+    root = os.environ.get("WM_PROJECT_DIR", OPENFOAM_DIR)
+    if not Path(root, "etc", "controlDict").is_file():
+        return (f"OpenFOAM not usable: {root}/etc/controlDict is missing (set WM_PROJECT_DIR "
+                f"to the OpenFOAM installation; {INSTALL_HINT})")
+    return None
+
+
+@dataclass(frozen=True)
+class PoseRun:
+    """One pose folder of a generated tree: ``folder`` relative to the tree's root."""
+
+    case_name: str
+    pose: str
+    folder: str
+    iterations: int
+
+
+def manifest_runs(out_dir: Path) -> list[PoseRun]:
+    """The pose folders of a generated tree, from its ``manifest.csv`` (validated names)."""
+    text = read_regular_text(Path(out_dir) / "manifest.csv", MAX_MANIFEST_BYTES)
+    rows = list(csv.DictReader(io.StringIO(text)))
+    if not rows or "folder" not in rows[0] or "pose" not in rows[0]:
+        raise SpecError(f"{out_dir}/manifest.csv: not an OpenFOAM manifest (no folder/pose "
+                        "columns); generate it with `foldwing generate --solver openfoam`")
+    runs = []
+    for i, r in enumerate(rows, start=2):
+        case_name = safe_name(r.get("case_name"), f"manifest.csv line {i}: case_name")
+        pose = safe_name(r.get("pose"), f"manifest.csv line {i}: pose")
+        if r.get("folder") != f"{case_name}/{pose}":
+            raise SpecError(f"{out_dir}/manifest.csv line {i}: folder must be "
+                            f"{case_name}/{pose}, got {r.get('folder')!r}")
+        try:
+            n = int(r.get("iterations", ""))
+        except ValueError:
+            raise SpecError(f"{out_dir}/manifest.csv line {i}: iterations must be an "
+                            "integer") from None
+        runs.append(PoseRun(case_name, pose, f"{case_name}/{pose}", n))
+    return runs
+
+
+def status_of(folder: Path) -> str:
+    """The one-line status of a pose folder ('' when it never ran)."""
+    path = folder / "status.txt"
+    if not path.is_file():
+        return ""
+    return read_regular_text(path, 4096).strip().splitlines()[0][:300] if path.stat().st_size \
+        else ""
+
+
+def _iterations_done(folder: Path) -> int:
+    log = folder / "log.simpleFoam"
+    try:
+        with open(log, "rb") as fh:
+            fh.seek(max(0, log.stat().st_size - 65536))
+            found = _ITER.findall(fh.read())
+    except OSError:
+        return 0
+    try:
+        return int(float(found[-1])) if found else 0
+    except ValueError:
+        return 0
+
+
+def run_folder(out_dir: Path, ranks: int | None = None,
+               progress: Callable[[int, int, str], None] | None = None) -> list[str]:
+    """Run every pose folder of ``out_dir`` (skipping finished ones); one status line each.
+
+    ``progress(done, total, label)`` is called about once a second with the iterations done
+    over all runs. Raises :class:`SpecError` when OpenFOAM is missing.
+    """
+    why = openfoam_missing()
+    if why:
+        raise SpecError(why)
+    if ranks is not None and not (isinstance(ranks, int) and 1 <= ranks <= 4096):
+        raise SpecError(f"--ranks: must be an integer in [1, 4096], got {ranks!r}")
+    runs = manifest_runs(out_dir)
+    total = sum(r.iterations for r in runs)
+    lines = []
+    done_before = 0
+    for r in runs:
+        folder = Path(out_dir) / r.folder
+        allrun = folder / "Allrun"
+        if not allrun.is_file() or allrun.is_symlink():
+            raise SpecError(f"{folder}: no Allrun (not a generated pose folder)")
+        if status_of(folder).startswith("finished"):
+            lines.append(f"{r.folder}: {status_of(folder)} (already)")
+            done_before += r.iterations
+            continue
+        args = [str(allrun.resolve())] + ([str(ranks)] if ranks else [])
+        with subprocess.Popen(args, cwd=folder, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL) as proc:
+            while proc.poll() is None:
+                if progress:
+                    progress(done_before + _iterations_done(folder), total, r.folder)
+                time.sleep(1.0)
+        status = status_of(folder) or f"failed: Allrun exit {proc.returncode} without a status"
+        done_before += r.iterations
+        if progress:
+            progress(done_before, total, r.folder)
+        lines.append(f"{r.folder}: {status}")
+    return lines
+
+
+@dataclass(frozen=True)
+class PoseTable:
+    """Static-pose results of one case (n poses). Angles [rad], speeds [m/s], forces [N],
+    moments [N*m] about P1 in W axes; ``Q`` (n, 2) hinge moments about axes 1 and 2 [N*m]."""
+
+    theta: np.ndarray
+    airspeed: np.ndarray
+    iterations: np.ndarray
+    status: list[str]
+    F_w: np.ndarray
+    M_w: np.ndarray
+    Q: np.ndarray
+    Q_std: np.ndarray
+    Q_range: np.ndarray
+    F_panel_w: np.ndarray
+    M_panel_w: np.ndarray
+    Q_panel: np.ndarray
+
+
+def _panel_at(spec: CaseSpec, flow) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Panel-model (F_w [N], M_w [N*m] about P1, (Q1, Q2) [N*m]) of the wing held still at
+    the pose, at the pose's airspeed."""
+    if flow.airspeed != spec.airspeed:
+        spec = spec.replace(airspeed=flow.airspeed)
+    backend = setup_of(spec.with_backend("panel")).backend
+    q = (flow.theta1, flow.theta2)
+    loads = backend.hinge_moments(0.0, q, (0.0, 0.0), (0.0, 0.0))
+    RT = chain_of(spec).wing_rotation(np.array(q)).T
+    return (RT @ loads.details["force_b"], RT @ loads.details["moment_p1_b"],
+            np.array([loads.moment1, loads.moment2]))
+
+
+def pose_table(case_dir: Path) -> tuple[CaseSpec, PoseTable, list[str]]:
+    """The pose table of one generated case folder (``case.yaml`` + ``poseNN/``)."""
+    spec = load_case(case_dir / "case.yaml")
+    of = spec.openfoam or OpenFoamSpec()
+    rows = []
+    lines = []
+    for k, pose in enumerate(of.poses):
+        folder = case_dir / f"pose{k:02d}"
+        flow = pose_flow(spec, pose.theta1_deg, pose.theta2_deg, pose.airspeed)
+        F_p, M_p, Q_p = _panel_at(spec, flow)
+        status = status_of(folder) if folder.is_dir() else "missing"
+        nan3 = np.full(3, np.nan)
+        F = M = nan3
+        Q = Qs = Qr = np.full(2, np.nan)
+        n = 0
+        try:
+            h = read_forces(folder)
+        except SpecError as exc:
+            lines.append(f"{case_dir.name}/{folder.name}: no loads ({exc})")
+        else:
+            n = len(h.time)
+            win = slice(max(0, n - of.average_last), n)
+            if n:
+                q1, q2 = flow.hinge_moments(h.force[win], h.moment[win])
+                qq = np.column_stack([q1, q2])
+                F, M = h.force[win].mean(axis=0), h.moment[win].mean(axis=0)
+                Q, Qs, Qr = qq.mean(axis=0), qq.std(axis=0), np.ptp(qq, axis=0)
+            done = status.startswith("finished") and h.complete and n >= of.iterations
+            lines.append(f"{case_dir.name}/{folder.name}: "
+                         + ("complete" if done else f"incomplete ({status or 'never ran'}"
+                            f"{'; ' + h.note if h.note else ''}; {n} of {of.iterations} "
+                            "iterations)")
+                         + (f", Q1 {Q[0]:.3f} N*m (panel {Q_p[0]:.3f}), Q2 {Q[1]:.3f} N*m "
+                            f"(panel {Q_p[1]:.3f})" if n else ""))
+        rows.append((flow, n, status, F, M, Q, Qs, Qr, F_p, M_p, Q_p))
+    table = PoseTable(
+        theta=np.array([[r[0].theta1, r[0].theta2] for r in rows]),
+        airspeed=np.array([r[0].airspeed for r in rows]),
+        iterations=np.array([r[1] for r in rows]),
+        status=[r[2] for r in rows],
+        F_w=np.array([r[3] for r in rows]), M_w=np.array([r[4] for r in rows]),
+        Q=np.array([r[5] for r in rows]), Q_std=np.array([r[6] for r in rows]),
+        Q_range=np.array([r[7] for r in rows]),
+        F_panel_w=np.array([r[8] for r in rows]), M_panel_w=np.array([r[9] for r in rows]),
+        Q_panel=np.array([r[10] for r in rows]))
+    return spec, table, lines
+
+
+_UNITS = {"theta": "rad", "airspeed": "m/s", "iterations": "1", "F_w": "N", "M_w": "N*m",
+          "Q": "N*m", "Q_std": "N*m", "Q_range": "N*m", "F_panel_w": "N", "M_panel_w": "N*m",
+          "Q_panel": "N*m"}
+
+
+def write_pose_table(parent: h5py.Group, spec: CaseSpec, table: PoseTable) -> h5py.Group:
+    """``parent/<case name>``: one dataset per column of ``table`` (units attribute)."""
+    of = spec.openfoam or OpenFoamSpec()
+    if spec.name in parent:
+        del parent[spec.name]
+    g = parent.create_group(spec.name)
+    mesh = mesh_of(spec)
+    g.attrs.update({"source": "openfoam", "case_id": spec.case_id, "mesh": of.mesh,
+                    "cells": mesh.cells, "solver": "simpleFoam",
+                    "turbulence_model": of.turbulence_model, "iterations": of.iterations,
+                    "average_last": of.average_last,
+                    "moments": "about P1 in wing axes W; Q1 about P1 along axis 1, Q2 about "
+                               "P2 along axis 2 (positive drives theta positive)"})
+    for name, unit in _UNITS.items():
+        d = g.create_dataset(name, data=getattr(table, name))
+        d.attrs["units"] = unit
+    g.create_dataset("status", data=table.status, dtype=h5py.string_dtype())
+    return g
+
+
+def ingest_poses(out_dir: Path, f: h5py.File) -> list[str]:
+    """Every case folder of a generated OpenFOAM tree into ``f['openfoam']``."""
+    folders = sorted(p for p in Path(out_dir).iterdir()
+                     if p.is_dir() and (p / "case.yaml").is_file())
+    if not folders:
+        raise SpecError(f"{out_dir}: no case folders (folders with a case.yaml) found")
+    lines = []
+    parent = f.require_group("openfoam")
+    for folder in folders:
+        spec, table, case_lines = pose_table(folder)
+        write_pose_table(parent, spec, table)
+        lines += case_lines
+    return lines

@@ -1,0 +1,270 @@
+"""OpenFOAM case generation: static poses of the wing from validated case specs.
+
+``generate(cases, out_dir)`` writes, for every case and every pose of its ``openfoam.poses``,
+``out_dir/<case name>/<poseNN>/``, a complete OpenFOAM (v1912, ESI) case:
+
+* ``system/``: ``blockMeshDict`` (a box of 18 hex blocks around the plate,
+  :mod:`.openfoam_mesh`), ``topoSetDict`` + ``createBafflesDict`` (the plate's faces become the
+  walls ``wing_master``/``wing_slave``), ``controlDict`` (steady simpleFoam and the ``forces``
+  function object about P1, W axes, every iteration), ``fvSchemes``, ``fvSolution``,
+  ``decomposeParDict``;
+* ``constant/``: ``transportProperties`` (nu from the spec's air), ``turbulenceProperties``;
+* ``0.orig/``: U, p (and k, omega, nut with k-omega SST): freestream on every outer face;
+* ``Allrun``: meshes once, runs on N ranks, continues from the newest written iteration,
+  writes ``status.txt`` (one line: ``finished: ...`` or ``failed: <reason>``).
+
+The mesh is in wing axes W (origin P1, x toward the LE, y thickness, z span): a pose
+(theta1, theta2) is set by the freestream direction, ``U_w = R_W(q)^T (-V, 0, 0)``, the air
+velocity the panel backend sees at that pose with the wing held still. The fixed plate is not
+modelled (an isolated wing; the panel backend neglects the plate's loads too).
+
+Beside the case folders: ``<case>/case.yaml`` (the resolved spec, read back by ingest),
+``manifest.csv`` (one row per pose: angles, airspeed, mesh level, cells) and ``submit.sh`` (a
+SLURM array over the pose folders). Everything is rendered in memory, then written to a
+temporary sibling folder renamed to ``out_dir``: on any error ``out_dir`` is untouched.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import math
+import os
+import shutil
+import stat
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..errors import SpecError
+from .build import chain_of
+from .fluent import _check_out_dir, _environment
+from .fluent_format import integer, number, safe_name, safe_version
+from .openfoam_mesh import CELLS_PER_CHORD, BlockLayout, block_layout
+from .spec import CaseSpec, OpenFoamSpec
+
+SOLVER = "simpleFoam"
+_EXEC = stat.S_IRWXU | stat.S_IRGRP | stat.S_IXGRP | stat.S_IROTH | stat.S_IXOTH
+#: freestream turbulence: intensity and eddy-viscosity length as a fraction of the chord
+TURBULENCE_INTENSITY = 0.001
+MIXING_LENGTH_CHORDS = 0.1
+BETA_STAR = 0.09
+
+
+@dataclass(frozen=True)
+class PoseFlow:
+    """A static pose in wing axes W: the freestream and the hinge axes.
+
+    ``U_w`` [m/s] air velocity relative to the wing; ``a1_w``, ``a2_w`` unit axes 1 and 2;
+    ``r_p1_w`` [m] P1 - P2. Hinge moments from the loads about P1 (``F_w`` [N], ``M_w``
+    [N*m]): ``Q1 = M_w . a1_w``, ``Q2 = (M_w + r_p1_w x F_w) . a2_w``.
+    """
+
+    theta1: float
+    theta2: float
+    airspeed: float
+    U_w: np.ndarray
+    a1_w: np.ndarray
+    a2_w: np.ndarray
+    r_p1_w: np.ndarray
+
+    def hinge_moments(self, F_w: np.ndarray, M_w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(Q1, Q2) [N*m] from loads about P1 in W axes (arrays of shape (..., 3))."""
+        F_w, M_w = np.asarray(F_w, float), np.asarray(M_w, float)
+        return M_w @ self.a1_w, (M_w + np.cross(self.r_p1_w, F_w)) @ self.a2_w
+
+
+def pose_flow(spec: CaseSpec, theta1_deg: float, theta2_deg: float,
+              airspeed: float | None = None) -> PoseFlow:
+    """The flow and axes of ``spec``'s wing held at (theta1, theta2) [deg] (W axes)."""
+    chain = chain_of(spec)
+    q = np.radians([theta1_deg, theta2_deg])
+    pose = chain.pose(q)
+    RT = pose.R_W.T
+    v = spec.airspeed if airspeed is None else airspeed
+    return PoseFlow(theta1=float(q[0]), theta2=float(q[1]), airspeed=float(v),
+                    U_w=RT @ np.array([-v, 0.0, 0.0]), a1_w=RT @ pose.a1_b,
+                    a2_w=RT @ chain.a2_b, r_p1_w=RT @ (pose.P1_b - chain.P2_b))
+
+
+def mesh_of(spec: CaseSpec, level: str | None = None) -> BlockLayout:
+    """The block layout of ``spec``'s plate at a mesh level (default: the spec's)."""
+    p = spec.wing.planform
+    if p.root_chord != p.tip_chord:
+        raise SpecError(f"wing.planform: the OpenFOAM generator meshes rectangular plates only "
+                        f"(root_chord == tip_chord), got {p.root_chord} and {p.tip_chord} m")
+    if p.root_le[1] != 0.0:
+        raise SpecError(f"wing.planform.root_le: the OpenFOAM plate lies in the W plane y = 0, "
+                        f"got y = {p.root_le[1]} m")
+    of = spec.openfoam or OpenFoamSpec()
+    x_le, _, z_root = p.root_le
+    return block_layout(x_le - p.root_chord, x_le, z_root, z_root + p.span,
+                        CELLS_PER_CHORD[level or of.mesh])
+
+
+def _vec(v, field: str) -> list[str]:
+    return [number(float(x), f"{field}[{i}]") for i, x in enumerate(v)]
+
+
+def _fields(U_w: np.ndarray, chord: float, turbulence: str) -> dict[str, dict]:
+    u = "(" + " ".join(_vec(U_w, "U")) + ")"
+    fields = {
+        "U": {"cls": "volVectorField", "dimensions": "[0 1 -1 0 0 0 0]", "value": u,
+              "far": ["type freestreamVelocity;", f"freestreamValue uniform {u};"],
+              "wall": ["type noSlip;"]},
+        "p": {"cls": "volScalarField", "dimensions": "[0 2 -2 0 0 0 0]", "value": "0",
+              "far": ["type freestreamPressure;", "freestreamValue uniform 0;"],
+              "wall": ["type zeroGradient;"]},
+    }
+    if turbulence == "k-omega-sst":
+        speed = float(np.linalg.norm(U_w))
+        k = 1.5 * (speed * TURBULENCE_INTENSITY) ** 2
+        omega = math.sqrt(k) / (BETA_STAR ** 0.25 * MIXING_LENGTH_CHORDS * chord)
+        ks, ws = number(k, "k"), number(omega, "omega")
+        fields["k"] = {"cls": "volScalarField", "dimensions": "[0 2 -2 0 0 0 0]", "value": ks,
+                       "far": ["type inletOutlet;", f"inletValue uniform {ks};",
+                               f"value uniform {ks};"],
+                       "wall": ["type kqRWallFunction;", f"value uniform {ks};"]}
+        fields["omega"] = {"cls": "volScalarField", "dimensions": "[0 0 -1 0 0 0 0]",
+                           "value": ws,
+                           "far": ["type inletOutlet;", f"inletValue uniform {ws};",
+                                   f"value uniform {ws};"],
+                           "wall": ["type omegaWallFunction;", f"value uniform {ws};"]}
+        fields["nut"] = {"cls": "volScalarField", "dimensions": "[0 2 -1 0 0 0 0]",
+                         "value": "0", "far": ["type calculated;", "value uniform 0;"],
+                         "wall": ["type nutkWallFunction;", "value uniform 0;"]}
+    return fields
+
+
+def _render_pose(env, spec: CaseSpec, k: int, version: str) -> tuple[str, dict[str, str], dict]:
+    of = spec.openfoam or OpenFoamSpec()
+    pose = of.poses[k]
+    flow = pose_flow(spec, pose.theta1_deg, pose.theta2_deg, pose.airspeed)
+    mesh = mesh_of(spec)
+    pose_name = f"pose{k:02d}"
+    chord = spec.wing.planform.root_chord
+    nu = spec.air.viscosity / spec.air.density
+    common = {"version": version, "case_name": spec.name, "case_id": spec.case_id,
+              "pose_name": pose_name}
+    far = mesh.y[2] + 1.0
+    context = dict(
+        common,
+        mesh=mesh,
+        mesh_level=of.mesh,
+        cells=str(mesh.cells),
+        vertices=[_vec(v, "mesh.vertex") for v in mesh.vertices()],
+        blocks=[(list(map(str, h)), list(map(str, n)), [number(g, "mesh.grading") for g in gr])
+                for h, n, gr in mesh.blocks()],
+        plate_min=_vec(mesh.plate_min, "plate"),
+        plate_max=_vec(mesh.plate_max, "plate"),
+        upper_min=_vec((mesh.x[0] - 1.0, mesh.y[1], mesh.z[0] - 1.0), "box"),
+        upper_max=_vec((mesh.x[3] + 1.0, far, mesh.z[3] + 1.0), "box"),
+        iterations=integer(of.iterations, "openfoam.iterations", 1, 100000),
+        write_interval=str(max(1, min(of.iterations, 100))),
+        density=number(spec.air.density, "air.density"),
+        viscosity=number(spec.air.viscosity, "air.viscosity"),
+        nu=number(nu, "air.viscosity / air.density"),
+        turbulence=of.turbulence_model,
+        ranks=integer(of.ranks, "openfoam.ranks", 1, 4096),
+    )
+    files: dict[str, str] = {}
+    for sub, name in (("system", "blockMeshDict"), ("system", "topoSetDict"),
+                      ("system", "createBafflesDict"), ("system", "controlDict"),
+                      ("system", "fvSchemes"), ("system", "fvSolution"),
+                      ("system", "decomposeParDict"), ("constant", "transportProperties"),
+                      ("constant", "turbulenceProperties")):
+        files[f"{sub}/{name}"] = env.get_template(f"openfoam/{name}.j2").render(
+            **context, foam_class="dictionary", foam_object=name)
+    for name, field in _fields(flow.U_w, chord, of.turbulence_model).items():
+        files[f"0.orig/{name}"] = env.get_template("openfoam/field.j2").render(
+            **common, foam_class=field["cls"], foam_object=name, field=field)
+    files["Allrun"] = env.get_template("openfoam/Allrun.j2").render(
+        **context, solver=SOLVER, plate_faces=str(mesh.plate_faces),
+        theta1_deg=number(pose.theta1_deg, "pose.theta1_deg"),
+        theta2_deg=number(pose.theta2_deg, "pose.theta2_deg"),
+        airspeed=number(flow.airspeed, "pose.airspeed"),
+        limit_seconds=integer(int(math.ceil(of.time_limit_minutes * 60)),
+                              "openfoam.time_limit_minutes * 60", 1, 10080 * 60),
+        limit_minutes=number(of.time_limit_minutes, "openfoam.time_limit_minutes"))
+    row = {"case_name": spec.name, "case_id": spec.case_id, "pose": pose_name,
+           "theta1 [deg]": number(pose.theta1_deg, "pose.theta1_deg"),
+           "theta2 [deg]": number(pose.theta2_deg, "pose.theta2_deg"),
+           "airspeed [m/s]": number(flow.airspeed, "pose.airspeed"),
+           "mesh": of.mesh, "cells": str(mesh.cells), "iterations": context["iterations"],
+           "average_last": str(of.average_last), "turbulence_model": of.turbulence_model,
+           "folder": f"{spec.name}/{pose_name}", "tool_version": version}
+    return pose_name, files, row
+
+
+def generate(cases: list[CaseSpec], out_dir: Path) -> Path:
+    """Write the OpenFOAM case folders of ``cases`` (every pose) into ``out_dir``.
+
+    Returns the manifest path. Raises :class:`SpecError` (nothing written) on any invalid
+    name, number or setting; ``out_dir`` must not exist or be an empty folder.
+    """
+    cases = list(cases)
+    if not cases:
+        raise SpecError("spec: no cases to generate")
+    for c in cases:
+        if not isinstance(c, CaseSpec):
+            raise SpecError(f"cases: must be validated CaseSpec objects, got {type(c).__name__}")
+    version = safe_version(__version__)
+    seen: dict[str, str] = {}
+    for c in cases:
+        n = safe_name(c.name, "name")
+        if n.lower() in seen:
+            raise SpecError(f"name: case folder names must be unique (ignoring case), got "
+                            f"{seen[n.lower()]!r} and {n!r}")
+        seen[n.lower()] = n
+    out = Path(out_dir)
+    _check_out_dir(out)
+    env = _environment()
+    folders: dict[str, dict[str, str]] = {}
+    rows = []
+    for c in cases:
+        of = c.openfoam or OpenFoamSpec()
+        folders[c.name] = {"case.yaml": f"# Resolved case spec of {c.name}: foldwing-cosim "
+                                        f"{version}\n# case_id: {c.case_id}\n" + c.to_yaml()}
+        for k in range(len(of.poses)):
+            pose_name, files, row = _render_pose(env, c, k, version)
+            folders[c.name].update({f"{pose_name}/{f}": t for f, t in files.items()})
+            rows.append(row)
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=["task", *rows[0]], lineterminator="\n")
+    writer.writeheader()
+    for i, r in enumerate(rows):
+        writer.writerow({"task": str(i), **r})
+    ranks = max((c.openfoam or OpenFoamSpec()).ranks for c in cases)
+    hours = max((c.openfoam or OpenFoamSpec()).time_limit_minutes for c in cases) / 60.0
+    batch_id = hashlib.sha256("\n".join(r["case_id"] + r["pose"] for r in rows)
+                              .encode()).hexdigest()[:16]
+    submit = env.get_template("openfoam/submit.sh.j2").render(
+        version=version, n_runs=len(rows), batch_id=batch_id, last_task=len(rows) - 1,
+        ranks=str(ranks), hours=str(max(1, math.ceil(hours))),
+        folders=[r["folder"] for r in rows])
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)
+        for case_name, files in folders.items():
+            for rel, text in files.items():
+                path = tmp / case_name / rel
+                path.parent.mkdir(parents=True, exist_ok=True)
+                path.write_text(text, encoding="utf-8")
+                if path.name == "Allrun":
+                    os.chmod(path, _EXEC & ~umask)
+        (tmp / "manifest.csv").write_text(buf.getvalue(), encoding="utf-8")
+        (tmp / "submit.sh").write_text(submit, encoding="utf-8")
+        os.chmod(tmp / "submit.sh", _EXEC & ~umask)
+        if out.is_dir():
+            out.rmdir()
+        os.rename(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out / "manifest.csv"
