@@ -159,6 +159,8 @@ def _render_pose(env, spec: CaseSpec, k: int, version: str) -> tuple[str, dict[s
         vertices=[_vec(v, "mesh.vertex") for v in mesh.vertices()],
         blocks=[(list(map(str, h)), list(map(str, n)), [number(g, "mesh.grading") for g in gr])
                 for h, n, gr in mesh.blocks()],
+        plate_x=_vec(mesh.x[1:3], "plate.x"),
+        plate_z=_vec(mesh.z[1:3], "plate.z"),
         plate_min=_vec(mesh.plate_min, "plate"),
         plate_max=_vec(mesh.plate_max, "plate"),
         upper_min=_vec((mesh.x[0] - 1.0, mesh.y[1], mesh.z[0] - 1.0), "box"),

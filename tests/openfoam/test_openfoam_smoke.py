@@ -1,0 +1,60 @@
+"""Smoke test with the real solver: generate a tiny mesh, 20 iterations of simpleFoam on one
+rank, ingest the forces. Skipped, saying why, where OpenFOAM is not installed (CI installs it:
+``.ci/run``)."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from orchestrator.app.cfd import openfoam_missing
+from orchestrator.io.openfoam import mesh_of
+
+from .test_openfoam_cases import TREE, smoke_spec
+
+MISSING = openfoam_missing()
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(MISSING is not None, reason=f"{MISSING}; the OpenFOAM smoke "
+                                 "test needs it (apt-get install openfoam)")]
+
+
+def _foldwing(*args, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_generate_run_ingest(tmp_path):
+    (tmp_path / "smoke.yaml").write_text((TREE / "of_smoke" / "case.yaml").read_text())
+    r = _foldwing("generate", "--solver", "openfoam", "smoke.yaml", "--out", "cases",
+                  cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    r = _foldwing("cfd", "run", "cases", "--no-progress", cwd=tmp_path)
+    pose = tmp_path / "cases" / "of_smoke" / "pose00"
+    assert r.returncode == 0, (r.stdout, r.stderr, (pose / "status.txt").read_text())
+    assert re.search(r"of_smoke/pose00: finished: 20 iterations of simpleFoam on 1 ranks",
+                     r.stdout)
+    # the mesh has the cell count the manifest states, and the plate its faces
+    log = (pose / "log.blockMesh").read_text()
+    mesh = mesh_of(smoke_spec())
+    assert f"nCells: {mesh.cells}\n" in log
+    assert f"Converted {mesh.plate_faces} faces" in (pose / "log.createBaffles").read_text()
+    # a rerun skips the finished pose
+    r = _foldwing("cfd", "run", "cases", "--no-progress", cwd=tmp_path)
+    assert r.returncode == 0 and "(already)" in r.stdout
+    r = _foldwing("ingest", "cases", "--out", "of.h5", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    with h5py.File(tmp_path / "of.h5") as f:
+        g = f["openfoam/of_smoke"]
+        Q, Q_panel = g["Q"][0], g["Q_panel"][0]
+        F, F_panel = g["F_w"][0], g["F_panel_w"][0]
+    # 20 iterations on 4 cells per chord are far from converged; what a broken setup would
+    # miss: the plate's normal force has the panel model's sign and size (+-25 %), and the
+    # axis-1 hinge moment (the normal force's moment about the root) too
+    assert np.sign(F[1]) == np.sign(F_panel[1]) and abs(F[1] / F_panel[1] - 1) < 0.25
+    assert np.sign(Q[0]) == np.sign(Q_panel[0]) and abs(Q[0] / Q_panel[0] - 1) < 0.25
