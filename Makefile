@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= reproduce-out
 
-.PHONY: test test-fast reproduce lint bench clean
+.PHONY: test test-fast reproduce lint bench clean openfoam
 
 $(BIN)/activate:
 	$(PY) -m venv $(VENV)
@@ -32,6 +32,13 @@ bench: $(VENV)/.installed
 	$(BIN)/python bench/surrogate.py
 	$(BIN)/python bench/mintorque.py
 	$(BIN)/python bench/batch.py
+
+# OpenFOAM v1912 from Debian's packages (root, or sudo), for `foldwing cfd run` and its tests
+openfoam:
+	@command -v simpleFoam > /dev/null && echo "OpenFOAM is installed: $$(command -v simpleFoam)" || { \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q openfoam \
+	  || { $$SUDO apt-get update -q && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q openfoam; }; }
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache build dist

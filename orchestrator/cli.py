@@ -299,6 +299,34 @@ def cmd_cfd_run(args) -> int:
     return 0 if all(": finished" in line for line in lines) else 1
 
 
+def cmd_validate_aero(args) -> int:
+    from .app.validate_aero import error_table, run_study
+
+    if args.table:
+        print(error_table(Path(args.table)), end="")
+        return 0
+    bar = None
+    if show_progress(args):
+        from tqdm import tqdm
+
+        bar = tqdm(total=1, unit="it", desc="OpenFOAM", leave=True)
+
+    def progress(done: int, total: int, label: str) -> None:
+        bar.total, bar.n = total, done
+        bar.set_postfix_str(label, refresh=False)
+        bar.refresh()
+
+    try:
+        csv_path = run_study(Path(args.out), ranks=args.ranks,
+                             progress=progress if bar else None)
+    finally:
+        if bar is not None:
+            bar.close()
+    print(error_table(csv_path), end="")
+    print(f"written: {csv_path} (the table: foldwing validate-aero --table {csv_path})")
+    return 0
+
+
 def fluent_lag_lines(cases) -> list[str]:
     """What the Fluent UDF's one-step lag costs, per case: the explicit coupling-error estimate
     at the Fluent dt (the spec's time.dt), from built-in co-simulations with the spec's backend
@@ -555,6 +583,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Fluent journals and UDFs, or OpenFOAM static-pose cases")
     _add_max_cases(p)
     p.set_defaults(func=cmd_generate)
+
+    p = sub.add_parser("validate-aero", help="the panel model against OpenFOAM at static poses "
+                       "of the paper wing (needs OpenFOAM; hours on 2 cores)")
+    p.add_argument("--out", default="validation/openfoam",
+                   help="study folder (resumable: finished poses are not rerun)")
+    p.add_argument("--ranks", type=int, default=1, help="MPI processes per run")
+    p.add_argument("--table", metavar="CSV",
+                   help="only print the error tables of a finished study's poses.csv")
+    _add_progress_options(p)
+    p.set_defaults(func=cmd_validate_aero)
 
     p = sub.add_parser("cfd", help="run generated OpenFOAM cases")
     csub = p.add_subparsers(dest="cfd_command", required=True, metavar="SUBCOMMAND")

@@ -1,0 +1,86 @@
+"""The validation study's pure parts: the Richardson estimate, the study's poses, the tables."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import pytest
+
+from orchestrator.app.validate_aero import (
+    COLUMNS,
+    CONVERGENCE_POSES,
+    LEVELS,
+    PATH_POSES,
+    _study_specs,
+    error_table,
+    richardson,
+)
+from orchestrator.errors import SpecError
+
+ROOT = Path(__file__).resolve().parents[2]
+COMMITTED = ROOT / "validation" / "openfoam" / "poses.csv"
+
+
+@pytest.mark.parametrize("p", [1.0, 2.0, 2.7])
+def test_richardson_recovers_order_and_error_of_a_power_law(p):
+    """f(h) = f0 + C h^p on h = 1, 1/1.5, 1/1.5^2: order p and the fine mesh's error exact."""
+    f0, C, r = 3.0, -0.8, 1.5
+    f = [f0 + C * (1 / r**k) ** p for k in range(3)]  # coarse, medium, fine
+    order, err = richardson(f[2], f[1], f[0], r)
+    assert math.isclose(order, p, rel_tol=1e-10)
+    assert math.isclose(err, f[2] - f0, rel_tol=1e-9)
+
+
+def test_richardson_refuses_oscillating_or_growing_differences():
+    assert richardson(1.0, 2.0, 1.5) is None      # oscillates
+    assert richardson(4.0, 2.0, 1.5) is None      # grows
+    assert richardson(2.0, 2.0, 2.0) is None      # no change
+
+
+def test_study_poses_lie_on_the_mode_paths():
+    specs = _study_specs(1)
+    coarse = specs[0].openfoam
+    assert coarse.mesh == "coarse" and len(coarse.poses) == 16
+    for mode, poses in PATH_POSES.items():
+        for t1, t2 in poses:
+            if mode == "synchronous":
+                assert t1 == t2
+            elif mode == "nonfixed-first":  # axis 1 moves first: theta2 stays 0 until it ends
+                assert t2 == 0.0 or t1 == 90.0
+            else:                            # axis 2 first
+                assert t1 == 0.0 or t2 == 90.0
+    assert [s.openfoam.mesh for s in specs] == list(LEVELS)
+    for s in specs[1:]:
+        assert [(p.theta1_deg, p.theta2_deg) for p in s.openfoam.poses] == \
+            list(CONVERGENCE_POSES)
+
+
+def _write(tmp_path, rows):
+    path = tmp_path / "poses.csv"
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS, lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
+def test_error_table_reports_convergence(tmp_path):
+    base = {c: "1" for c in COLUMNS}
+    rows = []
+    for level, q in zip(LEVELS, (10.0, 11.0, 11.4)):
+        rows.append({**base, "mesh": level, "airspeed [m/s]": "40", "theta1 [deg]": "80",
+                     "theta2 [deg]": "80", "Q1 cfd [N*m]": str(q)})
+    table = error_table(_write(tmp_path, rows))
+    p = math.log(1.0 / 0.4) / math.log(1.5)
+    assert f"order {p:.2f}, fine-mesh error {-0.4 / (1.5**p - 1):.3g} N*m" in table
+    with pytest.raises(SpecError, match="not a validate-aero poses.csv"):
+        bad = tmp_path / "bad.csv"
+        bad.write_text("a,b\n1,2\n")
+        error_table(bad)
+
+
+@pytest.mark.skipif(not COMMITTED.is_file(), reason="no committed validation results")
+def test_readme_error_table_is_generated_from_the_committed_results():
+    assert error_table(COMMITTED) in (ROOT / "README.md").read_text()
