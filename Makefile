@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= reproduce-out
 
-.PHONY: test test-fast reproduce lint bench clean openfoam
+.PHONY: test test-fast reproduce lint bench clean openfoam validate-cfd
 
 $(BIN)/activate:
 	$(PY) -m venv $(VENV)
@@ -39,6 +39,10 @@ openfoam:
 	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
 	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q openfoam \
 	  || { $$SUDO apt-get update -q && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q openfoam; }; }
+
+# The panel model against OpenFOAM (hours on 2 cores; resumable): validation/openfoam/
+validate-cfd: $(VENV)/.installed openfoam
+	$(BIN)/foldwing validate-aero --out validation/openfoam
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache build dist

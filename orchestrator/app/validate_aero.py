@@ -141,8 +141,9 @@ def read_rows(csv_path: Path) -> list[dict[str, str]]:
 
 def richardson(fine: float, medium: float, coarse: float, r: float = REFINEMENT
                ) -> tuple[float, float] | None:
-    """(observed order p, estimated error of ``fine``, i.e. fine - exact) from three meshes refined by ``r``, or
-    None when the differences do not shrink monotonically (no asymptotic range)."""
+    """(observed order p, estimated error of ``fine``, i.e. fine - exact) from three meshes
+    refined by ``r``, or None when the differences do not shrink monotonically (no asymptotic
+    range)."""
     d1, d2 = medium - coarse, fine - medium
     if d1 == 0 or d2 == 0 or d2 / d1 <= 0 or abs(d2) >= abs(d1):
         return None
