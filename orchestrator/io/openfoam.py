@@ -45,9 +45,11 @@ from .build import chain_of
 from .fluent import _check_out_dir, _environment
 from .fluent_format import integer, number, safe_name, safe_version
 from .openfoam_mesh import CELLS_PER_CHORD, BlockLayout, block_layout
+from .openfoam_motion import motion_table, stowed_rotation, trajectory_of
 from .spec import CaseSpec, OpenFoamSpec
 
 SOLVER = "simpleFoam"
+TRANSIENT_SOLVER = "pimpleFoam"
 _EXEC = stat.S_IRWXU | stat.S_IRGRP | stat.S_IXGRP | stat.S_IROTH | stat.S_IXOTH
 #: freestream turbulence: intensity and eddy-viscosity length as a fraction of the chord
 TURBULENCE_INTENSITY = 0.001
@@ -110,12 +112,14 @@ def _vec(v, field: str) -> list[str]:
     return [number(float(x), f"{field}[{i}]") for i, x in enumerate(v)]
 
 
-def _fields(U_w: np.ndarray, chord: float, turbulence: str) -> dict[str, dict]:
+def _fields(U_w: np.ndarray, chord: float, turbulence: str,
+            moving: bool = False) -> dict[str, dict]:
     u = "(" + " ".join(_vec(U_w, "U")) + ")"
     fields = {
         "U": {"cls": "volVectorField", "dimensions": "[0 1 -1 0 0 0 0]", "value": u,
               "far": ["type freestreamVelocity;", f"freestreamValue uniform {u};"],
-              "wall": ["type noSlip;"]},
+              "wall": ["type movingWallVelocity;", "value uniform (0 0 0);"] if moving
+              else ["type noSlip;"]},
         "p": {"cls": "volScalarField", "dimensions": "[0 2 -2 0 0 0 0]", "value": "0",
               "far": ["type freestreamPressure;", "freestreamValue uniform 0;"],
               "wall": ["type zeroGradient;"]},
@@ -140,17 +144,31 @@ def _fields(U_w: np.ndarray, chord: float, turbulence: str) -> dict[str, dict]:
     return fields
 
 
-def _render_pose(env, spec: CaseSpec, k: int, version: str) -> tuple[str, dict[str, str], dict]:
+def _render_run(env, spec: CaseSpec, version: str, run_name: str, U: np.ndarray, *,
+                transient: bool, what: str) -> tuple[dict[str, str], int]:
+    """The files of one OpenFOAM run folder (a static pose, or the prescribed motion)."""
     of = spec.openfoam or OpenFoamSpec()
-    pose = of.poses[k]
-    flow = pose_flow(spec, pose.theta1_deg, pose.theta2_deg, pose.airspeed)
     mesh = mesh_of(spec)
-    pose_name = f"pose{k:02d}"
     chord = spec.wing.planform.root_chord
     nu = spec.air.viscosity / spec.air.density
     common = {"version": version, "case_name": spec.name, "case_id": spec.case_id,
-              "pose_name": pose_name}
+              "pose_name": run_name}
     far = mesh.y[2] + 1.0
+    if transient:
+        m = of.motion
+        dt = spec.time.dt / m.substeps
+        steps = int(round(m.t_end / dt))
+        end_time, delta_t = number(steps * dt, "openfoam.motion.t_end"), number(dt, "time.dt")
+        write_every = max(1, int(round(0.05 / dt)))
+        progress_text = f"{steps} time steps of {delta_t} s"
+        axis, angle = stowed_rotation(spec)
+        stowed = f"(({' '.join(_vec(axis, 'stowed axis'))}) {number(angle, 'stowed angle')})"
+    else:
+        end_time = delta_t = None
+        steps = of.iterations
+        write_every = max(1, min(of.iterations, 100))
+        progress_text = f"{of.iterations} iterations"
+        stowed = ""
     context = dict(
         common,
         mesh=mesh,
@@ -165,41 +183,81 @@ def _render_pose(env, spec: CaseSpec, k: int, version: str) -> tuple[str, dict[s
         plate_max=_vec(mesh.plate_max, "plate"),
         upper_min=_vec((mesh.x[0] - 1.0, mesh.y[1], mesh.z[0] - 1.0), "box"),
         upper_max=_vec((mesh.x[3] + 1.0, far, mesh.z[3] + 1.0), "box"),
-        iterations=integer(of.iterations, "openfoam.iterations", 1, 100000),
-        write_interval=str(max(1, min(of.iterations, 100))),
+        transient=transient,
+        solver=TRANSIENT_SOLVER if transient else SOLVER,
+        end_time=end_time or integer(of.iterations, "openfoam.iterations", 1, 100000),
+        delta_t=delta_t or "1",
+        write_interval=str(write_every),
+        outer_correctors="3",
+        progress_text=progress_text,
         density=number(spec.air.density, "air.density"),
         viscosity=number(spec.air.viscosity, "air.viscosity"),
         nu=number(nu, "air.viscosity / air.density"),
         turbulence=of.turbulence_model,
         ranks=integer(of.ranks, "openfoam.ranks", 1, 4096),
+        stowed_rotation=stowed,
     )
     files: dict[str, str] = {}
-    for sub, name in (("system", "blockMeshDict"), ("system", "topoSetDict"),
-                      ("system", "createBafflesDict"), ("system", "controlDict"),
-                      ("system", "fvSchemes"), ("system", "fvSolution"),
-                      ("system", "decomposeParDict"), ("constant", "transportProperties"),
-                      ("constant", "turbulenceProperties")):
+    names = [("system", "blockMeshDict"), ("system", "topoSetDict"),
+             ("system", "createBafflesDict"), ("system", "controlDict"),
+             ("system", "fvSchemes"), ("system", "fvSolution"),
+             ("system", "decomposeParDict"), ("constant", "transportProperties"),
+             ("constant", "turbulenceProperties")]
+    if transient:
+        names.append(("constant", "dynamicMeshDict"))
+    for sub, name in names:
         files[f"{sub}/{name}"] = env.get_template(f"openfoam/{name}.j2").render(
             **context, foam_class="dictionary", foam_object=name)
-    for name, field in _fields(flow.U_w, chord, of.turbulence_model).items():
+    for name, field in _fields(U, chord, of.turbulence_model, transient).items():
         files[f"0.orig/{name}"] = env.get_template("openfoam/field.j2").render(
             **common, foam_class=field["cls"], foam_object=name, field=field)
     files["Allrun"] = env.get_template("openfoam/Allrun.j2").render(
-        **context, solver=SOLVER, plate_faces=str(mesh.plate_faces),
-        theta1_deg=number(pose.theta1_deg, "pose.theta1_deg"),
-        theta2_deg=number(pose.theta2_deg, "pose.theta2_deg"),
-        airspeed=number(flow.airspeed, "pose.airspeed"),
+        **context, plate_faces=str(mesh.plate_faces), what=what,
+        airspeed=number(float(np.linalg.norm(U)), "airspeed"),
         limit_seconds=integer(int(math.ceil(of.time_limit_minutes * 60)),
                               "openfoam.time_limit_minutes * 60", 1, 10080 * 60),
         limit_minutes=number(of.time_limit_minutes, "openfoam.time_limit_minutes"))
-    row = {"case_name": spec.name, "case_id": spec.case_id, "pose": pose_name,
-           "theta1 [deg]": number(pose.theta1_deg, "pose.theta1_deg"),
-           "theta2 [deg]": number(pose.theta2_deg, "pose.theta2_deg"),
-           "airspeed [m/s]": number(flow.airspeed, "pose.airspeed"),
-           "mesh": of.mesh, "cells": str(mesh.cells), "iterations": context["iterations"],
-           "average_last": str(of.average_last), "turbulence_model": of.turbulence_model,
-           "folder": f"{spec.name}/{pose_name}", "tool_version": version}
-    return pose_name, files, row
+    return files, steps
+
+
+def _row(spec: CaseSpec, run_name: str, pose, airspeed: float, steps: int,
+         version: str) -> dict[str, str]:
+    of = spec.openfoam or OpenFoamSpec()
+    return {"case_name": spec.name, "case_id": spec.case_id, "pose": run_name,
+            "theta1 [deg]": "" if pose is None else number(pose.theta1_deg, "pose.theta1_deg"),
+            "theta2 [deg]": "" if pose is None else number(pose.theta2_deg, "pose.theta2_deg"),
+            "airspeed [m/s]": number(airspeed, "pose.airspeed"),
+            "mesh": of.mesh, "cells": str(mesh_of(spec).cells), "iterations": str(steps),
+            "average_last": "" if pose is None else str(of.average_last),
+            "turbulence_model": of.turbulence_model,
+            "folder": f"{spec.name}/{run_name}", "tool_version": version}
+
+
+def _render_case(env, spec: CaseSpec, version: str) -> tuple[dict[str, str], list[dict]]:
+    """Every run folder of one case: its poses, and its prescribed motion when set."""
+    of = spec.openfoam or OpenFoamSpec()
+    files: dict[str, str] = {}
+    rows = []
+    for k, pose in enumerate(of.poses):
+        flow = pose_flow(spec, pose.theta1_deg, pose.theta2_deg, pose.airspeed)
+        name = f"pose{k:02d}"
+        what = (f"static pose theta1 {number(pose.theta1_deg, 'pose.theta1_deg')} deg, "
+                f"theta2 {number(pose.theta2_deg, 'pose.theta2_deg')} deg")
+        run_files, steps = _render_run(env, spec, version, name, flow.U_w, transient=False,
+                                       what=what)
+        files.update({f"{name}/{f}": t for f, t in run_files.items()})
+        rows.append(_row(spec, name, pose, flow.airspeed, steps, version))
+    if of.motion is not None:
+        traj = trajectory_of(spec)
+        what = (f"prescribed motion ({of.motion.kind}) to t = "
+                f"{number(of.motion.t_end, 'openfoam.motion.t_end')} s")
+        run_files, steps = _render_run(env, spec, version, "motion",
+                                       np.array([-spec.airspeed, 0.0, 0.0]), transient=True,
+                                       what=what)
+        run_files["constant/6DoF.dat"] = motion_table(traj)
+        files.update({f"motion/{f}": t for f, t in run_files.items()})
+        rows.append(_row(spec, "motion", None, spec.airspeed, steps, version))
+    return files, rows
 
 
 def generate(cases: list[CaseSpec], out_dir: Path) -> Path:
@@ -228,13 +286,11 @@ def generate(cases: list[CaseSpec], out_dir: Path) -> Path:
     folders: dict[str, dict[str, str]] = {}
     rows = []
     for c in cases:
-        of = c.openfoam or OpenFoamSpec()
         folders[c.name] = {"case.yaml": f"# Resolved case spec of {c.name}: foldwing-cosim "
                                         f"{version}\n# case_id: {c.case_id}\n" + c.to_yaml()}
-        for k in range(len(of.poses)):
-            pose_name, files, row = _render_pose(env, c, k, version)
-            folders[c.name].update({f"{pose_name}/{f}": t for f, t in files.items()})
-            rows.append(row)
+        files, case_rows = _render_case(env, c, version)
+        folders[c.name].update(files)
+        rows += case_rows
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=["task", *rows[0]], lineterminator="\n")
     writer.writeheader()

@@ -401,13 +401,30 @@ class StaticPose(_Strict):
     airspeed: Annotated[float, Field(gt=0, le=400)] | None = None
 
 
+class OpenFoamMotion(_Strict):
+    """A prescribed-motion OpenFOAM run: the wing moved as a solid body along theta(t) from
+    the stowed pose, time-accurate pimpleFoam at ``time.dt / substeps``, to ``t_end`` [s].
+
+    ``kind``: ``cosim`` follows this case's own built-in co-simulation (its spec's backend),
+    ``ramp`` a cosine ramp from 0 to ``theta_end_deg`` [deg] over ``duration`` [s], then held.
+    """
+
+    kind: Literal["cosim", "ramp"] = "cosim"
+    t_end: Annotated[float, Field(gt=0, le=10)] = 0.5
+    substeps: Annotated[int, Field(ge=1, le=100)] = 1
+    duration: Annotated[float, Field(gt=0, le=10)] = 0.5
+    theta_end_deg: tuple[Annotated[float, Field(ge=-360, le=360)],
+                         Annotated[float, Field(ge=-360, le=360)]] = (90.0, 90.0)
+
+
 class OpenFoamSpec(_Strict):
     """Settings of generated OpenFOAM cases (``foldwing generate --solver openfoam``).
 
     ``mesh``: block-structured box around the plate (a zero-thickness baffle), cells per chord
     tiny 4 (smoke tests only), coarse 8, medium 12, fine 18; ``iterations`` of steady
     simpleFoam, forces averaged over the last ``average_last`` of them; ``ranks`` MPI
-    processes; ``time_limit_minutes`` per pose (the run is stopped and reported after it).
+    processes; ``time_limit_minutes`` per run (the run is stopped and reported after it);
+    ``motion``: also a prescribed-motion run (:class:`OpenFoamMotion`).
     """
 
     mesh: Literal["tiny", "coarse", "medium", "fine"] = "coarse"
@@ -418,6 +435,7 @@ class OpenFoamSpec(_Strict):
     turbulence_model: Literal["k-omega-sst", "laminar"] = "k-omega-sst"
     ranks: Annotated[int, Field(ge=1, le=4096)] = 2
     time_limit_minutes: Annotated[float, Field(gt=0, le=10080)] = 120.0
+    motion: OpenFoamMotion | None = None
 
     @model_validator(mode="after")
     def _window(self) -> OpenFoamSpec:

@@ -1,5 +1,5 @@
 # Resolved case spec of of_smoke: foldwing-cosim <version>
-# case_id: 02064a2f7e90205f
+# case_id: c2460cd34ae46078
 schema_version: 1
 name: of_smoke
 description: Orthogonal biaxial folding wing of Wang et al. (2023), Tables 1-2.
@@ -153,6 +153,7 @@ openfoam:
   turbulence_model: k-omega-sst
   ranks: 1
   time_limit_minutes: 120.0
+  motion: null
 assumptions:
   wing.planform.span: 1.423 m = sqrt(12) k_s of a uniform bar, k_s = 0.411 m the span
     radius of gyration from Table 1; the paper gives no span

@@ -1,0 +1,133 @@
+"""Prescribed motion of an OpenFOAM case: the wing moved as a solid body along theta(t).
+
+The mesh is built in wing axes W and turned to the stowed pose in body axes B once
+(``transformPoints``), so at t = 0 the mesh coordinates are body coordinates (x forward,
+y left = axis 2, z up = axis 1 at theta2 = 0) and the freestream is (-V, 0, 0). From there
+the whole mesh rotates about the origin (P1 = P2, both axes through it: the paper's layout,
+which is the only one accepted) by ``R_W(theta(t)) R_W(0)^T = Ry(theta2) Rz(theta1)``.
+
+OpenFOAM v1912's ``tabulated6DoFMotion`` takes a table of (translation, (rx ry rz)) [deg]
+and moves the points by ``Rx(rx) Ry(ry) Rz(rz)`` about ``CofG`` (measured here with
+``moveDynamicMesh``; checked in the tests), so the table is (0, theta2, theta1) in degrees, one
+row per coupling step. Rotating the whole mesh is exact for an isolated wing (no fixed plate,
+no fuselage in the flow); with them an overset or AMI zone would be needed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import SpecError
+from .fluent_format import number
+from .spec import CaseSpec, OpenFoamMotion
+
+MAX_ROWS = 200_000
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """theta(t) of a prescribed motion: ``t`` (n,) [s] from 0 at the coupling step,
+    ``theta``, ``omega`` (n, 2) [rad], [rad/s]."""
+
+    t: np.ndarray
+    theta: np.ndarray
+    omega: np.ndarray
+
+    def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(theta, omega) linearly interpolated at ``times`` [s] (inside [0, t_end])."""
+        times = np.asarray(times, float)
+        th = np.column_stack([np.interp(times, self.t, self.theta[:, i]) for i in (0, 1)])
+        om = np.column_stack([np.interp(times, self.t, self.omega[:, i]) for i in (0, 1)])
+        return th, om
+
+
+def check_layout(spec: CaseSpec) -> None:
+    """The prescribed-motion mesh handles the paper's layout: axis 2 = body y, axis 1 = plate
+    z, both through the origin, stowed at 0 deg."""
+    j = spec.joints
+    ok = (np.allclose(j.axis2.axis, (0, 1, 0)) and np.allclose(j.axis1.axis, (0, 0, 1))
+          and np.allclose(j.axis2.point, 0) and np.allclose(j.axis1.point, 0)
+          and j.axis1.stowed_deg == 0.0 and j.axis2.stowed_deg == 0.0)
+    if not ok:
+        raise SpecError("joints: OpenFOAM prescribed motion needs the paper's layout (axis 2 "
+                        "along body y and axis 1 along plate z, both through the origin, "
+                        "stowed at 0 deg)")
+
+
+def ramp(m: OpenFoamMotion, dt: float) -> Trajectory:
+    """Cosine ramp from 0 to ``m.theta_end_deg`` over ``m.duration``, then held."""
+    n = int(round(m.t_end / dt))
+    t = np.arange(n + 1) * dt
+    end = np.radians(m.theta_end_deg)
+    s = np.clip(t / m.duration, 0.0, 1.0)
+    shape = 0.5 * (1.0 - np.cos(np.pi * s))
+    rate = np.where(t < m.duration, 0.5 * np.pi / m.duration * np.sin(np.pi * s), 0.0)
+    return Trajectory(t, np.outer(shape, end), np.outer(rate, end))
+
+
+def cosim(spec: CaseSpec, t_end: float) -> Trajectory:
+    """The case's own built-in co-simulation (its backend and coupling), to ``t_end``."""
+    from dataclasses import replace
+
+    from ..cosim.loop import run
+    from .build import setup_of
+
+    setup = setup_of(spec)
+    res = run(setup.integrator(), setup.backend, replace(setup.time, t_end=t_end),
+              setup.coupling)
+    a = res.arrays
+    return Trajectory(np.asarray(a["t"]), np.asarray(a["theta"]), np.asarray(a["omega"]))
+
+
+def trajectory_of(spec: CaseSpec) -> Trajectory:
+    """The prescribed motion of ``spec.openfoam.motion`` at the spec's coupling step."""
+    m = spec.openfoam.motion if spec.openfoam else None
+    if m is None:
+        raise SpecError("openfoam.motion: not set")
+    check_layout(spec)
+    traj = ramp(m, spec.time.dt) if m.kind == "ramp" else cosim(spec, m.t_end)
+    if len(traj.t) > MAX_ROWS:
+        raise SpecError(f"openfoam.motion.t_end: at most {MAX_ROWS} steps of time.dt, got "
+                        f"{len(traj.t)}")
+    if not (np.all(np.isfinite(traj.theta)) and np.abs(traj.theta[0]).max() < 1e-12):
+        raise SpecError("openfoam.motion: the trajectory must start at the stowed pose and "
+                        "stay finite")
+    return traj
+
+
+def motion_table(traj: Trajectory) -> str:
+    """The ``6DoF.dat`` table of ``tabulated6DoFMotion``: (t ((0 0 0) (0 theta2 theta1)))."""
+    rows = [f"({number(float(t), 'motion.t')} ((0 0 0) (0 "
+            f"{number(math.degrees(th[1]), 'motion.theta2')} "
+            f"{number(math.degrees(th[0]), 'motion.theta1')})))"
+            for t, th in zip(traj.t, traj.theta)]
+    return f"{len(rows)}\n(\n" + "\n".join(rows) + "\n)\n"
+
+
+def rotation_of_table(rx: float, ry: float, rz: float) -> np.ndarray:
+    """The rotation ``tabulated6DoFMotion`` applies for table angles [deg]: Rx Ry Rz."""
+    a, b, c = np.radians([rx, ry, rz])
+    Rx = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+    Ry = np.array([[math.cos(b), 0, math.sin(b)], [0, 1, 0], [-math.sin(b), 0, math.cos(b)]])
+    Rz = np.array([[math.cos(c), -math.sin(c), 0], [math.sin(c), math.cos(c), 0], [0, 0, 1]])
+    return Rx @ Ry @ Rz
+
+
+def stowed_rotation(spec: CaseSpec) -> tuple[np.ndarray, float]:
+    """(unit axis, angle [deg]) of R_W(0), W -> body axes at the stowed pose, for
+    ``transformPoints -rotate-angle``."""
+    R = np.array(spec.wing.stowed_attitude, dtype=float)
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(R) - 1.0) / 2.0)))
+    if angle < 1e-12:
+        return np.array([0.0, 0.0, 1.0]), 0.0
+    if math.pi - angle < 1e-6:  # 180 deg: the axis from R + I
+        M = (R + np.eye(3)) / 2.0
+        k = int(np.argmax(np.diag(M)))
+        axis = M[:, k] / math.sqrt(M[k, k])
+    else:
+        axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+        axis /= 2.0 * math.sin(angle)
+    return axis / np.linalg.norm(axis), math.degrees(angle)
