@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import os
 import re
 import shutil
@@ -33,6 +34,7 @@ from ..io.build import chain_of, setup_of
 from ..io.fluent_format import safe_name
 from ..io.openfoam import mesh_of, pose_flow
 from ..io.openfoam_forces import read_forces
+from ..io.openfoam_motion import trajectory_of
 from ..io.spec import CaseSpec, OpenFoamSpec, load_case
 from ..io.untrusted import read_regular_text
 
@@ -63,6 +65,7 @@ class PoseRun:
     pose: str
     folder: str
     iterations: int
+    step: float = 1.0
 
 
 def manifest_runs(out_dir: Path) -> list[PoseRun]:
@@ -81,10 +84,14 @@ def manifest_runs(out_dir: Path) -> list[PoseRun]:
                             f"{case_name}/{pose}, got {r.get('folder')!r}")
         try:
             n = int(r.get("iterations", ""))
+            step = float(r.get("step") or 1.0)
         except ValueError:
-            raise SpecError(f"{out_dir}/manifest.csv line {i}: iterations must be an "
-                            "integer") from None
-        runs.append(PoseRun(case_name, pose, f"{case_name}/{pose}", n))
+            raise SpecError(f"{out_dir}/manifest.csv line {i}: iterations and step must be "
+                            "numbers") from None
+        if not (n >= 1 and math.isfinite(step) and step > 0):
+            raise SpecError(f"{out_dir}/manifest.csv line {i}: iterations must be >= 1 and "
+                            "step > 0")
+        runs.append(PoseRun(case_name, pose, f"{case_name}/{pose}", n, step))
     return runs
 
 
@@ -97,8 +104,10 @@ def status_of(folder: Path) -> str:
         else ""
 
 
-def _iterations_done(folder: Path) -> int:
-    log = folder / "log.simpleFoam"
+def _iterations_done(folder: Path, step: float = 1.0) -> int:
+    log = folder / "log.pimpleFoam"
+    if not log.is_file():
+        log = folder / "log.simpleFoam"
     try:
         with open(log, "rb") as fh:
             fh.seek(max(0, log.stat().st_size - 65536))
@@ -106,7 +115,7 @@ def _iterations_done(folder: Path) -> int:
     except OSError:
         return 0
     try:
-        return int(float(found[-1])) if found else 0
+        return int(round(float(found[-1]) / step)) if found else 0
     except ValueError:
         return 0
 
@@ -141,7 +150,7 @@ def run_folder(out_dir: Path, ranks: int | None = None,
                               stderr=subprocess.DEVNULL) as proc:
             while proc.poll() is None:
                 if progress:
-                    progress(done_before + _iterations_done(folder), total, r.folder)
+                    progress(done_before + _iterations_done(folder, r.step), total, r.folder)
                 time.sleep(1.0)
         status = status_of(folder) or f"failed: Allrun exit {proc.returncode} without a status"
         done_before += r.iterations
@@ -256,6 +265,44 @@ def write_pose_table(parent: h5py.Group, spec: CaseSpec, table: PoseTable) -> h5
     return g
 
 
+def motion_history(case_dir: Path, spec: CaseSpec) -> tuple[dict[str, np.ndarray], str]:
+    """The prescribed-motion run of a case folder: loads per time step projected on the hinge
+    axes of the pose at that time, beside the panel model's along the same motion (the
+    trajectory's own rates). Arrays: ``t`` [s], ``theta`` [rad], ``omega`` [rad/s],
+    ``F_b`` [N], ``M_b`` [N*m] (about P1, body axes), ``Q``, ``Q_panel`` (n, 2) [N*m]; and
+    the status line."""
+    folder = case_dir / "motion"
+    h = read_forces(folder)
+    traj = trajectory_of(spec)
+    keep = h.time <= traj.t[-1] + 1e-12
+    t = h.time[keep]
+    theta, omega = traj.at(t)
+    chain = chain_of(spec)
+    backend = setup_of(spec.with_backend("panel")).backend
+    Q = np.empty((len(t), 2))
+    Q_panel = np.empty((len(t), 2))
+    for i, (ti, q, qd) in enumerate(zip(t, theta, omega)):
+        pose = chain.pose(q)
+        F, M = h.force[keep][i], h.moment[keep][i]
+        Q[i] = (M @ pose.a1_b, (M + np.cross(pose.P1_b - chain.P2_b, F)) @ chain.a2_b)
+        loads = backend.hinge_moments(float(ti), tuple(q), tuple(qd), (0.0, 0.0))
+        Q_panel[i] = (loads.moment1, loads.moment2)
+    status = status_of(folder) or "never ran"
+    n_steps = int(round(traj.t[-1] / (spec.time.dt / spec.openfoam.motion.substeps)))
+    done = status.startswith("finished") and h.complete and len(t) >= n_steps
+    rms = np.sqrt(np.mean((Q - Q_panel) ** 2, axis=0)) if len(t) else np.full(2, np.nan)
+    line = (f"{case_dir.name}/motion: " + ("complete" if done else f"incomplete ({status}"
+            f"{'; ' + h.note if h.note else ''})") + f", {len(t)} steps to t = "
+            f"{t[-1] if len(t) else 0:.4g} s, RMS CFD - panel: Q1 {rms[0]:.3g} N*m, "
+            f"Q2 {rms[1]:.3g} N*m")
+    return ({"t": t, "theta": theta, "omega": omega, "F_b": h.force[keep],
+             "M_b": h.moment[keep], "Q": Q, "Q_panel": Q_panel}, line)
+
+
+_MOTION_UNITS = {"t": "s", "theta": "rad", "omega": "rad/s", "F_b": "N", "M_b": "N*m",
+                 "Q": "N*m", "Q_panel": "N*m"}
+
+
 def ingest_poses(out_dir: Path, f: h5py.File) -> list[str]:
     """Every case folder of a generated OpenFOAM tree into ``f['openfoam']``."""
     folders = sorted(p for p in Path(out_dir).iterdir()
@@ -266,6 +313,19 @@ def ingest_poses(out_dir: Path, f: h5py.File) -> list[str]:
     parent = f.require_group("openfoam")
     for folder in folders:
         spec, table, case_lines = pose_table(folder)
-        write_pose_table(parent, spec, table)
+        g = write_pose_table(parent, spec, table)
         lines += case_lines
+        if spec.openfoam is not None and spec.openfoam.motion is not None:
+            try:
+                arrays, line = motion_history(folder, spec)
+            except SpecError as exc:
+                lines.append(f"{folder.name}/motion: no loads ({exc})")
+                continue
+            m = g.create_group("motion")
+            m.attrs["kind"] = spec.openfoam.motion.kind
+            m.attrs["moments"] = "Q1 about P1 along axis 1, Q2 about P2 along axis 2 at the " \
+                                 "pose of each time; F_b, M_b about P1 in body axes"
+            for name, unit in _MOTION_UNITS.items():
+                m.create_dataset(name, data=arrays[name]).attrs["units"] = unit
+            lines.append(line)
     return lines

@@ -159,7 +159,7 @@ def _render_run(env, spec: CaseSpec, version: str, run_name: str, U: np.ndarray,
         dt = spec.time.dt / m.substeps
         steps = int(round(m.t_end / dt))
         end_time, delta_t = number(steps * dt, "openfoam.motion.t_end"), number(dt, "time.dt")
-        write_every = max(1, int(round(0.05 / dt)))
+        write_every = min(steps, max(1, int(round(0.05 / dt))))
         progress_text = f"{steps} time steps of {delta_t} s"
         axis, angle = stowed_rotation(spec)
         stowed = f"(({' '.join(_vec(axis, 'stowed axis'))}) {number(angle, 'stowed angle')})"
@@ -223,11 +223,13 @@ def _render_run(env, spec: CaseSpec, version: str, run_name: str, U: np.ndarray,
 def _row(spec: CaseSpec, run_name: str, pose, airspeed: float, steps: int,
          version: str) -> dict[str, str]:
     of = spec.openfoam or OpenFoamSpec()
+    step = "1" if pose is not None else number(spec.time.dt / of.motion.substeps, "time.dt")
     return {"case_name": spec.name, "case_id": spec.case_id, "pose": run_name,
             "theta1 [deg]": "" if pose is None else number(pose.theta1_deg, "pose.theta1_deg"),
             "theta2 [deg]": "" if pose is None else number(pose.theta2_deg, "pose.theta2_deg"),
             "airspeed [m/s]": number(airspeed, "pose.airspeed"),
             "mesh": of.mesh, "cells": str(mesh_of(spec).cells), "iterations": str(steps),
+            "step": step,
             "average_last": "" if pose is None else str(of.average_last),
             "turbulence_model": of.turbulence_model,
             "folder": f"{spec.name}/{run_name}", "tool_version": version}
