@@ -16,7 +16,9 @@ import csv
 import io
 import json
 import math
+import os
 import re
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 
@@ -42,7 +44,11 @@ COLUMNS = ("mesh", "cells", "airspeed [m/s]", "path", "theta1 [deg]", "theta2 [d
            "incidence [deg]", "status", "iterations", "Q1 cfd [N*m]", "Q1 spread [N*m]",
            "Q1 panel [N*m]", "Q2 cfd [N*m]", "Q2 spread [N*m]", "Q2 panel [N*m]",
            "CN cfd", "CN panel", "wall [s]")
-MAX_CSV_BYTES = 1 << 20
+MOTION_COLUMNS = ("t [s]", "theta1 [deg]", "theta2 [deg]", "Q1 cfd [N*m]", "Q1 panel [N*m]",
+                  "Q2 cfd [N*m]", "Q2 panel [N*m]")
+#: the prescribed-motion run: synchronous 40 m/s to just past its final latch (0.49 s)
+MOTION_T_END = 0.5
+MAX_CSV_BYTES = 4 << 20
 
 
 def _study_specs(ranks: int):
@@ -60,7 +66,31 @@ def _study_specs(ranks: int):
     for level in LEVELS[1:]:
         specs.append(base.replace(name=f"paper_{level}",
                                   openfoam={"mesh": level, "poses": conv, **common}))
+    # the panel model's own synchronous 40 m/s deployment, replayed in the CFD
+    specs.append(base.replace(name="paper_motion", openfoam={
+        "mesh": "coarse", "poses": [], "ranks": ranks, "time_limit_minutes": 600.0,
+        "motion": {"kind": "cosim", "t_end": MOTION_T_END}}))
     return specs
+
+
+def _tree(specs, cases: Path) -> None:
+    """Generate the study's case tree, or add the cases it lacks (finished runs untouched)."""
+    if not cases.exists():
+        cases.parent.mkdir(parents=True, exist_ok=True)
+        generate(specs, cases)
+        return
+    missing = [s for s in specs if not (cases / s.name).exists()]
+    if not missing:
+        return
+    tmp = cases.with_name(f".{cases.name}.update-{os.getpid()}")
+    try:
+        generate(specs, tmp)
+        for s in missing:
+            os.rename(tmp / s.name, cases / s.name)
+        for name in ("manifest.csv", "submit.sh"):
+            os.replace(tmp / name, cases / name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _path_of(t1: float, t2: float) -> str:
@@ -84,15 +114,16 @@ def run_study(out: Path, ranks: int = 1,
     out = Path(out)
     specs = _study_specs(ranks)
     cases = out / "cases"
-    if not cases.exists():
-        out.mkdir(parents=True, exist_ok=True)
-        generate(specs, cases)
+    _tree(specs, cases)
     status = run_folder(cases, progress=progress)
     with h5py.File(out / "validation.h5", "w") as f:
         ingest_poses(cases, f)
         rows = []
+        motion_rows = []
         for spec in specs:
             g = f["openfoam"][spec.name]
+            if "motion" in g:
+                motion_rows = _motion_rows(g["motion"])
             area = spec.wing.planform.span * spec.wing.planform.root_chord
             for k, pose in enumerate(spec.openfoam.poses):
                 flow = pose_flow(spec, pose.theta1_deg, pose.theta2_deg, pose.airspeed)
@@ -112,11 +143,9 @@ def run_study(out: Path, ranks: int = 1,
                     "CN cfd": f"{abs(g['F_w'][k][1]) / q_area:.4g}",
                     "CN panel": f"{abs(g['F_panel_w'][k][1]) / q_area:.4g}",
                     "wall [s]": _wall_seconds(st)})
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
-    w.writeheader()
-    w.writerows(rows)
-    (out / "poses.csv").write_text(buf.getvalue())
+    _write_csv(out / "poses.csv", COLUMNS, rows)
+    if motion_rows:
+        _write_csv(out / "motion.csv", MOTION_COLUMNS, motion_rows)
     log = next(iter(sorted(cases.glob("*/pose*/log.simpleFoam"))), None)
     build = ""
     if log is not None:
@@ -129,6 +158,23 @@ def run_study(out: Path, ranks: int = 1,
             "refinement_ratio": REFINEMENT, "status": status}
     (out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
     return out / "poses.csv"
+
+
+def _write_csv(path: Path, columns, rows) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    w.writeheader()
+    w.writerows(rows)
+    path.write_text(buf.getvalue())
+
+
+def _motion_rows(g) -> list[dict[str, str]]:
+    t, th, Q, Qp = g["t"][()], g["theta"][()], g["Q"][()], g["Q_panel"][()]
+    return [{"t [s]": f"{t[i]:.6g}", "theta1 [deg]": f"{math.degrees(th[i, 0]):.4f}",
+             "theta2 [deg]": f"{math.degrees(th[i, 1]):.4f}",
+             "Q1 cfd [N*m]": f"{Q[i, 0]:.5g}", "Q1 panel [N*m]": f"{Qp[i, 0]:.5g}",
+             "Q2 cfd [N*m]": f"{Q[i, 1]:.5g}", "Q2 panel [N*m]": f"{Qp[i, 1]:.5g}"}
+            for i in range(len(t))]
 
 
 def read_rows(csv_path: Path) -> list[dict[str, str]]:
@@ -185,4 +231,24 @@ def error_table(csv_path: Path) -> str:
                         else f"order {est[0]:.2f}, fine-mesh error {est[1]:.3g} N*m")
             out.append(f"| {t1:g}, {t2:g} | {level} | {r['cells']} | {r['Q1 cfd [N*m]']} | "
                        f"{r['CN cfd']} | {note} |")
+    motion = Path(csv_path).with_name("motion.csv")
+    if motion.is_file():
+        out += ["", *motion_table(motion)]
     return "\n".join(out) + "\n"
+
+
+def motion_table(csv_path: Path) -> list[str]:
+    """Markdown lines: CFD vs panel hinge moments along the replayed deployment."""
+    rows = list(csv.DictReader(io.StringIO(read_regular_text(csv_path, MAX_CSV_BYTES))))
+    if not rows or tuple(rows[0]) != MOTION_COLUMNS:
+        raise SpecError(f"{csv_path}: not a validate-aero motion.csv (columns differ)")
+    t = np.array([float(r["t [s]"]) for r in rows])
+    lines = [f"| replayed deployment (synchronous 40 m/s, coarse mesh, {len(t)} steps to "
+             f"t = {t[-1]:g} s) | RMS CFD - panel [N*m] | CFD min .. max [N*m] | "
+             "panel min .. max [N*m] |", "|---|---|---|---|"]
+    for axis in ("Q1", "Q2"):
+        c = np.array([float(r[f"{axis} cfd [N*m]"]) for r in rows])
+        p = np.array([float(r[f"{axis} panel [N*m]"]) for r in rows])
+        lines.append(f"| {axis} | {np.sqrt(np.mean((c - p) ** 2)):.3g} | {c.min():.3g} .. "
+                     f"{c.max():.3g} | {p.min():.3g} .. {p.max():.3g} |")
+    return lines

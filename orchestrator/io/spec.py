@@ -428,7 +428,7 @@ class OpenFoamSpec(_Strict):
     """
 
     mesh: Literal["tiny", "coarse", "medium", "fine"] = "coarse"
-    poses: Annotated[tuple[StaticPose, ...], Field(min_length=1, max_length=64)] = (
+    poses: Annotated[tuple[StaticPose, ...], Field(max_length=64)] = (
         StaticPose(theta1_deg=0.0, theta2_deg=0.0),)
     iterations: Annotated[int, Field(ge=1, le=100000)] = 500
     average_last: Annotated[int, Field(ge=1, le=100000)] = 100
@@ -439,6 +439,8 @@ class OpenFoamSpec(_Strict):
 
     @model_validator(mode="after")
     def _window(self) -> OpenFoamSpec:
+        if not self.poses and self.motion is None:
+            raise ValueError("needs at least one pose (poses) or a prescribed motion (motion)")
         if self.average_last > self.iterations:
             raise ValueError(f"average_last must be <= iterations ({self.iterations}), got "
                              f"{self.average_last}")

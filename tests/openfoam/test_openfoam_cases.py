@@ -115,7 +115,7 @@ def test_non_finite_values_are_refused(tmp_path):
     ({"openfoam.mesh": "huge"}, r"openfoam.mesh"),
     ({"openfoam.ranks": 0}, r"openfoam.ranks"),
     ({"openfoam.average_last": 50}, r"average_last must be <= iterations"),
-    ({"openfoam.poses": []}, r"openfoam.poses"),
+    ({"openfoam.poses": []}, r"openfoam: needs at least one pose \(poses\) or a prescribed"),
     ({"openfoam.poses": [{"theta1_deg": 0.0, "theta2_deg": "0; rm -rf /"}]},
      r"openfoam.poses\[0\].theta2_deg: must be a number"),
 ])

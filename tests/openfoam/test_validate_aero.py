@@ -51,8 +51,9 @@ def test_study_poses_lie_on_the_mode_paths():
                 assert t2 == 0.0 or t1 == 90.0
             else:                            # axis 2 first
                 assert t1 == 0.0 or t2 == 90.0
-    assert [s.openfoam.mesh for s in specs] == list(LEVELS)
-    for s in specs[1:]:
+    assert [s.openfoam.mesh for s in specs[:3]] == list(LEVELS)
+    assert specs[3].openfoam.motion.kind == "cosim" and specs[3].name == "paper_motion"
+    for s in specs[1:3]:
         assert [(p.theta1_deg, p.theta2_deg) for p in s.openfoam.poses] == \
             list(CONVERGENCE_POSES)
 
@@ -84,3 +85,21 @@ def test_error_table_reports_convergence(tmp_path):
 @pytest.mark.skipif(not COMMITTED.is_file(), reason="no committed validation results")
 def test_readme_error_table_is_generated_from_the_committed_results():
     assert error_table(COMMITTED) in (ROOT / "README.md").read_text()
+
+
+def test_study_tree_gains_missing_cases_and_keeps_finished_runs(tmp_path):
+    from orchestrator.app.validate_aero import _tree
+    from orchestrator.io.openfoam import generate
+
+    specs = _study_specs(1)
+    cases = tmp_path / "cases"
+    generate(specs[:1], cases)
+    marker = cases / specs[0].name / "pose00" / "status.txt"
+    marker.write_text("finished: 300 iterations of simpleFoam on 1 ranks in 178 s\n")
+    _tree(specs, cases)
+    assert marker.read_text().startswith("finished: 300")
+    assert all((cases / s.name / "case.yaml").is_file() for s in specs)
+    assert (cases / "paper_motion" / "motion" / "constant" / "6DoF.dat").is_file()
+    manifest = (cases / "manifest.csv").read_text()
+    assert manifest.count("\n") == 1 + 16 + 2 + 2 + 1
+    assert [p.name for p in tmp_path.iterdir()] == ["cases"]
