@@ -231,10 +231,33 @@ def error_table(csv_path: Path) -> str:
                         else f"order {est[0]:.2f}, fine-mesh error {est[1]:.3g} N*m")
             out.append(f"| {t1:g}, {t2:g} | {level} | {r['cells']} | {r['Q1 cfd [N*m]']} | "
                        f"{r['CN cfd']} | {note} |")
+    out += ["", *flat_plate_table(rows)]
     motion = Path(csv_path).with_name("motion.csv")
     if motion.is_file():
         out += ["", *motion_table(motion)]
     return "\n".join(out) + "\n"
+
+
+def flat_plate_table(rows: list[dict[str, str]]) -> list[str]:
+    """Markdown lines: the CFD's normal-force coefficient face-on and at ~10 deg against
+    flat-plate references for the paper wing's aspect ratio (span 1.423 m, chord 0.25 m):
+    C_N90 = 1.11 + 0.018 AR (Viterna & Corrigan 1982) and the Helmbold lift slope
+    2 pi AR / (2 + sqrt(AR^2 + 4)) times sin(alpha)."""
+    aspect = 1.423 / 0.25
+    cn90 = 1.11 + 0.018 * aspect
+    slope = 2 * math.pi * aspect / (2 + math.sqrt(aspect ** 2 + 4))
+    lines = [f"| pose [deg] | incidence [deg] | V [m/s] | C_N CFD (coarse) | C_N panel | "
+             f"flat-plate reference (AR {aspect:.2f}) |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        if r["mesh"] != "coarse" or (r["theta1 [deg]"], r["theta2 [deg]"]) not in (
+                ("90", "0"), ("80", "80")):
+            continue
+        inc = float(r["incidence [deg]"])
+        ref = (f"{cn90:.3f} (C_N90, Viterna & Corrigan)" if inc > 80 else
+               f"{slope * math.sin(math.radians(inc)):.3f} (Helmbold slope x sin alpha)")
+        lines.append(f"| {r['theta1 [deg]']}, {r['theta2 [deg]']} | {inc:g} | "
+                     f"{r['airspeed [m/s]']} | {r['CN cfd']} | {r['CN panel']} | {ref} |")
+    return lines
 
 
 def motion_table(csv_path: Path) -> list[str]:
