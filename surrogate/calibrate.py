@@ -150,6 +150,88 @@ class CaseData:
         return np.full(len(self.theta), float(self.spec.airspeed))
 
 
+def read_openfoam_cases(path) -> list[CaseData]:
+    """The ingested OpenFOAM results of a results file (``/openfoam/<case>``): the finished
+    static poses of each case as one data set per airspeed (rates zero), and its
+    prescribed-motion history when there is one (rates from the trajectory)."""
+    import h5py
+
+    from orchestrator.io.safe_yaml import load_yaml_text
+    from orchestrator.io.spec import validate_case
+
+    out = []
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise SpecError(f"{path}: not a readable HDF5 file ({exc})") from None
+    with f:
+        groups = f.get("openfoam")
+        if not isinstance(groups, h5py.Group) or not len(groups):
+            raise SpecError(f"{path}: no ingested OpenFOAM results (/openfoam); run "
+                            "`foldwing ingest` on the OpenFOAM case folders first")
+        for name, g in groups.items():
+            src = f"{path} [openfoam {name}]"
+            try:
+                spec = validate_case(load_yaml_text(str(g.attrs["spec_yaml"]), src), src)
+                theta = np.asarray(g["theta"][()], dtype=float).reshape(-1, 2)
+                V = np.asarray(g["airspeed"][()], dtype=float).reshape(-1)
+                Q = np.asarray(g["Q"][()], dtype=float).reshape(-1, 2)
+                status = [str(x) for x in g["status"].asstr()[()]]
+            except (KeyError, ValueError, OSError, TypeError) as exc:
+                raise SpecError(f"{src}: unreadable pose table ({exc})") from None
+            if not (len(theta) == len(V) == len(Q) == len(status)):
+                raise SpecError(f"{src}: pose table columns differ in length")
+            ok = (np.array([x.startswith("finished") for x in status], dtype=bool)
+                  & np.all(np.isfinite(theta), axis=1) & np.all(np.isfinite(Q), axis=1)
+                  & np.isfinite(V))
+            for v in sorted(set(V[ok].tolist())):
+                sel = ok & (V == v)
+                case = spec if v == spec.airspeed else spec.replace(airspeed=v)
+                out.append(CaseData(f"{name}-v{v:g}", case, theta[sel],
+                                    np.zeros_like(theta[sel]), Q[sel]))
+            m = g.get("motion")
+            if isinstance(m, h5py.Group):
+                try:
+                    th, om, Qm = (np.asarray(m[k][()], dtype=float).reshape(-1, 2)
+                                  for k in ("theta", "omega", "Q"))
+                except (KeyError, ValueError, OSError) as exc:
+                    raise SpecError(f"{src}: unreadable motion history ({exc})") from None
+                n = min(len(th), len(om), len(Qm))
+                good = (np.all(np.isfinite(th[:n]), axis=1) & np.all(np.isfinite(om[:n]), axis=1)
+                        & np.all(np.isfinite(Qm[:n]), axis=1))
+                if good.sum() >= 5:
+                    out.append(CaseData(f"{name}-motion", spec, th[:n][good], om[:n][good],
+                                        Qm[:n][good]))
+    if not out:
+        raise SpecError(f"{path}: no finished OpenFOAM poses or motion histories to fit")
+    _one_wing(path, out)
+    return out
+
+
+def _one_wing(path, cases: list[CaseData]) -> None:
+    h = wing_hash(cases[0].spec)
+    for c in cases[1:]:
+        if wing_hash(c.spec) != h:
+            raise SpecError(f"{path}: case {c.name} has another wing than {cases[0].name}; "
+                            "calibrate one wing at a time")
+
+
+def read_cases(path) -> list[CaseData]:
+    """The high-fidelity data of a results file: ingested Fluent histories, else ingested
+    OpenFOAM poses and motions."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            has_openfoam = "openfoam" in f and "cases" not in f
+            if "cases" in f and "openfoam" in f:
+                has_openfoam = not any(str(g.attrs.get("source", "")) == "fluent"
+                                       for g in f["cases"].values())
+    except OSError:
+        has_openfoam = False
+    return read_openfoam_cases(path) if has_openfoam else read_fluent_cases(path)
+
+
 def read_fluent_cases(path) -> list[CaseData]:
     """The ingested Fluent histories of a results file (``source = fluent``)."""
     from orchestrator.io.safe_yaml import load_yaml_text
@@ -185,11 +267,7 @@ def read_fluent_cases(path) -> list[CaseData]:
     if not out:
         raise SpecError(f"{path}: no ingested Fluent histories (cases with source = fluent); "
                         "run `foldwing ingest` on the Fluent case folders first")
-    h = wing_hash(out[0].spec)
-    for c in out[1:]:
-        if wing_hash(c.spec) != h:
-            raise SpecError(f"{path}: case {c.name} has another wing than {out[0].name}; "
-                            "calibrate one wing at a time")
+    _one_wing(path, out)
     return out
 
 

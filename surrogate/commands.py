@@ -127,7 +127,7 @@ def check_command(args) -> int:
 
 
 def calibrate_command(args) -> int:
-    from .calibrate import PARAMS, calibrate, read_fluent_cases
+    from .calibrate import PARAMS, calibrate, read_cases
 
     out = args.out_path
     if out.suffix not in (".yaml", ".yml"):
@@ -135,7 +135,10 @@ def calibrate_command(args) -> int:
     holdout = None if args.holdout is None else [h for h in args.holdout.split(",") if h]
     params = PARAMS if args.params is None else tuple(p for p in args.params.split(",") if p)
     counts = parse_counts(args.grid)
-    cases = read_fluent_cases(args.results)
+    cases = read_cases(args.results)
+    if args.params is None and all(not np.any(c.omega) for c in cases):
+        params = tuple(p for p in params if p != "damping_scale")
+        print("static poses only (no rates): damping_scale is not identifiable and stays 1")
     cal = calibrate(cases, holdout=holdout, fit_params=params)
     for line in cal.summary_lines():
         print(line)

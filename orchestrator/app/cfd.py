@@ -253,6 +253,7 @@ def write_pose_table(parent: h5py.Group, spec: CaseSpec, table: PoseTable) -> h5
     g = parent.create_group(spec.name)
     mesh = mesh_of(spec)
     g.attrs.update({"source": "openfoam", "case_id": spec.case_id, "mesh": of.mesh,
+                    "spec_yaml": spec.to_yaml(),
                     "cells": mesh.cells, "solver": "simpleFoam",
                     "turbulence_model": of.turbulence_model, "iterations": of.iterations,
                     "average_last": of.average_last,
