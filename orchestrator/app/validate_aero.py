@@ -202,20 +202,23 @@ def error_table(csv_path: Path) -> str:
     then the mesh convergence at the check poses."""
     rows = read_rows(csv_path)
     out = ["| path | theta1, theta2 [deg] | incidence [deg] | V [m/s] | Q1 CFD / panel [N*m] "
-           "| Q2 CFD / panel [N*m] | C_N CFD / panel |",
-           "|---|---|---|---|---|---|---|"]
+           "| Q2 CFD / panel [N*m] | C_N CFD / panel | CFD run |",
+           "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r["mesh"] != "coarse":
             continue
+        run = (f"{r['iterations']} it., {r['wall [s]']} s" if r["status"] == "finished"
+               else f"{r['status'] or 'not run'} ({r['iterations']} it.)")
         out.append(f"| {r['path']} | {r['theta1 [deg]']}, {r['theta2 [deg]']} | "
                    f"{r['incidence [deg]']} | {r['airspeed [m/s]']} | "
                    f"{r['Q1 cfd [N*m]']} ± {r['Q1 spread [N*m]']} / {r['Q1 panel [N*m]']} | "
                    f"{r['Q2 cfd [N*m]']} ± {r['Q2 spread [N*m]']} / {r['Q2 panel [N*m]']} | "
-                   f"{r['CN cfd']} / {r['CN panel']} |")
+                   f"{r['CN cfd']} / {r['CN panel']} | {run} |")
     out += ["", "| pose [deg] | mesh | cells | Q1 CFD [N*m] | C_N CFD | Richardson (Q1) |",
             "|---|---|---|---|---|---|"]
     for t1, t2 in CONVERGENCE_POSES:
         sel = {r["mesh"]: r for r in rows if r["airspeed [m/s]"] == "40"
+               and r["status"] == "finished"
                and (float(r["theta1 [deg]"]), float(r["theta2 [deg]"])) == (t1, t2)}
         est = None
         if all(level in sel for level in LEVELS):

@@ -72,6 +72,7 @@ def test_error_table_reports_convergence(tmp_path):
     rows = []
     for level, q in zip(LEVELS, (10.0, 11.0, 11.4)):
         rows.append({**base, "mesh": level, "airspeed [m/s]": "40", "theta1 [deg]": "80",
+                     "status": "finished",
                      "theta2 [deg]": "80", "Q1 cfd [N*m]": str(q)})
     table = error_table(_write(tmp_path, rows))
     p = math.log(1.0 / 0.4) / math.log(1.5)
