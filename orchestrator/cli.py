@@ -318,7 +318,7 @@ def cmd_validate_aero(args) -> int:
 
     try:
         csv_path = run_study(Path(args.out), ranks=args.ranks,
-                             progress=progress if bar else None)
+                             progress=progress if bar else None, run=not args.collect)
     finally:
         if bar is not None:
             bar.close()
@@ -591,6 +591,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ranks", type=int, default=1, help="MPI processes per run")
     p.add_argument("--table", metavar="CSV",
                    help="only print the error tables of a finished study's poses.csv")
+    p.add_argument("--collect", action="store_true",
+                   help="do not run: tabulate the runs that have finished so far")
     _add_progress_options(p)
     p.set_defaults(func=cmd_validate_aero)
 

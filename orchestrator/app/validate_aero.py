@@ -27,7 +27,7 @@ import numpy as np
 from ..errors import SpecError
 from ..io.openfoam import generate, mesh_of, pose_flow
 from ..io.untrusted import read_regular_text
-from .cfd import ingest_poses, run_folder
+from .cfd import ingest_poses, manifest_runs, run_folder, status_of
 
 #: (theta1, theta2) [deg] along the paths: synchronous, non-fixed-first, fixed-first
 PATH_POSES = {"synchronous": ((30.0, 30.0), (60.0, 60.0), (80.0, 80.0)),
@@ -107,15 +107,18 @@ def _wall_seconds(status: str) -> str:
 
 
 def run_study(out: Path, ranks: int = 1,
-              progress: Callable[[int, int, str], None] | None = None) -> Path:
-    """Generate (once), run (resumably) and ingest the study into ``out``; returns the CSV."""
+              progress: Callable[[int, int, str], None] | None = None,
+              run: bool = True) -> Path:
+    """Generate (once), run (resumably; not with ``run=False``: collect what has finished)
+    and ingest the study into ``out``; returns the CSV."""
     import h5py
 
     out = Path(out)
     specs = _study_specs(ranks)
     cases = out / "cases"
     _tree(specs, cases)
-    status = run_folder(cases, progress=progress)
+    status = run_folder(cases, progress=progress) if run else [
+        f"{r.folder}: {status_of(cases / r.folder) or 'not run'}" for r in manifest_runs(cases)]
     with h5py.File(out / "validation.h5", "w") as f:
         ingest_poses(cases, f)
         rows = []
