@@ -146,3 +146,21 @@ def test_openfoam_settings_are_not_part_of_a_case_without_them():
     assert spec.openfoam is None and "openfoam" not in spec.canonical_json()
     assert "openfoam" not in spec.to_yaml()
     assert smoke_spec().openfoam is not None
+
+
+def test_a_second_allrun_in_the_same_folder_leaves(tmp_path):
+    """Two runners on one folder (a second `cfd run`, a requeued array task) would corrupt
+    it: the second Allrun exits 75 at once and leaves status.txt alone."""
+    import fcntl
+    import subprocess
+
+    generate([smoke_spec()], tmp_path / "out")
+    pose = tmp_path / "out" / "of_smoke" / "pose00"
+    (pose / "status.txt").write_text("running\n")
+    with open(pose / ".foldwing-allrun.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        r = subprocess.run(["./Allrun", "1"], cwd=pose, capture_output=True, text=True,
+                           timeout=60)
+    assert r.returncode == 75 and "another Allrun is running" in r.stderr
+    assert (pose / "status.txt").read_text() == "running\n"
+    assert not (pose / "constant" / "polyMesh").exists()
