@@ -8,6 +8,7 @@ being written by another process (the line names it; retry, or pass ``--wait``),
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import os
 import sys
@@ -15,6 +16,9 @@ from pathlib import Path
 
 from . import __version__
 from .errors import BusyError, SpecError
+from .logs import configure, level_of
+
+log = logging.getLogger(__name__)
 
 EPILOG = """examples:
   foldwing validate cases/paper/synchronous_40.yaml
@@ -38,9 +42,10 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 
 
 def show_progress(args: argparse.Namespace, stream=None) -> bool:
-    """Whether to draw progress bars: ``--progress``/``--no-progress`` (or ``--quiet``) when
-    given, else only when ``stream`` (default stderr, where tqdm writes) is a terminal."""
-    if getattr(args, "quiet", False):
+    """Whether to draw progress bars: ``--progress``/``--no-progress`` when given, none with
+    ``-q``/``--quiet``, else only when ``stream`` (default stderr, where tqdm writes) is a
+    terminal."""
+    if getattr(args, "quiet", 0):
         return False
     forced = getattr(args, "progress", None)
     if forced is not None:
@@ -53,8 +58,8 @@ def show_progress(args: argparse.Namespace, stream=None) -> bool:
 
 
 def warn(message: str) -> None:
-    """One warning line on stderr."""
-    print(f"warning: {message}", file=sys.stderr)
+    """One warning line on stderr (``warning: ...``; silenced by ``-qq``)."""
+    log.warning(message)
 
 
 REPRODUCE_WORKERS = 2  # the paper's study is 15 independent cases: use both cores of a laptop
@@ -125,7 +130,7 @@ def cmd_sweep(args) -> int:
              for c in load_cases(args.spec, max_cases=args.max_cases)]
     out = Path(args.out)
     with _writer(args), executor(args.workers, args.scheduler) as pool:
-        stats = run_sweep(cases, out, pool, progress=not args.quiet, replace=args.force)
+        stats = run_sweep(cases, out, pool, progress=args.progress, replace=args.force)
     print(f"{out}: {stats.total} cases, {stats.computed} computed, {stats.skipped} already "
           f"complete, {stats.failed} failed, {stats.seconds:.1f} s")
     return 1 if stats.failed else 0
@@ -158,7 +163,7 @@ def cmd_mintorque(args) -> int:
             with executor(args.workers, args.scheduler) as pool:
                 studies = run_study(cases, pool, cap=args.cap, tol=args.tol,
                                     map_grid=args.grid, topology=args.topology,
-                                    grid=args.surface, progress=not args.quiet,
+                                    grid=args.surface, progress=args.progress,
                                     desc="mintorque")
         except BaseException as exc:  # Ctrl-C or a failure: keep every finished search
             partial = getattr(exc, "partial", None)
@@ -230,7 +235,7 @@ def cmd_reproduce(args) -> int:
 
     out = _out_dir(args.out)
     info = reproduce(out, workers=args.workers, scheduler=args.scheduler, cases_dir=args.cases,
-                     grid=args.surface, progress=not args.quiet)
+                     grid=args.surface, progress=args.progress)
     with Results(info["results"]) as r:
         rows = mintorque_rows(r)
     for line in table3_lines(rows):
@@ -393,7 +398,6 @@ def _add_progress_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="draw a progress bar on stderr (default: only when stderr is a "
                    "terminal)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar (= --no-progress)")
 
 
 def _add_pool_options(p: argparse.ArgumentParser, workers: int = 1) -> None:
@@ -402,12 +406,23 @@ def _add_pool_options(p: argparse.ArgumentParser, workers: int = 1) -> None:
     _add_progress_options(p)
 
 
+def _add_verbosity_options(p: argparse.ArgumentParser, default=0) -> None:
+    """``-v``/``-q``, before or after the command (``default``: SUPPRESS in sub-commands, so
+    that a flag given before the command is kept)."""
+    p.add_argument("-v", "--verbose", action="count", default=default,
+                   help="more diagnostics on stderr (-v: debug lines)")
+    p.add_argument("-q", "--quiet", action="count", default=default,
+                   help="fewer diagnostics on stderr and no progress bar (-q: warnings and "
+                   "errors only, -qq: errors only)")
+
+
 class _SubParser(argparse.ArgumentParser):
-    """Sub-command parsers share the help formatter of the main one."""
+    """Sub-command parsers share the help formatter and the ``-v``/``-q`` of the main one."""
 
     def __init__(self, *args, **kwargs):
         kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
+        _add_verbosity_options(self, argparse.SUPPRESS)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -416,6 +431,7 @@ def build_parser() -> argparse.ArgumentParser:
         "deployment: Fluent case generation, built-in panel co-simulation, HDF5 reports.",
         epilog=EPILOG, formatter_class=HelpFormatter)
     ap.add_argument("--version", action="version", version=f"foldwing {__version__}")
+    _add_verbosity_options(ap)
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND",
                          parser_class=_SubParser)
 
@@ -542,7 +558,7 @@ def _print_error(exc: Exception) -> None:
     for line in str(exc).splitlines() or [type(exc).__name__]:
         if len(line) > MAX_LINE:
             line = line[:MAX_LINE - 3] + "..."
-        print(f"error: {line}", file=sys.stderr)
+        log.error(line)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -551,8 +567,10 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: usage errors exit 2, --help exits 0
         return int(exc.code or 0)
-    if hasattr(args, "quiet"):  # one decision, read by every command as ``not args.quiet``
-        args.quiet = not show_progress(args)
+    configure(level_of(args.verbose, args.quiet))
+    args.progress = show_progress(args)  # one decision, read by every command
+    log.debug("foldwing %s (Python %s): %s", __version__, sys.version.split()[0],
+              " ".join(argv if argv is not None else sys.argv[1:]))
     try:
         return args.func(args)
     except SpecError as exc:
@@ -565,7 +583,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.close()
         return 0
     except KeyboardInterrupt:
-        print("interrupted: finished results are kept", file=sys.stderr)
+        log.warning("interrupted: finished results are kept")
         _leave_after_interrupt()
         return 130
 

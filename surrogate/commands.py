@@ -65,7 +65,7 @@ def build_command(args) -> int:
     out = args.out_path
     t0 = time.perf_counter()
     s = build(specs, counts=counts, n_validation=args.validation, seed=args.seed,
-              workers=args.workers, progress=not args.quiet)
+              workers=args.workers, progress=args.progress)
     s.save(out)
     print(f"{out}: surrogate of {specs[0].name}'s wing (hash {s.wing_hash}), grid "
           f"{'x'.join(map(str, counts))} in (theta1, theta2, phi, chi), "
@@ -153,7 +153,7 @@ def calibrate_command(args) -> int:
         h5 = out.with_suffix(".h5")
         s = build([c.spec if c.spec.backend.kind == "panel" else c.spec.with_backend("panel")
                    for c in cases], counts=counts, workers=args.workers,
-                  progress=not args.quiet, calibration=cal.params)
+                  progress=args.progress, calibration=cal.params)
         s.save(h5)
         data["backend"] = {"kind": "surrogate", "file": h5.name,
                            "added_mass": base_backend.get("added_mass", True)}

@@ -136,3 +136,57 @@ def test_report_compare_without_common_case_warns_and_exits_1(tmp_path, cli):
     assert (tmp_path / "rep" / "index.html").exists()
     code, _, err = cli("report", a, "--compare", a, "--out", tmp_path / "same")
     assert code == 0 and not err
+
+
+def test_verbosity_flags_choose_the_diagnostics_not_the_output(tmp_path, cli):
+    """-v adds debug lines on stderr, before or after the command; -q keeps warnings and
+    errors, -qq errors only; stdout (the command's output) is the same in every case."""
+    from .conftest import PAPER_DIR
+
+    spec = PAPER_DIR / "study.yaml"
+    code, out, err = cli("validate", spec)
+    assert code == 0 and err == "" and "valid sweep of 15 cases" in out
+    for argv in (("-v", "validate", spec), ("validate", spec, "--verbose")):
+        code, out_v, err = cli(*argv)
+        assert code == 0 and out_v == out
+        lines = err.splitlines()
+        assert lines and all(line.startswith("debug: ") for line in lines)
+        assert f"debug: {spec}: 15 case(s)" in lines
+    a = tmp_path / "a.h5"
+    code, _, err = cli("run", PAPER_DIR / "synchronous_40.yaml", "--out", a, "--backend",
+                       "vacuum", "-q")
+    assert code == 0 and err == ""
+    for flags, shown in ((("-q",), True), (("-qq",), False), (("-q", "-q"), False)):
+        code, _, err = cli(*flags, "report", a, "--compare", tmp_path / "missing.h5", "--out",
+                           tmp_path / "r")
+        assert code == 2 and err == f"error: {tmp_path / 'missing.h5'}: no such file\n"
+        b = tmp_path / "b.h5"
+        if not b.exists():
+            assert cli("run", PAPER_DIR / "fixed_first_40.yaml", "--out", b, "--backend",
+                       "vacuum")[0] == 0
+        code, _, err = cli(*flags, "report", a, "--compare", b, "--out", tmp_path / "r")
+        assert code == 1 and err.startswith("warning: --compare") is shown
+        assert (err == "") is not shown
+
+
+def test_python_warnings_become_one_warning_line(capsys):
+    import logging
+    import warnings
+
+    from orchestrator.logs import configure, level_of
+
+    with warnings.catch_warnings():  # restores pytest's own warning capture afterwards
+        warnings.simplefilter("always")
+        try:
+            configure(level_of(0, 0))
+            warnings.warn("surrogate s.h5: theta1 = 2 rad outside; clamped", stacklevel=1)
+            assert capsys.readouterr().err == ("warning: surrogate s.h5: theta1 = 2 rad "
+                                               "outside; clamped\n")
+            configure(level_of(0, 2))
+            warnings.warn("not shown", stacklevel=1)
+            logging.getLogger("orchestrator.x").warning("not shown either")
+            logging.getLogger("orchestrator.x").error("shown")
+            assert capsys.readouterr().err == "error: shown\n"
+        finally:
+            logging.captureWarnings(False)
+            configure(level_of(0, 0))

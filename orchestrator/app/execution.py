@@ -18,6 +18,7 @@ parent dies, whatever the signal, and are terminated when the run is interrupted
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import signal
 import threading
@@ -26,6 +27,8 @@ from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 
 from ..errors import SpecError
+
+log = logging.getLogger(__name__)
 
 _STOP = threading.Event()
 _COMPUTING = threading.Event()   # an in-process task is running (Ctrl-C aborts it)
@@ -158,6 +161,7 @@ def executor(workers: int = 1, scheduler: str | None = None) -> Iterator[Executo
             client = Client(scheduler, timeout="10s")
         except OSError as exc:
             raise SpecError(f"--scheduler: cannot reach {scheduler} ({exc})") from None
+        log.debug("dask.distributed scheduler %s", scheduler)
         try:
             yield client.get_executor()
         finally:
@@ -165,6 +169,8 @@ def executor(workers: int = 1, scheduler: str | None = None) -> Iterator[Executo
         return
     if workers < 1:
         raise SpecError(f"--workers: must be >= 1, got {workers}")
+    log.debug("%s", "in-process, one case at a time" if workers == 1 else
+              f"local pool of {workers} worker processes")
     if workers == 1:
         yield SerialExecutor()
         return

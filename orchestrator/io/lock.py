@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import json
+import logging
 import os
 import socket
 import sys
@@ -25,6 +26,7 @@ from pathlib import Path
 
 from ..errors import BusyError
 
+log = logging.getLogger(__name__)
 _HELD: dict[str, int] = {}   # resolved results path -> lock file descriptor (this process)
 _POLL_S = 0.1
 
@@ -138,11 +140,12 @@ def _open_locked(path: str | Path, lp: Path, wait: bool) -> int:
                     raise BusyError(f"{path}: being written by {holder}; retry when it is "
                                     "done, or pass --wait")
                 if not announced:
-                    print(f"waiting for {path}: being written by {holder}", file=sys.stderr)
+                    log.info("waiting for %s: being written by %s", path, holder)
                     announced = True
                 while not _try_lock(fd):
                     time.sleep(_POLL_S)
             if _same_file(fd, lp):
+                log.debug("%s: writer lock %s taken", path, lp.name)
                 return fd
         except BaseException:
             os.close(fd)

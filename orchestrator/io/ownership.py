@@ -9,6 +9,7 @@ a folder, a device) is never overwritten, with or without ``--force``.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import re
 import stat
@@ -17,6 +18,8 @@ from pathlib import Path
 
 from ..errors import SpecError
 from .lock import pid_alive, writer_lock
+
+log = logging.getLogger(__name__)
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 _TEMP = re.compile(r"\.tmp-([0-9]{1,10})$")
@@ -128,6 +131,7 @@ def clean_stale_temps(path: str | Path) -> list[Path]:
             with contextlib.suppress(FileNotFoundError):
                 entry.unlink()
                 removed.append(entry)
+                log.debug("removed %s, left by process %s that is gone", entry, m.group(1))
     return removed
 
 

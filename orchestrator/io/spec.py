@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import logging
 import math
 import re
 from pathlib import Path
@@ -32,6 +33,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from ..errors import SpecError
 from .safe_yaml import load_yaml_file
 
+log = logging.getLogger(__name__)
 SCHEMA_VERSION = 1
 NAME_PATTERN = r"^[A-Za-z0-9_][A-Za-z0-9_-]{0,63}$"   # never starts with '-' (no option)
 DEFAULT_MAX_CASES = 10_000
@@ -829,6 +831,7 @@ def load_cases(path: str | Path, max_cases: int = DEFAULT_MAX_CASES) -> list[Cas
         _probe(data, axes, str(p), p.parent)
         raw = _expand(data, axes, names)
     raw = [_resolve_backend_file(c, p.parent) for c in raw]
+    log.debug("%s: %d case(s)", p, len(raw))
     return _validate_all([(c, str(p) if len(raw) == 1 else
                            f"{p} [case {_fmt_value(c.get('name', i))}]")
                           for i, c in enumerate(raw)])
