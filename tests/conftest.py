@@ -42,3 +42,32 @@ def cli(capsys):
 
 
 DEG = math.pi / 180
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def read_csv_with_units(path) -> list[dict]:
+    """Rows of a CSV file the tool wrote, keyed by header, after checking the header convention
+    ``name [unit]``: every column whose values are all numbers has a unit; a bare name is a text
+    column (some value is not a number)."""
+    import csv
+
+    from orchestrator.io.csv_columns import split_column
+
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows, f"{path}: no rows"
+    for header in rows[0]:
+        name, unit = split_column(header)
+        values = [r[header] for r in rows if r[header] != ""]
+        if unit is None:
+            assert not all(_is_float(v) for v in values), f"{path}: {header!r} has no unit"
+        else:
+            assert name and all(_is_float(v) for v in values), f"{path}: {header!r}"
+    return rows

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import csv
-
 import pytest
 
 from orchestrator.app.polar import COLUMNS
 
-from .conftest import PAPER_DIR
+from .conftest import PAPER_DIR, read_csv_with_units
 
 
 def test_polar_csv(tmp_path, cli):
@@ -16,17 +14,18 @@ def test_polar_csv(tmp_path, cli):
     code, stdout, err = cli("polar", PAPER_DIR / "synchronous_40.yaml", "--alpha", "0:180:15",
                             "--out", out)
     assert code == 0, err
-    with open(out) as fh:
-        rows = list(csv.DictReader(fh))
-    assert list(rows[0]) == COLUMNS and len(rows) == 13
-    at = {float(r["alpha_deg"]): r for r in rows}
+    rows = read_csv_with_units(out)
+    assert list(rows[0]) == [h for _, h in COLUMNS] and len(rows) == 13
+    assert list(rows[0])[:2] == ["alpha [deg]", "CL [-]"]
+    at = {float(r["alpha [deg]"]): r for r in rows}
     # face-on: C_N ~ 1.2 (finite-AR flat plate), centre of pressure at mid-chord; the hinge
     # moment about axis 1 is ~ q S C_N (distance to mid-span) (DESIGN section 8: ~300 N*m)
-    assert float(at[90.0]["CN"]) == pytest.approx(1.2, abs=0.05)
-    assert float(at[90.0]["x_cp_over_c"]) == pytest.approx(0.5, abs=0.03)
+    assert float(at[90.0]["CN [-]"]) == pytest.approx(1.2, abs=0.05)
+    assert float(at[90.0]["x_cp_over_c [-]"]) == pytest.approx(0.5, abs=0.03)
     q, S = 0.5 * 1.205 * 40.0 ** 2, 1.423 * 0.25
-    assert abs(float(at[90.0]["hinge_moment_1"])) == pytest.approx(q * S * 1.2 * 0.7415, rel=0.1)
-    assert abs(float(at[0.0]["CL"])) < 1e-9 and abs(float(at[180.0]["CL"])) < 1e-6
+    assert abs(float(at[90.0]["hinge_moment_1 [N*m]"])) == pytest.approx(q * S * 1.2 * 0.7415,
+                                                                          rel=0.1)
+    assert abs(float(at[0.0]["CL [-]"])) < 1e-9 and abs(float(at[180.0]["CL [-]"])) < 1e-6
 
 
 @pytest.mark.parametrize("args,msg", [
@@ -49,6 +48,5 @@ def test_steady_roll_rate_about_axis_1_is_damped(tmp_path, cli):
     spec = PAPER_DIR / "synchronous_40.yaml"
     assert cli("polar", spec, "--alpha", "5:5:1", "--out", base)[0] == 0
     assert cli("polar", spec, "--alpha", "5:5:1", "--rate", "2:1", "--out", rolled)[0] == 0
-    h0, h1 = (float(next(csv.DictReader(p.read_text().splitlines()))["hinge_moment_1"])
-              for p in (base, rolled))
+    h0, h1 = (float(read_csv_with_units(p)[0]["hinge_moment_1 [N*m]"]) for p in (base, rolled))
     assert h1 < h0

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import re
 import shutil
 from html.parser import HTMLParser
@@ -12,11 +11,16 @@ import h5py
 import numpy as np
 import pytest
 
-from orchestrator.app.report import TABLE3_COLUMNS, build_report, plot_modes_vs_airspeed
+from orchestrator.app.report import (
+    TABLE3_COLUMNS,
+    build_report,
+    csv_header,
+    plot_modes_vs_airspeed,
+)
 from orchestrator.errors import SpecError
 from orchestrator.results import open_results
 
-from .conftest import PAPER_DIR
+from .conftest import PAPER_DIR, read_csv_with_units
 
 
 @pytest.fixture(scope="module")
@@ -59,14 +63,14 @@ def test_report_files_links_and_data(small_study, tmp_path):
     page = (out / "index.html").read_text()
     for ref in re.findall(r'src="([^"]+)"', page):
         assert (out / ref).exists(), ref
-    with open(out / "table3.csv") as fh:
-        rows = list(csv.DictReader(fh))
-    assert list(rows[0]) == TABLE3_COLUMNS and len(rows) == 2
+    rows = read_csv_with_units(out / "table3.csv")
+    assert list(rows[0]) == [csv_header(k) for k in TABLE3_COLUMNS] and len(rows) == 2
+    assert list(rows[0])[:4] == ["mode", "airspeed [m/s]", "deploy_time [s]", "T1 [N*m]"]
     sync = next(r for r in rows if r["mode"] == "synchronous")
-    assert float(sync["paper_T1_Nm"]) == 18 and float(sync["paper_deploy_time_s"]) == 0.63
+    assert float(sync["paper_T1 [N*m]"]) == 18 and float(sync["paper_deploy_time [s]"]) == 0.63
     with h5py.File(small_study, "r") as f:
         stored = f["mintorque"]["paper-synchronous-v40"].attrs["pair"]
-    assert float(sync["T1_Nm"]) == pytest.approx(stored[0], rel=1e-5)
+    assert float(sync["T1 [N*m]"]) == pytest.approx(stored[0], rel=1e-5)
 
 
 def test_changing_a_stored_value_changes_the_table(small_study, tmp_path):
@@ -76,9 +80,9 @@ def test_changing_a_stored_value_changes_the_table(small_study, tmp_path):
         m.attrs["pair"] = np.array([123.456, old[1]])
     try:
         build_report(small_study, tmp_path)
-        with open(tmp_path / "table3.csv") as fh:
-            sync = next(r for r in csv.DictReader(fh) if r["mode"] == "synchronous")
-        assert float(sync["T1_Nm"]) == pytest.approx(123.456)
+        rows = read_csv_with_units(tmp_path / "table3.csv")
+        sync = next(r for r in rows if r["mode"] == "synchronous")
+        assert float(sync["T1 [N*m]"]) == pytest.approx(123.456)
         assert "123" in (tmp_path / "table3.md").read_text()
     finally:
         with h5py.File(small_study, "a") as f:
@@ -88,9 +92,9 @@ def test_changing_a_stored_value_changes_the_table(small_study, tmp_path):
 def test_compare_overlays_same_cases(small_study, tmp_path):
     files = build_report(small_study, tmp_path, compare=small_study)
     assert (tmp_path / "compare.csv").exists()
-    with open(tmp_path / "compare.csv") as fh:
-        rows = list(csv.DictReader(fh))
-    assert len(rows) == 2 and all(float(r["deploy_time_diff"]) == 0.0 for r in rows)
+    rows = read_csv_with_units(tmp_path / "compare.csv")
+    assert len(rows) == 2 and all(float(r["deploy_time_diff [s]"]) == 0.0 for r in rows)
+    assert {"peak_Q1_a [N*m]", "airspeed [m/s]", "name", "source_b"} <= set(rows[0])
     assert any(f.name.startswith("compare_") and f.suffix == ".png" for f in files)
 
 

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import csv
 import math
 
 import h5py
 import pytest
 
-from orchestrator.app.report import TABLE3_COLUMNS
+from orchestrator.app.report import TABLE3_COLUMNS, csv_header
+
+from .conftest import read_csv_with_units
 
 
 @pytest.mark.slow
@@ -19,14 +20,13 @@ def test_reproduce_produces_the_study(tmp_path, cli):
     for name in ("results.h5", "table3.csv", "table3.md", "index.html", "fig26_modes_40.png",
                  "modes_vs_airspeed.png"):
         assert (out / name).stat().st_size > 0, name
-    with open(out / "table3.csv") as fh:
-        rows = list(csv.DictReader(fh))
-    assert list(rows[0]) == TABLE3_COLUMNS and len(rows) == 15
-    assert {(r["mode"], float(r["airspeed"])) for r in rows} == {
+    rows = read_csv_with_units(out / "table3.csv")
+    assert list(rows[0]) == [csv_header(k) for k in TABLE3_COLUMNS] and len(rows) == 15
+    assert {(r["mode"], float(r["airspeed [m/s]"])) for r in rows} == {
         (m, v) for m in ("synchronous", "nonfixed-first", "fixed-first")
         for v in (10.0, 20.0, 30.0, 40.0, 50.0)}
-    nf40 = next(r for r in rows if r["mode"] == "nonfixed-first" and r["airspeed"] == "40")
-    assert (float(nf40["paper_T1_Nm"]), float(nf40["paper_T2_Nm"])) == (15.0, 8.0)
+    nf40 = next(r for r in rows if r["mode"] == "nonfixed-first" and r["airspeed [m/s]"] == "40")
+    assert (float(nf40["paper_T1 [N*m]"]), float(nf40["paper_T2 [N*m]"])) == (15.0, 8.0)
     with h5py.File(out / "results.h5", "r") as f:
         assert len(f["mintorque"]) == 15 and len(f["feasibility"]) == 15
         for name, m in f["mintorque"].items():

@@ -44,6 +44,7 @@ import numpy as np
 from ..cosim.loop import CHANNELS
 from ..errors import SpecError
 from ..io.build import chain_of, dynamics_of
+from ..io.csv_columns import column
 from ..io.fluent import zone_reference_points
 from ..io.fluent_releases import REPORT_FILE, REPORTS
 from ..io.hdf5 import EVENT_DTYPE, atomic_h5, write_summary
@@ -54,8 +55,11 @@ from ..io.untrusted import read_regular_text, unique_names
 HISTORY = "hinge_history.csv"
 STATUS = "status.txt"
 REPORT_RTOL = 1e-3   # of the largest |hinge moment| of the history (report files: ~12 digits)
-HISTORY_COLUMNS = ["t", "theta1", "theta2", "omega1", "omega2", "hinge_moment_1",
-                   "hinge_moment_2", "torque_1", "torque_2", "locked_1", "locked_2"]
+HISTORY_UNITS = {"t": "s", "theta1": "rad", "theta2": "rad", "omega1": "rad/s",
+                 "omega2": "rad/s", "hinge_moment_1": "N*m", "hinge_moment_2": "N*m",
+                 "torque_1": "N*m", "torque_2": "N*m", "locked_1": "-", "locked_2": "-"}
+HISTORY_COLUMNS = [column(k, u) for k, u in HISTORY_UNITS.items()]   # the UDF's header
+LEGACY_HISTORY_COLUMNS = list(HISTORY_UNITS)   # older UDFs: no units (still read)
 MAX_HISTORY_BYTES = 256 * 2 ** 20
 MAX_REPORT_BYTES = 64 * 2 ** 20
 MAX_REPORT_COLUMNS = 256
@@ -67,7 +71,7 @@ def read_history(path: Path) -> tuple[np.ndarray, str | None]:
     text = read_regular_text(path, MAX_HISTORY_BYTES)
     lines = text.split("\n")
     header = lines[0].strip().split(",") if lines else []
-    if header != HISTORY_COLUMNS:
+    if header not in (HISTORY_COLUMNS, LEGACY_HISTORY_COLUMNS):
         raise SpecError(f"{path}:1: wrong header: expected {','.join(HISTORY_COLUMNS)}, "
                         f"got {lines[0][:120]!r}")
     rows, problem = [], None

@@ -16,12 +16,16 @@ import numpy as np
 
 from ..errors import SpecError
 from ..io.build import chain_of
+from ..io.csv_columns import column
 from ..io.spec import CaseSpec
 from ..physics.aero import hinge_moment, static_polar
 from ..physics.kinematics import rotation
 
-COLUMNS = ["alpha_deg", "CL", "CD", "CN", "CM", "x_cp_over_c", "hinge_moment_1",
-           "hinge_moment_2"]
+COLUMNS = [("alpha_deg", column("alpha", "deg")), ("CL", column("CL", "-")),
+           ("CD", column("CD", "-")), ("CN", column("CN", "-")), ("CM", column("CM", "-")),
+           ("x_cp_over_c", column("x_cp_over_c", "-")),
+           ("hinge_moment_1", column("hinge_moment_1", "N*m")),
+           ("hinge_moment_2", column("hinge_moment_2", "N*m"))]   # (key of polar(), header)
 
 
 def parse_range(text: str) -> np.ndarray:
@@ -65,6 +69,6 @@ def polar(spec: CaseSpec, alpha_deg: np.ndarray, rate: float = 0.0, rate_axis: i
 def write_polar_csv(p: dict, path: Path) -> None:
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(COLUMNS)
+        w.writerow([header for _, header in COLUMNS])
         for i in range(len(p["alpha_deg"])):
-            w.writerow([f"{float(p[c][i]):.10g}" for c in COLUMNS])
+            w.writerow([f"{float(p[key][i]):.10g}" for key, _ in COLUMNS])

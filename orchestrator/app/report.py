@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..io.csv_columns import column
 from ..io.untrusted import output_file
 from ..results import Results
 
@@ -22,7 +23,21 @@ MODES = ("synchronous", "nonfixed-first", "fixed-first")
 TABLE3_COLUMNS = ["mode", "airspeed", "deploy_time_s", "T1_Nm", "T2_Nm", "T1_down_Nm",
                   "T1_up_Nm", "T2_down_Nm", "T2_up_Nm", "robust_T1_Nm", "robust_T2_Nm",
                   "certified_to_Nm", "resolution_Nm", "paper_deploy_time_s", "paper_T1_Nm",
-                  "paper_T2_Nm", "status"]
+                  "paper_T2_Nm", "status"]   # keys of a mintorque_rows() row, in CSV order
+_UNIT_SUFFIX = {"_s": "s", "_Nm": "N*m"}
+CSV_UNITS = {"airspeed": "m/s", "deploy_time_a": "s", "deploy_time_b": "s",
+             "deploy_time_diff": "s", "peak_Q1_a": "N*m", "peak_Q1_b": "N*m",
+             "peak_Q2_a": "N*m", "peak_Q2_b": "N*m"}   # keys without a unit suffix
+
+
+def csv_header(key: str) -> str:
+    """The CSV header of a row key: ``T1_Nm`` -> ``T1 [N*m]``, ``airspeed`` -> ``airspeed
+    [m/s]``, text keys as they are."""
+    for suffix, unit in _UNIT_SUFFIX.items():
+        if key.endswith(suffix):
+            return column(key[:-len(suffix)], unit)
+    return column(key, CSV_UNITS.get(key))
+
 
 
 def _fmt(x, digits=3, dash=False) -> str:
@@ -106,7 +121,7 @@ def write_table3(rows: list[dict], out: Path) -> tuple[Path, Path]:
     csv_path, md_path = out / "table3.csv", out / "table3.md"
     with open(csv_path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(TABLE3_COLUMNS)
+        w.writerow([csv_header(k) for k in TABLE3_COLUMNS])
         for row in rows:
             w.writerow([row["mode"], f"{row['airspeed']:g}"] +
                        [_fmt(row[k], 6) for k in TABLE3_COLUMNS[2:-1]] + [row["status"]])
@@ -408,7 +423,7 @@ def write_compare(a: Results, b: Results, rows: list[dict], out: Path) -> list[P
     path = out / "compare.csv"
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(cols)
+        w.writerow([csv_header(c) for c in cols])
         for row in rows:
             w.writerow([row[c] if isinstance(row[c], str) else _fmt(row[c], 6) for c in cols])
     files.append(path)

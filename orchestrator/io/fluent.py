@@ -40,6 +40,7 @@ from .. import __version__
 from ..errors import SpecError
 from ..physics.dynamics import FullDynamics
 from .build import chain_of, dynamics_of, integrator_of
+from .csv_columns import column
 from .fluent_format import (
     c_array,
     c_double,
@@ -121,6 +122,9 @@ def _positive_int_flag(value, flag: str, hi: int) -> int | None:
         raise SpecError(f"{flag}: must be an integer in [1, {hi}], got {value!r}")
     integer(value, flag, 1, hi)
     return int(value)
+
+
+MANIFEST_UNITS = {"task": "-", "airspeed": "m/s", "torque_1": "N*m", "torque_2": "N*m"}
 
 
 def _drive_columns(d) -> tuple[str, str]:
@@ -412,10 +416,10 @@ def generate(cases: list[CaseSpec], out_dir: Path, *, cores: int | None = None,
         tasks=[(i, r.name, r.case_id) for i, r in enumerate(rendered)])
     buf = io.StringIO()
     fields = ["task", *rendered[0].manifest]
-    writer = csv.DictWriter(buf, fieldnames=fields, lineterminator="\n")
-    writer.writeheader()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow([column(k, MANIFEST_UNITS.get(k)) for k in fields])
     for i, r in enumerate(rendered):
-        writer.writerow({"task": str(i), **r.manifest})
+        writer.writerow([str(i), *r.manifest.values()])
     manifest = buf.getvalue()
 
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))

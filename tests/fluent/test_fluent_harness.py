@@ -32,8 +32,9 @@ pytestmark = pytest.mark.skipif(GCC is None, reason="gcc is not installed: the U
                                 "verified by compiling it and running it in a C harness")
 
 THETA_TOL = 1e-9   # rad (acceptance criterion)
-HISTORY = ["t", "theta1", "theta2", "omega1", "omega2", "hinge_moment_1", "hinge_moment_2",
-           "torque_1", "torque_2", "locked_1", "locked_2"]
+HISTORY = ["t [s]", "theta1 [rad]", "theta2 [rad]", "omega1 [rad/s]", "omega2 [rad/s]",
+           "hinge_moment_1 [N*m]", "hinge_moment_2 [N*m]", "torque_1 [N*m]", "torque_2 [N*m]",
+           "locked_1 [-]", "locked_2 [-]"]
 RESTART_STEP = 123
 STOP_LOW_LAW = {"k": (100.0, 2.0), "c": (-0.3, 0.3), "neutral": (0.4, -0.05)}
 

@@ -3,7 +3,6 @@ variants); rendered constants are the Python values exactly; stamps; case.yaml r
 
 from __future__ import annotations
 
-import csv
 import re
 import subprocess
 from concurrent.futures import ThreadPoolExecutor
@@ -16,6 +15,7 @@ from orchestrator.errors import SpecError
 from orchestrator.io.build import dynamics_of, integrator_of
 from orchestrator.io.fluent import UDF_NAMES, generate
 from orchestrator.io.spec import load_case, load_cases
+from tests.conftest import read_csv_with_units
 
 MODES = ("synchronous", "nonfixed_first", "fixed_first")
 SPEEDS = (10, 20, 30, 40, 50)
@@ -38,16 +38,15 @@ def test_fifteen_paper_cases_render(paper_out):
         [s.name for s in specs] + ["manifest.csv", "submit.sh"])
     for s in specs:
         assert sorted(p.name for p in (out / s.name).iterdir()) == sorted(CASE_FILES)
-    with open(manifest, newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    rows = read_csv_with_units(manifest)
     assert [r["case_name"] for r in rows] == [s.name for s in specs]
     for i, (r, s) in enumerate(zip(rows, specs)):
-        assert r["task"] == str(i)
+        assert r["task [-]"] == str(i)
         assert r["case_id"] == s.case_id
         assert r["mode"] == s.mode
-        assert float(r["airspeed"]) == s.airspeed
-        assert float(r["torque_1"]) == s.drive.axis1.torque
-        assert float(r["torque_2"]) == s.drive.axis2.torque
+        assert float(r["airspeed [m/s]"]) == s.airspeed
+        assert float(r["torque_1 [N*m]"]) == s.drive.axis1.torque
+        assert float(r["torque_2 [N*m]"]) == s.drive.axis2.torque
         assert r["folder"] == s.name
         assert r["tool_version"] == __version__
     submit = (out / "submit.sh").read_text()
