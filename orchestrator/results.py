@@ -6,10 +6,11 @@
             theta = r.array(c.case_id, "theta")          # (n, 2) [rad]
             print(c.name, c.airspeed, c.deploy_time, theta.units)
 
-A file of another schema (major) version, or one that is not a foldwing results file, raises
-:class:`~orchestrator.errors.SpecError` naming both versions; a corrupt file raises it too, and
-so does any attribute or dataset of the wrong type, shape or size, or a soft or external link,
-with the file and the HDF5 path in the message.
+A file of schema 1.x is read as schema 2.0 (``events.axis`` 1 or 2, every text ``str``; see
+:mod:`orchestrator.io.schema`). A file of another schema version, or one that is not a foldwing
+results file, raises :class:`~orchestrator.errors.SpecError` naming the versions; a corrupt
+file raises it too, and so does any attribute or dataset of the wrong type, shape or size, or
+a soft or external link, with the file and the HDF5 path in the message.
 """
 
 from __future__ import annotations
@@ -24,8 +25,8 @@ import numpy as np
 from .cosim.loop import CHANNELS
 from .errors import SpecError
 from .io.h5read import MAX_TEXT, Checked, open_h5
-from .io.hdf5 import SCHEMA_NAME, SCHEMA_VERSION
 from .io.safe_yaml import load_yaml_text
+from .io.schema import READABLE_MAJORS, SCHEMA_NAME, SCHEMA_VERSION, as_text, events_of, major_of
 
 
 class UnitArray(np.ndarray):
@@ -87,9 +88,11 @@ class Results:
         version = c.text(self.f, "schema_version", "?", 32)
         if name != SCHEMA_NAME:
             raise SpecError(f"{path}: not a foldwing results file (schema_name {name!r})")
-        if version.split(".")[0] != SCHEMA_VERSION.split(".")[0]:
+        self.major = major_of(version)
+        if self.major not in READABLE_MAJORS:
+            readable = ", ".join(f"{m}.x" for m in READABLE_MAJORS)
             raise SpecError(f"{path}: schema version {version} is not readable by this "
-                            f"version of foldwing (reads {SCHEMA_VERSION}); no migration known")
+                            f"version of foldwing (reads {readable}; writes {SCHEMA_VERSION})")
         if "cases" in self.f:
             c.member(self.f, "cases")
         ref = c.text(self.f, "reference_yaml", "", MAX_TEXT)
@@ -155,7 +158,10 @@ class Results:
         cols = CHANNELS[name][0] if name in CHANNELS else None
         shape = {"ndim": 1} if name == "t" or cols == 1 else \
             {"ndim": 2, "cols": cols} if cols else {}
-        arr = self.c.dataset(g, name, numeric=name != "events", **shape).view(UnitArray)
+        arr = self.c.dataset(g, name, numeric=name != "events", **shape)
+        if name == "events":
+            arr = events_of(arr, self.major)
+        arr = arr.view(UnitArray)
         if shape and name != "t" and "t" in g:
             n = self.c.member(g, "t", h5py.Dataset).shape
             if n[:1] != arr.shape[:1]:
@@ -163,6 +169,14 @@ class Results:
                                   f"{n[0] if n else 0}")
         arr.units = self.c.text(g[name], "units", "", 200)
         return arr
+
+    def summary(self) -> np.ndarray:
+        """The ``/summary`` table, one row per complete case (text fields as ``str``;
+        airspeed m/s, T1/T2 N*m, times s, latch_omega rad/s, latch_energy J); empty when the
+        file has none."""
+        if "summary" not in self.f:
+            return np.zeros(0, dtype=[("case_id", object)])
+        return as_text(self.c.dataset(self.f, "summary", ndim=1, numeric=False))
 
     def group(self, name: str) -> h5py.Group | None:
         """A top-level group such as ``mintorque`` or ``surfaces`` (None if absent), its

@@ -103,7 +103,7 @@ def test_other_schema_version_refused(tmp_path):
     with h5py.File(p, "w") as f:
         f.attrs["schema_name"] = "foldwing-results"
         f.attrs["schema_version"] = "0.3"
-    with pytest.raises(SpecError, match=r"schema version 0\.3 .*\(reads 1\.0\)"):
+    with pytest.raises(SpecError, match=r"schema version 0\.3 .*\(reads 1\.x, 2\.x; writes 2\.0\)"):
         open_results(p)
     (tmp_path / "junk.h5").write_bytes(b"not hdf5 at all")
     with pytest.raises(SpecError, match="not a readable HDF5 file"):

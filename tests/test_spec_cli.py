@@ -152,7 +152,7 @@ def test_run_writes_complete_hdf5(tmp_path, cli):
     assert "deployed in" in stdout and "Axis 1 latched" in stdout
     assert [p.name for p in tmp_path.iterdir()] == ["run.h5"]
     with h5py.File(out) as f:
-        assert f.attrs["schema_version"] == "1.0"
+        assert f.attrs["schema_version"] == "2.0"
         (g,) = f["cases"].values()
         assert g.attrs["status"] == "complete" and g.attrs["outcome"] == "deployed"
         assert g["theta"].attrs["units"] == "rad" and g["t"].attrs["units"] == "s"

@@ -227,7 +227,7 @@ def _arrays(spec: CaseSpec, h: np.ndarray) -> tuple[dict[str, np.ndarray], list[
         if len(idx):
             k = idx[0]
             w_before = omega[k - 1, i] if k > 0 else 0.0
-            events.append((t[k], i, b"latch", w_before, math.nan))
+            events.append((t[k], i, "latch", w_before, math.nan))   # axis index 0/1
     return arrays, events
 
 
@@ -276,7 +276,8 @@ def ingest_case(folder: Path, parent: h5py.Group) -> str:
         d.attrs["units"] = "s" if name == "t" else CHANNELS[name][1]
     g["alpha"].attrs["note"] = "central differences of the recorded omega"
     g["reaction_torque"].attrs["note"] = "not recorded by the motion UDF"
-    g.create_dataset("events", data=np.array(events, dtype=EVENT_DTYPE))
+    g.create_dataset("events", data=np.array([(t_e, axis + 1, *rest) for t_e, axis, *rest
+                                              in events], dtype=EVENT_DTYPE))
     reports = sorted(p for p in folder.glob("*.out") if p.stem != REPORT_FILE)
     if len(reports) > MAX_REPORT_FILES:
         reasons.append(f"{len(reports)} report files, only the first {MAX_REPORT_FILES} read")

@@ -2,7 +2,8 @@
 
 Layout::
 
-    /                     attrs: schema_name, schema_version, tool_version, created
+    /                     attrs: schema_name, schema_version (2.0, see
+                                 :mod:`orchestrator.io.schema`), tool_version, created
     /cases/<case_id>/     attrs: case_id, name, mode, airspeed, source, backend, coupling,
                                  spec_yaml, outcome, deploy_time, arrival (2,), status;
                                  with a coupling-error estimate also error_dt, error_order,
@@ -12,7 +13,8 @@ Layout::
                           datasets (units attr): t, theta, omega, alpha, hinge_moment_aero,
                                  torque_drive, torque_joint, reaction_torque, joint_status,
                                  work_drive, work_aero, work_joint, energy,
-                                 coupling_iterations, coupling_residual, events (table)
+                                 coupling_iterations, coupling_residual; events (table:
+                                 time, axis 1 or 2, kind (UTF-8 text), omega, energy)
     /summary              one row per complete case (rewritten after each write)
 
 ``status`` goes ``running -> complete``; it is written last, so a group whose status is not
@@ -37,16 +39,15 @@ import numpy as np
 
 from .. import __version__
 from ..cosim.loop import CHANNELS, RunResult
-
-SCHEMA_NAME = "foldwing-results"
-SCHEMA_VERSION = "1.0"
-
-EVENT_DTYPE = np.dtype([("time", "f8"), ("axis", "i1"), ("kind", "S16"), ("omega", "f8"),
-                        ("energy", "f8")])
-SUMMARY_FIELDS = [("case_id", "S16"), ("name", "S64"), ("mode", "S16"), ("airspeed", "f8"),
-                  ("T1", "f8"), ("T2", "f8"), ("deploy_time", "f8"), ("arrival1", "f8"),
-                  ("arrival2", "f8"), ("latch_omega1", "f8"), ("latch_omega2", "f8"),
-                  ("latch_energy1", "f8"), ("latch_energy2", "f8"), ("outcome", "S160")]
+from .schema import (  # noqa: F401  (SCHEMA_NAME, SCHEMA_VERSION: re-exported)
+    EVENT_DTYPE,
+    SCHEMA_NAME,
+    SCHEMA_VERSION,
+    SUMMARY_FIELDS,
+    file_major,
+    upgrade_case,
+    upgrade_file,
+)
 
 
 def _init_root(f: h5py.File) -> None:
@@ -58,7 +59,9 @@ def _init_root(f: h5py.File) -> None:
 
 
 def events_table(result: RunResult) -> np.ndarray:
-    return np.array([(e.time, e.axis, e.kind.encode(), e.omega, e.energy) for e in result.events],
+    """The stored events table: time [s], axis (1 or 2), kind (str), omega [rad/s] and energy
+    [J] (``RunResult.events`` index the axes 0 and 1)."""
+    return np.array([(e.time, e.axis + 1, e.kind, e.omega, e.energy) for e in result.events],
                     dtype=EVENT_DTYPE)
 
 
@@ -109,6 +112,7 @@ def copy_case(src: h5py.Group, parent: h5py.Group, name: str) -> h5py.Group:
     scales again: HDF5 copies the scale references as they are, pointing into the source."""
     src.file.copy(src, parent, name=name)
     g = parent[name]
+    upgrade_case(g, file_major(src.file) or 2)
     if "t" in g:
         for d in g.values():
             if isinstance(d, h5py.Dataset):
@@ -173,11 +177,11 @@ def summary_row(g: h5py.Group) -> tuple:
     nan2 = (math.nan, math.nan)
     lo, le = c.numbers(g, "latch_omega", 2, nan2), c.numbers(g, "latch_energy", 2, nan2)
     arr = c.numbers(g, "arrival", 2, nan2)
-    return (c.text(g, "case_id", g.name.rsplit("/", 1)[-1]).encode()[:16],
-            c.text(g, "name", "").encode()[:64], c.text(g, "mode", "").encode()[:16],
+    return (c.text(g, "case_id", g.name.rsplit("/", 1)[-1]), c.text(g, "name", ""),
+            c.text(g, "mode", ""),
             c.number(g, "airspeed", math.nan), torques[0], torques[1],
             c.number(g, "deploy_time", math.nan), arr[0], arr[1], lo[0], lo[1], le[0], le[1],
-            c.text(g, "outcome", "").encode()[:160])
+            c.text(g, "outcome", ""))
 
 
 def write_summary(f: h5py.File) -> None:
@@ -203,6 +207,8 @@ def atomic_h5(path: str | Path, update: bool = False, results: bool = True
         with h5py.File(tmp, "a" if update else "w") as f:
             if results and "schema_name" not in f.attrs:
                 _init_root(f)
+            elif results and update and upgrade_file(f):
+                write_summary(f)
             yield f
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())

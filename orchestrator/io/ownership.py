@@ -31,7 +31,8 @@ KINDS = {
     "polar": "a foldwing polar CSV",
     "calibrated": "a spec written by foldwing calibrate",
 }
-_TEXT_HEADS = {"polar": "alpha_deg,CL,CD,CN,", "calibrated": "# Calibrated panel model (foldwing"}
+_TEXT_HEADS = {"polar": ("alpha [deg],CL [-],CD [-],CN [-],", "alpha_deg,CL,CD,CN,"),  # new, old
+               "calibrated": "# Calibrated panel model (foldwing"}
 _SCHEMAS = {"results": "foldwing-results", "surrogate": "foldwing-surrogate"}
 
 

@@ -161,7 +161,7 @@ H5 = {
                        "not a foldwing results file"),
     "schema-int": (lambda f: f.attrs.__setitem__("schema_name", np.arange(3)),
                    "attribute 'schema_name': must be a text"),
-    "schema-2": (lambda f: f.attrs.__setitem__("schema_version", "2.0"), "schema version 2.0"),
+    "schema-3": (lambda f: f.attrs.__setitem__("schema_version", "3.0"), "schema version 3.0"),
     "cases-dataset": (lambda f: (f.__delitem__("cases"), f.create_dataset("cases", data=[1])),
                       "/cases: must be a group"),
     "cases-softlink": (lambda f: (f.move("cases", "c2"), f.__setitem__(

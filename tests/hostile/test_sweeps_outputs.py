@@ -79,7 +79,7 @@ def test_sweep_names_are_valid_for_any_value(tmp_path):
 
 def _results_file(path):
     with h5py.File(path, "w") as f:
-        f.attrs.update({"schema_name": "foldwing-results", "schema_version": "2.0"})
+        f.attrs.update({"schema_name": "foldwing-results", "schema_version": "3.0"})
 
 
 # id -> (how to make --out, fragment)
@@ -94,7 +94,7 @@ OUTS = {
     "directory": (lambda p: p.mkdir(), "is a directory"),
     "fifo": (lambda p: os.mkfifo(p), "not a regular file"),
     "dev-null-link": (lambda p: p.symlink_to("/dev/null"), "not a regular file"),
-    "other-version": (_results_file, "schema version 2.0 is not readable"),
+    "other-version": (_results_file, "schema version 3.0 is not readable"),
 }
 
 
