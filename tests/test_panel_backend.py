@@ -15,7 +15,7 @@ from .conftest import paper_spec
 def test_broadside_wing_is_pushed_open_about_axis_1():
     """NF-F step 1 end (theta1 = 90 deg, theta2 = 0): the wing is broadside to the flow and the
     drag assists deployment (Q1 > 0, section 2.1.1 of the paper), about q S C_D90 times the
-    distance from axis 1 to mid-span (DESIGN section 8: ~300 N*m at 40 m/s)."""
+    distance from axis 1 to mid-span (docs/paper-model.md 7.3: ~305 N*m at 40 m/s)."""
     spec = paper_spec(airspeed=40.0)
     b = backend_of(spec)
     Q1, Q2, _ = b.hinge_moments(0.0, (math.pi / 2, 0.0), (0.0, 0.0), (0.0, 0.0))

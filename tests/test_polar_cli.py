@@ -19,7 +19,7 @@ def test_polar_csv(tmp_path, cli):
     assert list(rows[0])[:2] == ["alpha [deg]", "CL [-]"]
     at = {float(r["alpha [deg]"]): r for r in rows}
     # face-on: C_N ~ 1.2 (finite-AR flat plate), centre of pressure at mid-chord; the hinge
-    # moment about axis 1 is ~ q S C_N (distance to mid-span) (DESIGN section 8: ~300 N*m)
+    # moment about axis 1 is ~ q S C_N (distance to mid-span) (docs/paper-model.md 7.3: ~305 N*m)
     assert float(at[90.0]["CN [-]"]) == pytest.approx(1.2, abs=0.05)
     assert float(at[90.0]["x_cp_over_c [-]"]) == pytest.approx(0.5, abs=0.03)
     q, S = 0.5 * 1.205 * 40.0 ** 2, 1.423 * 0.25

@@ -30,7 +30,7 @@ def test_face_on_normal_force_finite_aspect_ratio(paper_model):
 
 
 def test_resultant_normal_to_plate_after_stall(paper_model):
-    # 25-90 deg: drag/lift follows the inverse tangent of the incidence (Ortiz et al. 2015); issue 3
+    # 25-90 deg: drag/lift follows the inverse tangent of the incidence (Ortiz et al. 2015);
     # tolerance 3 deg. The only in-plane load left is skin friction.
     alpha = np.arange(25.0, 90.01, 0.5)
     p = polar(paper_model, alpha)
@@ -41,7 +41,7 @@ def test_resultant_normal_to_plate_after_stall(paper_model):
 
 
 def test_normal_force_continuous_and_monotone_0_to_90(paper_model):
-    # Issue 3: C_N continuous and monotone through the blend. Fine grid: no step larger than the
+    # C_N continuous and monotone through the blend. Fine grid: no step larger than the
     # steepest legitimate slope (attached VLM ~4.3/rad, aero.md 3.1) allows, and no decrease.
     alpha = np.arange(0.0, 90.001, 0.05)
     cn = polar(paper_model, alpha)["CN"]

@@ -12,15 +12,15 @@ from orchestrator.physics.aero import PanelModel, Planform, hinge_moment
 from .wings import MU, PAPER_WING, RHO
 
 AXIS1_POINT = np.zeros(3)
-AXIS1 = np.array([1.0, 0.0, 0.0])  # the W x axis through the origin (DESIGN.md section 8)
+AXIS1 = np.array([1.0, 0.0, 0.0])  # the W x axis through the origin
 Z0 = PAPER_WING.root_le[2]
 Z1 = Z0 + PAPER_WING.span
 C = PAPER_WING.root_chord
 
 
 def test_paper_wing_face_on_hinge_moment(paper_model):
-    # DESIGN.md section 8 / paper-model.md 7.3: q S C_D90 x (distance from axis 1 to mid-span)
-    # ~ 300 N*m at 40 m/s for c = 0.25 m; issue 3 tolerance 15 %. C_D90 = 1.20 (aero.md 3.2).
+    # docs/paper-model.md 7.3: q S C_D90 x (distance from axis 1 to mid-span)
+    # ~ 300 N*m at 40 m/s for c = 0.25 m; tolerance 15 %. C_D90 = 1.20 (aero.md 3.2).
     q = 0.5 * RHO * 40.0**2
     lever = Z0 + 0.5 * PAPER_WING.span
     ref = q * PAPER_WING.area * 1.20 * lever

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from orchestrator.physics.aero import Planform
 
-#: The paper's wing (DESIGN.md section 8): span 1.423 m, chord 0.25 m (rectangular), root LE at
+#: The paper's wing: span 1.423 m, chord 0.25 m (rectangular), root LE at
 #: W = (0.0625, 0, 0.03); axis 1 is the W x axis through the origin.
 PAPER_WING = Planform(span=1.423, root_chord=0.25, tip_chord=0.25, thickness=0.012,
                       root_le=(0.0625, 0.0, 0.03))
