@@ -141,8 +141,12 @@ def test_report_compare_without_common_case_warns_and_exits_1(tmp_path, cli):
 def test_verbosity_flags_choose_the_diagnostics_not_the_output(tmp_path, cli):
     """-v adds debug lines on stderr, before or after the command; -q keeps warnings and
     errors, -qq errors only; stdout (the command's output) is the same in every case."""
+    from orchestrator.io.fluent import generate
+    from orchestrator.io.spec import load_case
+
     from .conftest import PAPER_DIR
 
+    generate([load_case(PAPER_DIR / "synchronous_40.yaml")], tmp_path / "fl")  # no output
     spec = PAPER_DIR / "study.yaml"
     code, out, err = cli("validate", spec)
     assert code == 0 and err == "" and "valid sweep of 15 cases" in out
@@ -152,21 +156,15 @@ def test_verbosity_flags_choose_the_diagnostics_not_the_output(tmp_path, cli):
         lines = err.splitlines()
         assert lines and all(line.startswith("debug: ") for line in lines)
         assert f"debug: {spec}: 15 case(s)" in lines
-    a = tmp_path / "a.h5"
-    code, _, err = cli("run", PAPER_DIR / "synchronous_40.yaml", "--out", a, "--backend",
-                       "vacuum", "-q")
-    assert code == 0 and err == ""
-    for flags, shown in ((("-q",), True), (("-qq",), False), (("-q", "-q"), False)):
-        code, _, err = cli(*flags, "report", a, "--compare", tmp_path / "missing.h5", "--out",
-                           tmp_path / "r")
-        assert code == 2 and err == f"error: {tmp_path / 'missing.h5'}: no such file\n"
-        b = tmp_path / "b.h5"
-        if not b.exists():
-            assert cli("run", PAPER_DIR / "fixed_first_40.yaml", "--out", b, "--backend",
-                       "vacuum")[0] == 0
-        code, _, err = cli(*flags, "report", a, "--compare", b, "--out", tmp_path / "r")
-        assert code == 1 and err.startswith("warning: --compare") is shown
-        assert (err == "") is not shown
+    missing = tmp_path / "missing.h5"
+    for i, (flags, shown) in enumerate(((("-q",), True), (("-qq",), False),
+                                        (("-q", "-q"), False))):
+        code, _, err = cli(*flags, "report", missing, "--out", tmp_path / "r")
+        assert code == 2 and err == f"error: {missing}: no such file\n"
+        code, out, err = cli(*flags, "ingest", tmp_path / "fl", "--out", tmp_path / f"{i}.h5")
+        assert code == 1 and "incomplete" in out
+        assert err.startswith("warning: ") is shown and (err == "") is not shown
+    assert cli("validate", spec)[2] == ""   # the default again: no debug lines
 
 
 def test_python_warnings_become_one_warning_line(capsys):

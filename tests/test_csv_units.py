@@ -44,9 +44,10 @@ def test_history_of_an_older_udf_without_units_reads_the_same(tmp_path):
 
 
 def test_every_csv_of_a_generated_batch_and_a_polar_has_units(tmp_path, cli):
-    code, _, err = cli("generate", PAPER_DIR / "study.yaml", "--out", tmp_path / "fl")
-    assert code == 0, err
-    rows = read_csv_with_units(tmp_path / "fl" / "manifest.csv")
+    from orchestrator.io.fluent import generate
+    from orchestrator.io.spec import load_cases
+
+    rows = read_csv_with_units(generate(load_cases(PAPER_DIR / "study.yaml"), tmp_path / "fl"))
     assert len(rows) == 15 and {"airspeed [m/s]", "torque_1 [N*m]", "task [-]"} <= set(rows[0])
     code, _, err = cli("polar", PAPER_DIR / "synchronous_40.yaml", "--alpha", "0:90:45",
                        "--out", tmp_path / "p.csv")
