@@ -136,3 +136,21 @@ def test_a_sweep_resumed_on_a_schema_1_file_upgrades_the_cases_it_keeps(tmp_path
         assert f.attrs["schema_version"] == "2.0" and len(f["cases"]) == 2
         for g in f["cases"].values():
             assert set(g["events"][()]["axis"].tolist()) == {1, 2}, g.name
+
+
+def test_a_schema_1_file_that_cannot_be_upgraded_is_refused_and_kept(run_file, tmp_path, cli):
+    path, spec, _ = run_file
+    old = tmp_path / "old.h5"
+    shutil.copy(path, old)
+    _make_schema_1(old)
+    with h5py.File(old, "a") as f:   # an events table of another layout
+        g = f["cases"][spec.case_id]
+        del g["events"]
+        g.create_dataset("events", data=np.array([[1.0, 2.0]]))
+    before = old.read_bytes()
+    code, out, err = cli("run", PAPER_DIR / "synchronous_40.yaml", "--out", old, "--backend",
+                         "vacuum")
+    assert code == 2 and out == "" and len(err.splitlines()) == 1
+    assert err.startswith(f"error: {old}: /cases/{spec.case_id}/events: cannot be upgraded "
+                          "from schema 1.x")
+    assert old.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["old.h5"]

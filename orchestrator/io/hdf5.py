@@ -112,7 +112,7 @@ def copy_case(src: h5py.Group, parent: h5py.Group, name: str) -> h5py.Group:
     scales again: HDF5 copies the scale references as they are, pointing into the source."""
     src.file.copy(src, parent, name=name)
     g = parent[name]
-    upgrade_case(g, file_major(src.file) or 2)
+    upgrade_case(g, file_major(src.file) or 2, src.file.filename)
     if "t" in g:
         for d in g.values():
             if isinstance(d, h5py.Dataset):
@@ -207,7 +207,7 @@ def atomic_h5(path: str | Path, update: bool = False, results: bool = True
         with h5py.File(tmp, "a" if update else "w") as f:
             if results and "schema_name" not in f.attrs:
                 _init_root(f)
-            elif results and update and upgrade_file(f):
+            elif results and update and upgrade_file(f, str(path)):
                 write_summary(f)
             yield f
         with open(tmp, "rb") as fh:

@@ -18,9 +18,12 @@ from __future__ import annotations
 import h5py
 import numpy as np
 
+from ..errors import SpecError
+
 SCHEMA_NAME = "foldwing-results"
 SCHEMA_VERSION = "2.0"
 READABLE_MAJORS = (1, 2)
+MAX_EVENTS = 1_000_000   # rows of an events table upgraded in memory
 
 TEXT = h5py.string_dtype("utf-8")   # variable length
 EVENT_DTYPE = np.dtype([("time", "f8"), ("axis", "i1"), ("kind", TEXT), ("omega", "f8"),
@@ -47,13 +50,13 @@ def as_text(arr: np.ndarray) -> np.ndarray:
     objects; numeric fields as they are."""
     if arr.dtype.names is None:
         return arr
-    fields = [(n, TEXT if arr.dtype[n].kind in "SOU" else arr.dtype[n])
-              for n in arr.dtype.names]
-    out = np.empty(arr.shape, dtype=np.dtype(fields))
+    text = {n for n in arr.dtype.names if arr.dtype[n].kind in "SOU" and arr.dtype[n].shape == ()}
+    out = np.empty(arr.shape, dtype=np.dtype([(n, TEXT if n in text else arr.dtype[n])
+                                              for n in arr.dtype.names]))
     for n in arr.dtype.names:
-        if arr.dtype[n].kind in "SOU":
-            out[n] = [v.decode("utf-8", "replace") if isinstance(v, bytes) else str(v)
-                      for v in arr[n].ravel()]
+        if n in text:
+            out[n] = np.array([v.decode("utf-8", "replace") if isinstance(v, bytes) else str(v)
+                               for v in arr[n].ravel()], dtype=object).reshape(arr.shape)
         else:
             out[n] = arr[n]
     return out
@@ -63,31 +66,45 @@ def events_of(arr: np.ndarray, major: int) -> np.ndarray:
     """A stored events table as schema 2.0 has it: ``kind`` as str, ``axis`` 1 or 2 (a 1.x
     table's 0-based axis plus one)."""
     out = as_text(arr)
-    if major == 1 and out.dtype.names is not None and "axis" in out.dtype.names:
+    if major == 1 and out.dtype.names is not None and "axis" in out.dtype.names \
+            and out.dtype["axis"].kind in "iu":
         out["axis"] = out["axis"] + 1
     return out
 
 
-def upgrade_case(g: h5py.Group, major: int) -> None:
-    """Rewrite the events table of a case group of schema ``major`` in the 2.0 layout."""
-    if major >= 2 or "events" not in g or not isinstance(g["events"], h5py.Dataset):
+def upgrade_case(g: h5py.Group, major: int, label: str = "") -> None:
+    """Rewrite the events table of a case group of schema ``major`` in the 2.0 layout; a table
+    that is not one of schema ``major`` raises SpecError naming ``label`` (the file) and the
+    HDF5 path."""
+    if major >= 2 or "events" not in g:
         return
-    ev = g["events"]
-    attrs = dict(ev.attrs)
-    table = events_of(ev[()], major)
+    where = f"{label or g.file.filename}: {g.name}/events"
+    try:
+        ev = g["events"]
+        if not isinstance(ev, h5py.Dataset) or ev.ndim != 1 or ev.size > MAX_EVENTS \
+                or ev.dtype.names != EVENT_DTYPE.names:
+            raise ValueError(f"not a table of {', '.join(EVENT_DTYPE.names)}")
+        attrs = dict(ev.attrs)
+        table = events_of(ev[()], major).astype(EVENT_DTYPE)
+    except (ValueError, TypeError, KeyError, OSError, RuntimeError) as exc:
+        raise SpecError(f"{where}: cannot be upgraded from schema {major}.x "
+                        f"({str(exc)[:80]})") from None
     del g["events"]
-    new = g.create_dataset("events", data=table.astype(EVENT_DTYPE))
+    new = g.create_dataset("events", data=table)
     new.attrs.update(attrs)
 
 
-def upgrade_file(f: h5py.File) -> bool:
+def upgrade_file(f: h5py.File, label: str = "") -> bool:
     """Upgrade every case group of a 1.x file open for writing and stamp it 2.0; returns
-    whether anything changed (then the caller rewrites ``/summary``)."""
+    whether anything changed (then the caller rewrites ``/summary``). ``label`` names the
+    file in errors (the file open may be a temporary copy)."""
     major = file_major(f)
     if major is None or major >= 2:
         return False
-    for g in f.get("cases", {}).values():
-        upgrade_case(g, major)
+    cases = f.get("cases")
+    for g in cases.values() if isinstance(cases, h5py.Group) else ():
+        if isinstance(g, h5py.Group):
+            upgrade_case(g, major, label)
     f.attrs["schema_version"] = SCHEMA_VERSION
     f.attrs["upgraded_from"] = f"schema {major}.x"
     return True
