@@ -105,7 +105,17 @@ def test_dask_local_cluster_equals_process_pool_bit_for_bit(tmp_path):
     assert sorted(ra) == sorted(rb) == sorted(c.case_id for c in cases)
     for cid in ra:
         for name, arr in ra[cid].items():
-            assert arr.tobytes() == rb[cid][name].tobytes(), (cid, name)
+            assert _same_bits(arr, rb[cid][name]), (cid, name)
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    """Bit for bit, field by field; a text field (variable-length strings, read as objects
+    whose bytes are pointers) by value."""
+    if a.dtype != b.dtype or a.shape != b.shape:
+        return False
+    if a.dtype.names:
+        return all(_same_bits(a[n], b[n]) for n in a.dtype.names)
+    return a.tolist() == b.tolist() if a.dtype.kind == "O" else a.tobytes() == b.tobytes()
 
 
 @pytest.mark.parametrize("workers", ["1", "2"])

@@ -152,7 +152,7 @@ def write_case(parent: h5py.Group, spec, result: RunResult, *, source: str = "fo
         d.attrs["units"] = unit
     attach_scales(g, n)
     ev = g.create_dataset("events", data=events_table(result))
-    ev.attrs["units"] = "time: s, omega: rad/s, energy: J"
+    ev.attrs["units"] = "time: s, axis: 1 (non-fixed) or 2 (fixed), omega: rad/s, energy: J"
     g.attrs["status"] = "complete"
     return g
 

@@ -138,7 +138,7 @@ def test_two_sweeps_on_one_file(disjoint, tmp_path):
     err = refused.stderr.read()
     assert "being written by pid" in err and f"pid {first.pid} on host" in err \
         and "sweep" in err and len(err.strip().splitlines()) == 1
-    waiting = _start("sweep", b, "--out", out, "--quiet", "--wait")
+    waiting = _start("sweep", b, "--out", out, "--wait")   # -q would hide the notice
     time.sleep(0.8)
     assert first.poll() is None, "the first sweep must still be running"
     assert first.wait(timeout=120) == 0 and waiting.wait(timeout=120) == 0
