@@ -3,6 +3,8 @@
 Exit codes: 0 success, 1 a run or a file failed, 2 bad input (one line per problem on stderr,
 naming the field and the allowed range; no traceback; nothing written), 75 the results file is
 being written by another process (the line names it; retry, or pass ``--wait``), 130 Ctrl-C.
+The command's output goes to stdout; diagnostics (``debug:``/``warning:``/``error:`` lines) to
+stderr through :mod:`logging`, their level set by ``-v``/``-q`` (:mod:`orchestrator.logs`).
 """
 
 from __future__ import annotations
