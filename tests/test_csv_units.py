@@ -53,3 +53,14 @@ def test_every_csv_of_a_generated_batch_and_a_polar_has_units(tmp_path, cli):
                        "--out", tmp_path / "p.csv")
     assert code == 0, err
     assert all(split_column(h)[1] for h in read_csv_with_units(tmp_path / "p.csv")[0])
+
+
+def test_a_polar_csv_of_the_old_header_is_still_ours_to_replace(tmp_path, cli):
+    out = tmp_path / "p.csv"
+    out.write_text("alpha_deg,CL,CD,CN,CM,x_cp_over_c,hinge_moment_1,hinge_moment_2\n"
+                   "0,0,0,0,0,0,0,0\n")
+    args = ("polar", PAPER_DIR / "synchronous_40.yaml", "--alpha", "0:90:45", "--out", out)
+    code, _, err = cli(*args)
+    assert code == 2 and "a foldwing polar CSV); pass --force" in err
+    assert cli(*args, "--force")[0] == 0
+    assert len(read_csv_with_units(out)) == 3
