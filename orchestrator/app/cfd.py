@@ -83,8 +83,8 @@ def manifest_runs(out_dir: Path) -> list[PoseRun]:
             raise SpecError(f"{out_dir}/manifest.csv line {i}: folder must be "
                             f"{case_name}/{pose}, got {r.get('folder')!r}")
         try:
-            n = int(r.get("iterations", ""))
-            step = float(r.get("step") or 1.0)
+            n = int(r.get("iterations [-]", r.get("iterations", "")))
+            step = float(r.get("step [s]") or 1.0)
         except ValueError:
             raise SpecError(f"{out_dir}/manifest.csv line {i}: iterations and step must be "
                             "numbers") from None

@@ -40,10 +40,10 @@ LEVELS = ("coarse", "medium", "fine")
 REFINEMENT = 1.5
 ITERATIONS = 300
 AVERAGE_LAST = 100
-COLUMNS = ("mesh", "cells", "airspeed [m/s]", "path", "theta1 [deg]", "theta2 [deg]",
-           "incidence [deg]", "status", "iterations", "Q1 cfd [N*m]", "Q1 spread [N*m]",
+COLUMNS = ("mesh", "cells [-]", "airspeed [m/s]", "path", "theta1 [deg]", "theta2 [deg]",
+           "incidence [deg]", "status", "iterations [-]", "Q1 cfd [N*m]", "Q1 spread [N*m]",
            "Q1 panel [N*m]", "Q2 cfd [N*m]", "Q2 spread [N*m]", "Q2 panel [N*m]",
-           "CN cfd", "CN panel", "wall [s]")
+           "CN cfd [-]", "CN panel [-]", "wall [s]")
 MOTION_COLUMNS = ("t [s]", "theta1 [deg]", "theta2 [deg]", "Q1 cfd [N*m]", "Q1 panel [N*m]",
                   "Q2 cfd [N*m]", "Q2 panel [N*m]")
 #: the prescribed-motion run: synchronous 40 m/s to just past its final latch (0.49 s)
@@ -134,17 +134,17 @@ def run_study(out: Path, ranks: int = 1,
                 st = g["status"].asstr()[k]
                 Q, Qs, Qp = g["Q"][k], g["Q_range"][k], g["Q_panel"][k]
                 rows.append({
-                    "mesh": spec.openfoam.mesh, "cells": str(mesh_of(spec).cells),
+                    "mesh": spec.openfoam.mesh, "cells [-]": str(mesh_of(spec).cells),
                     "airspeed [m/s]": f"{flow.airspeed:g}",
                     "path": _path_of(pose.theta1_deg, pose.theta2_deg),
                     "theta1 [deg]": f"{pose.theta1_deg:g}", "theta2 [deg]": f"{pose.theta2_deg:g}",
                     "incidence [deg]": f"{_incidence(flow.U_w):.1f}",
-                    "status": st.split(":")[0], "iterations": str(int(g["iterations"][k])),
+                    "status": st.split(":")[0], "iterations [-]": str(int(g["iterations"][k])),
                     "Q1 cfd [N*m]": f"{Q[0]:.4g}", "Q1 spread [N*m]": f"{Qs[0]:.3g}",
                     "Q1 panel [N*m]": f"{Qp[0]:.4g}", "Q2 cfd [N*m]": f"{Q[1]:.4g}",
                     "Q2 spread [N*m]": f"{Qs[1]:.3g}", "Q2 panel [N*m]": f"{Qp[1]:.4g}",
-                    "CN cfd": f"{abs(g['F_w'][k][1]) / q_area:.4g}",
-                    "CN panel": f"{abs(g['F_panel_w'][k][1]) / q_area:.4g}",
+                    "CN cfd [-]": f"{abs(g['F_w'][k][1]) / q_area:.4g}",
+                    "CN panel [-]": f"{abs(g['F_panel_w'][k][1]) / q_area:.4g}",
                     "wall [s]": _wall_seconds(st)})
     _write_csv(out / "poses.csv", COLUMNS, rows)
     if motion_rows:
@@ -210,13 +210,13 @@ def error_table(csv_path: Path) -> str:
     for r in rows:
         if r["mesh"] != "coarse":
             continue
-        run = (f"{r['iterations']} it., {r['wall [s]']} s" if r["status"] == "finished"
-               else f"{r['status'] or 'not run'} ({r['iterations']} it.)")
+        run = (f"{r['iterations [-]']} it., {r['wall [s]']} s" if r["status"] == "finished"
+               else f"{r['status'] or 'not run'} ({r['iterations [-]']} it.)")
         out.append(f"| {r['path']} | {r['theta1 [deg]']}, {r['theta2 [deg]']} | "
                    f"{r['incidence [deg]']} | {r['airspeed [m/s]']} | "
                    f"{r['Q1 cfd [N*m]']} ± {r['Q1 spread [N*m]']} / {r['Q1 panel [N*m]']} | "
                    f"{r['Q2 cfd [N*m]']} ± {r['Q2 spread [N*m]']} / {r['Q2 panel [N*m]']} | "
-                   f"{r['CN cfd']} / {r['CN panel']} | {run} |")
+                   f"{r['CN cfd [-]']} / {r['CN panel [-]']} | {run} |")
     out += ["", "| pose [deg] | mesh | cells | Q1 CFD [N*m] | C_N CFD | Richardson (Q1) |",
             "|---|---|---|---|---|---|"]
     for t1, t2 in CONVERGENCE_POSES:
@@ -235,8 +235,8 @@ def error_table(csv_path: Path) -> str:
             if level == "fine":
                 note = ("no monotone convergence" if est is None
                         else f"order {est[0]:.2f}, fine-mesh error {est[1]:.3g} N*m")
-            out.append(f"| {t1:g}, {t2:g} | {level} | {r['cells']} | {r['Q1 cfd [N*m]']} | "
-                       f"{r['CN cfd']} | {note} |")
+            out.append(f"| {t1:g}, {t2:g} | {level} | {r['cells [-]']} | {r['Q1 cfd [N*m]']} | "
+                       f"{r['CN cfd [-]']} | {note} |")
     out += ["", *flat_plate_table(rows)]
     motion = Path(csv_path).with_name("motion.csv")
     if motion.is_file():
@@ -262,7 +262,7 @@ def flat_plate_table(rows: list[dict[str, str]]) -> list[str]:
         ref = (f"{cn90:.3f} (C_N90, Viterna & Corrigan)" if inc > 80 else
                f"{slope * math.sin(math.radians(inc)):.3f} (Helmbold slope x sin alpha)")
         lines.append(f"| {r['theta1 [deg]']}, {r['theta2 [deg]']} | {inc:g} | "
-                     f"{r['airspeed [m/s]']} | {r['CN cfd']} | {r['CN panel']} | {ref} |")
+                     f"{r['airspeed [m/s]']} | {r['CN cfd [-]']} | {r['CN panel [-]']} | {ref} |")
     return lines
 
 

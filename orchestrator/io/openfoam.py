@@ -228,9 +228,9 @@ def _row(spec: CaseSpec, run_name: str, pose, airspeed: float, steps: int,
             "theta1 [deg]": "" if pose is None else number(pose.theta1_deg, "pose.theta1_deg"),
             "theta2 [deg]": "" if pose is None else number(pose.theta2_deg, "pose.theta2_deg"),
             "airspeed [m/s]": number(airspeed, "pose.airspeed"),
-            "mesh": of.mesh, "cells": str(mesh_of(spec).cells), "iterations": str(steps),
-            "step": step,
-            "average_last": "" if pose is None else str(of.average_last),
+            "mesh": of.mesh, "cells [-]": str(mesh_of(spec).cells),
+            "iterations [-]": str(steps), "step [s]": step,
+            "average_last [-]": "" if pose is None else str(of.average_last),
             "turbulence_model": of.turbulence_model,
             "folder": f"{spec.name}/{run_name}", "tool_version": version}
 
@@ -294,10 +294,10 @@ def generate(cases: list[CaseSpec], out_dir: Path) -> Path:
         folders[c.name].update(files)
         rows += case_rows
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=["task", *rows[0]], lineterminator="\n")
+    writer = csv.DictWriter(buf, fieldnames=["task [-]", *rows[0]], lineterminator="\n")
     writer.writeheader()
     for i, r in enumerate(rows):
-        writer.writerow({"task": str(i), **r})
+        writer.writerow({"task [-]": str(i), **r})
     ranks = max((c.openfoam or OpenFoamSpec()).ranks for c in cases)
     hours = max((c.openfoam or OpenFoamSpec()).time_limit_minutes for c in cases) / 60.0
     batch_id = hashlib.sha256("\n".join(r["case_id"] + r["pose"] for r in rows)
