@@ -125,6 +125,12 @@ class FeasibilityMap:
                        for j in range(0, self.n - 1, c)]
         self._raster: np.ndarray | None = None
 
+    def detach(self) -> FeasibilityMap:
+        """Forget the evaluator (e.g. one bound to threads, which does not pickle): the map is
+        read-only from then on."""
+        self._evaluate = _detached
+        return self
+
     # -- sampling -----------------------------------------------------------------------------
     @property
     def evaluations(self) -> int:
@@ -323,6 +329,10 @@ class FeasibilityMap:
         t = np.arange(self.n) * self.unit
         gen = contourpy.contour_generator(t, t, r.T, name="serial")
         return [np.asarray(line) for line in gen.lines(0.5)]
+
+
+def _detached(pairs: np.ndarray):
+    raise RuntimeError("this map was detached from its evaluator (FeasibilityMap.detach)")
 
 
 def _gaps(line: np.ndarray):

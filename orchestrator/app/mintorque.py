@@ -73,8 +73,11 @@ class MinTorqueResult:
 class _Evaluator:
     """Cached deployment runs of one case at constant torques (t_end = t_max)."""
 
-    def __init__(self, spec: CaseSpec):
+    def __init__(self, spec: CaseSpec, outcomes=None):
+        from .outcomes import deploy_outcomes
+
         self.spec = spec
+        self._outcomes = outcomes or deploy_outcomes
         self.setup = setup_of(spec)
         t = spec.time
         self.time = TimeSettings(dt=t.dt, t_max=t.t_max, t_end=t.t_max, substeps=t.substeps)
@@ -96,13 +99,11 @@ class _Evaluator:
     def batch(self, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(deployed by t_max, deploy time [s]) for an (n, 2) array of torque pairs [N*m]: one
         batched co-simulation of the pairs not run yet (:func:`deploy_outcomes`), cached."""
-        from .outcomes import deploy_outcomes
-
         pairs = np.asarray(pairs, dtype=float).reshape(-1, 2)
         keys = [(round(a, 12), round(b, 12)) for a, b in pairs]
         todo = sorted(set(keys) - set(self.outcomes))
         if todo:
-            out = deploy_outcomes(self.spec, np.array(todo), t_end=self.time.t_max)
+            out = self._outcomes(self.spec, np.array(todo), t_end=self.time.t_max)
             for k, dep, t in zip(todo, out.deployed, out.deploy_time):
                 ok = bool(dep) and t <= self.spec.time.t_max + 1e-12
                 self.outcomes[k] = (ok, float(t) if ok else math.nan)
@@ -164,7 +165,7 @@ def search_lines(evaluate, lines: list[Line], step: float, unit: float
 
 
 def search(spec: CaseSpec, cap: float = 100.0, tol: float = 0.1, grid: int = 11,
-           topology: float = 5.0, progress=None) -> MinTorqueResult:
+           topology: float = 5.0, progress=None, outcomes=None) -> MinTorqueResult:
     """Map the feasible torques of one case and read its minima (see the module docstring).
 
     Parameters
@@ -174,9 +175,12 @@ def search(spec: CaseSpec, cap: float = 100.0, tol: float = 0.1, grid: int = 11,
     tol : requested resolution [N*m]; the lattice unit used (``result.tol``) is <= tol.
     grid : coarse samples per axis. topology : smallest quadtree cell [N*m].
     progress : optional callable(n) told of every n runs done.
+    outcomes : what runs the batches of torque pairs, with the signature of
+        :func:`orchestrator.app.outcomes.deploy_outcomes` (the default); e.g.
+        :meth:`orchestrator.app.shared_batches.SharedBatches.deploy_outcomes`.
     """
     settings = MapSettings(cap=cap, grid=grid, topology=max(topology, tol), resolution=tol)
-    ev = _Evaluator(spec)
+    ev = _Evaluator(spec, outcomes)
     d = spec.drive
     given = (getattr(d.axis1, "torque", math.nan), getattr(d.axis2, "torque", math.nan))
     fmap = FeasibilityMap(ev.batch, settings, progress=progress).build()

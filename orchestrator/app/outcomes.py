@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
 
@@ -59,6 +60,15 @@ def deploy_outcomes(spec: CaseSpec | str | Path, torque_pairs, *, t_end: float |
     outcomes, scalar speed), as do fewer than ``orchestrator.cosim.batch.MIN_LANES`` pairs.
     The signature and the meaning of the fields are stable.
     """
+    # a generator: the lanes are built chunk by chunk, never all at once
+    return lane_outcomes(deploy_lanes(spec, torque_pairs, t_end=t_end),
+                         memory_limit=memory_limit)
+
+
+def deploy_lanes(spec: CaseSpec | str | Path, torque_pairs, *, t_end: float | None = None
+                 ) -> Iterator[Lane]:
+    """The lanes of :func:`deploy_outcomes` (its arguments), built one by one as they are
+    taken; the arguments are checked at once."""
     spec = spec if isinstance(spec, CaseSpec) else load_case(spec)
     pairs = np.asarray(torque_pairs, dtype=float).reshape(-1, 2)
     if not np.isfinite(pairs).all():
@@ -74,5 +84,4 @@ def deploy_outcomes(spec: CaseSpec | str | Path, torque_pairs, *, t_end: float |
         return Lane(ChainIntegrator(base.dynamics, base.joints, drives, base.mode),
                     setup.backend, time, setup.coupling)
 
-    # a generator: the lanes are built chunk by chunk, never all at once
-    return lane_outcomes((lane(T1, T2) for T1, T2 in pairs), memory_limit=memory_limit)
+    return (lane(T1, T2) for T1, T2 in pairs)

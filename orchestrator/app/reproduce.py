@@ -75,7 +75,7 @@ def reproduce(out: Path, *, workers: int = 2, scheduler: str | None = None,
     try:
         with executor(workers, scheduler) as pool:
             studies = run_study(specs, pool, cap=cap, tol=tol, grid=grid, progress=progress,
-                                desc="reproduce")
+                                desc="reproduce", groups=None if scheduler else workers)
     except BaseException as exc:  # Ctrl-C or a failure: keep the finished searches
         partial = getattr(exc, "partial", None)
         if partial and any(s.search for s in partial.values()):
