@@ -159,7 +159,8 @@ def cmd_mintorque(args) -> int:
                 studies = run_study(cases, pool, cap=args.cap, tol=args.tol,
                                     map_grid=args.grid, topology=args.topology,
                                     grid=args.surface, progress=not args.quiet,
-                                    desc="mintorque")
+                                    desc="mintorque",
+                                    groups=None if args.scheduler else args.workers)
         except BaseException as exc:  # Ctrl-C or a failure: keep every finished search
             partial = getattr(exc, "partial", None)
             if partial and any(s.search for s in partial.values()):

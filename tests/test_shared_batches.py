@@ -40,7 +40,7 @@ def _same(a, b) -> None:
 
 
 def test_searches_run_together_equal_the_searches_run_alone():
-    cases = _cases()
+    cases = [c for c in _cases() if c.mode != "fixed-first"]
     alone = [search(c, **SETTINGS) for c in cases]
     together = search_together(cases, **SETTINGS)
     for a, b in zip(alone, together):

@@ -188,6 +188,9 @@ class PanelModel:
         ns = self.n_span
         self._q = np.ascontiguousarray(np.concatenate((q_fwd, q_rev), axis=1).reshape(ns * 12, 36))
         self._qt = np.ascontiguousarray(self._q.T)
+        # the forward lattice's columns alone (the batch path when no strip sees TE flow)
+        self._qt_fwd = np.ascontiguousarray(
+            self._qt.reshape(36, self.n_span, 12)[:, :, :6].reshape(36, -1))
         self._umid = np.ascontiguousarray(
             rigid_velocity_map(self.geometry.mid_points).reshape(ns * 3, 6))
         self._umid_t = np.ascontiguousarray(self._umid.T)
@@ -270,7 +273,8 @@ class PanelModel:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Quasi-steady loads for many states: (n,3) inputs -> force_w (n,3), moment_w (n,3)."""
         st = self.evaluate_batch_strips(v_air_w, omega_w, rho, mu)
-        return st.force.sum(axis=-2), st.moment.sum(axis=-2)
+        # the sums over the strips (einsum: the order of ``sum(axis=-2)``, ~10x faster)
+        return np.einsum("nkj->nj", st.force), np.einsum("nkj->nj", st.moment)
 
     def evaluate_batch_strips(
         self, v_air_w: Any, omega_w: Any, rho: float, mu: float
@@ -282,8 +286,11 @@ class PanelModel:
         s = np.concatenate((v, w), axis=1)
         n = s.shape[0]
         ss = (s[:, :, None] * s[:, None, :]).reshape(n, 36)
-        att = (ss @ self._qt).reshape(n, self.n_span, 12)
         u = (s @ self._umid_t).reshape(n, self.n_span, 3)
+        if (u[..., 0] <= 0.0).all():  # every strip sees flow from the LE (no nan)
+            att = (ss @ self._qt_fwd).reshape(n, self.n_span, 6)
+        else:
+            att = (ss @ self._qt).reshape(n, self.n_span, 12)
         return strip_loads(att, u, s[:, 5], rho, mu, self.geometry, self.params)
 
     def evaluate_direct(self, v_air_w: Any, omega_w: Any, rho: float, mu: float) -> WingLoads:

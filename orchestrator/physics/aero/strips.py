@@ -88,7 +88,8 @@ def strip_loads(
     geo: StripGeometry,
     p: BlendParams,
 ) -> StripState:
-    """Blend the branches. ``att`` (..., ns, 12): rho-less attached [F, M] forward then reverse;
+    """Blend the branches. ``att`` (..., ns, 12): rho-less attached [F, M] forward then reverse
+    (or (..., ns, 6), forward only, when no strip sees flow from the TE, ``u_x > 0``);
     ``u`` (..., ns, 3) local air velocity at the mid-chord points; ``omega_z`` (...,) pitch rate."""
     ux = u[..., 0]
     un = u[..., 1]
@@ -96,7 +97,12 @@ def strip_loads(
     uc = -ux
     q_in = 0.5 * rho * (uc * uc + un * un)
     fwd = uc >= 0.0
-    a_fm = rho * np.where(fwd[..., None], att[..., :6], att[..., 6:])
+    if att.shape[-1] == 6:
+        if not fwd.all():
+            raise ValueError("strip_loads: TE flow needs the reverse lattice's loads")
+        a_fm = rho * att
+    else:
+        a_fm = rho * np.where(fwd[..., None], att[..., :6], att[..., 6:])
     alpha = np.arctan2(un, uc)
     area = geo.chord * geo.dz
     if p.post_stall:
