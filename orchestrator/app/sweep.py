@@ -5,6 +5,13 @@ Each finished case is written at once, by the parent process, into its own small
 ends, is interrupted or fails, the parts are merged into the results file, which is itself
 replaced atomically. A rerun skips every case_id that is complete in the results file or in a
 part, so a sweep killed with SIGKILL resumes where it stopped.
+
+Cases that share a batch key (:func:`orchestrator.app.batch.batch_key`: the same wing, backend,
+dt, ...) run together through the batched engine, in tasks of ``batch_lanes`` to twice as many
+cases (a group of fewer than ``batch_lanes`` cases runs case by case): the same results
+and HDF5 output as case by case (bit for bit with the vacuum and analytic backends, to the aero
+kernels' round-off, ~1e-15 relative, with the panel and surrogate ones). A case of a batch task
+is finished, and kept, when its task is.
 """
 
 from __future__ import annotations
@@ -16,12 +23,19 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
+import numpy as np
 
+from ..cosim import batch as batch_engine
 from ..cosim.loop import RunResult
 from ..io.hdf5 import atomic_h5, copy_case, write_case, write_summary
 from ..io.spec import CaseSpec
+from .batch import batch_key, run_batch
 from .execution import abandon, completed, interruptible
 from .runner import run_case
+
+#: fewest cases per batch task of a sweep (a batch pays from a few dozen lanes; a task's cases
+#: are kept when the whole task finishes, so this is also the granularity of a resumed sweep)
+BATCH_LANES = 32
 
 
 def simulate(spec_json: str) -> tuple[str, RunResult, str]:
@@ -29,6 +43,36 @@ def simulate(spec_json: str) -> tuple[str, RunResult, str]:
     spec = CaseSpec.model_validate_json(spec_json)
     result = run_case(spec)
     return spec.case_id, result, result.meta["backend"]
+
+
+def simulate_batch(spec_jsons: list[str]) -> list[tuple[str, RunResult, str]]:
+    """Worker task: cases of one batch key as one batch; (case_id, result, backend) each."""
+    specs = [CaseSpec.model_validate_json(j) for j in spec_jsons]
+    return [(s.case_id, r, r.meta["backend"]) for s, r in zip(specs, run_batch(specs))]
+
+
+def sweep_tasks(specs: list[CaseSpec], batch_lanes: int | None = BATCH_LANES
+                ) -> list[list[CaseSpec]]:
+    """The cases of each task: the cases of one batch key (explicit coupling), if there are at
+    least ``batch_lanes`` of them, cut into ``n // batch_lanes`` batches of near-equal size
+    (in their order); every other case alone (a smaller group keeps the case-by-case
+    granularity of progress and resumption). ``batch_lanes`` None or 0: all alone."""
+    if not batch_lanes:
+        return [[s] for s in specs]
+    size = max(int(batch_lanes), batch_engine.MIN_LANES)
+    groups: dict[str, list[CaseSpec]] = {}
+    for s in specs:
+        key = batch_key(s) if s.coupling.scheme != "implicit" else f"alone:{s.case_id}"
+        groups.setdefault(key, []).append(s)
+    alone, batches = [], []
+    for same in groups.values():
+        k = len(same) // size
+        if k == 0:
+            alone += [[s] for s in same]
+        else:
+            cuts = np.linspace(0, len(same), k + 1).round().astype(int)
+            batches += [same[a:b] for a, b in zip(cuts[:-1], cuts[1:])]
+    return alone + batches
 
 
 def parts_dir(out: Path) -> Path:
@@ -102,9 +146,11 @@ class SweepStats:
 
 
 def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
-              progress: bool = True, replace: bool = False) -> SweepStats:
+              progress: bool = True, replace: bool = False,
+              batch_lanes: int | None = BATCH_LANES) -> SweepStats:
     """Run every case not yet complete in ``out``; keep each one as soon as it finishes.
     ``replace``: start afresh (the existing file is replaced once the sweep is merged).
+    ``batch_lanes``: cases per batch task (:func:`sweep_tasks`; None or 0: case by case).
     Call it with the writer lock of ``out`` held (:func:`~orchestrator.io.ownership.
     results_writer`)."""
     from tqdm import tqdm
@@ -124,15 +170,21 @@ def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
     futures = []
     with interruptible():  # a second Ctrl-C, even during the merge, exits at once
         try:
-            futures = [pool.submit(simulate, s.canonical_json()) for s in todo.values()]
+            for task in sweep_tasks(list(todo.values()), batch_lanes):
+                if len(task) == 1:
+                    futures.append(pool.submit(simulate, task[0].canonical_json()))
+                else:
+                    futures.append(pool.submit(simulate_batch,
+                                               [s.canonical_json() for s in task]))
             for fut in completed(futures):
-                cid, result, backend = fut.result()
-                with atomic_h5(pdir / f"{cid}.h5") as f:
-                    g = write_case(f["cases"], todo[cid], result, backend=backend)
-                    g.attrs["computed_at"] = time.time()
-                stats.computed += 1
-                stats.failed += result.outcome.startswith("failed")
-                bar.update(1)
+                done = fut.result()
+                for cid, result, backend in [done] if isinstance(done, tuple) else done:
+                    with atomic_h5(pdir / f"{cid}.h5") as f:
+                        g = write_case(f["cases"], todo[cid], result, backend=backend)
+                        g.attrs["computed_at"] = time.time()
+                    stats.computed += 1
+                    stats.failed += result.outcome.startswith("failed")
+                    bar.update(1)
         except BaseException:
             abandon(pool, futures)  # stop computing before the merge: nothing is pending
             raise
