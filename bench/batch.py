@@ -47,7 +47,7 @@ from orchestrator.io.spec import CaseSpec, load_case, load_cases  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "cases" / "paper"
-SIZES = (1, 16, 256, 1024)
+SIZES = tuple(int(x) for x in os.environ.get("BENCH_SIZES", "1,16,256,1024").split(","))
 N_SCALAR = 32
 
 

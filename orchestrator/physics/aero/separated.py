@@ -34,9 +34,11 @@ def cd90_finite_ar(aspect_ratio: float) -> float:
     return float(min(1.11 + 0.018 * aspect_ratio, 2.01))
 
 
-def normal_coefficient(alpha_f: np.ndarray, cd90: float, k: float) -> np.ndarray:
-    """Separated-branch normal-force coefficient C_N(alpha_f) >= 0, monotone, C_N(90 deg) = cd90."""
-    sa = np.sin(alpha_f)
+def normal_coefficient(alpha_f: np.ndarray, cd90: float, k: float,
+                       sin_alpha: np.ndarray | None = None) -> np.ndarray:
+    """Separated-branch normal-force coefficient C_N(alpha_f) >= 0, monotone, C_N(90 deg) = cd90
+    (``sin_alpha``: ``sin(alpha_f)`` if the caller has it)."""
+    sa = np.sin(alpha_f) if sin_alpha is None else sin_alpha
     return cd90 * sa / (k + (1.0 - k) * sa)
 
 
@@ -75,10 +77,13 @@ def separation_weight(sin2_alpha: np.ndarray, table: tuple[np.ndarray, np.ndarra
     return np.interp(sin2_alpha, table[0], table[1])
 
 
-def cp_from_windward(alpha_f: np.ndarray, alpha_lo: float) -> np.ndarray:
-    """Separated-branch centre of pressure, fraction of chord from the windward edge."""
+def cp_from_windward(alpha_f: np.ndarray, alpha_lo: float,
+                     sin_alpha: np.ndarray | None = None) -> np.ndarray:
+    """Separated-branch centre of pressure, fraction of chord from the windward edge
+    (``sin_alpha``: ``sin(alpha_f)`` if the caller has it)."""
     s0 = np.sin(alpha_lo)
-    s = np.clip((np.sin(alpha_f) - s0) / (1.0 - s0), 0.0, 1.0)
+    sa = np.sin(alpha_f) if sin_alpha is None else sin_alpha
+    s = np.minimum(np.maximum((sa - s0) / (1.0 - s0), 0.0), 1.0)  # np.clip, fewer calls
     return 0.25 + 0.25 * s
 
 

@@ -112,16 +112,17 @@ def strip_loads(
         pw = un * un + (oz * geo.chord) ** 2 / 12.0
         w = separation_weight(pw / (pw + auc * auc + 1e-300), p.weight_table)
         alpha_f = np.arctan2(aun, auc)
-        n_sep = q_in * area * normal_coefficient(alpha_f, p.cd90, p.k_shape) * np.sign(un)
+        sin_f = np.sin(alpha_f)   # once, for C_N and the centre of pressure
+        n_sep = q_in * area * normal_coefficient(alpha_f, p.cd90, p.k_shape, sin_f) * np.sign(un)
         if p.rotational_circulation:
             n_sep = n_sep + (0.25 * np.pi * rho) * area * geo.chord * uc * oz
-        xw = cp_from_windward(alpha_f, p.alpha_lo)
+        xw = cp_from_windward(alpha_f, p.alpha_lo, sin_f)
         x_cp = geo.x_le - np.where(fwd, xw, 1.0 - xw) * geo.chord
         m_rd = (-0.5 / 32.0 * rho * p.cd90) * oz * np.abs(oz) * geo.chord**4 * geo.dz
         wn = w * n_sep
         v = 1.0 - w
-        force = a_fm[..., :3] * v[..., None]
-        moment = a_fm[..., 3:] * v[..., None]
+        fm = a_fm * v[..., None]   # one contiguous product: force | moment
+        force, moment = fm[..., :3], fm[..., 3:]
         force[..., 1] += wn
         moment[..., 0] -= geo.z * wn
         moment[..., 2] += x_cp * wn + w * m_rd
