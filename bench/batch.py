@@ -20,6 +20,7 @@ spin against the other processes and slow the panel kernel ~5x.
     python bench/batch.py            # panel, then surrogate (a small grid is built first, ~1 s)
     python bench/batch.py S.h5       # surrogate from an existing file of the paper wing
     python bench/batch.py --panel    # panel only
+    BENCH_SIZES=256,1024 python bench/batch.py    # other lane counts
 """
 
 from __future__ import annotations

@@ -60,8 +60,8 @@ MEMORY_LIMIT = 256 * 2 ** 20
 MAX_CHUNK = 4096
 #: fewer explicit lanes than this in a chunk run one by one in the scalar loop: a batch step
 #: costs ~0.5 ms of numpy calls whatever its size, so it pays from a dozen or two lanes
-#: (``bench/batch.py``: 16 lanes 1.1-1.8x faster than the scalar loop on the panel backend,
-#: 0.7x on the surrogate; 256 lanes 7-9x)
+#: (``bench/batch.py``: 16 lanes 2-3.4x faster than the scalar loop on the panel backend,
+#: 0.7-0.9x on the surrogate; 256 lanes 11-15x and 5-7.5x)
 MIN_LANES = 16
 #: per-lane bytes besides the aero kernel and the history: integrator objects, event log,
 #: state and RK4 arrays (checked by the tests with tracemalloc)
