@@ -236,8 +236,9 @@ class _Batch:
         for k, e in zip(where, self.events):
             out.events[k] = e
         if self.record:
-            out.history = np.full((len(out.lanes), int(self.n_steps.max()) + 1, ROW_WIDTH),
-                                  math.nan)
+            # rows [0, rows[k]) of lane k are written before they are read; np.empty leaves the
+            # pages of rows a lane never reaches (it ended early) untouched
+            out.history = np.empty((len(out.lanes), int(self.n_steps.max()) + 1, ROW_WIDTH))
             out.rows = np.zeros(len(out.lanes), dtype=np.int64)
         self.furthest = np.full((2, n), -math.inf)
         self.rows = np.zeros(n, dtype=np.int64)
