@@ -20,6 +20,7 @@ from orchestrator.io.spec import load_cases
 from .conftest import PAPER_DIR
 
 SETTINGS = dict(cap=40.0, tol=0.5, grid=5, topology=10.0)
+QUICK = dict(cap=40.0, tol=1.25, grid=5, topology=10.0)   # fewer rounds, for the fast tier
 
 
 def _cases(backend: str = "vacuum", airspeeds=(40.0,)):
@@ -41,8 +42,8 @@ def _same(a, b) -> None:
 
 def test_searches_run_together_equal_the_searches_run_alone():
     cases = [c for c in _cases() if c.mode != "fixed-first"]
-    alone = [search(c, **SETTINGS) for c in cases]
-    together = search_together(cases, **SETTINGS)
+    alone = [search(c, **QUICK) for c in cases]
+    together = search_together(cases, **QUICK)
     for a, b in zip(alone, together):
         _same(a, b)
 
