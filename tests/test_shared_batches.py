@@ -109,3 +109,28 @@ def test_groups_deal_the_cases_round_robin():
     assert groups_of(5, 2) == [[0, 2, 4], [1, 3]]
     assert groups_of(2, 4) == [[0], [1]]
     assert groups_of(0, 3) == []
+
+
+def test_an_interrupted_group_hands_over_the_searches_it_finished(monkeypatch):
+    """Ctrl-C in one search of an in-process group (here raised by a stand-in search): the
+    study's partial results keep the searches of the group that had finished."""
+    from orchestrator.app import mintorque
+
+    cases = _cases()
+    done = []
+
+    def fake_search(spec, *args, outcomes=None, **kw):
+        if spec.mode == "fixed-first":
+            while len(done) < len(cases) - 1:   # the others finish first
+                threading.Event().wait(0.01)
+            raise KeyboardInterrupt
+        done.append(spec.case_id)
+        return mintorque.MinTorqueResult(name=spec.name, mode=spec.mode,
+                                         airspeed=spec.airspeed, status="ok", tol=1.0, cap=1.0)
+
+    monkeypatch.setattr(mintorque, "search", fake_search)
+    with pytest.raises(KeyboardInterrupt) as info:
+        run_study(cases, SerialExecutor(), progress=False, groups=1)
+    partial = info.value.partial
+    kept = sorted(cid for cid, st in partial.items() if st.search is not None)
+    assert kept == sorted(done) and len(kept) == len(cases) - 1

@@ -104,7 +104,8 @@ def search_together(specs: list[CaseSpec], cap: float = 100.0, tol: float = 0.1,
                     grid: int = 11, topology: float = 5.0) -> list:
     """:func:`orchestrator.app.mintorque.search` of every spec (all of one batch key), the
     searches' rounds merged into shared batches; results in the order of ``specs``. An error
-    of one search is raised (after the others finished)."""
+    of one search is raised (after the others finished), and so is an interruption; either
+    carries the searches finished by then as ``finished_searches``, [(spec, result)]."""
     from ..io.build import setup_of
     from .mintorque import search
 
@@ -126,16 +127,25 @@ def search_together(specs: list[CaseSpec], cap: float = 100.0, tol: float = 0.1,
 
     threads = [threading.Thread(target=one, args=(k,), daemon=True, name=f"search-{k}")
                for k in range(len(specs))]
-    for th in threads:
-        th.start()
-    for th in threads:
-        th.join()
-    if errors:
-        raise errors[0]
-    for res in results:  # their evaluators hold the threads' lock
-        if res.fmap is not None:
-            res.fmap.detach()
-    return results
+    try:
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join()
+        if errors:
+            raise errors[0]
+    except BaseException as exc:  # e.g. Ctrl-C of an in-process task: keep what is finished
+        exc.finished_searches = [(specs[k], _detached(r))  # type: ignore[attr-defined]
+                                 for k, r in enumerate(results) if r is not None]
+        raise
+    return [_detached(r) for r in results]
+
+
+def _detached(res):
+    """``res`` with its map detached from the shared evaluator (whose lock does not pickle)."""
+    if res.fmap is not None:
+        res.fmap.detach()
+    return res
 
 
 def groups_of(n: int, parts: int) -> list[list[int]]:

@@ -82,6 +82,8 @@ def run_study(specs: list[CaseSpec], pool: Executor, *, cap: float = 100.0, tol:
     except BaseException as exc:
         for f in pending:
             f.cancel()
+        for spec, res in getattr(exc, "finished_searches", ()):  # of an in-process group
+            out[spec.case_id].search = res
         exc.partial = out  # type: ignore[attr-defined]
         raise
     finally:
