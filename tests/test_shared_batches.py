@@ -134,3 +134,4 @@ def test_an_interrupted_group_hands_over_the_searches_it_finished(monkeypatch):
     partial = info.value.partial
     kept = sorted(cid for cid, st in partial.items() if st.search is not None)
     assert kept == sorted(done) and len(kept) == len(cases) - 1
+

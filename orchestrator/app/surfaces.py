@@ -6,8 +6,6 @@ import math
 
 import numpy as np
 
-from ..cosim.loop import TimeSettings, run
-from ..io.build import setup_of
 from ..io.spec import CaseSpec
 
 
@@ -21,17 +19,15 @@ def with_torques(spec: CaseSpec, T1: float, T2: float) -> CaseSpec:
 
 def deploy_time_surface(spec: CaseSpec, T1: np.ndarray, T2: np.ndarray,
                         t_end: float) -> np.ndarray:
-    """Deployment time [s] at every (T1[i], T2[j]); nan where not deployed by ``t_end``."""
-    setup = setup_of(spec)
-    t = spec.time
-    ts = TimeSettings(dt=t.dt, t_max=t.t_max, t_end=t_end, substeps=t.substeps)
-    out = np.full((len(T1), len(T2)), np.nan)
-    for i, a in enumerate(T1):
-        for j, b in enumerate(T2):
-            res = run(setup.integrator(with_torques(spec, a, b)), setup.backend, ts,
-                      setup.coupling)
-            out[i, j] = res.deploy_time if res.deployed else math.nan
-    return out
+    """Deployment time [s] at every (T1[i], T2[j]) [N*m]; nan where not deployed by ``t_end``
+    [s]. The runs are ``run_case`` of the spec at those constant torques, all of them one
+    batch (:func:`orchestrator.app.outcomes.deploy_outcomes`)."""
+    from .outcomes import deploy_outcomes
+
+    T1, T2 = np.asarray(T1, dtype=float), np.asarray(T2, dtype=float)
+    pairs = np.stack(np.meshgrid(T1, T2, indexing="ij"), axis=-1).reshape(-1, 2)
+    o = deploy_outcomes(spec, pairs, t_end=t_end)
+    return np.where(o.deployed, o.deploy_time, math.nan).reshape(len(T1), len(T2))
 
 
 def surface_task(spec_json: str, T1: list[float], T2: list[float], t_end: float):
