@@ -20,6 +20,7 @@ spin against the other processes and slow the panel kernel ~5x.
     python bench/batch.py            # panel, then surrogate (a small grid is built first, ~1 s)
     python bench/batch.py S.h5       # surrogate from an existing file of the paper wing
     python bench/batch.py --panel    # panel only
+    BENCH_SIZES=256,1024 python bench/batch.py    # other lane counts
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ from orchestrator.io.spec import CaseSpec, load_case, load_cases  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "cases" / "paper"
-SIZES = (1, 16, 256, 1024)
+SIZES = tuple(int(x) for x in os.environ.get("BENCH_SIZES", "1,16,256,1024").split(","))
 N_SCALAR = 32
 
 

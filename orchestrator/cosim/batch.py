@@ -60,8 +60,8 @@ MEMORY_LIMIT = 256 * 2 ** 20
 MAX_CHUNK = 4096
 #: fewer explicit lanes than this in a chunk run one by one in the scalar loop: a batch step
 #: costs ~0.5 ms of numpy calls whatever its size, so it pays from a dozen or two lanes
-#: (``bench/batch.py``: 16 lanes 1.1-1.8x faster than the scalar loop on the panel backend,
-#: 0.7x on the surrogate; 256 lanes 7-9x)
+#: (``bench/batch.py``: 16 lanes 2-3.4x faster than the scalar loop on the panel backend,
+#: 0.7-0.9x on the surrogate; 256 lanes 11-15x and 5-7.5x)
 MIN_LANES = 16
 #: per-lane bytes besides the aero kernel and the history: integrator objects, event log,
 #: state and RK4 arrays (checked by the tests with tracemalloc)
@@ -236,8 +236,9 @@ class _Batch:
         for k, e in zip(where, self.events):
             out.events[k] = e
         if self.record:
-            out.history = np.full((len(out.lanes), int(self.n_steps.max()) + 1, ROW_WIDTH),
-                                  math.nan)
+            # rows [0, rows[k]) of lane k are written before they are read; np.empty leaves the
+            # pages of rows a lane never reaches (it ended early) untouched
+            out.history = np.empty((len(out.lanes), int(self.n_steps.max()) + 1, ROW_WIDTH))
             out.rows = np.zeros(len(out.lanes), dtype=np.int64)
         self.furthest = np.full((2, n), -math.inf)
         self.rows = np.zeros(n, dtype=np.int64)

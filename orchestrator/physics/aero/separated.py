@@ -35,9 +35,11 @@ def cd90_finite_ar(aspect_ratio: float) -> float:
     return float(min(1.11 + 0.018 * aspect_ratio, 2.01))
 
 
-def normal_coefficient(alpha_f: np.ndarray, cd90: float, k: float) -> np.ndarray:
-    """Separated-branch normal-force coefficient C_N(alpha_f) >= 0, monotone, C_N(90 deg) = cd90."""
-    sa = np.sin(alpha_f)
+def normal_coefficient(alpha_f: np.ndarray, cd90: float, k: float,
+                       sin_alpha: np.ndarray | None = None) -> np.ndarray:
+    """Separated-branch normal-force coefficient C_N(alpha_f) >= 0, monotone, C_N(90 deg) = cd90
+    (``sin_alpha``: ``sin(alpha_f)`` if the caller has it)."""
+    sa = np.sin(alpha_f) if sin_alpha is None else sin_alpha
     return cd90 * sa / (k + (1.0 - k) * sa)
 
 
@@ -96,12 +98,15 @@ def smooth_ramp(x: np.ndarray, eps: float = CP_RAMP_ROUNDING) -> np.ndarray:
     return r
 
 
-def cp_from_windward(alpha_f: np.ndarray, alpha_lo: float) -> np.ndarray:
+def cp_from_windward(alpha_f: np.ndarray, alpha_lo: float,
+                     sin_alpha: np.ndarray | None = None) -> np.ndarray:
     """Separated-branch centre of pressure, fraction of chord from the windward edge: 0.25 at
     the blend's start ``alpha_lo``, rising linearly in sin(alpha_f) to 0.5 at 90 deg (the start's
-    corner rounded, ``smooth_ramp``; sin <= 1 keeps it <= 0.5)."""
+    corner rounded, ``smooth_ramp``; sin <= 1 keeps it <= 0.5). ``sin_alpha``: ``sin(alpha_f)``
+    if the caller has it."""
     s0 = np.sin(alpha_lo)
-    return 0.25 + 0.25 * smooth_ramp((np.sin(alpha_f) - s0) / (1.0 - s0))
+    sa = np.sin(alpha_f) if sin_alpha is None else sin_alpha
+    return 0.25 + 0.25 * smooth_ramp((sa - s0) / (1.0 - s0))
 
 
 def friction_coefficient(reynolds: np.ndarray) -> np.ndarray:

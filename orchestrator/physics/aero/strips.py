@@ -89,7 +89,8 @@ def strip_loads(
     geo: StripGeometry,
     p: BlendParams,
 ) -> StripState:
-    """Blend the branches. ``att`` (..., ns, 12): rho-less attached [F, M] forward then reverse;
+    """Blend the branches. ``att`` (..., ns, 12): rho-less attached [F, M] forward then reverse
+    (or (..., ns, 6), forward only, when no strip sees flow from the TE, ``u_x > 0``);
     ``u`` (..., ns, 3) local air velocity at the mid-chord points; ``omega_z`` (...,) pitch rate."""
     ux = u[..., 0]
     un = u[..., 1]
@@ -97,7 +98,12 @@ def strip_loads(
     uc = -ux
     q_in = 0.5 * rho * (uc * uc + un * un)
     fwd = uc >= 0.0
-    a_fm = rho * np.where(fwd[..., None], att[..., :6], att[..., 6:])
+    if att.shape[-1] == 6:
+        if not fwd.all():
+            raise ValueError("strip_loads: TE flow needs the reverse lattice's loads")
+        a_fm = rho * att
+    else:
+        a_fm = rho * np.where(fwd[..., None], att[..., :6], att[..., 6:])
     alpha = np.arctan2(un, uc)
     area = geo.chord * geo.dz
     if p.post_stall:
@@ -107,16 +113,17 @@ def strip_loads(
         pw = un * un + (oz * geo.chord) ** 2 / 12.0
         w = separation_weight(pw / (pw + auc * auc + 1e-300), p.weight_table)
         alpha_f = np.arctan2(aun, auc)
-        n_sep = q_in * area * normal_coefficient(alpha_f, p.cd90, p.k_shape) * np.sign(un)
+        sin_f = np.sin(alpha_f)   # once, for C_N and the centre of pressure
+        n_sep = q_in * area * normal_coefficient(alpha_f, p.cd90, p.k_shape, sin_f) * np.sign(un)
         if p.rotational_circulation:
             n_sep = n_sep + (0.25 * np.pi * rho) * area * geo.chord * uc * oz
-        xw = cp_from_windward(alpha_f, p.alpha_lo)
+        xw = cp_from_windward(alpha_f, p.alpha_lo, sin_f)
         x_cp = geo.x_le - np.where(fwd, xw, 1.0 - xw) * geo.chord
         m_rd = (-0.5 / 32.0 * rho * p.cd90) * oz * np.abs(oz) * geo.chord**4 * geo.dz
         wn = w * n_sep
         v = 1.0 - w
-        force = a_fm[..., :3] * v[..., None]
-        moment = a_fm[..., 3:] * v[..., None]
+        fm = a_fm * v[..., None]   # one contiguous product: force | moment
+        force, moment = fm[..., :3], fm[..., 3:]
         force[..., 1] += wn
         moment[..., 0] -= geo.z * wn
         moment[..., 2] += x_cp * wn + w * m_rd
