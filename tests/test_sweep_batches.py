@@ -16,6 +16,7 @@ from orchestrator.app.sweep import run_sweep, sweep_tasks
 from orchestrator.io.spec import load_cases
 
 from .conftest import PAPER_DIR
+from .test_sweep import _same_bits
 
 
 def _sweep(tmp_path, torques, backend="vacuum", t_end=0.6, extra=None):
@@ -47,7 +48,7 @@ def _compare(a, b, exact: bool) -> None:
         assert sorted(da) == sorted(db) and sorted(aa) == sorted(ab)
         for k in da:
             if exact:
-                assert da[k].tobytes() == db[k].tobytes(), (cid, k)
+                assert _same_bits(da[k], db[k]), (cid, k)
                 continue
             fields = da[k].dtype.names or (None,)   # the event table: field by field
             for name in fields:
@@ -56,7 +57,7 @@ def _compare(a, b, exact: bool) -> None:
                     np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12,
                                                err_msg=f"{cid} {k} {name}")
                 else:
-                    assert x.tobytes() == y.tobytes(), (cid, k, name)
+                    assert _same_bits(x, y), (cid, k, name)
         for k in aa:
             x, y = np.asarray(aa[k]), np.asarray(ab[k])
             if exact or x.dtype.kind not in "fc":
