@@ -289,7 +289,8 @@ def motion_history(case_dir: Path, spec: CaseSpec) -> tuple[dict[str, np.ndarray
         loads = backend.hinge_moments(float(ti), tuple(q), tuple(qd), (0.0, 0.0))
         Q_panel[i] = (loads.moment1, loads.moment2)
     status = status_of(folder) or "never ran"
-    n_steps = int(round(traj.t[-1] / (spec.time.dt / spec.openfoam.motion.substeps)))
+    m = spec.openfoam.motion
+    n_steps = int(round(m.t_end / (spec.time.dt / m.substeps)))
     done = status.startswith("finished") and h.complete and len(t) >= n_steps
     rms = np.sqrt(np.mean((Q - Q_panel) ** 2, axis=0)) if len(t) else np.full(2, np.nan)
     line = (f"{case_dir.name}/motion: " + ("complete" if done else f"incomplete ({status}"

@@ -89,6 +89,7 @@ def trajectory_of(spec: CaseSpec) -> Trajectory:
         raise SpecError("openfoam.motion: not set")
     check_layout(spec)
     traj = ramp(m, spec.time.dt) if m.kind == "ramp" else cosim(spec, m.t_end)
+    traj = _held_to(traj, m.t_end + spec.time.dt, spec.time.dt)
     if len(traj.t) > MAX_ROWS:
         raise SpecError(f"openfoam.motion.t_end: at most {MAX_ROWS} steps of time.dt, got "
                         f"{len(traj.t)}")
@@ -96,6 +97,19 @@ def trajectory_of(spec: CaseSpec) -> Trajectory:
         raise SpecError("openfoam.motion: the trajectory must start at the stowed pose and "
                         "stay finite")
     return traj
+
+
+def _held_to(traj: Trajectory, t_last: float, dt: float) -> Trajectory:
+    """``traj`` with its last pose held (rates zero) at steps of ``dt`` up to ``t_last``: a
+    co-simulation ends at the final latch, and the table must outlast the CFD's end time (one
+    step beyond it: the solver's time may exceed the last row by round-off)."""
+    n = int(math.ceil((t_last - traj.t[-1]) / dt - 1e-9))
+    if n <= 0:
+        return traj
+    t = traj.t[-1] + dt * np.arange(1, n + 1)
+    return Trajectory(np.concatenate([traj.t, t]),
+                      np.vstack([traj.theta, np.repeat(traj.theta[-1:], n, axis=0)]),
+                      np.vstack([traj.omega, np.zeros((n, 2))]))
 
 
 def motion_table(traj: Trajectory) -> str:

@@ -164,3 +164,33 @@ def test_a_second_allrun_in_the_same_folder_leaves(tmp_path):
     assert r.returncode == 75 and "another Allrun is running" in r.stderr
     assert (pose / "status.txt").read_text() == "running\n"
     assert not (pose / "constant" / "polyMesh").exists()
+
+
+@pytest.mark.parametrize("log, reason", [
+    ("trapFpe: Floating point exception trapping enabled (FOAM_SIGFPE).\n\n"
+     "--> FOAM FATAL ERROR: \ncannot find file \"points\"\n\n    From function x\n",
+     "failed: blockMesh exit 1: cannot find file \"points\""),
+    ("trapFpe: Floating point exception trapping enabled (FOAM_SIGFPE).\n"
+     "#1  Foam::sigFpe::sigHandler(int) at ??:?\n",
+     "failed: blockMesh exit 1: divergence: floating point exception or NaN (see log.blockMesh)"),
+    ("***Negative volume detected\n", "failed: blockMesh exit 1: negative cell volumes "
+                                      "(see log.blockMesh)"),
+])
+def test_allrun_reports_the_reason_of_a_failed_tool(tmp_path, log, reason):
+    """A tool that fails (a stand-in on PATH printing a solver's log) gives status.txt one line
+    with the reason; the start-up banner that mentions floating point exceptions is not one."""
+    import subprocess
+
+    generate([smoke_spec()], tmp_path / "out")
+    pose = tmp_path / "out" / "of_smoke" / "pose00"
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "log.txt").write_text(log)
+    for tool in ("blockMesh", "topoSet", "createBaffles", "decomposePar", "simpleFoam"):
+        (fake / tool).write_text(f"#!/bin/sh\ncat '{fake}/log.txt'\nexit 1\n")
+        (fake / tool).chmod(0o755)
+    env = {**os.environ, "PATH": f"{fake}:{os.environ['PATH']}"}
+    r = subprocess.run(["./Allrun", "1"], cwd=pose, env=env, capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 1
+    assert (pose / "status.txt").read_text() == reason + "\n"

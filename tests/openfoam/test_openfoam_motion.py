@@ -138,3 +138,19 @@ def test_moved_mesh_is_the_chain_rotation_and_ingest_reads_the_motion(tmp_path):
         assert np.all(np.isfinite(g["Q"][()])) and np.all(np.isfinite(g["Q_panel"][()]))
         pose = chain.pose(g["theta"][-1])
         assert math.isclose(g["Q"][-1][0], g["M_b"][-1] @ pose.a1_b, rel_tol=1e-12)
+
+
+def test_cosim_trajectory_holds_the_latched_pose_past_the_cfd_end():
+    """The co-simulation stops at the final latch (0.49 s); the table outlasts t_end by a step
+    with the deployed pose held, so the CFD never runs past its motion data."""
+    from orchestrator.io.spec import load_case
+
+    from ..conftest import PAPER_DIR
+
+    spec = load_case(PAPER_DIR / "synchronous_40.yaml").replace(
+        openfoam={"poses": [], "motion": {"kind": "cosim", "t_end": 0.5}})
+    traj = trajectory_of(spec)
+    assert traj.t[-1] >= 0.5 + 0.002 - 1e-12 and np.allclose(np.diff(traj.t), 0.002)
+    assert np.allclose(traj.theta[-1], np.radians([90.0, 90.0]), atol=1e-9)
+    tail = traj.t > 0.495
+    assert np.all(traj.omega[tail] == 0.0) and np.ptp(traj.theta[tail], axis=0).max() == 0.0
