@@ -491,9 +491,15 @@ class CaseSpec(_Strict):
         for key, value in edits:
             node = data
             for k in key.split(".")[:-1]:
-                node = node.get(k) if isinstance(node, dict) else None
-                if not isinstance(node, dict):
+                if isinstance(node, list) and k.isdigit() and int(k) < len(node):
+                    node = node[int(k)]
+                else:
+                    node = node.get(k) if isinstance(node, dict) else None
+                if not isinstance(node, (dict, list)):
                     raise SpecError(f"replace: {key}: no such field")
+            if isinstance(node, list) and not (key.rsplit(".", 1)[-1].isdigit()
+                                               and int(key.rsplit(".", 1)[-1]) < len(node)):
+                raise SpecError(f"replace: {key}: no such field (index 0-{len(node) - 1})")
             data = _set_path(data, key, value)
         if "name" not in dict(edits):
             data["name"] = _renamed(self, edits)
@@ -636,14 +642,26 @@ def _read_with_base(path: Path, depth: int = 0) -> dict:
 
 
 def _set_path(data: dict, dotted: str, value) -> dict:
+    """A copy of ``data`` with the field at ``dotted`` set; a numeric segment indexes a list
+    (``wing.cg.0``: the x of the CG)."""
     keys = dotted.split(".")
     out = _merge(data, {})
     node = out
-    for k in keys[:-1]:
-        child = node.get(k)
-        node[k] = dict(child) if isinstance(child, dict) else {}
-        node = node[k]
-    node[keys[-1]] = value
+    for k, nxt in zip(keys[:-1], keys[1:]):
+        child = node[int(k)] if isinstance(node, list) else node.get(k)
+        if isinstance(child, dict):
+            child = dict(child)
+        elif isinstance(child, (list, tuple)) and nxt.isdigit() and int(nxt) < len(child):
+            child = list(child)
+        else:
+            child = {}
+        node[int(k) if isinstance(node, list) else k] = child
+        node = child
+    last = keys[-1]
+    if isinstance(node, list):
+        node[int(last)] = value
+    else:
+        node[last] = value
     return out
 
 
@@ -819,7 +837,17 @@ def load_cases(path: str | Path, max_cases: int = DEFAULT_MAX_CASES) -> list[Cas
     p = Path(path)
     if not 1 <= max_cases <= MAX_CASES:
         raise SpecError(f"--max-cases: must be in [1, {MAX_CASES}], got {max_cases}")
-    data = _read_with_base(p)
+    return cases_of(_read_with_base(p), p, max_cases)
+
+
+def read_spec_file(path: str | Path) -> dict:
+    """The mapping of a spec file with its ``base`` merged (nothing validated yet)."""
+    return _read_with_base(Path(path))
+
+
+def cases_of(data: dict, p: Path, max_cases: int = DEFAULT_MAX_CASES) -> list[CaseSpec]:
+    """All cases of the mapping ``data`` read from the spec file ``p`` (see
+    :func:`load_cases`)."""
     sweep = data.pop("sweep", None)
     if sweep is None:
         raw = [data]

@@ -1,0 +1,132 @@
+"""Uncertainty studies: run every sample of a :class:`~orchestrator.uq.design.Design` as a
+case, resumably (the sweep machinery: :func:`orchestrator.app.sweep.run_sweep`, on any executor
+of :mod:`orchestrator.app.execution`), then read each case's figures of merit back from the
+results file and summarise them: their distributions per mode and airspeed, which mode is the
+best one at each airspeed in what fraction of the samples, and the Sobol indices of every
+output to every input.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import Executor
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from ..uq.design import Design
+from ..uq.sensitivity import SobolIndices, sobol_indices
+from .sweep import SweepStats, run_sweep
+
+#: per-case outputs read from a results file: name -> (unit, description)
+OUTPUTS = {
+    "deploy_time": ("s", "deployment time (nan: not deployed by t_end)"),
+    "latch_energy_1": ("J", "energy absorbed by the axis-1 latch"),
+    "latch_energy_2": ("J", "energy absorbed by the axis-2 latch"),
+    "lock_torque_1": ("N*m", "peak |lock reaction torque| of axis 1"),
+    "lock_torque_2": ("N*m", "peak |lock reaction torque| of axis 2"),
+    "drive_torque": ("N*m", "peak |drive torque| of either axis"),
+}
+
+
+def run_design(design: Design, out: Path, pool: Executor, *, progress: bool = True,
+               replace: bool = False) -> SweepStats:
+    """Run every case of ``design`` not yet complete in ``out`` (see ``run_sweep``: each
+    finished case is kept at once, a rerun skips it). Call with the writer lock held."""
+    return run_sweep(design.all_cases, out, pool, progress=progress, replace=replace)
+
+
+def case_outputs(g: h5py.Group) -> dict[str, float]:
+    """The :data:`OUTPUTS` of one stored case group (SI)."""
+    le = np.asarray(g.attrs["latch_energy"], dtype=float)
+    reaction = np.abs(g["reaction_torque"][()]) if len(g["t"]) else np.full((1, 2), np.nan)
+    drive = np.abs(g["torque_drive"][()]) if len(g["t"]) else np.full((1, 2), np.nan)
+    lock = np.nanmax(reaction, axis=0)
+    return {"deploy_time": float(g.attrs["deploy_time"]),
+            "latch_energy_1": float(le[0]), "latch_energy_2": float(le[1]),
+            "lock_torque_1": float(lock[0]), "lock_torque_2": float(lock[1]),
+            "drive_torque": float(np.nanmax(drive))}
+
+
+def read_outputs(design: Design, out: Path) -> dict[str, np.ndarray]:
+    """Each output as an array (n_bases, n_samples), in design order (nan where a case is
+    missing from ``out``)."""
+    nb, m = len(design.bases), len(design.unit)
+    res = {k: np.full((nb, m), np.nan) for k in OUTPUTS}
+    with h5py.File(out, "r") as f:
+        cases = f["cases"]
+        for b, row in enumerate(design.cases):
+            for k, spec in enumerate(row):
+                g = cases.get(spec.case_id)
+                if g is None or g.attrs.get("status") != "complete":
+                    continue
+                for name, v in case_outputs(g).items():
+                    res[name][b, k] = v
+    return res
+
+
+@dataclass(frozen=True)
+class ModeChoice:
+    """At each airspeed (``airspeeds``, m/s), the fraction of the samples in which each of
+    ``modes`` has the smallest ``metric`` (``probability`` (n_airspeeds, n_modes)); a sample in
+    which no mode deploys counts for none (``none`` (n_airspeeds,))."""
+
+    metric: str
+    airspeeds: tuple[float, ...]
+    modes: tuple[str, ...]
+    probability: np.ndarray
+    none: np.ndarray
+    samples: int
+
+
+def mode_choice(design: Design, values: np.ndarray, metric: str) -> ModeChoice:
+    """Which mode minimises ``values`` (n_bases, n_samples) per airspeed and sample (nan:
+    infeasible; ties go to the mode listed first)."""
+    speeds = tuple(sorted({b.airspeed for b in design.bases}))
+    modes = tuple(dict.fromkeys(b.mode for b in design.bases))
+    m = values.shape[1]
+    prob = np.zeros((len(speeds), len(modes)))
+    none = np.zeros(len(speeds))
+    for i, v in enumerate(speeds):
+        table = np.full((len(modes), m), np.inf)
+        for b, base in enumerate(design.bases):
+            if base.airspeed == v:
+                row = values[b]
+                table[modes.index(base.mode)] = np.where(np.isfinite(row), row, np.inf)
+        best = np.argmin(table, axis=0)
+        feasible = np.isfinite(table.min(axis=0))
+        for j in range(len(modes)):
+            prob[i, j] = np.mean(feasible & (best == j))
+        none[i] = np.mean(~feasible)
+    return ModeChoice(metric, speeds, modes, prob, none, m)
+
+
+def sensitivities(design: Design, values: np.ndarray, *, seed: int = 0
+                  ) -> list[SobolIndices | None]:
+    """Sobol indices of ``values`` (n_bases, n_samples) to the inputs, per base case (None
+    unless the design is a Saltelli one)."""
+    if design.uncertain.method != "sobol":
+        return [None] * len(design.bases)
+    d = len(design.paths)
+    return [sobol_indices(row, d, seed=seed) for row in values]
+
+
+def convergence(design: Design, values: np.ndarray, sizes: tuple[int, ...] | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Total indices from the first ``N'`` base samples of the Saltelli design, for
+    ``N' = sizes`` (default powers of two from 8 up to N): (sizes, ST (n_sizes, n_bases, d),
+    ST_conf likewise). A Sobol sequence's first 2^k points are balanced, so each prefix is a
+    design of its own."""
+    u = design.uncertain
+    d, n = len(design.paths), u.samples
+    if sizes is None:
+        sizes = tuple(2 ** k for k in range(3, int(np.log2(n)) + 1))
+    ST = np.full((len(sizes), len(design.bases), d), np.nan)
+    conf = ST.copy()
+    for s, n_sub in enumerate(sizes):
+        for b, row in enumerate(values):
+            blocks = row.reshape(d + 2, n)[:, :n_sub].ravel()
+            r = sobol_indices(blocks, d)
+            ST[s, b], conf[s, b] = r.ST, r.ST_conf
+    return np.array(sizes), ST, conf

@@ -1,0 +1,131 @@
+"""Uncertainty studies: seeded designs, resumable runs, identical results on every executor."""
+
+from __future__ import annotations
+
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+
+from orchestrator.app.execution import SerialExecutor
+from orchestrator.app.uncertainty import read_outputs, run_design
+from orchestrator.uq.design import load_design
+
+from ..conftest import PAPER_DIR
+
+
+def study_file(tmp_path: Path, samples: int = 4, method: str = "sobol", seed: int = 5) -> Path:
+    spec = {
+        "base": "paper_wing.yaml", "name": "uq", "backend": {"kind": "vacuum"},
+        "time": {"t_end": 0.6},
+        "drive": {"axis1": {"law": "constant", "torque": 6.0},
+                  "axis2": {"law": "constant", "torque": 8.0}},
+        "sweep": {"mode": ["synchronous", "fixed-first"]},
+        "uncertain": {"samples": samples, "method": method, "seed": seed, "inputs": {
+            "wing.cg.0": {"dist": "uniform", "low": 0.70, "high": 0.78},
+            "plate.mass": {"dist": "lognormal", "median": 0.3, "sigma": 0.3,
+                           "low": 0.1, "high": 1.0},
+        }},
+    }
+    (tmp_path / "paper_wing.yaml").write_text((PAPER_DIR / "paper_wing.yaml").read_text())
+    p = tmp_path / "study.yaml"
+    p.write_text(yaml.safe_dump(spec))
+    return p
+
+
+def _same(a: dict, b: dict) -> bool:
+    """Every dataset of every case bit-identical (nan equal to nan)."""
+    return a.keys() == b.keys() and all(
+        a[c].keys() == b[c].keys() and all(
+            a[c][k].tobytes() == b[c][k].tobytes() for k in a[c]) for c in a)
+
+
+def _arrays(path: Path) -> dict:
+    with h5py.File(path, "r") as f:
+        return {cid: {k: g[k][()] for k in g} for cid, g in f["cases"].items()}
+
+
+def test_design_is_seeded_and_samples_are_applied(tmp_path):
+    d1 = load_design(study_file(tmp_path))
+    d2 = load_design(study_file(tmp_path))
+    assert [c.case_id for c in d1.all_cases] == [c.case_id for c in d2.all_cases]
+    assert np.array_equal(d1.values, d2.values)
+    assert len(d1.all_cases) == 2 * 4 * (2 + 2)             # 2 modes x N (d + 2)
+    assert len({c.case_id for c in d1.all_cases}) == len(d1.all_cases)
+    other = load_design(study_file(tmp_path, seed=6))
+    assert not np.array_equal(other.values, d1.values)
+    # every case carries its sample: the value in the spec is the design's, bit for bit
+    for k, case in enumerate(d1.cases[1]):
+        cg, mass = d1.paths.index("wing.cg.0"), d1.paths.index("plate.mass")
+        assert case.wing.cg[0] == d1.values[k, cg] and case.plate.mass == d1.values[k, mass]
+        assert case.mode == "fixed-first"
+    # the same samples for every mode (common random numbers)
+    assert [c.plate.mass for c in d1.cases[0]] == [c.plate.mass for c in d1.cases[1]]
+    # the distributions: uniform on [0.70, 0.78]; log-normal median 0.3, inside its bounds
+    lhs = load_design(study_file(tmp_path, samples=400, method="lhs"), max_cases=1000)
+    cg, mass = (lhs.values[:, lhs.paths.index(p)] for p in ("wing.cg.0", "plate.mass"))
+    assert 0.70 <= cg.min() and cg.max() <= 0.78
+    assert abs(np.median(mass) - 0.3) < 0.01 and 0.1 <= mass.min()
+    assert abs(np.std(np.log(mass)) - 0.3) < 0.02
+    # LHS: one point in each of the 400 strata of every input
+    strata = np.floor(lhs.unit * 400).astype(int)
+    assert all(sorted(strata[:, j]) == list(range(400)) for j in range(2))
+
+
+class _StopAfter(SerialExecutor):
+    """Raises KeyboardInterrupt (a Ctrl-C) when the (k + 1)-th task starts; counts tasks."""
+
+    def __init__(self, k: int | None = None):
+        self.k, self.started = k, 0
+
+    def submit(self, fn, /, *args, **kwargs):
+        def task(*a, **kw):
+            if self.k is not None and self.started >= self.k:
+                raise KeyboardInterrupt
+            self.started += 1
+            return fn(*a, **kw)
+        return super().submit(task, *args, **kwargs)
+
+
+def test_interrupted_study_resumes_without_recomputing(tmp_path):
+    design = load_design(study_file(tmp_path, samples=2))
+    n = len(design.all_cases)
+    out = tmp_path / "res.h5"
+    with pytest.raises(KeyboardInterrupt):
+        run_design(design, out, _StopAfter(5), progress=False)
+    with h5py.File(out, "r") as f:
+        assert len(f["cases"]) == 5                        # the finished ones were kept
+        stamps = {cid: g.attrs["computed_at"] for cid, g in f["cases"].items()}
+    again = _StopAfter()
+    stats = run_design(design, out, again, progress=False)
+    assert (stats.skipped, stats.computed, again.started) == (5, n - 5, n - 5)
+    with h5py.File(out, "r") as f:
+        assert sorted(f["cases"]) == sorted(c.case_id for c in design.all_cases)
+        assert all(f["cases"][c].attrs["computed_at"] == s for c, s in stamps.items())
+    # the same as one uninterrupted run, bit for bit
+    whole = tmp_path / "whole.h5"
+    run_design(design, whole, SerialExecutor(), progress=False)
+    a, b = _arrays(out), _arrays(whole)
+    assert len(a) == n and _same(a, b)
+    outs = read_outputs(design, out)
+    assert np.isfinite(outs["latch_energy_2"]).all()
+
+
+@pytest.mark.slow
+def test_process_pool_and_dask_give_identical_results(tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    design = load_design(study_file(tmp_path, samples=2))
+    a, b = tmp_path / "pool.h5", tmp_path / "dask.h5"
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        run_design(design, a, pool, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        run_design(design, b, client.get_executor(), progress=False)
+    ra, rb = _arrays(a), _arrays(b)
+    assert len(ra) == len(design.all_cases) and _same(ra, rb)
+    oa, ob = read_outputs(design, a), read_outputs(design, b)
+    assert all(np.array_equal(oa[k], ob[k], equal_nan=True) for k in oa)
