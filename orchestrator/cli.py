@@ -535,6 +535,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1, help="local worker processes")
     _add_progress_options(p)
     p.set_defaults(func=cmd_calibrate)
+
+    from .cli_uq import register  # uncertainty and design studies
+    register(sub, _add_out_options, _add_max_cases, _add_pool_options)
     return ap
 
 

@@ -36,9 +36,12 @@ def parts_dir(out: Path) -> Path:
 
 
 def _complete_ids(path: Path) -> set[str]:
+    """Ids of the complete cases, and of the tasks they answer (``request_id``: a task that
+    stored a derived case, see :func:`run_sweep`)."""
     with h5py.File(path, "r") as f:
-        return {cid for cid, g in f.get("cases", {}).items()
-                if g.attrs.get("status") == "complete"}
+        done = {(cid, str(g.attrs.get("request_id", cid)))
+                for cid, g in f.get("cases", {}).items() if g.attrs.get("status") == "complete"}
+    return {i for pair in done for i in pair}
 
 
 def completed_case_ids(out: Path, include_out: bool = True) -> set[str]:
@@ -102,9 +105,14 @@ class SweepStats:
 
 
 def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
-              progress: bool = True, replace: bool = False) -> SweepStats:
+              progress: bool = True, replace: bool = False, task=simulate) -> SweepStats:
     """Run every case not yet complete in ``out``; keep each one as soon as it finishes.
     ``replace``: start afresh (the existing file is replaced once the sweep is merged).
+    ``task``: the worker function, ``task(spec_json) -> (case_id, RunResult, backend)``
+    (default :func:`simulate`); a task that ran a derived case (e.g. the spec at the torques
+    it searched for) returns it as ``result.meta['run_spec']`` (canonical JSON): that case is
+    stored, with the attribute ``request_id`` = the submitted case_id (so a rerun skips the
+    task) and the attributes in ``result.meta['case_attrs']``.
     Call it with the writer lock of ``out`` held (:func:`~orchestrator.io.ownership.
     results_writer`)."""
     from tqdm import tqdm
@@ -124,11 +132,16 @@ def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
     futures = []
     with interruptible():  # a second Ctrl-C, even during the merge, exits at once
         try:
-            futures = [pool.submit(simulate, s.canonical_json()) for s in todo.values()]
+            futures = [pool.submit(task, s.canonical_json()) for s in todo.values()]
             for fut in completed(futures):
                 cid, result, backend = fut.result()
+                ran = result.meta.get("run_spec")
+                spec = todo[cid] if ran is None else CaseSpec.model_validate_json(ran)
                 with atomic_h5(pdir / f"{cid}.h5") as f:
-                    g = write_case(f["cases"], todo[cid], result, backend=backend)
+                    g = write_case(f["cases"], spec, result, backend=backend)
+                    if ran is not None:
+                        g.attrs["request_id"] = cid
+                    g.attrs.update(result.meta.get("case_attrs", {}))
                     g.attrs["computed_at"] = time.time()
                 stats.computed += 1
                 stats.failed += result.outcome.startswith("failed")

@@ -4,20 +4,31 @@ of :mod:`orchestrator.app.execution`), then read each case's figures of merit ba
 results file and summarise them: their distributions per mode and airspeed, which mode is the
 best one at each airspeed in what fraction of the samples, and the Sobol indices of every
 output to every input.
+
+Two kinds of task: ``simulate`` runs each sample at its spec's drive laws; ``mintorque_task``
+first finds the sample's minimum torque (:func:`~orchestrator.app.ray_minimum.ray_minimum`, or
+the full feasibility map of :func:`~orchestrator.app.mintorque.search`) and stores the run at
+that torque pair, so the latch energies, lock torques and deployment time are those of the
+minimum-torque design of every sample.
 """
 
 from __future__ import annotations
 
 from concurrent.futures import Executor
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from ..io.spec import CaseSpec
 from ..uq.design import Design
 from ..uq.sensitivity import SobolIndices, sobol_indices
 from .sweep import SweepStats, run_sweep
+
+#: metrics of the minimum torque per sample
+METRICS = ("rays", "search")
 
 #: per-case outputs read from a results file: name -> (unit, description)
 OUTPUTS = {
@@ -27,14 +38,54 @@ OUTPUTS = {
     "lock_torque_1": ("N*m", "peak |lock reaction torque| of axis 1"),
     "lock_torque_2": ("N*m", "peak |lock reaction torque| of axis 2"),
     "drive_torque": ("N*m", "peak |drive torque| of either axis"),
+    "min_torque": ("N*m", "smallest max(T1, T2) deploying by t_max (nan: none up to the cap; "
+                          "only with a minimum-torque metric)"),
 }
 
 
+def mintorque_task(spec_json: str, metric: str = "rays", cap: float = 100.0,
+                   tol: float = 0.2) -> tuple:
+    """Worker task: the sample's minimum torque by ``metric`` ('rays' or 'search'), then the
+    run at that pair (at (cap, cap) when nothing deploys, so its outcome says so); returns
+    ``(case_id, result, backend)`` with the run's spec in ``result.meta['run_spec']``."""
+    from .mintorque import search
+    from .ray_minimum import ray_minimum
+    from .runner import run_case
+    from .surfaces import with_torques
+
+    spec = CaseSpec.model_validate_json(spec_json)
+    if metric == "rays":
+        found = ray_minimum(spec, cap=cap, tol=tol)
+        T, pair, runs, status = found.T, found.pair, found.runs, "rays"
+    elif metric == "search":
+        found = search(spec, cap=cap, tol=tol)
+        T, pair, runs, status = found.T_minmax, found.pair, found.evaluations, found.status
+    else:
+        raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
+    ran = with_torques(spec, *(pair if np.isfinite(T) else (cap, cap)))
+    result = run_case(ran)
+    result.meta["run_spec"] = ran.canonical_json()
+    result.meta["case_attrs"] = {"min_torque": float(T), "min_pair": np.array(pair, dtype=float),
+                                 "metric": metric, "metric_status": status,
+                                 "metric_runs": int(runs), "metric_cap": float(cap),
+                                 "metric_tol": float(tol)}
+    return spec.case_id, result, result.meta["backend"]
+
+
 def run_design(design: Design, out: Path, pool: Executor, *, progress: bool = True,
-               replace: bool = False) -> SweepStats:
+               replace: bool = False, metric: str | None = None, cap: float = 100.0,
+               tol: float = 0.2) -> SweepStats:
     """Run every case of ``design`` not yet complete in ``out`` (see ``run_sweep``: each
-    finished case is kept at once, a rerun skips it). Call with the writer lock held."""
-    return run_sweep(design.all_cases, out, pool, progress=progress, replace=replace)
+    finished case is kept at once, a rerun skips it): at its spec's drive laws
+    (``metric=None``) or at its minimum torque (``metric`` 'rays' or 'search', resolution
+    ``tol`` N*m, torques up to ``cap`` N*m). Call with the writer lock of ``out`` held."""
+    task = None
+    if metric is not None:
+        if metric not in METRICS:
+            raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
+        task = partial(mintorque_task, metric=metric, cap=cap, tol=tol)
+    kw = {} if task is None else {"task": task}
+    return run_sweep(design.all_cases, out, pool, progress=progress, replace=replace, **kw)
 
 
 def case_outputs(g: h5py.Group) -> dict[str, float]:
@@ -46,7 +97,8 @@ def case_outputs(g: h5py.Group) -> dict[str, float]:
     return {"deploy_time": float(g.attrs["deploy_time"]),
             "latch_energy_1": float(le[0]), "latch_energy_2": float(le[1]),
             "lock_torque_1": float(lock[0]), "lock_torque_2": float(lock[1]),
-            "drive_torque": float(np.nanmax(drive))}
+            "drive_torque": float(np.nanmax(drive)),
+            "min_torque": float(g.attrs.get("min_torque", np.nan))}
 
 
 def read_outputs(design: Design, out: Path) -> dict[str, np.ndarray]:
@@ -55,11 +107,12 @@ def read_outputs(design: Design, out: Path) -> dict[str, np.ndarray]:
     nb, m = len(design.bases), len(design.unit)
     res = {k: np.full((nb, m), np.nan) for k in OUTPUTS}
     with h5py.File(out, "r") as f:
-        cases = f["cases"]
+        by_request = {str(g.attrs.get("request_id", cid)): g for cid, g in f["cases"].items()
+                      if g.attrs.get("status") == "complete"}
         for b, row in enumerate(design.cases):
             for k, spec in enumerate(row):
-                g = cases.get(spec.case_id)
-                if g is None or g.attrs.get("status") != "complete":
+                g = by_request.get(spec.case_id)
+                if g is None:
                     continue
                 for name, v in case_outputs(g).items():
                     res[name][b, k] = v

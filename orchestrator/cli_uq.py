@@ -1,0 +1,114 @@
+"""The ``foldwing uncertainty`` and ``foldwing design`` sub-commands (registered by
+:func:`register` from :func:`orchestrator.cli.build_parser`)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from .errors import SpecError
+
+
+def _check_metric_of_file(out: Path, metric: str | None, cap: float, tol: float) -> None:
+    """Refuse to resume into a file whose sample cases were computed another way."""
+    if not out.exists():
+        return
+    want = (metric or "", cap, tol) if metric else ("", None, None)
+    with h5py.File(out, "r") as f:
+        for g in f.get("cases", {}).values():
+            have = (str(g.attrs.get("metric", "")), g.attrs.get("metric_cap"),
+                    g.attrs.get("metric_tol"))
+            if metric is None and have[0] or metric and have[0] and (
+                    have[0] != want[0] or not math.isclose(have[1], cap)
+                    or not math.isclose(have[2], tol)):
+                raise SpecError(f"--metric: {out} holds cases computed with metric "
+                                f"{have[0] or 'none'} (cap {have[1]}, tol {have[2]}); use the "
+                                "same options, --force to start afresh, or another --out")
+
+
+def cmd_uncertainty(args) -> int:
+    from .app.execution import executor
+    from .app.uncertainty import read_outputs, run_design
+    from .app.uncertainty_io import write_uncertainty
+    from .cli import _writer
+    from .io.hdf5 import atomic_h5
+    from .uq.design import load_design
+
+    metric = None if args.metric == "none" else args.metric
+    if not (0 < args.cap <= 1000):
+        raise SpecError(f"--cap: must be in (0, 1000] N*m, got {args.cap}")
+    if not (0 < args.tol <= args.cap / 16):
+        raise SpecError(f"--tol: must be in (0, --cap / 16 = {args.cap / 16:g}] N*m, "
+                        f"got {args.tol}")
+    design = load_design(args.spec, max_cases=args.max_cases)
+    out = Path(args.out)
+    with _writer(args):
+        if not args.force:
+            _check_metric_of_file(out, metric, args.cap, args.tol)
+        with executor(args.workers, args.scheduler) as pool:
+            stats = run_design(design, out, pool, progress=not args.quiet,
+                               replace=args.force, metric=metric, cap=args.cap, tol=args.tol)
+        outputs = read_outputs(design, out)
+        with atomic_h5(out, update=True) as f:
+            write_uncertainty(f, design, outputs, metric)
+    print(f"{out}: {stats.total} sample cases ({len(design.bases)} cases x "
+          f"{len(design.unit)} samples), {stats.computed} computed, {stats.skipped} already "
+          f"complete, {stats.failed} failed, {stats.seconds:.1f} s")
+    for line in summary_lines(out):
+        print(line)
+    return 1 if stats.failed else 0
+
+
+def summary_lines(path: Path) -> list[str]:
+    """Probability of each mode being the best per airspeed, and the inputs that matter most
+    (largest total Sobol index) for each output, from ``/uncertainty``."""
+    lines = []
+    with h5py.File(path, "r") as f:
+        g = f["uncertainty"]
+        mc = g["mode_choice"]
+        modes = [m.decode() for m in mc["modes"][()]]
+        n = len(g["unit"])
+        lines.append(f"best mode by {mc.attrs['metric']} ({n} samples of "
+                     f"{', '.join(json_paths(g))}):")
+        for v, p, none in zip(mc["airspeeds"][()], mc["probability"][()], mc["none"][()]):
+            parts = [f"{m} {x:.0%}" for m, x in zip(modes, p)]
+            if none:
+                parts.append(f"none deploys {none:.0%}")
+            lines.append(f"  {v:g} m/s: " + ", ".join(parts))
+        if "sobol" in g:
+            paths = json_paths(g)
+            for name, h in g["sobol"].items():
+                ST = h["ST"][()]
+                if not np.isfinite(ST).any():
+                    continue
+                mean = np.nanmean(ST, axis=0)
+                j = int(np.nanargmax(mean))
+                lines.append(f"  {name}: most sensitive to {paths[j]} (mean total index "
+                             f"{mean[j]:.2f} over the cases)")
+    return lines
+
+
+def json_paths(g) -> list[str]:
+    import json
+
+    return json.loads(g.attrs["paths"])
+
+
+def register(sub, add_out_options, add_max_cases, add_pool_options) -> None:
+    """Add ``uncertainty`` (and ``design``) to the sub-command parsers ``sub``."""
+    p = sub.add_parser("uncertainty", help="sample the spec's uncertain: inputs, run every "
+                       "sample (resumable), mode choice, distributions, Sobol indices")
+    p.add_argument("spec", help="spec with an uncertain: section (and optionally a sweep)")
+    p.add_argument("--out", required=True, help="results file (.h5); reused to resume")
+    p.add_argument("--metric", choices=["rays", "search", "none"], default="rays",
+                   help="minimum torque per sample: rays (5 torque directions, batched), "
+                   "search (the full feasibility map, ~3x slower), none (the spec's drives)")
+    p.add_argument("--cap", type=float, default=100.0, help="torque cap of the search, N*m")
+    p.add_argument("--tol", type=float, default=0.2, help="resolution of the minimum, N*m")
+    add_out_options(p)
+    add_max_cases(p)
+    add_pool_options(p)
+    p.set_defaults(func=cmd_uncertainty)
