@@ -24,7 +24,7 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from .spec import _Strict
 
@@ -120,16 +120,17 @@ class UncertainSpec(_Strict):
 
     inputs: Annotated[dict[FieldPath, Distribution], Field(min_length=1,
                                                            max_length=MAX_INPUTS)]
-    samples: Annotated[int, Field(ge=2, le=2 ** 16)]
     method: Literal["sobol", "lhs"] = "sobol"
+    samples: Annotated[int, Field(ge=2, le=2 ** 16)]
     seed: Annotated[int, Field(ge=0, le=2 ** 32 - 1)] = 0
 
-    @model_validator(mode="after")
-    def _power_of_two(self) -> UncertainSpec:
-        if self.method == "sobol" and self.samples & (self.samples - 1):
-            raise ValueError(f"samples must be a power of 2 for method sobol (a balanced Sobol "
-                             f"sequence), got {self.samples}")
-        return self
+    @field_validator("samples")
+    @classmethod
+    def _power_of_two(cls, v: int, info: ValidationInfo) -> int:
+        if info.data.get("method", "sobol") == "sobol" and v & (v - 1):
+            raise ValueError(f"must be a power of 2 for method sobol (a balanced Sobol "
+                             f"sequence), got {v}")
+        return v
 
     @property
     def n_cases(self) -> int:

@@ -1,0 +1,65 @@
+"""The ray search of the minimum torque against the two-stage swing in vacuum (no gravity).
+
+Nonfixed-first: axis 1 swings the wing alone (inertia I1 about axis 1), latches at 90 deg, then
+axis 2 flips plate and deployed wing together (I2 about axis 2). From rest under constant
+torques each stage takes sqrt(2 Theta I / T), so on the ray (T1, T2) = T (d1, d2) the smallest
+T deploying by t_max is T = 2 Theta (sqrt(I1 / d1) + sqrt(I2 / d2))^2 / t_max^2, and a ray with
+a zero component never deploys.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from orchestrator.app.ray_minimum import RAYS, ray_minimum
+
+from ..conftest import vacuum_case
+
+
+def inertias(spec) -> tuple[float, float]:
+    """I1, I2 [kg*m^2] by hand from the spec's numbers (paper attitude: wing CAD x is axis 1;
+    with axis 1 at 90 deg the wing's CAD z lies along axis 2 (body y))."""
+    w, p = spec.wing, spec.plate
+    J = w.inertia.tensor_si()
+    x, _, z = w.cg
+    I1 = J[0, 0] + w.mass * x ** 2
+    I2 = J[2, 2] + w.mass * z ** 2 + p.inertia.tensor_si()[1, 1] + p.mass * (
+        p.cg[0] ** 2 + p.cg[2] ** 2)
+    return I1, I2
+
+
+def test_ray_minima_match_the_two_stage_swing():
+    spec = vacuum_case("nonfixed-first", 1.0, 1.0, gravity=0.0)
+    assert spec.wing.cg[1] == 0 and spec.plate.cg[1] == 0
+    I1, I2 = inertias(spec)
+    theta, tmax = math.pi / 2, spec.time.t_max
+    tol = 0.05
+    res = ray_minimum(spec, cap=20.0, tol=tol)
+    for (d1, d2), got in zip(RAYS, res.per_ray):
+        if d1 == 0 or d2 == 0:
+            assert math.isnan(got)
+            continue
+        exact = 2 * theta * (math.sqrt(I1 / d1) + math.sqrt(I2 / d2)) ** 2 / tmax ** 2
+        # the ray's answer is the upper end of a bracket of width <= tol around the crossing
+        # (measured with tol = 1e-4: within 1.2e-5 N*m of the formula)
+        assert exact - 1e-4 <= got <= exact + tol + 1e-4, (d1, d2, got, exact)
+    best = int(np.nanargmin(res.per_ray))
+    assert res.T == res.per_ray[best] and res.pair == (res.T * RAYS[best][0],
+                                                       res.T * RAYS[best][1])
+    assert RAYS[best] == (1.0, 1.0)   # of these rays, T1 = T2 needs the least max torque
+
+
+def test_nothing_deploys_under_the_cap():
+    spec = vacuum_case("nonfixed-first", 1.0, 1.0, gravity=0.0)
+    res = ray_minimum(spec, cap=2.0, tol=0.1)
+    assert math.isnan(res.T) and np.isnan(res.per_ray).all()
+    assert res.runs == len(RAYS) * 17       # the coarse grid only
+
+
+@pytest.mark.parametrize("cap", [20.0])
+def test_runs_counted(cap):
+    spec = vacuum_case("nonfixed-first", 1.0, 1.0, gravity=0.0)
+    res = ray_minimum(spec, cap=cap, tol=cap / 16 / 17 * 1.01)  # one refinement round
+    open_rays = int(np.isfinite(res.per_ray).sum())
+    assert res.runs == len(RAYS) * 17 + open_rays * 16
