@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import argparse
 import math
 from pathlib import Path
 
@@ -98,7 +99,7 @@ def json_paths(g) -> list[str]:
 
 
 def register(sub, add_out_options, add_max_cases, add_pool_options) -> None:
-    """Add ``uncertainty`` (and ``design``) to the sub-command parsers ``sub``."""
+    """Add ``uncertainty`` and ``design`` to the sub-command parsers ``sub``."""
     p = sub.add_parser("uncertainty", help="sample the spec's uncertain: inputs, run every "
                        "sample (resumable), mode choice, distributions, Sobol indices")
     p.add_argument("spec", help="spec with an uncertain: section (and optionally a sweep)")
@@ -112,3 +113,55 @@ def register(sub, add_out_options, add_max_cases, add_pool_options) -> None:
     add_max_cases(p)
     add_pool_options(p)
     p.set_defaults(func=cmd_uncertainty)
+    register_design(sub, add_out_options, add_max_cases, add_pool_options)
+
+
+def cmd_design(args) -> int:
+    from .app.design import describe, design_task, load_limits_spec, write_design
+    from .app.execution import completed, executor, interruptible
+    from .cli import _writer
+    from .io.hdf5 import atomic_h5
+
+    if not (0 < args.cap <= 1000):
+        raise SpecError(f"--cap: must be in (0, 1000] N*m, got {args.cap}")
+    if not (3 <= args.grid <= 41):
+        raise SpecError(f"--grid: must be 3..41 torques per axis, got {args.grid}")
+    if not (0 < args.c_max <= 1e4):
+        raise SpecError(f"--c-max: must be in (0, 1e4] N*m*s/rad, got {args.c_max}")
+    cases, limits = load_limits_spec(args.spec, max_cases=args.max_cases)
+    out = Path(args.out)
+    done = []
+    with _writer(args) as update:
+        try:
+            with executor(args.workers, args.scheduler) as pool, interruptible():
+                futs = [pool.submit(design_task, c.canonical_json(), limits.model_dump_json(),
+                                    args.cap, args.grid, args.damper, args.c_max)
+                        for c in cases]
+                for fut in completed(futs):
+                    done.append(fut.result())
+        finally:  # keep every finished case, also after Ctrl-C
+            if done:
+                with atomic_h5(out, update=update) as f:
+                    for res in done:
+                        write_design(f, res, limits)
+    order = {c.name: i for i, c in enumerate(cases)}
+    for res in sorted(done, key=lambda r: order[r.name]):
+        print(describe(res))
+    return 0
+
+
+def register_design(sub, add_out_options, add_max_cases, add_pool_options) -> None:
+    p = sub.add_parser("design", help="Pareto designs (drive torque, latch energy, lock "
+                       "torque, deploy time) per case and a recommendation under limits:")
+    p.add_argument("spec", help="spec with a limits: section (and optionally a sweep)")
+    p.add_argument("--out", required=True, help="results file (.h5): /design/<case>")
+    p.add_argument("--cap", type=float, default=60.0, help="largest candidate torque, N*m")
+    p.add_argument("--grid", type=int, default=13, help="candidate torques per axis")
+    p.add_argument("--damper", action=argparse.BooleanOptionalAction, default=True,
+                   help="size a damper when only the latch-energy limit excludes designs")
+    p.add_argument("--c-max", type=float, default=50.0,
+                   help="largest damping coefficient tried, N*m*s/rad")
+    add_out_options(p)
+    add_max_cases(p)
+    add_pool_options(p)
+    p.set_defaults(func=cmd_design)

@@ -8,7 +8,7 @@ one batch (:func:`orchestrator.app.outcomes.deploy_outcomes`): ``lanes + 1`` tor
 the cap on every ray, then the first change from failing to deploying is narrowed by k-section
 (``lanes`` runs a ray per round) to ``tol``. The smallest deploying T over the rays is an upper
 bound of the paper's T* (exact when its minimum lies on a ray: the paper's Table 3 minima lie
-on T2 = 0, T1 = T2 or T1 = 0, which are rays here). More torque can fail (synchronous mode):
+on T2 = 0 or near T1 = T2, which are rays here). More torque can fail (synchronous mode):
 the first deploying grid point of each ray is bracketed, not the last failing one.
 """
 
@@ -22,9 +22,9 @@ import numpy as np
 from ..io.spec import CaseSpec
 from .outcomes import deploy_outcomes
 
-#: the ray directions (d1, d2), max component 1: T2 = 0, T2 = T1 / 2, T1 = T2, T1 = T2 / 2,
-#: T1 = 0
-RAYS = ((1.0, 0.0), (1.0, 0.5), (1.0, 1.0), (0.5, 1.0), (0.0, 1.0))
+#: the ray directions (d1, d2), max component 1: T2 = 0, T2 = T1 / 2, T1 = T2, T1 = T2 / 2
+#: (not T1 = 0: axis 1 has to be driven against its own inertia in every mode)
+RAYS = ((1.0, 0.0), (1.0, 0.5), (1.0, 1.0), (0.5, 1.0))
 
 
 @dataclass(frozen=True)
