@@ -474,7 +474,7 @@ def build_report(results_path: Path, out: Path, compare: str | Path | None = Non
         for name in sorted(surfaces or []):
             files.append(plot_surface(r, name, output_file(out, "surface_", name, ".png")))
         cases = r.cases(status="complete")
-        for c in cases:
+        for c in cases if "uncertainty" not in r.f else ():  # a study: hundreds of samples
             files.append(plot_case(r, c.case_id, output_file(out, "case_", c.name, ".png")))
         by_mode = {}
         for c in cases:
@@ -483,18 +483,33 @@ def build_report(results_path: Path, out: Path, compare: str | Path | None = Non
             ids = [by_mode[40.0]["synchronous"], by_mode[40.0]["nonfixed-first"]]
             files.append(plot_two_modes(r, ids, out / "fig26_modes_40.png",
                                         "Deployment angles at 40 m/s (cf. the paper's Fig. 26)"))
+        extra = _uq_figures(r, out)
+        files += [fig[0] for fig in extra]
         files.append(write_index(out, files, r, rows=rows, compare=crows,
-                                 compare_names=cnames))
+                                 compare_names=cnames, extra=extra))
     return files
 
 
+def _uq_figures(r: Results, out: Path) -> list[tuple]:
+    """The uncertainty and design figures (:mod:`orchestrator.app.uq_report`); a malformed
+    group is refused naming it."""
+    from ..errors import SpecError
+    from .uq_report import uq_figures
+
+    try:
+        return uq_figures(r.f, out)
+    except (KeyError, ValueError, TypeError, IndexError, AttributeError) as exc:
+        raise SpecError(f"{r.path}: /uncertainty or /design: not a study written by foldwing "
+                        f"({type(exc).__name__}: {str(exc)[:120]})") from None
+
+
 def write_index(out: Path, files: list[Path], r: Results, *, rows: list[dict] | None = None,
-                compare: list[dict] | None = None, compare_names: tuple[str, str] | None = None
-                ) -> Path:
+                compare: list[dict] | None = None, compare_names: tuple[str, str] | None = None,
+                extra: list[tuple] = ()) -> Path:
     """A single offline page (``templates/report.html.j2``): provenance, Table 3, notes, every
     figure with its caption and the data files, relative links only."""
     from .report_html import render_index
 
     rows = mintorque_rows(r) if rows is None else rows
     return render_index(out, files, r, rows=rows, optimal=optimal_modes(rows), compare=compare,
-                        compare_names=compare_names)
+                        compare_names=compare_names, extra=extra)

@@ -171,11 +171,13 @@ def _link(target: Path, out: Path) -> str:
 
 def render_index(out: Path, files: list[Path], results, *, rows: list[dict],
                  optimal: list[dict], compare: list[dict] | None = None,
-                 compare_names: tuple[str, str] | None = None) -> Path:
+                 compare_names: tuple[str, str] | None = None, extra: list[tuple] = ()
+                 ) -> Path:
     """Render ``out/index.html`` for the report of the open results file ``results``.
 
     ``files`` are the files written so far (tables and PNG figures), ``rows`` the Table 3 rows,
-    ``optimal`` the optimal mode per airspeed, ``compare`` the comparison rows (if any).
+    ``optimal`` the optimal mode per airspeed, ``compare`` the comparison rows (if any),
+    ``extra`` the study figures as (path, title, caption).
     Returns the path of the page.
     """
     import jinja2
@@ -185,12 +187,16 @@ def render_index(out: Path, files: list[Path], results, *, rows: list[dict],
                              trim_blocks=True, lstrip_blocks=True)
     cases = results.cases()
     by_name = {c.name: c for c in cases}
-    figures = [figure_for(f, rows, by_name) for f in files if f.suffix == ".png"]
+    studies = {p.name: Figure(p.name, "uncertainty", title, caption)
+               for p, title, caption in extra}
+    figures = [studies.get(f.name) or figure_for(f, rows, by_name) for f in files
+               if f.suffix == ".png"]
     for i, fig in enumerate(figures):
         fig.anchor, fig.number = f"fig{i + 1}", i + 1
     sections = [("maps", "Feasibility maps"), ("modes", "Modes compared"),
                 ("surfaces", "Deployment-time surfaces"), ("cases", "Time histories"),
-                ("compare", "Comparison figures"), ("other", "Other figures")]
+                ("compare", "Comparison figures"),
+                ("uncertainty", "Uncertainty and design studies"), ("other", "Other figures")]
     fig_sections = [(key, title, [f for f in figures if f.section == key])
                     for key, title in sections]
     fig_sections = [s for s in fig_sections if s[2]]

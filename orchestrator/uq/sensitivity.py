@@ -9,7 +9,9 @@ dimensions, :func:`saltelli_design`) and the ``d`` matrices ``AB_i`` (``A`` with
 * first-order index ``S_i = mean(f(B) (f(AB_i) - f(A))) / V`` (Saltelli 2010, eq. (b));
 * total index ``ST_i = mean((f(A) - f(AB_i))^2) / (2 V)`` (Jansen 1999, eq. (f));
 
-with ``V`` the variance of the pooled ``f(A)``, ``f(B)``. Both estimators are unbiased for the
+with ``V`` the variance of the pooled ``f(A)``, ``f(B)``, and every output first centred on
+their mean (which leaves the indices unchanged and keeps the first-order estimate's variance
+from growing with the output's mean, as in SALib). Both estimators are unbiased for the
 numerators and converge as ``n^-1/2`` (faster with quasi-random points). The stated error of
 every index is a bootstrap confidence interval: the ``n`` rows of the design are resampled
 with replacement ``n_boot`` times and the index recomputed; ``conf`` is the half-width of the
@@ -99,6 +101,10 @@ def sobol_indices(y: np.ndarray, d: int, *, n_boot: int = 500, level: float = 0.
     seed : seed of the bootstrap resampling.
     """
     yA, yB, yAB = split_outputs(y, d)
+    # centred (the indices do not change; the first-order estimate's variance does: without
+    # it a large mean against a small spread swamps the estimate)
+    shift = np.mean(np.concatenate([yA, yB])) if np.isfinite(y).all() else 0.0
+    yA, yB, yAB = yA - shift, yB - shift, yAB - shift
     n = len(yA)
     nan = np.full(d, np.nan)
     if not (np.isfinite(y).all() and np.var(np.concatenate([yA, yB])) > 0):
