@@ -36,7 +36,7 @@ def test_study_and_design_figures_in_the_report(tmp_path, cli):
     # (no tornado of the latch energies: without gravity they are the drive's work T pi / 2,
     # the same in every sample)
     assert {"uq_mode_probability.png", "uq_dist_latch_energy_1.png",
-            "uq_tornado_deploy_time.png", "uq_convergence_deploy_time.png",
+            "uq_tornado_lock_torque_1.png", "uq_convergence_lock_torque_1.png",
             f"uq_pareto_{case.name}.png"} <= names
     assert "uq_tornado_latch_energy_1.png" not in names
     assert not list(rep.glob("case_*.png"))      # no time history per sample
