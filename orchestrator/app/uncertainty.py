@@ -168,13 +168,13 @@ def sensitivities(design: Design, values: np.ndarray, *, seed: int = 0
 def convergence(design: Design, values: np.ndarray, sizes: tuple[int, ...] | None = None
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Total indices from the first ``N'`` base samples of the Saltelli design, for
-    ``N' = sizes`` (default powers of two from 8 up to N): (sizes, ST (n_sizes, n_bases, d),
+    ``N' = sizes`` (default powers of two from 2 up to N): (sizes, ST (n_sizes, n_bases, d),
     ST_conf likewise). A Sobol sequence's first 2^k points are balanced, so each prefix is a
     design of its own."""
     u = design.uncertain
     d, n = len(design.paths), u.samples
     if sizes is None:
-        sizes = tuple(2 ** k for k in range(3, int(np.log2(n)) + 1))
+        sizes = tuple(2 ** k for k in range(1, int(np.log2(n)) + 1))
     ST = np.full((len(sizes), len(design.bases), d), np.nan)
     conf = ST.copy()
     for s, n_sub in enumerate(sizes):

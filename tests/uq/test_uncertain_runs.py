@@ -129,3 +129,27 @@ def test_process_pool_and_dask_give_identical_results(tmp_path):
     assert len(ra) == len(design.all_cases) and _same(ra, rb)
     oa, ob = read_outputs(design, a), read_outputs(design, b)
     assert all(np.array_equal(oa[k], ob[k], equal_nan=True) for k in oa)
+
+
+def test_convergence_uses_the_design_prefixes():
+    """The total indices at N' are those of the first N' points of A and B (and AB_i)."""
+    from types import SimpleNamespace
+
+    from orchestrator.app.uncertainty import convergence
+    from orchestrator.uq.sensitivity import saltelli_design, saltelli_matrix, sobol_indices
+
+    from .test_sensitivity import ishigami, ishigami_exact
+
+    n, d = 256, 3
+    A, B = saltelli_design(d, n, seed=1)
+    y = ishigami(-np.pi + 2 * np.pi * saltelli_matrix(A, B))
+    design = SimpleNamespace(uncertain=SimpleNamespace(samples=n), paths=("a", "b", "c"),
+                             bases=[None])
+    sizes, ST, conf = convergence(design, y[None, :])
+    assert sizes.tolist() == [2, 4, 8, 16, 32, 64, 128, 256]
+    prefix = sobol_indices(
+        ishigami(-np.pi + 2 * np.pi * saltelli_matrix(A[:32], B[:32])), d)
+    np.testing.assert_array_equal(ST[4, 0], prefix.ST)
+    np.testing.assert_array_equal(ST[-1, 0], sobol_indices(y, d).ST)
+    # and it converges: the error at N = 256 is within its stated half-width
+    assert np.all(np.abs(ST[-1, 0] - ishigami_exact()[1]) <= conf[-1, 0])
