@@ -837,7 +837,12 @@ def load_cases(path: str | Path, max_cases: int = DEFAULT_MAX_CASES) -> list[Cas
     p = Path(path)
     if not 1 <= max_cases <= MAX_CASES:
         raise SpecError(f"--max-cases: must be in [1, {MAX_CASES}], got {max_cases}")
-    return cases_of(_read_with_base(p), p, max_cases)
+    data = _read_with_base(p)
+    for key, command in (("uncertain", "uncertainty"), ("limits", "design")):
+        if key in data:
+            raise SpecError(f"{p}: {key}: a study section, not part of a case; run "
+                            f"`foldwing {command} {p}`")
+    return cases_of(data, p, max_cases)
 
 
 def read_spec_file(path: str | Path) -> dict:

@@ -103,3 +103,9 @@ def test_samples_must_be_a_power_of_two_for_sobol(tmp_path, cli):
     code, _, err = cli("uncertainty", vacuum_study(tmp_path, samples=6), "--out",
                        tmp_path / "x.h5")
     assert code == 2 and "uncertain.samples: must be a power of 2" in err
+
+
+def test_case_commands_point_to_the_study_command(tmp_path, cli):
+    code, _, err = cli("validate", vacuum_study(tmp_path))
+    assert code == 2 and len(err.splitlines()) == 1
+    assert "uncertain: a study section, not part of a case; run `foldwing uncertainty" in err
