@@ -13,21 +13,25 @@ import numpy as np
 from .errors import SpecError
 
 
-def _check_metric_of_file(out: Path, metric: str | None, cap: float, tol: float) -> None:
-    """Refuse to resume into a file whose sample cases were computed another way."""
+def _check_metric_of_file(out: Path, ids: set[str], metric: str | None, cap: float,
+                          tol: float) -> None:
+    """Refuse to resume into a file whose cases of this study (``ids``: the samples'
+    case_ids) were computed another way (another metric, cap or tol)."""
     if not out.exists():
         return
-    want = (metric or "", cap, tol) if metric else ("", None, None)
     with h5py.File(out, "r") as f:
-        for g in f.get("cases", {}).values():
-            have = (str(g.attrs.get("metric", "")), g.attrs.get("metric_cap"),
-                    g.attrs.get("metric_tol"))
-            if metric is None and have[0] or metric and have[0] and (
-                    have[0] != want[0] or not math.isclose(have[1], cap)
-                    or not math.isclose(have[2], tol)):
-                raise SpecError(f"--metric: {out} holds cases computed with metric "
-                                f"{have[0] or 'none'} (cap {have[1]}, tol {have[2]}); use the "
-                                "same options, --force to start afresh, or another --out")
+        for cid, g in f.get("cases", {}).items():
+            if str(g.attrs.get("request_id", cid)) not in ids:
+                continue
+            have = str(g.attrs.get("metric", ""))
+            same = have == (metric or "") and (metric is None or (
+                math.isclose(float(g.attrs["metric_cap"]), cap)
+                and math.isclose(float(g.attrs["metric_tol"]), tol)))
+            if not same:
+                raise SpecError(f"--metric: {out} holds samples of this study computed with "
+                                f"metric {have or 'none'} (cap {g.attrs.get('metric_cap')}, "
+                                f"tol {g.attrs.get('metric_tol')}); use the same options, "
+                                "--force to start afresh, or another --out")
 
 
 def cmd_uncertainty(args) -> int:
@@ -48,7 +52,8 @@ def cmd_uncertainty(args) -> int:
     out = Path(args.out)
     with _writer(args):
         if not args.force:
-            _check_metric_of_file(out, metric, args.cap, args.tol)
+            _check_metric_of_file(out, {c.case_id for c in design.all_cases}, metric,
+                                  args.cap, args.tol)
         with executor(args.workers, args.scheduler) as pool:
             stats = run_design(design, out, pool, progress=not args.quiet,
                                replace=args.force, metric=metric, cap=args.cap, tol=args.tol)

@@ -66,9 +66,10 @@ def test_uncertainty_cli_mode_choice_and_minima(tmp_path, cli):
     code, stdout, _ = cli("uncertainty", spec, "--out", out, "--cap", "80", "--tol", "0.25",
                           "--quiet")
     assert code == 0 and "0 computed, 12 already complete" in stdout
-    # another metric into the same file is refused, naming the option
-    code, _, err = cli("uncertainty", spec, "--out", out, "--metric", "none", "--quiet")
-    assert code == 2 and err.startswith("error: --metric:") and len(err.splitlines()) == 1
+    # another metric (or tolerance) into the same file is refused, naming the option
+    for other in (["--metric", "none"], ["--cap", "80", "--tol", "0.5"]):
+        code, _, err = cli("uncertainty", spec, "--out", out, *other, "--quiet")
+        assert code == 2 and err.startswith("error: --metric:") and len(err.splitlines()) == 1
 
 
 @pytest.mark.slow
@@ -109,3 +110,11 @@ def test_case_commands_point_to_the_study_command(tmp_path, cli):
     code, _, err = cli("validate", vacuum_study(tmp_path))
     assert code == 2 and len(err.splitlines()) == 1
     assert "uncertain: a study section, not part of a case; run `foldwing uncertainty" in err
+
+
+def test_samples_run_without_a_metric_are_not_taken_for_minima(tmp_path, cli):
+    spec = vacuum_study(tmp_path)
+    out = tmp_path / "n.h5"
+    assert cli("uncertainty", spec, "--out", out, "--metric", "none", "--quiet")[0] == 0
+    code, _, err = cli("uncertainty", spec, "--out", out, "--quiet")
+    assert code == 2 and "computed with metric none" in err
