@@ -59,7 +59,7 @@ def cmd_uncertainty(args) -> int:
                                replace=args.force, metric=metric, cap=args.cap, tol=args.tol)
         outputs = read_outputs(design, out)
         with atomic_h5(out, update=True) as f:
-            write_uncertainty(f, design, outputs, metric)
+            write_uncertainty(f, design, outputs, metric, args.tol if metric else 0.0)
     print(f"{out}: {stats.total} sample cases ({len(design.bases)} cases x "
           f"{len(design.unit)} samples), {stats.computed} computed, {stats.skipped} already "
           f"complete, {stats.failed} failed, {stats.seconds:.1f} s")
@@ -79,8 +79,12 @@ def summary_lines(path: Path) -> list[str]:
         n = len(g["unit"])
         lines.append(f"best mode by {mc.attrs['metric']} ({n} samples of "
                      f"{', '.join(json_paths(g))}):")
-        for v, p, none in zip(mc["airspeeds"][()], mc["probability"][()], mc["none"][()]):
+        res = float(mc.attrs.get("resolution", 0.0))
+        for v, p, tie, none in zip(mc["airspeeds"][()], mc["probability"][()], mc["tie"][()],
+                                   mc["none"][()]):
             parts = [f"{m} {x:.0%}" for m, x in zip(modes, p)]
+            if tie:
+                parts.append(f"tie (within {res:g} N*m) {tie:.0%}")
             if none:
                 parts.append(f"none deploys {none:.0%}")
             lines.append(f"  {v:g} m/s: " + ", ".join(parts))

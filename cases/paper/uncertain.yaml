@@ -16,7 +16,7 @@ sweep:
   airspeed: [10.0, 30.0, 50.0]
 uncertain:
   method: sobol
-  samples: 8            # base samples N: N (d + 2) = 56 per case, 504 in all
+  samples: 16           # base samples N: N (d + 2) = 112 per case, 1008 in all
   seed: 2023
   inputs:
     wing.cg.0: {dist: uniform, low: 0.668, high: 0.816}

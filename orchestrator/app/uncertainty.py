@@ -122,37 +122,47 @@ def read_outputs(design: Design, out: Path) -> dict[str, np.ndarray]:
 @dataclass(frozen=True)
 class ModeChoice:
     """At each airspeed (``airspeeds``, m/s), the fraction of the samples in which each of
-    ``modes`` has the smallest ``metric`` (``probability`` (n_airspeeds, n_modes)); a sample in
-    which no mode deploys counts for none (``none`` (n_airspeeds,))."""
+    ``modes`` has the smallest ``metric`` by more than ``resolution`` (``probability``
+    (n_airspeeds, n_modes)); ``tie`` (n_airspeeds,) the fraction in which two or more modes
+    are within ``resolution`` of the smallest (the search cannot tell them apart); ``none``
+    (n_airspeeds,) the fraction in which no mode deploys. Each row of probability, plus tie
+    and none, sums to 1."""
 
     metric: str
     airspeeds: tuple[float, ...]
     modes: tuple[str, ...]
     probability: np.ndarray
+    tie: np.ndarray
     none: np.ndarray
     samples: int
+    resolution: float
 
 
-def mode_choice(design: Design, values: np.ndarray, metric: str) -> ModeChoice:
+def mode_choice(design: Design, values: np.ndarray, metric: str, resolution: float = 0.0
+                ) -> ModeChoice:
     """Which mode minimises ``values`` (n_bases, n_samples) per airspeed and sample (nan:
-    infeasible; ties go to the mode listed first)."""
+    infeasible); modes within ``resolution`` of the smallest value tie."""
     speeds = tuple(sorted({b.airspeed for b in design.bases}))
     modes = tuple(dict.fromkeys(b.mode for b in design.bases))
     m = values.shape[1]
     prob = np.zeros((len(speeds), len(modes)))
-    none = np.zeros(len(speeds))
+    tie, none = np.zeros(len(speeds)), np.zeros(len(speeds))
     for i, v in enumerate(speeds):
         table = np.full((len(modes), m), np.inf)
         for b, base in enumerate(design.bases):
             if base.airspeed == v:
                 row = values[b]
                 table[modes.index(base.mode)] = np.where(np.isfinite(row), row, np.inf)
+        low = table.min(axis=0)
+        feasible = np.isfinite(low)
+        near = np.sum(table <= low + resolution, axis=0)
+        unique = feasible & (near == 1)
         best = np.argmin(table, axis=0)
-        feasible = np.isfinite(table.min(axis=0))
         for j in range(len(modes)):
-            prob[i, j] = np.mean(feasible & (best == j))
+            prob[i, j] = np.mean(unique & (best == j))
+        tie[i] = np.mean(feasible & (near > 1))
         none[i] = np.mean(~feasible)
-    return ModeChoice(metric, speeds, modes, prob, none, m)
+    return ModeChoice(metric, speeds, modes, prob, tie, none, m, float(resolution))
 
 
 def sensitivities(design: Design, values: np.ndarray, *, seed: int = 0

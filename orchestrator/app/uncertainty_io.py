@@ -9,7 +9,8 @@ Layout (all SI; arrays in design order, ``b`` a base case, ``k`` a sample, ``j``
       values (m, d)             the input values
       bases                     compound (name, mode, airspeed) per base case
       outputs/<name> (B, m)     every output of every case (nan: missing or not reached)
-      mode_choice/probability (n_airspeeds, n_modes), none (n_airspeeds,), airspeeds, modes
+      mode_choice/probability (n_airspeeds, n_modes), tie, none (n_airspeeds,), airspeeds,
+                                modes; attrs metric, resolution (modes closer tie)
       sobol/<name>/{S1, ST, S1_conf, ST_conf} (B, d)      (method sobol only)
       convergence/<name>/{sizes, ST, ST_conf}             ST (n_sizes, B, d)
 """
@@ -36,8 +37,9 @@ def choice_metric(outputs: dict[str, np.ndarray]) -> str:
 
 
 def write_uncertainty(f: h5py.File, design: Design, outputs: dict[str, np.ndarray],
-                      metric: str | None) -> None:
-    """(Re)write ``/uncertainty`` of the open results file ``f``."""
+                      metric: str | None, tol: float = 0.0) -> None:
+    """(Re)write ``/uncertainty`` of the open results file ``f``; ``tol`` [N*m] the
+    resolution of the per-sample minimum (modes closer than that tie)."""
     if "uncertainty" in f:
         del f["uncertainty"]
     u = design.uncertain
@@ -57,10 +59,12 @@ def write_uncertainty(f: h5py.File, design: Design, outputs: dict[str, np.ndarra
         d = og.create_dataset(name, data=arr)
         d.attrs["units"], d.attrs["description"] = OUTPUTS[name]
     by = choice_metric(outputs)
-    choice = mode_choice(design, outputs[by], by)
+    choice = mode_choice(design, outputs[by], by, tol if by == "min_torque" else 0.0)
     mc = g.create_group("mode_choice")
     mc.attrs["metric"] = by
+    mc.attrs["resolution"] = choice.resolution
     mc.create_dataset("probability", data=choice.probability)
+    mc.create_dataset("tie", data=choice.tie)
     mc.create_dataset("none", data=choice.none)
     mc.create_dataset("airspeeds", data=np.array(choice.airspeeds))
     mc.create_dataset("modes", data=np.array([m.encode() for m in choice.modes]))

@@ -50,13 +50,15 @@ def plot_mode_probability(g: h5py.Group, path: Path) -> tuple:
     plt = _plt()
     mc = g["mode_choice"]
     modes = [m.decode() for m in mc["modes"][()]]
-    speeds, P, none = mc["airspeeds"][()], mc["probability"][()], mc["none"][()]
+    speeds, P = mc["airspeeds"][()], mc["probability"][()]
+    res = float(mc.attrs["resolution"])
+    cols = [P[:, j] for j in range(len(modes))] + [mc["tie"][()], mc["none"][()]]
+    labels = modes + [f"tie (within {res:g} N*m)", "none deploys"]
     fig, ax = plt.subplots(figsize=(7, 4))
-    width = 0.8 / (len(modes) + 1)
+    width = 0.8 / len(cols)
     x = np.arange(len(speeds))
-    for j, m in enumerate(modes + ["none deploys"]):
-        y = P[:, j] if j < len(modes) else none
-        ax.bar(x + (j - len(modes) / 2) * width, y, width, label=m)
+    for j, (y, m) in enumerate(zip(cols, labels)):
+        ax.bar(x + (j - (len(cols) - 1) / 2) * width, y, width, label=m)
     ax.set_xticks(x, [f"{v:g}" for v in speeds])
     ax.set_xlabel("airspeed [m/s]")
     ax.set_ylabel("probability of being the best mode")
@@ -67,7 +69,8 @@ def plot_mode_probability(g: h5py.Group, path: Path) -> tuple:
     plt.close(fig)
     caption = (f"Probability that each mode needs the least {mc.attrs['metric']} at each "
                f"airspeed: the fraction of the samples in which it is the smallest of the "
-               f"modes (the same samples for every mode). {_what(g)}")
+               f"modes by more than the search's resolution ({res:g}; closer modes are a "
+               f"tie), the same samples for every mode. {_what(g)}")
     return path, "Best mode under uncertainty", caption
 
 

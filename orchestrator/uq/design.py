@@ -101,18 +101,31 @@ def _field(dump: dict, path: str, source: str) -> float:
     return float(node)
 
 
-def sample_name(base: str, k: int) -> str:
-    """``<base>-u<k>``, cut and hashed to stay a valid name of at most 64 characters."""
-    name = f"{base}-u{k:05d}"
+def sample_label(u: UncertainSpec, k: int) -> str:
+    """The label of sample ``k``: ``u00012`` for a Latin hypercube; for a Saltelli design the
+    block and the row, ``a00012`` (A), ``b00012`` (B), ``x2-00012`` (AB_3), so that the
+    samples of a design keep their names, and their case_ids, when ``samples`` is doubled (the
+    first N rows of a Sobol sequence do not change): a larger study reuses a smaller one."""
+    if u.method != "sobol":
+        return f"u{k:05d}"
+    block, row = divmod(k, u.samples)
+    tag = "a" if block == 0 else "b" if block == 1 else f"x{block - 2}-"
+    return f"{tag}{row:05d}"
+
+
+def sample_name(base: str, label: str) -> str:
+    """``<base>-<label>``, cut and hashed to stay a valid name of at most 64 characters."""
+    name = f"{base}-{label}"
     if len(name) <= 64:
         return name
     digest = hashlib.sha256(base.encode()).hexdigest()[:6]
-    return f"{base[:51]}{digest}-u{k:05d}"
+    return f"{base[:63 - len(label) - 7]}{digest}-{label}"
 
 
 def apply_sample(base: CaseSpec, u: UncertainSpec, values: np.ndarray, k: int) -> CaseSpec:
-    """``base`` with the values of sample ``k`` (one per input, SI) set, named ``-u<k>``."""
-    edits = {"name": sample_name(base.name, k)}
+    """``base`` with the values of sample ``k`` (one per input, SI) set, named after the
+    sample (:func:`sample_label`)."""
+    edits = {"name": sample_name(base.name, sample_label(u, k))}
     for (path, dist), v in zip(u.inputs.items(), values):
         for p in (path, *dist.also):
             edits[p] = float(v)

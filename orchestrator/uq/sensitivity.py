@@ -115,6 +115,7 @@ def sobol_indices(y: np.ndarray, d: int, *, n_boot: int = 500, level: float = 0.
     lo, hi = 50 * (1 - level), 50 * (1 + level)
 
     def half(b):
+        b = np.where(np.isfinite(b), b, np.nan)  # a replicate with V = 0 has no index
         q = np.nanpercentile(b, [lo, hi], axis=0)
         return 0.5 * (q[1] - q[0])
 

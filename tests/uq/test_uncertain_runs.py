@@ -153,3 +153,41 @@ def test_convergence_uses_the_design_prefixes():
     np.testing.assert_array_equal(ST[-1, 0], sobol_indices(y, d).ST)
     # and it converges: the error at N = 256 is within its stated half-width
     assert np.all(np.abs(ST[-1, 0] - ishigami_exact()[1]) <= conf[-1, 0])
+
+
+def test_doubling_the_samples_keeps_the_first_ones(tmp_path):
+    small = load_design(study_file(tmp_path, samples=4))
+    big = load_design(study_file(tmp_path, samples=8))
+    n, d = 4, 2
+    for block in range(d + 2):   # A, B, AB_1, AB_2: the first 4 rows of each block
+        for row in range(n):
+            s, b = small.cases[0][block * n + row], big.cases[0][block * 8 + row]
+            assert s.case_id == b.case_id
+            assert np.array_equal(small.values[block * n + row], big.values[block * 8 + row])
+    assert big.cases[0][2 * 8 + 1].name == "uq-synchronous-x0-00001"
+
+
+def test_mode_choice_counts_ties_and_infeasible_samples():
+    from types import SimpleNamespace
+
+    from orchestrator.app.uncertainty import mode_choice
+
+    bases = [SimpleNamespace(mode=m, airspeed=v) for v in (10.0, 20.0)
+             for m in ("synchronous", "nonfixed-first")]
+    design = SimpleNamespace(bases=bases)
+    nan = np.nan
+    values = np.array([[1.0, 2.0, 1.0, nan, 5.0],     # synchronous, 10 m/s
+                       [3.0, 1.0, 1.1, nan, nan],     # nonfixed-first, 10 m/s
+                       [nan, 0.5, 0.5, 0.5, 2.0],     # synchronous, 20 m/s
+                       [1.0, 0.6, 0.5, 0.9, 1.0]])    # nonfixed-first, 20 m/s
+    c = mode_choice(design, values, "min_torque", resolution=0.2)
+    assert c.airspeeds == (10.0, 20.0) and c.modes == ("synchronous", "nonfixed-first")
+    # 10 m/s: sync, nonfixed, tie (1.0 vs 1.1), none, sync
+    np.testing.assert_allclose(c.probability[0], [0.4, 0.2])
+    assert (c.tie[0], c.none[0]) == (0.2, 0.2)
+    # 20 m/s: nonfixed, tie (0.5/0.6), tie, sync (0.5 vs 0.9), nonfixed (1.0 vs 2.0)
+    np.testing.assert_allclose(c.probability[1], [0.2, 0.4])
+    assert (c.tie[1], c.none[1]) == (0.4, 0.0)
+    np.testing.assert_allclose(c.probability.sum(axis=1) + c.tie + c.none, 1.0)
+    exact = mode_choice(design, values, "min_torque")   # no resolution: only equal values tie
+    assert exact.tie.tolist() == [0.0, 0.2]      # only 0.5 = 0.5 at 20 m/s
