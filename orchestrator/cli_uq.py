@@ -136,7 +136,7 @@ def cmd_design(args) -> int:
     if not (3 <= args.grid <= 41):
         raise SpecError(f"--grid: must be 3..41 torques per axis, got {args.grid}")
     if not (0 < args.c_max <= 1e4):
-        raise SpecError(f"--c-max: must be in (0, 1e4] N*m*s/rad, got {args.c_max}")
+        raise SpecError(f"--c-max: must be in (0, 1e4], got {args.c_max}")
     cases, limits = load_limits_spec(args.spec, max_cases=args.max_cases)
     out = Path(args.out)
     done = []
@@ -144,7 +144,7 @@ def cmd_design(args) -> int:
         try:
             with executor(args.workers, args.scheduler) as pool, interruptible():
                 futs = [pool.submit(design_task, c.canonical_json(), limits.model_dump_json(),
-                                    args.cap, args.grid, args.damper, args.c_max)
+                                    args.cap, args.grid, args.damper, args.c_max, args.device)
                         for c in cases]
                 for fut in completed(futs):
                     done.append(fut.result())
@@ -168,8 +168,11 @@ def register_design(sub, add_out_options, add_max_cases, add_pool_options) -> No
     p.add_argument("--grid", type=int, default=13, help="candidate torques per axis")
     p.add_argument("--damper", action=argparse.BooleanOptionalAction, default=True,
                    help="size a damper when only the latch-energy limit excludes designs")
+    p.add_argument("--device", choices=["damping", "friction"], default="damping",
+                   help="what --damper sizes: a rotary damper (joints.axisN.damping) or a "
+                   "friction brake (joints.axisN.friction)")
     p.add_argument("--c-max", type=float, default=50.0,
-                   help="largest damping coefficient tried, N*m*s/rad")
+                   help="largest damping coefficient (N*m*s/rad) or brake torque (N*m) tried")
     add_out_options(p)
     add_max_cases(p)
     add_pool_options(p)

@@ -71,7 +71,8 @@ def test_design_of_the_vacuum_swing(tmp_path):
 
 
 @pytest.mark.slow
-def test_only_a_damper_meets_a_low_energy_limit(tmp_path, cli):
+@pytest.mark.parametrize("device, what", [("damping", "a damper"), ("friction", "a brake")])
+def test_only_a_damper_meets_a_low_energy_limit(tmp_path, cli, device, what):
     """Every deploying candidate takes more than 5 J: a damper on the latch that takes the
     most is sized, and its run meets the limit."""
     spec = {"base": "paper_wing.yaml", "name": "dz", "mode": "nonfixed-first", "gravity": 0.0,
@@ -81,15 +82,16 @@ def test_only_a_damper_meets_a_low_energy_limit(tmp_path, cli):
     p = tmp_path / "d.yaml"
     p.write_text(yaml.safe_dump(spec))
     out = tmp_path / "d.h5"
-    code, stdout, err = cli("design", p, "--out", out, "--cap", "12", "--grid", "7")
+    code, stdout, err = cli("design", p, "--out", out, "--cap", "12", "--grid", "7",
+                            "--device", device, "--c-max", "10")
     assert code == 0, err
-    assert "none admissible" in stdout and "a damper on axis" in stdout
+    assert "none admissible" in stdout and f"{what} on axis" in stdout
     import h5py
 
     with h5py.File(out, "r") as f:
         g = f["design/dz"]
         assert g.attrs["recommended"] == -1
-        assert g.attrs["damper_energy"] <= 6.0
+        assert g.attrs["damper_energy"] <= 6.0 and g.attrs["damper_device"] == device
         assert g["costs"].shape == (49, 4)
 
 

@@ -1,7 +1,8 @@
 """Damper sizing: the smallest rotary damper on one axis that brings its latch impact energy
 under a limit while the wing still deploys by t_max.
 
-The damping coefficient c [N*m*s/rad] of ``joints.axisN.damping`` is searched on [0, c_max] on
+The damping coefficient c [N*m*s/rad] of ``joints.axisN.damping`` (or the torque F [N*m] of a
+friction brake, ``joints.axisN.friction``) is searched on [0, c_max] on
 the co-simulation outcome itself, no model assumed: each round runs ``lanes`` values of c
 spread over the current bracket as one batch (:func:`orchestrator.app.batch.run_batch`) and
 keeps the sub-interval where the latch energy crosses the limit, so the bracket shrinks by a
@@ -48,9 +49,14 @@ class DamperSizing:
     samples: list[tuple[float, float, float]] = field(default_factory=list)
 
 
-def _runs(spec: CaseSpec, axis: int, cs: np.ndarray) -> list[tuple[float, float, float]]:
+#: what can be sized: the joint field and its unit
+DEVICES = {"damping": "N*m*s/rad", "friction": "N*m"}
+
+
+def _runs(spec: CaseSpec, axis: int, cs: np.ndarray, device: str = "damping"
+          ) -> list[tuple[float, float, float]]:
     """(c, latch energy of ``axis`` [J] (inf if it never latched), deploy time [s]) per c."""
-    key = f"joints.axis{axis}.damping"
+    key = f"joints.axis{axis}.{device}"
     specs = [spec.replace(**{key: float(c), "name": spec.name}) for c in cs]
     out = []
     for c, r in zip(cs, run_batch(specs)):
@@ -61,8 +67,9 @@ def _runs(spec: CaseSpec, axis: int, cs: np.ndarray) -> list[tuple[float, float,
 
 
 def size_damper(spec: CaseSpec, axis: int, energy_limit: float, *, c_max: float = 100.0,
-                tol: float = 1e-3, lanes: int = 16) -> DamperSizing:
-    """The smallest damping coefficient on ``axis`` meeting ``energy_limit``.
+                tol: float = 1e-3, lanes: int = 16, device: str = "damping") -> DamperSizing:
+    """The smallest damping coefficient (or friction brake torque) on ``axis`` meeting
+    ``energy_limit``.
 
     Parameters
     ----------
@@ -73,6 +80,9 @@ def size_damper(spec: CaseSpec, axis: int, energy_limit: float, *, c_max: float 
     tol : width of the final bracket [N*m*s/rad]: the answer is within tol above the
         smallest c meeting the limit (to the co-simulation's own accuracy).
     lanes : runs per round (one batch).
+    device : 'damping' (a rotary damper, ``joints.axisN.damping``, c in N*m*s/rad) or
+        'friction' (a brake over the whole travel, ``joints.axisN.friction`` in N*m, with the
+        joint's ``friction_speed`` regularisation); ``c_max`` and ``tol`` are in its unit.
 
     Notes
     -----
@@ -83,6 +93,8 @@ def size_damper(spec: CaseSpec, axis: int, energy_limit: float, *, c_max: float 
     """
     if axis not in (1, 2):
         raise ValueError(f"axis must be 1 or 2, got {axis}")
+    if device not in DEVICES:
+        raise ValueError(f"device must be one of {tuple(DEVICES)}, got {device!r}")
     if not (energy_limit > 0 and c_max > 0 and tol > 0 and lanes >= 2):
         raise ValueError("energy_limit, c_max and tol must be > 0, lanes >= 2")
     res = DamperSizing(axis=axis, limit=float(energy_limit))
@@ -90,7 +102,7 @@ def size_damper(spec: CaseSpec, axis: int, energy_limit: float, *, c_max: float 
 
     def evaluate(cs):
         new = [c for c in cs if float(c) not in seen]
-        for s in _runs(spec, axis, np.array(new)) if new else []:
+        for s in _runs(spec, axis, np.array(new), device) if new else []:
             seen[s[0]] = s
         return [seen[float(c)] for c in cs]
 
@@ -109,7 +121,7 @@ def size_damper(spec: CaseSpec, axis: int, energy_limit: float, *, c_max: float 
         res.damping, res.bracket = 0.0, (0.0, 0.0)
         res.status = "no damper needed"
     elif not ok.any():
-        res.status = f"limit not met up to c_max = {c_max:g} N*m*s/rad"
+        res.status = f"limit not met up to c_max = {c_max:g} {DEVICES[device]}"
     else:
         j = int(np.argmax(ok))
         lo, hi = grid[j - 1][0], grid[j][0]
@@ -124,7 +136,7 @@ def size_damper(spec: CaseSpec, axis: int, energy_limit: float, *, c_max: float 
         res.deploys = bool(res.deploy_time <= spec.time.t_max + 1e-12)
         if not res.status:
             res.status = "ok" if res.deploys else (
-                f"too slow: with c = {res.damping:.4g} N*m*s/rad the wing deploys "
+                f"too slow: with {device} {res.damping:.4g} {DEVICES[device]} the wing deploys "
                 + ("not at all" if math.isnan(res.deploy_time)
                    else f"in {res.deploy_time:.4g} s > t_max = {spec.time.t_max:g} s"))
     if math.isfinite(stalled) and not res.status.startswith("ok"):

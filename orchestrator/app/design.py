@@ -38,7 +38,7 @@ from ..io.spec import (
     read_spec_file,
 )
 from .batch import run_batch
-from .damper import DamperSizing, size_damper
+from .damper import DEVICES, DamperSizing, size_damper
 from .surfaces import with_torques
 
 #: the costs, in column order, with their units
@@ -100,6 +100,7 @@ class CaseDesign:
     recommended: int | None = None
     margins: dict[str, float] = field(default_factory=dict)
     damper: tuple[int, DamperSizing] | None = None
+    damper_device: str = "damping"
     note: str = ""
 
 
@@ -170,7 +171,8 @@ def _cheapest(mask: np.ndarray, costs: np.ndarray) -> int | None:
 
 
 def design_case(spec: CaseSpec, limits: Limits, *, cap: float = 60.0, grid: int = 13,
-                damper: bool = True, c_max: float = 50.0) -> CaseDesign:
+                damper: bool = True, c_max: float = 50.0, device: str = "damping"
+                ) -> CaseDesign:
     """Candidates, Pareto set and recommendation of one case (see the module docstring).
 
     Parameters
@@ -179,7 +181,8 @@ def design_case(spec: CaseSpec, limits: Limits, *, cap: float = 60.0, grid: int 
     limits : the limits the recommendation has to meet.
     cap : the candidates cover [0, cap]^2 N*m on a ``grid`` x ``grid`` lattice.
     damper : size a damper when the latch energy alone excludes the cheapest candidates.
-    c_max : the largest damping coefficient tried [N*m*s/rad].
+    c_max : the largest damping coefficient [N*m*s/rad] (or brake torque [N*m]) tried.
+    device : 'damping' (a rotary damper) or 'friction' (a brake), see ``size_damper``.
     """
     T = np.linspace(0.0, cap, grid)
     pairs = np.array([(a, b) for a in T for b in T])
@@ -203,20 +206,22 @@ def design_case(spec: CaseSpec, limits: Limits, *, cap: float = 60.0, grid: int 
         case = with_torques(spec, *pairs[i])
         energies = latch_summary(run_batch([case])[0])["latch_energy"]
         axis = int(np.nanargmax(energies)) + 1
-        sizing = size_damper(case, axis, limits.latch_energy, c_max=c_max, tol=1e-2)
-        res.damper = (axis, sizing)
-        res.note += (f"; a damper on axis {axis} for ({pairs[i][0]:g}, {pairs[i][1]:g}) N*m: "
-                     f"{sizing.status}" + (f", c = {sizing.damping:.3g} N*m*s/rad"
+        sizing = size_damper(case, axis, limits.latch_energy, c_max=c_max, tol=1e-2,
+                             device=device)
+        res.damper, res.damper_device = (axis, sizing), device
+        what = "a damper" if device == "damping" else "a brake"
+        res.note += (f"; {what} on axis {axis} for ({pairs[i][0]:g}, {pairs[i][1]:g}) N*m: "
+                     f"{sizing.status}" + (f", {device} {sizing.damping:.3g} {DEVICES[device]}"
                                            if math.isfinite(sizing.damping) else ""))
     return res
 
 
 def design_task(spec_json: str, limits_json: str, cap: float, grid: int, damper: bool,
-                c_max: float) -> CaseDesign:
+                c_max: float, device: str = "damping") -> CaseDesign:
     """Worker entry point (picklable arguments)."""
     return design_case(CaseSpec.model_validate_json(spec_json),
                        Limits.model_validate_json(limits_json), cap=cap, grid=grid,
-                       damper=damper, c_max=c_max)
+                       damper=damper, c_max=c_max, device=device)
 
 
 def write_design(f, res: CaseDesign, limits: Limits) -> None:
@@ -236,6 +241,7 @@ def write_design(f, res: CaseDesign, limits: Limits) -> None:
     if res.damper is not None:
         axis, s = res.damper
         h.attrs.update({"damper_axis": axis, "damper_c": s.damping, "damper_status": s.status,
+                        "damper_device": res.damper_device,
                         "damper_energy": s.energy, "damper_deploy_time": s.deploy_time})
 
 
