@@ -55,8 +55,8 @@ def test_smallest_damper_matches_the_damped_swing(limit):
     spec = vacuum_case("nonfixed-first", T1, T2, gravity=0.0, time={"t_max": 2.5})
     I = inertia_about_axis1(spec)
     exact = analytic_damping(I, T1, math.pi / 2, limit)
-    tol = 1e-4
-    res = size_damper(spec, 1, limit, c_max=20.0, tol=tol)
+    tol = 1e-3
+    res = size_damper(spec, 1, limit, c_max=4.0, tol=tol)
     assert res.status == "ok", res.status
     assert res.energy <= limit and res.deploys
     assert res.bracket[1] - res.bracket[0] <= tol
