@@ -80,9 +80,12 @@ def parts_dir(out: Path) -> Path:
 
 
 def _complete_ids(path: Path) -> set[str]:
+    """Ids of the complete cases, and of the tasks they answer (``request_id``: a task that
+    stored a derived case, see :func:`run_sweep`)."""
     with h5py.File(path, "r") as f:
-        return {cid for cid, g in f.get("cases", {}).items()
-                if g.attrs.get("status") == "complete"}
+        done = {(cid, str(g.attrs.get("request_id", cid)))
+                for cid, g in f.get("cases", {}).items() if g.attrs.get("status") == "complete"}
+    return {i for pair in done for i in pair}
 
 
 def completed_case_ids(out: Path, include_out: bool = True) -> set[str]:
@@ -147,10 +150,16 @@ class SweepStats:
 
 def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
               progress: bool = True, replace: bool = False,
-              batch_lanes: int | None = BATCH_LANES) -> SweepStats:
+              batch_lanes: int | None = BATCH_LANES, task=simulate) -> SweepStats:
     """Run every case not yet complete in ``out``; keep each one as soon as it finishes.
     ``replace``: start afresh (the existing file is replaced once the sweep is merged).
     ``batch_lanes``: cases per batch task (:func:`sweep_tasks`; None or 0: case by case).
+    ``task``: the worker function, ``task(spec_json) -> (case_id, RunResult, backend)``
+    (default :func:`simulate`, whose cases are batched; another task runs case by case); a
+    task that ran a derived case (e.g. the spec at the torques it searched for) returns it as
+    ``result.meta['run_spec']`` (canonical JSON): that case is stored, with the attribute
+    ``request_id`` = the submitted case_id (so a rerun skips the task) and the attributes in
+    ``result.meta['case_attrs']``.
     Call it with the writer lock of ``out`` held (:func:`~orchestrator.io.ownership.
     results_writer`)."""
     from tqdm import tqdm
@@ -170,17 +179,23 @@ def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
     futures = []
     with interruptible():  # a second Ctrl-C, even during the merge, exits at once
         try:
-            for task in sweep_tasks(list(todo.values()), batch_lanes):
-                if len(task) == 1:
-                    futures.append(pool.submit(simulate, task[0].canonical_json()))
+            lanes = batch_lanes if task is simulate else None
+            for group in sweep_tasks(list(todo.values()), lanes):
+                if len(group) == 1:
+                    futures.append(pool.submit(task, group[0].canonical_json()))
                 else:
                     futures.append(pool.submit(simulate_batch,
-                                               [s.canonical_json() for s in task]))
+                                               [s.canonical_json() for s in group]))
             for fut in completed(futures):
                 done = fut.result()
                 for cid, result, backend in [done] if isinstance(done, tuple) else done:
+                    ran = result.meta.get("run_spec")
+                    spec = todo[cid] if ran is None else CaseSpec.model_validate_json(ran)
                     with atomic_h5(pdir / f"{cid}.h5") as f:
-                        g = write_case(f["cases"], todo[cid], result, backend=backend)
+                        g = write_case(f["cases"], spec, result, backend=backend)
+                        if ran is not None:
+                            g.attrs["request_id"] = cid
+                        g.attrs.update(result.meta.get("case_attrs", {}))
                         g.attrs["computed_at"] = time.time()
                     stats.computed += 1
                     stats.failed += result.outcome.startswith("failed")
