@@ -15,6 +15,7 @@ from orchestrator.app.uncertainty import read_outputs, run_design
 from orchestrator.uq.design import load_design
 
 from ..conftest import PAPER_DIR
+from ..test_sweep import _same_bits
 
 
 def study_file(tmp_path: Path, samples: int = 4, method: str = "sobol", seed: int = 5) -> Path:
@@ -37,10 +38,10 @@ def study_file(tmp_path: Path, samples: int = 4, method: str = "sobol", seed: in
 
 
 def _same(a: dict, b: dict) -> bool:
-    """Every dataset of every case bit-identical (nan equal to nan)."""
+    """Every dataset of every case bit-identical (nan equal to nan; text by value)."""
     return a.keys() == b.keys() and all(
         a[c].keys() == b[c].keys() and all(
-            a[c][k].tobytes() == b[c][k].tobytes() for k in a[c]) for c in a)
+            _same_bits(a[c][k], b[c][k]) for k in a[c]) for c in a)
 
 
 def _arrays(path: Path) -> dict:
