@@ -25,12 +25,7 @@ import csv
 import hashlib
 import io
 import math
-import os
-import shutil
-import stat
-import tempfile
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import jinja2
@@ -61,6 +56,7 @@ from .fluent_releases import (
     render_call,
     scheme_string,
 )
+from .generated import check_cases, check_out_dir, template_environment, write_tree
 from .spec import CaseSpec
 
 UDF_LIBRARY = "libudf"
@@ -85,7 +81,6 @@ TURBULENCE_TUI = {
 _BATCH_FIELDS = ("partition", "time_limit_hours", "license_name", "nodes", "hpc_license_name",
                  "hpc_licenses", "max_requeue")
 MPI = ("intel", "openmpi")
-_EXEC = stat.S_IRWXU | stat.S_IRGRP | stat.S_IXGRP | stat.S_IROTH | stat.S_IXOTH
 
 
 @dataclass(frozen=True)
@@ -94,21 +89,6 @@ class _Rendered:
     case_id: str
     files: dict[str, str]
     manifest: dict[str, str]
-
-
-def _environment() -> jinja2.Environment:
-    return jinja2.Environment(
-        loader=jinja2.FunctionLoader(_load_template),
-        undefined=jinja2.StrictUndefined,
-        autoescape=False,
-        keep_trailing_newline=True,
-        trim_blocks=True,
-        lstrip_blocks=True,
-    )
-
-
-def _load_template(name: str) -> str:
-    return resources.files("udf_templates").joinpath(name).read_text(encoding="utf-8")
 
 
 def _vec(v, field: str) -> str:
@@ -343,16 +323,6 @@ def _batch_setting(cases: list[CaseSpec], field: str, override):
     return values.pop()
 
 
-def _check_out_dir(out: Path) -> None:
-    exists = out.is_symlink() or out.exists()
-    if exists and (out.is_symlink() or not out.is_dir() or any(out.iterdir())):
-        raise SpecError(f"--out: {out} exists and is not an empty folder; generation never "
-                        "overwrites: give a new folder")
-    parent = out.parent
-    if not parent.is_dir():
-        raise SpecError(f"--out: folder {parent} does not exist")
-
-
 def generate(cases: list[CaseSpec], out_dir: Path, *, cores: int | None = None,
              licenses: int | None = None, throttle: int | None = None) -> Path:
     """Write the Fluent case folders of ``cases`` into ``out_dir``; returns the manifest path.
@@ -360,26 +330,13 @@ def generate(cases: list[CaseSpec], out_dir: Path, *, cores: int | None = None,
     ``cores``/``licenses``/``throttle`` override the specs' ``fluent`` settings. Raises
     :class:`SpecError` (nothing written) on any invalid name, number or setting.
     """
-    cases = list(cases)
-    if not cases:
-        raise SpecError("spec: no cases to generate")
-    for c in cases:
-        if not isinstance(c, CaseSpec):
-            raise SpecError(f"cases: must be validated CaseSpec objects, got {type(c).__name__}")
+    cases = check_cases(cases)
     version = safe_version(__version__)
     cores = _positive_int_flag(cores, "--cores", 100000)
     licenses = _positive_int_flag(licenses, "--licenses", 100000)
     throttle = _positive_int_flag(throttle, "--throttle", 10000)
-    names = [safe_name(c.name, "name") for c in cases]
-    seen: dict[str, str] = {}
-    for n in names:
-        key = n.lower()
-        if key in seen:
-            raise SpecError(f"name: case folder names must be unique (ignoring case), got "
-                            f"{seen[key]!r} and {n!r}")
-        seen[key] = n
     out = Path(out_dir)
-    _check_out_dir(out)
+    check_out_dir(out)
 
     batch_cores = _batch_setting(cases, "cores", cores)
     batch = {
@@ -404,7 +361,7 @@ def generate(cases: list[CaseSpec], out_dir: Path, *, cores: int | None = None,
     if hpc:
         licences += f",{batch['hpc_license_name']}:{hpc}"
 
-    env = _environment()
+    env = template_environment()
     rendered = [_render_case(env, c, version, batch_cores) for c in cases]
     batch_id = hashlib.sha256("\n".join(r.case_id for r in rendered).encode()).hexdigest()[:16]
     submit = env.get_template("submit.sh.j2").render(
@@ -422,24 +379,7 @@ def generate(cases: list[CaseSpec], out_dir: Path, *, cores: int | None = None,
         writer.writerow([str(i), *r.manifest.values()])
     manifest = buf.getvalue()
 
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o777 & ~umask)
-        for r in rendered:
-            folder = tmp / r.name
-            folder.mkdir()
-            for fname, text in r.files.items():
-                (folder / fname).write_text(text, encoding="utf-8")
-            os.chmod(folder / "run.sh", _EXEC & ~umask)
-        (tmp / "manifest.csv").write_text(manifest, encoding="utf-8")
-        (tmp / "submit.sh").write_text(submit, encoding="utf-8")
-        os.chmod(tmp / "submit.sh", _EXEC & ~umask)
-        if out.is_dir():
-            out.rmdir()  # empty (checked above)
-        os.rename(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    files = {f"{r.name}/{fname}": text for r in rendered for fname, text in r.files.items()}
+    files.update({"manifest.csv": manifest, "submit.sh": submit})
+    write_tree(out, files, [f"{r.name}/run.sh" for r in rendered] + ["submit.sh"])
     return out / "manifest.csv"

@@ -30,10 +30,6 @@ import csv
 import hashlib
 import io
 import math
-import os
-import shutil
-import stat
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,15 +38,14 @@ import numpy as np
 from .. import __version__
 from ..errors import SpecError
 from .build import chain_of
-from .fluent import _check_out_dir, _environment
-from .fluent_format import integer, number, safe_name, safe_version
+from .fluent_format import integer, number, safe_version
+from .generated import check_cases, check_out_dir, template_environment, write_tree
 from .openfoam_mesh import CELLS_PER_CHORD, BlockLayout, block_layout
 from .openfoam_motion import motion_table, stowed_rotation, trajectory_of
 from .spec import CaseSpec, OpenFoamSpec
 
 SOLVER = "simpleFoam"
 TRANSIENT_SOLVER = "pimpleFoam"
-_EXEC = stat.S_IRWXU | stat.S_IRGRP | stat.S_IXGRP | stat.S_IROTH | stat.S_IXOTH
 #: freestream turbulence: intensity and eddy-viscosity length as a fraction of the chord
 TURBULENCE_INTENSITY = 0.001
 MIXING_LENGTH_CHORDS = 0.1
@@ -268,30 +263,18 @@ def generate(cases: list[CaseSpec], out_dir: Path) -> Path:
     Returns the manifest path. Raises :class:`SpecError` (nothing written) on any invalid
     name, number or setting; ``out_dir`` must not exist or be an empty folder.
     """
-    cases = list(cases)
-    if not cases:
-        raise SpecError("spec: no cases to generate")
-    for c in cases:
-        if not isinstance(c, CaseSpec):
-            raise SpecError(f"cases: must be validated CaseSpec objects, got {type(c).__name__}")
+    cases = check_cases(cases)
     version = safe_version(__version__)
-    seen: dict[str, str] = {}
-    for c in cases:
-        n = safe_name(c.name, "name")
-        if n.lower() in seen:
-            raise SpecError(f"name: case folder names must be unique (ignoring case), got "
-                            f"{seen[n.lower()]!r} and {n!r}")
-        seen[n.lower()] = n
     out = Path(out_dir)
-    _check_out_dir(out)
-    env = _environment()
-    folders: dict[str, dict[str, str]] = {}
+    check_out_dir(out)
+    env = template_environment()
+    tree: dict[str, str] = {}
     rows = []
     for c in cases:
-        folders[c.name] = {"case.yaml": f"# Resolved case spec of {c.name}: foldwing-cosim "
-                                        f"{version}\n# case_id: {c.case_id}\n" + c.to_yaml()}
+        tree[f"{c.name}/case.yaml"] = (f"# Resolved case spec of {c.name}: foldwing-cosim "
+                                       f"{version}\n# case_id: {c.case_id}\n" + c.to_yaml())
         files, case_rows = _render_case(env, c, version)
-        folders[c.name].update(files)
+        tree.update({f"{c.name}/{rel}": text for rel, text in files.items()})
         rows += case_rows
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=["task [-]", *rows[0]], lineterminator="\n")
@@ -306,25 +289,6 @@ def generate(cases: list[CaseSpec], out_dir: Path) -> Path:
         version=version, n_runs=len(rows), batch_id=batch_id, last_task=len(rows) - 1,
         ranks=str(ranks), hours=str(max(1, math.ceil(hours))),
         folders=[r["folder"] for r in rows])
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o777 & ~umask)
-        for case_name, files in folders.items():
-            for rel, text in files.items():
-                path = tmp / case_name / rel
-                path.parent.mkdir(parents=True, exist_ok=True)
-                path.write_text(text, encoding="utf-8")
-                if path.name == "Allrun":
-                    os.chmod(path, _EXEC & ~umask)
-        (tmp / "manifest.csv").write_text(buf.getvalue(), encoding="utf-8")
-        (tmp / "submit.sh").write_text(submit, encoding="utf-8")
-        os.chmod(tmp / "submit.sh", _EXEC & ~umask)
-        if out.is_dir():
-            out.rmdir()
-        os.rename(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    tree.update({"manifest.csv": buf.getvalue(), "submit.sh": submit})
+    write_tree(out, tree, [rel for rel in tree if rel.endswith("/Allrun")] + ["submit.sh"])
     return out / "manifest.csv"
