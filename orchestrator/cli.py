@@ -10,6 +10,7 @@ stderr through :mod:`logging`, their level set by ``-v``/``-q`` (:mod:`orchestra
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import math
 import os
@@ -276,6 +277,28 @@ def generate_openfoam(args, cases) -> int:
     return 0
 
 
+@contextlib.contextmanager
+def _openfoam_bar(args):
+    """A progress callback ``(done, total, label)`` over the iterations of OpenFOAM runs
+    drawing one bar (None when no bar is wanted); the bar is closed on every exit."""
+    if not show_progress(args):
+        yield None
+        return
+    from tqdm import tqdm
+
+    bar = tqdm(total=1, unit="it", desc="OpenFOAM", leave=True)
+
+    def progress(done: int, total: int, label: str) -> None:
+        bar.total, bar.n = total, done
+        bar.set_postfix_str(label, refresh=False)
+        bar.refresh()
+
+    try:
+        yield progress
+    finally:
+        bar.close()
+
+
 def cmd_cfd_run(args) -> int:
     from .app.cfd import run_folder
 
@@ -285,23 +308,8 @@ def cmd_cfd_run(args) -> int:
 
         print(read_regular_text(out / "submit.sh", 1 << 20), end="")
         return 0
-    bar = None
-    if show_progress(args):
-        from tqdm import tqdm
-
-        bar = tqdm(total=1, unit="it", desc="OpenFOAM", leave=True)
-
-    def progress(done: int, total: int, label: str) -> None:
-        bar.total = total
-        bar.n = done
-        bar.set_postfix_str(label, refresh=False)
-        bar.refresh()
-
-    try:
-        lines = run_folder(out, ranks=args.ranks, progress=progress if bar else None)
-    finally:
-        if bar is not None:
-            bar.close()
+    with _openfoam_bar(args) as progress:
+        lines = run_folder(out, ranks=args.ranks, progress=progress)
     for line in lines:
         print(line)
     return 0 if all(": finished" in line for line in lines) else 1
@@ -313,23 +321,9 @@ def cmd_validate_aero(args) -> int:
     if args.table:
         print(error_table(Path(args.table)), end="")
         return 0
-    bar = None
-    if show_progress(args):
-        from tqdm import tqdm
-
-        bar = tqdm(total=1, unit="it", desc="OpenFOAM", leave=True)
-
-    def progress(done: int, total: int, label: str) -> None:
-        bar.total, bar.n = total, done
-        bar.set_postfix_str(label, refresh=False)
-        bar.refresh()
-
-    try:
-        csv_path = run_study(Path(args.out), ranks=args.ranks,
-                             progress=progress if bar else None, run=not args.collect)
-    finally:
-        if bar is not None:
-            bar.close()
+    with _openfoam_bar(args) as progress:
+        csv_path = run_study(Path(args.out), ranks=args.ranks, progress=progress,
+                             run=not args.collect)
     print(error_table(csv_path), end="")
     print(f"written: {csv_path} (the table: foldwing validate-aero --table {csv_path})")
     return 0

@@ -31,6 +31,13 @@ def _plt():
     return plt()
 
 
+def _save(fig, path: Path) -> None:
+    """Lay out, write at the study figures' resolution and free the figure."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+
+
 def _what(g: h5py.Group) -> str:
     """'uncertain: a, b, c; N = 8 base samples, 56 per case, Sobol-Saltelli, seed 1'."""
     paths = json.loads(g.attrs["paths"])
@@ -64,9 +71,7 @@ def plot_mode_probability(g: h5py.Group, path: Path) -> tuple:
     ax.set_ylabel("probability of being the best mode")
     ax.set_ylim(0, 1.05)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     caption = (f"Probability that each mode needs the least {mc.attrs['metric']} at each "
                f"airspeed: the fraction of the samples in which it is the smallest of the "
                f"modes by more than the search's resolution ({res:g}; closer modes are a "
@@ -85,9 +90,7 @@ def plot_distributions(g: h5py.Group, name: str, path: Path) -> tuple:
     ax.set_xticks(range(1, len(order) + 1),
                   [f"{modes[b]}\n{speeds[b]:g} m/s" for b in order], fontsize=6, rotation=90)
     ax.set_ylabel(LABELS.get(name, name))
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     missing = int(np.sum(~np.isfinite(values)))
     caption = (f"Distribution of the {LABELS.get(name, name)} per mode and airspeed over the "
                f"samples (box: quartiles, whiskers: 1.5 IQR, points beyond). "
@@ -112,9 +115,7 @@ def plot_tornado(g: h5py.Group, name: str, path: Path) -> tuple:
     ax.set_yticks(y, [paths[j] for j in order], fontsize=8)
     ax.set_xlabel(f"Sobol index of the {LABELS.get(name, name).split(' [')[0]}")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     caption = (f"Sensitivity of the {LABELS.get(name, name)}: first-order (narrow) and total "
                f"(wide, with the mean bootstrap {float(h.attrs['level']):.0%} half-width) Sobol "
                f"indices of each input, averaged over the {int(ok.sum())} of {len(ST)} cases "
@@ -137,9 +138,7 @@ def plot_convergence(g: h5py.Group, name: str, path: Path) -> tuple:
     ax.set_xlabel("base samples N")
     ax.set_ylabel(f"total index, {LABELS.get(name, name)}")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     caption = (f"Convergence of the total Sobol indices of the {LABELS.get(name, name)} with "
                "the base sample count: each point uses the first N points of the design "
                f"(mean over the cases). Curves that still move at the largest N are not "
@@ -167,9 +166,7 @@ def plot_pareto(h: h5py.Group, name: str, path: Path) -> tuple:
     ax.set_xlabel("max drive torque max(T1, T2) [N*m]")
     ax.set_ylabel("larger latch impact energy [J]")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     n_dep = int(ok.sum())
     caption = (f"Designs of {name} ({h.attrs['mode']}, {float(h.attrs['airspeed']):g} m/s): "
                f"the {n_dep} candidate constant-torque pairs that deploy by t_max, drive torque "
