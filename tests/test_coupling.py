@@ -1,4 +1,4 @@
-"""Coupling schemes against a tight monolithic reference integration (issue 4 acceptance).
+"""Coupling schemes against a tight monolithic reference integration.
 
 Reference: scipy's DOP853 at rtol = atol = 1e-12 on the same equations of motion with the
 analytic spring-damper hinge moments evaluated continuously (no coupling at all).
@@ -78,7 +78,7 @@ def test_explicit_coupling_is_first_order(ref):
     dyn, t, theta = ref
     e1, e2 = _error(0.002, "explicit", dyn, t, theta), _error(0.001, "explicit", dyn, t, theta)
     assert e1 > 1e-5  # a real lag error, well above the integrator's own
-    # one-step lag of the held moments: error ~ dt (issue 4: halving dt halves it, 1.8-2.2)
+    # one-step lag of the held moments: error ~ dt (halving dt halves it: ratio 1.8-2.2)
     assert 1.8 <= e1 / e2 <= 2.2, (e1, e2)
 
 

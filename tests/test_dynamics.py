@@ -1,4 +1,4 @@
-"""Dynamics of the chain against independent references (issue 2 acceptance).
+"""Dynamics of the chain against independent references.
 
 References: finite differences of the kinetic energy from the kinematics alone (mass matrix),
 the closed forms of reference/paper-model.md section 4.1 (nominal layout), energy conservation,

@@ -64,7 +64,7 @@ def test_blend_window_and_attached_limit(paper_model):
 
 def test_centre_of_pressure_attached_and_face_on(paper_model):
     # x_cp: 0.25c +- 0.02 attached (VLM 0.24c for AR 4-8, aero.md 3.6), 0.50c +- 0.03 face-on
-    # (AirfoilPreppy C_M extrapolation reaches c/2 at 90 deg; Dickinson 0.46c): issue 3 tolerances.
+    # (AirfoilPreppy C_M extrapolation reaches c/2 at 90 deg; Dickinson 0.46c).
     p = polar(paper_model, [2.0, 4.0, 6.0, 90.0])
     assert np.all(np.abs(p["x_cp_over_c"][:3] - 0.25) <= 0.02)
     assert p["x_cp_over_c"][3] == pytest.approx(0.50, abs=0.03)

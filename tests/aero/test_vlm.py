@@ -36,7 +36,7 @@ def test_aerosandbox_flat_plate_regression():
 
 
 # Converged VLM lift slopes of isolated rectangular flat plates: aero.md section 3.1, "VLM
-# extrapolated N -> infinity" column (an independent numpy reference VLM); issue 3 asks for 3 %
+# extrapolated N -> infinity" column (an independent numpy reference VLM); the target is 3 %
 # against those and 10 % against Helmbold.
 CONVERGED_VLM = {4.0: 3.61, 6.0: 4.21, 8.0: 4.59}
 

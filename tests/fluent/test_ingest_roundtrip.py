@@ -1,4 +1,4 @@
-"""Ingest: the UDF's hinge_history.csv (from the C harness) back into HDF5 (issue 7)."""
+"""Ingest: the UDF's hinge_history.csv (from the C harness) back into HDF5."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """Accuracy of the default surrogate (the real grid, built once per session, ~30 s) against
-the panel backend, the independent reference. Tolerances: issue 8's acceptance list (2 % RMS
+the panel backend, the independent reference. Tolerances: the acceptance list (2 % RMS
 of the hinge-moment range on held-out random states; deployment times within 1 % for the 15
 paper cases, same outcome)."""
 
@@ -20,8 +20,8 @@ from .conftest import PAPER_CASES, paper, with_backend
 
 pytestmark = pytest.mark.slow
 
-RMS_TOL_PCT = 2.0  # issue 8: within 2 % RMS of the hinge-moment range
-DEPLOY_TOL = 0.01  # issue 8: deployment times within 1 %
+RMS_TOL_PCT = 2.0  # within 2 % RMS of the hinge-moment range
+DEPLOY_TOL = 0.01  # deployment times within 1 %
 
 
 def rms_pct(ref: np.ndarray, test: np.ndarray) -> np.ndarray:
