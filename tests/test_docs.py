@@ -28,9 +28,9 @@ _FOREIGN = re.compile("|".join([r"\.\./" + "shared", "shared/" + "reference", "D
 
 def test_readme_docs_and_code_cite_only_what_the_repository_holds():
     """No pointer to design notes outside the repository, to issue numbers or to an absolute
-    path of a machine, in the README, docs/ and the shipped code and templates."""
+    path of a machine, in the README, docs/, the shipped code and templates, and the tests."""
     files = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
-    for folder in ("orchestrator", "surrogate", "udf_templates", "bench"):
+    for folder in ("orchestrator", "surrogate", "udf_templates", "bench", "tests"):
         files += [p for p in sorted((REPO / folder).rglob("*"))
                   if p.suffix in (".py", ".md", ".j2", ".c", ".h", ".sh") and p.is_file()]
     assert len(files) > 50
