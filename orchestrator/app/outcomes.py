@@ -81,7 +81,7 @@ def deploy_lanes(spec: CaseSpec | str | Path, torque_pairs, *, t_end: float | No
 
     def lane(T1: float, T2: float) -> Lane:
         drives = (DriveLaw("constant", float(T1)), DriveLaw("constant", float(T2)))
-        return Lane(ChainIntegrator(base.dynamics, base.joints, drives, base.mode),
+        return Lane(ChainIntegrator(base.dynamics, base.joints, drives, base.sequence),
                     setup.backend, time, setup.coupling)
 
     return (lane(T1, T2) for T1, T2 in pairs)

@@ -13,11 +13,13 @@ carries its own energy balance::
 The aero hinge moment over a step is the linear function ``Q(t) = Q0 + dQ (t - t0) / dt_c``
 supplied by the coupling loop (``dQ = 0`` for explicit coupling: moments held over the step).
 
-Events (an axis reaching its deployed latch or falling back on its stowed stop) are located
-inside the step: a cubic Hermite guess refined by Newton iterations on RK4 sub-steps, so the
-event state is the integrator's own state at the event time (to 1e-13 rad), not a step
-boundary. A latch is a perfectly plastic impact: the latching rate drops to zero while the
-generalized momentum of the other axis is conserved; the kinetic energy lost is reported.
+Events (an axis reaching its deployed latch or falling back on its stowed stop, or crossing the
+angle that ends a stage of its deployment sequence) are located inside the step: a cubic Hermite
+guess refined by Newton iterations on RK4 sub-steps, so the event state is the integrator's own
+state at the event time (to 1e-13 rad), not a step boundary. A latch is a perfectly plastic
+impact: the latching rate drops to zero while the generalized momentum of the other axis is
+conserved; the kinetic energy lost is reported. Which axes are driven when, and which event
+releases the next one, is the mode's :class:`~orchestrator.cosim.sequences.Sequence`.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from .joints import DriveLaw, Joint, JointStatus, Mode
+from .sequences import Sequence, sequence_of
 
 State = tuple[float, ...]
 Load = tuple[float, float, float, float, float, float]  # (t0, dt_c, Q0_1, Q0_2, dQ_1, dQ_2)
@@ -69,15 +72,25 @@ class ChainState:
 class ChainIntegrator:
     """RK4 stepper of ``M q'' + b = tau_drive + tau_joint + Q_aero`` with locks.
 
-    ``dynamics`` provides ``terms(theta1, theta2, omega1, omega2) -> (M11, M12, M22, b1, b2)``.
+    ``dynamics`` provides ``terms(theta1, theta2, omega1, omega2) -> (M11, M12, M22, b1, b2)``;
+    ``mode`` is a :class:`Mode` without parameters or a resolved
+    :class:`~orchestrator.cosim.sequences.Sequence` (``sequence_of(mode, spec fields)``).
     """
 
     def __init__(self, dynamics, joints: tuple[Joint, Joint], drives: tuple[DriveLaw, DriveLaw],
-                 mode: Mode):
+                 mode: Mode | Sequence):
         self.dynamics = dynamics
         self.joints = joints
         self.drives = drives
-        self.mode = mode
+        self.sequence = mode if isinstance(mode, Sequence) else sequence_of(mode)
+        self.mode = Mode(self.sequence.name)
+        #: per axis, the angle [rad] whose crossing ends a stage (inf: none)
+        seq = self.sequence
+        self.travel_angles = tuple(min(
+            (seq.trigger_angle(k, joints) for k, s in enumerate(seq.stages)
+             if s.until is not None and s.until.axis == i and s.until.fraction != 1.0),
+            default=math.inf) for i in (0, 1))
+        self._travel = any(math.isfinite(a) for a in self.travel_angles)
 
     # -- state set-up -------------------------------------------------------------------------
     def initial_state(self) -> ChainState:
@@ -85,7 +98,7 @@ class ChainIntegrator:
         j = self.joints
         y = (j[0].stowed, j[1].stowed, 0.0, 0.0) + (0.0,) * 6
         st = ChainState(y=y, status=[JointStatus.HELD, JointStatus.HELD])
-        for i in self.mode.first_axes():
+        for i in self.sequence.first_axes:
             self._release(st, i, 0.0)
         return st
 
@@ -166,7 +179,9 @@ class ChainIntegrator:
 
         ``until_contact``: stop at the first latch or stop contact instead, leaving ``st`` at the
         pre-impact state there (the axis exactly on its stop, its rate not yet zeroed) and
-        returning the :class:`Contact`; :meth:`impact` then applies it. None if no contact."""
+        returning the :class:`Contact`; :meth:`impact` then applies it. None if no contact.
+        Crossing a stage's travel angle (``travel_angles``) is no contact: the next stage's axes
+        are released there and the step goes on."""
         t_end = t + h
         self.check_stops(st, t, load)
         while t_end - t > 1e-15:
@@ -181,6 +196,10 @@ class ChainIntegrator:
             ye[axis] = target
             st.y = tuple(ye)
             t += tau
+            if kind == "travel":   # a stage ends without impact: not a contact
+                self._end_stage(st, t, axis, arrived=False)
+                self.check_stops(st, t, load)
+                continue
             if until_contact:
                 return Contact(t, axis, kind)
             self.impact(st, Contact(t, axis, kind), load)
@@ -196,11 +215,14 @@ class ChainIntegrator:
         """Earliest crossing (s, axis, target angle, kind) between st.y and y1; s in [0, 1] is the
         Hermite estimate of the crossing as a fraction of the step."""
         best = None
+        travel = self._travel_axis(st)
         for i in (0, 1):
             if st.status[i] != _FREE:
                 continue
             j = self.joints[i]
-            if y1[i] >= j.deployed:
+            if i == travel and st.y[i] < self.travel_angles[i] <= y1[i]:
+                cand = (self.travel_angles[i], "travel")
+            elif y1[i] >= j.deployed:
                 cand = (j.deployed, "latch" if j.latch else "stop_high")
             elif y1[i] < j.stowed:
                 cand = (j.stowed, "stop_low")
@@ -248,8 +270,28 @@ class ChainIntegrator:
         st.status[axis] = JointStatus.LATCHED if kind == "latch" else JointStatus.STOP_HIGH
         if math.isnan(st.arrival[axis]):
             st.arrival[axis] = t
-        if st.status[other] == JointStatus.HELD:
-            self._release(st, other, t)
+        self._end_stage(st, t, axis, arrived=True)
+
+    def _stage(self, st: ChainState) -> int:
+        """The current stage of the sequence (from which axes are still held)."""
+        return self.sequence.stage_of(tuple(s == JointStatus.HELD for s in st.status))
+
+    def _travel_axis(self, st: ChainState) -> int | None:
+        """The axis whose crossing of ``travel_angles`` ends the current stage, if any."""
+        if not self._travel:
+            return None
+        until = self.sequence.stages[self._stage(st)].until
+        return None if until is None or until.fraction == 1.0 else until.axis
+
+    def _end_stage(self, st: ChainState, t: float, axis: int, arrived: bool) -> None:
+        """``axis`` arrived at its deployed angle (``arrived``) or crossed its travel angle at
+        ``t``: if that is the current stage's trigger, release the next stage's axes."""
+        k = self._stage(st)
+        until = self.sequence.stages[k].until
+        if until is None or until.axis != axis or (until.fraction == 1.0) != arrived:
+            return
+        for i in self.sequence.released_after(k):
+            self._release(st, i, t)
 
     def _release(self, st: ChainState, axis: int, t: float) -> None:
         """Start driving ``axis`` (mode logic); it rests on its stowed stop until pushed off."""

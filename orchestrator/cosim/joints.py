@@ -1,4 +1,4 @@
-"""Joint stops, locks, drive torque laws and the deployment-mode logic.
+"""Joint stops, locks, drive torque laws and the deployment-mode names.
 
 Angles in rad, rates in rad/s, torques in N*m, positive about the joint axis (right-hand rule).
 Axis index 0 is the non-fixed axis 1 (theta1), index 1 the fixed axis 2 (theta2).
@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import Enum, IntEnum
+
+from .sequences import SEQUENCES, Sequence
 
 
 class JointStatus(IntEnum):
@@ -21,17 +23,22 @@ class JointStatus(IntEnum):
     STOP_HIGH = 4   # resting on a non-latching deployed stop (unilateral)
 
 
-class Mode(str, Enum):
-    """Deployment sequence: which axes start free, and which axis a latch releases."""
+class _Mode(str, Enum):
+    """Deployment mode: a name of :data:`~orchestrator.cosim.sequences.SEQUENCES`."""
 
-    SYNCHRONOUS = "synchronous"
-    NONFIXED_FIRST = "nonfixed-first"   # axis 1 to its latch, then axis 2
-    FIXED_FIRST = "fixed-first"         # axis 2 to its latch, then axis 1
+    @property
+    def sequence(self) -> Sequence:
+        """The mode's stages (parameters unresolved)."""
+        return SEQUENCES[self.value]
 
     def first_axes(self) -> tuple[int, ...]:
         """Axes driven from t = 0."""
-        return {Mode.SYNCHRONOUS: (0, 1), Mode.NONFIXED_FIRST: (0,),
-                Mode.FIXED_FIRST: (1,)}[self]
+        return self.sequence.first_axes
+
+
+#: the deployment modes of the sequence table, e.g. ``Mode.NONFIXED_FIRST = "nonfixed-first"``
+Mode = _Mode("Mode", {name.upper().replace("-", "_"): name for name in SEQUENCES},
+             module=__name__)
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,9 @@ and dynamics). The lanes' states are the scalar state tuples as the columns of a
 ``terms`` with ``xp=numpy``, :func:`~orchestrator.cosim.joints.loss_torque`,
 :func:`~orchestrator.cosim.joints.motor_torque`, the same RK4 stages), so a step without an event
 gives each lane the scalar integrator's numbers. A step inside which a free axis reaches its
-latch or a stop is redone for that lane by its own ``ChainIntegrator.advance``: event location,
-plastic impacts and mode transitions are the scalar code itself. Stop releases (a unilateral
+latch or a stop, or crosses the angle that ends a stage of its deployment sequence, is redone for
+that lane by its own ``ChainIntegrator.advance``: event location, plastic impacts and mode
+transitions are the scalar code itself. Stop releases (a unilateral
 stop whose reaction would have to pull) are decided here with the scalar reaction algebra.
 """
 
@@ -113,12 +114,14 @@ class LaneIntegrator:
         self.stall_torque = per_axis(lambda ig, i: ig.drives[i].stall_torque)
         self.free_speed = per_axis(lambda ig, i: ig.drives[i].free_speed)
         self.motor = per_axis(lambda ig, i: ig.drives[i].kind != "constant")
+        self.travel = per_axis(lambda ig, i: ig.travel_angles[i])
         self._flags()
 
     def _flags(self) -> None:
         self.lossy = (self.damping != 0.0) | (self.friction != 0.0)
         self._any_motor = self.motor.any(axis=1)
         self._any_loss = self.lossy.any(axis=1)
+        self._any_travel = bool(np.isfinite(self.travel).any())
 
     def take(self, keep: np.ndarray) -> LaneIntegrator:
         """The lanes ``keep`` (indices into the current lanes), in that order."""
@@ -127,7 +130,7 @@ class LaneIntegrator:
         out._stacked = self._stacked
         out.dynamics = _take_dynamics(self.dynamics, keep) if self._stacked else self.dynamics
         for name in ("stowed", "deployed", "damping", "friction", "friction_speed", "torque",
-                     "stall_torque", "free_speed", "motor"):
+                     "stall_torque", "free_speed", "motor", "travel"):
             setattr(out, name, getattr(self, name)[:, keep])
         out._flags()
         return out
@@ -239,6 +242,8 @@ class LaneIntegrator:
             m = _Masks.of(S)
             Y1 = self._rk4(Y, (t + h) - t, m, Q)   # the scalar step: t_end - t, rounded
         contact = m.free & ((Y1[:2] >= self.deployed) | (Y1[:2] < self.stowed))
+        if self._any_travel:   # a stage may end inside the step (the scalar code decides)
+            contact |= m.free & (Y[:2] < self.travel) & (Y1[:2] >= self.travel)
         for k in np.flatnonzero(contact[0] | contact[1]):
             st = ChainState(y=tuple(Y[:, k].tolist()),
                             status=[_STATUS[S0[0, k]], _STATUS[S0[1, k]]], events=events[k],

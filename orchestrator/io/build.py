@@ -9,8 +9,9 @@ import numpy as np
 
 from ..cosim.backends import AnalyticBackend, Backend, VacuumBackend
 from ..cosim.integrator import ChainIntegrator
-from ..cosim.joints import DriveLaw, Joint, Mode
+from ..cosim.joints import DriveLaw, Joint
 from ..cosim.loop import CouplingSettings, TimeSettings
+from ..cosim.sequences import SEQUENCES, Sequence, sequence_of
 from ..physics.dynamics import FullDynamics, PaperDynamics
 from ..physics.kinematics import Chain, RigidBody
 from .spec import CaseSpec
@@ -32,7 +33,7 @@ def chain_of(spec: CaseSpec) -> Chain:
 def dynamics_of(spec: CaseSpec, chain: Chain | None = None):
     chain = chain or chain_of(spec)
     if spec.dynamics == "paper":
-        return PaperDynamics.from_chain(chain, synchronous=spec.mode == "synchronous")
+        return PaperDynamics.from_chain(chain, synchronous=SEQUENCES[spec.mode].concurrent)
     return FullDynamics.from_chain(chain)
 
 
@@ -48,10 +49,17 @@ def _drive(d) -> DriveLaw:
     return DriveLaw("dc_motor", stall_torque=d.stall_torque, free_speed=d.free_speed)
 
 
+def deployment_sequence(spec: CaseSpec) -> Sequence:
+    """The mode's sequence with the case's parameters (trigger fractions)."""
+    return sequence_of(spec.mode, {p.name: getattr(spec, p.name)
+                                   for p in SEQUENCES[spec.mode].params})
+
+
 def integrator_of(spec: CaseSpec, dynamics=None) -> ChainIntegrator:
     return ChainIntegrator(dynamics or dynamics_of(spec),
                            (_joint(spec.joints.axis1), _joint(spec.joints.axis2)),
-                           (_drive(spec.drive.axis1), _drive(spec.drive.axis2)), Mode(spec.mode))
+                           (_drive(spec.drive.axis1), _drive(spec.drive.axis2)),
+                           deployment_sequence(spec))
 
 
 def time_of(spec: CaseSpec) -> TimeSettings:

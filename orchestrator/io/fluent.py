@@ -144,8 +144,8 @@ def _c_constants(spec: CaseSpec) -> dict[str, str]:
         "free_speed": c_array([x.free_speed if x.kind != "constant" else 1.0 for x in d],
                               "drive.free_speed"),
         "case_tag": c_double(float(int(spec.case_id[:13], 16)), "case_id"),
-        "first_axes": c_int_array([int(i in integ.mode.first_axes()) for i in (0, 1)], "mode"),
     }
+    c.update(_sequence_data(integ))
     if isinstance(dyn, FullDynamics):
         c.update(full="1", m11=c_double(dyn.m11, "dynamics.m11"),
                  m12=c_array(dyn.m12, "dynamics.m12"), m22=c_array(dyn.m22, "dynamics.m22"),
@@ -156,6 +156,27 @@ def _c_constants(spec: CaseSpec) -> dict[str, str]:
                  p_m2=c_double(dyn.M2, "dynamics.M2"), p_h2=c_double(dyn.H2, "dynamics.H2"),
                  p_g=c_double(dyn.g, "dynamics.g"), p_sync=str(int(dyn.synchronous)))
     return c
+
+
+def _sequence_data(integ) -> dict[str, str]:
+    """The mode's sequence as the UDF's stage tables: per stage the driven axes (0/1 flags), the
+    trigger's axis (-1: last stage), whether it is the axis's deployed contact, and the angle of
+    a travel trigger [rad] (0 when unused)."""
+    seq = integ.sequence
+    stages = seq.stages
+    return {
+        "n_stages": str(len(stages)),
+        "stage_driven": "{" + ", ".join(c_int_array([int(i in s.driven) for i in (0, 1)],
+                                                    f"mode[{k}]")
+                                        for k, s in enumerate(stages)) + "}",
+        "stage_axis": c_int_array([-1 if s.until is None else s.until.axis for s in stages],
+                                  "mode"),
+        "stage_latch": c_int_array([int(s.until is not None and s.until.fraction == 1.0)
+                                    for s in stages], "mode"),
+        "stage_angle": c_array([0.0 if s.until is None or s.until.fraction == 1.0
+                                else seq.trigger_angle(k, integ.joints)
+                                for k, s in enumerate(stages)], "mode"),
+    }
 
 
 def zone_reference_points(spec: CaseSpec) -> dict[str, np.ndarray]:

@@ -30,6 +30,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from ..cosim.sequences import SEQUENCES
 from ..errors import SpecError
 from .safe_yaml import load_yaml_file
 
@@ -59,6 +60,18 @@ MAX_INERTIA_SI = 1e4                 # kg*m^2: a UAV wing or plate
 MAX_PANEL_BYTES = 4e9                # memory the panel mesh may need
 PANEL_BYTES_PER_PAIR = 260           # measured: ~260 bytes per (panel, panel) pair at set-up
 # Words of the Fluent TUI: at a prompt they act as commands, so they never name a zone.
+#: the deployment modes (the sequence table) and the case parameters their sequences name
+ModeName = Literal[tuple(SEQUENCES)]
+MODE_PARAMS = {p.name: p for s in SEQUENCES.values() for p in s.params}
+
+
+def mode_param(name: str):
+    """The type of the spec field of sequence parameter ``name``: a number in the table's open
+    range, or absent."""
+    p = MODE_PARAMS[name]
+    return Annotated[float, Field(gt=p.low, lt=p.high)] | None
+
+
 TUI_WORDS = frozenset({"q", "quit", "exit", "yes", "no", "y", "n", "ok", "cancel", "help",
                        "default", "file", "define", "solve", "mesh", "report", "display",
                        "surface", "parallel", "plot", "views", "server", "adapt", "results",
@@ -455,7 +468,7 @@ class CaseSpec(_Strict):
     schema_version: Literal[1] = 1
     name: Name
     description: Annotated[str, Field(max_length=2000)] = ""
-    mode: Literal["synchronous", "nonfixed-first", "fixed-first"]
+    mode: ModeName
     airspeed: Annotated[float, Field(gt=0, le=400)]
     gravity: Annotated[float, Field(ge=0, le=100)] = 9.80665
     air: Air = Air()
@@ -473,10 +486,22 @@ class CaseSpec(_Strict):
     assumptions: dict[Annotated[str, Field(max_length=200)],
                       Annotated[str, Field(max_length=2000)]] = {}
 
+    @model_validator(mode="after")
+    def _mode_params(self) -> CaseSpec:
+        """A mode's sequence parameters are given, and no other mode's."""
+        wanted = {p.name for p in SEQUENCES[self.mode].params}
+        for name, p in MODE_PARAMS.items():
+            if (getattr(self, name) is None) == (name in wanted):
+                raise ValueError(f"{name}: in ({p.low:g}, {p.high:g}), required for mode "
+                                 f"{self.mode}" if name in wanted else
+                                 f"{name}: only for the modes whose sequence uses it, not "
+                                 f"{self.mode}")
+        return self
+
     def data(self) -> dict:
-        """The spec as JSON-able data (``openfoam`` left out while absent)."""
-        return self.model_dump(mode="json",
-                               exclude={"openfoam"} if self.openfoam is None else None)
+        """The spec as JSON-able data (``openfoam`` and absent sequence parameters left out)."""
+        absent = {name for name in ("openfoam", *MODE_PARAMS) if getattr(self, name) is None}
+        return self.model_dump(mode="json", exclude=absent or None)
 
     def canonical_json(self) -> str:
         return json.dumps(self.data(), sort_keys=True, separators=(",", ":"))
