@@ -15,11 +15,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..cosim.sequences import SEQUENCES
 from ..io.csv_columns import column
 from ..io.untrusted import output_file
 from ..results import Results
 
-MODES = ("synchronous", "nonfixed-first", "fixed-first")
+MODES = tuple(SEQUENCES)   # the deployment modes, in the order of the sequence table
 TABLE3_COLUMNS = ["mode", "airspeed", "deploy_time_s", "T1_Nm", "T2_Nm", "T1_down_Nm",
                   "T1_up_Nm", "T2_down_Nm", "T2_up_Nm", "robust_T1_Nm", "robust_T2_Nm",
                   "certified_to_Nm", "resolution_Nm", "paper_deploy_time_s", "paper_T1_Nm",
