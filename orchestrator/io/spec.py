@@ -661,8 +661,14 @@ def _loc(err: dict) -> str:
 
 
 def format_validation_error(exc: ValidationError, prefix: str = "") -> list[str]:
-    """One line per problem: ``<prefix>field.path: must be > 0, got -1.5``."""
-    return [f"{prefix}{_loc(e)}: {_describe(e)}" for e in exc.errors()]
+    """One line per problem: ``<prefix>field.path: must be > 0, got -1.5`` (a whole-case check
+    whose message starts with the field it names gets no ``(top level)``)."""
+    lines = []
+    for e in exc.errors():
+        text = _describe(e)
+        named = not e["loc"] and re.match(r"[a-z_][a-z0-9_.]*: ", text)
+        lines.append(f"{prefix}{text}" if named else f"{prefix}{_loc(e)}: {text}")
+    return lines
 
 
 def _plain(data, path: str = "", depth: int = 0) -> None:
