@@ -491,11 +491,13 @@ class CaseSpec(_Strict):
         """A mode's sequence parameters are given, and no other mode's."""
         wanted = {p.name for p in SEQUENCES[self.mode].params}
         for name, p in MODE_PARAMS.items():
-            if (getattr(self, name) is None) == (name in wanted):
-                raise ValueError(f"{name}: in ({p.low:g}, {p.high:g}), required for mode "
-                                 f"{self.mode}" if name in wanted else
-                                 f"{name}: only for the modes whose sequence uses it, not "
-                                 f"{self.mode}")
+            if (getattr(self, name) is None) != (name in wanted):
+                continue
+            if name in wanted:
+                raise ValueError(f"{name}: required for mode {self.mode}, a number in "
+                                 f"({p.low:g}, {p.high:g})")
+            users = [s.name for s in SEQUENCES.values() if p in s.params]
+            raise ValueError(f"{name}: only for mode {' or '.join(users)}, not {self.mode}")
         return self
 
     def data(self) -> dict:
