@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
+from orchestrator.cosim.sequences import SEQUENCES
 from orchestrator.io.spec import load_case, load_cases
 
 from .conftest import PAPER_DIR, paper_data
@@ -69,8 +70,9 @@ BAD = [
     ({"wing": {"cg": [0.7, float("inf"), 0]}}, "wing.cg[1]: must be a finite number, got inf"),
     ({"wingspan": 3}, "wingspan: unknown key"),
     ({"wing": {"colour": "red"}}, "wing.colour: unknown key"),
-    ({"mode": "sideways"}, "mode: must be one of 'synchronous', 'nonfixed-first' or "
-                           "'fixed-first', got 'sideways'"),
+    ({"mode": "sideways"}, "mode: must be one of "
+                           + " or ".join([", ".join(f"'{m}'" for m in [*SEQUENCES][:-1]),
+                                          f"'{[*SEQUENCES][-1]}'"]) + ", got 'sideways'"),
     ({"airspeed": 0}, "airspeed: must be > 0, got 0"),
     ({"airspeed": -10}, "airspeed: must be > 0, got -10"),
     ({"time": {"dt": 0}}, "time.dt: must be > 0, got 0"),
