@@ -74,3 +74,16 @@ def test_a_parameter_is_resolved_into_the_trigger():
 
     assert got.trigger_angle(0, (J, J)) == 0.5 + 0.25 * 2.0
 
+
+
+def test_every_sequence_parameter_is_a_spec_field_with_the_tables_range():
+    data = load_case(REPO / "cases/paper/synchronous_40.yaml").data()
+    params = [(s, p) for s in SEQUENCES.values() for p in s.params]
+    assert params, "no mode of the table has a parameter"
+    for seq, p in params:
+        inside = p.low + 0.25 * (p.high - p.low)
+        spec = validate_case({**data, "mode": seq.name, p.name: inside})
+        assert getattr(spec, p.name) == inside
+        for bound in (p.low, p.high):
+            with pytest.raises(SpecError, match=f"^spec: {p.name}: must be [<>] "):
+                validate_case({**data, "mode": seq.name, p.name: bound})

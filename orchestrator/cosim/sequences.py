@@ -137,6 +137,10 @@ SEQUENCES: dict[str, Sequence] = _table(
              (Stage((0,), Until(0)), Stage((0, 1)))),
     Sequence("fixed-first", "axis 2 to its latch, then axis 1",
              (Stage((1,), Until(1)), Stage((0, 1)))),
+    Sequence("staggered", "axis 1 from t = 0, axis 2 once axis 1 has done a fraction of its travel",
+             (Stage((0,), Until(0, "stagger_fraction")), Stage((0, 1))),
+             (Param("stagger_fraction", 0.0, 1.0,
+                    "that fraction of axis 1's travel, stowed to deployed"),)),
 )
 
 

@@ -481,6 +481,9 @@ class CaseSpec(_Strict):
     backend: BackendSpec = PanelBackendSpec()
     coupling: CouplingSpec = CouplingSpec()
     fluent: FluentSpec = FluentSpec()
+    #: parameters of the modes' sequences (range: the sequence table); not part of ``case_id``
+    #: while absent
+    stagger_fraction: mode_param("stagger_fraction") = None
     #: OpenFOAM case settings; not part of ``case_id`` while absent
     openfoam: OpenFoamSpec | None = None
     assumptions: dict[Annotated[str, Field(max_length=200)],

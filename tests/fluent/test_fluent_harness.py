@@ -55,6 +55,9 @@ CASES = {
     "stop-high": ("synchronous_40", {"joints.axis2.latch": False}, ANALYTIC),
     "stop-low": ("synchronous_40", {"drive.axis1": {"law": "constant", "torque": 1.0}},
                  STOP_LOW_LAW),
+    "staggered": ("nonfixed_first_40", {"mode": "staggered", "stagger_fraction": 0.4,
+                                        "drive.axis1": {"law": "constant", "torque": 30.0}},
+                  ANALYTIC),
 }
 MEASURED: dict[str, float] = {}
 
@@ -117,6 +120,21 @@ def test_harness_matches_python(name, tmp_path):
     print(f"{name}: max |dtheta| = {dtheta:.3g} rad, arrival {ref.arrival}, {ref.outcome}")
     if name in ("synchronous", "nonfixed-first", "fixed-first"):
         assert ref.outcome == "deployed"   # both latch times are compared
+
+
+def test_staggered_start_of_axis2_matches_python(tmp_path):
+    """The UDF starts axis 2 where Python does: the release event (located inside the step, at
+    the stated fraction of axis 1's travel) at the same time to 1e-12 s."""
+    spec = paper_case(*CASES["staggered"][:1], **CASES["staggered"][1])
+    case_dir = render([spec], tmp_path / "out") / spec.name
+    cfg = harness_config(spec, case_dir, tmp_path / "harness.cfg")
+    run_serial(build_harness(case_dir, tmp_path / "harness"), cfg, tmp_path)
+    ref = python_reference(spec)
+    py = [(e.time, e.axis) for e in ref.events if e.kind == "release"]
+    c = [(t, a) for t, a, k in read_state(tmp_path / "state-serial0.txt")["events"] if k == 3]
+    assert [a for _, a in c] == [a for _, a in py] == [0, 1]
+    assert ref.outcome == "deployed" and 0.05 < py[1][0] < min(ref.arrival)
+    assert all(abs(tc - tp) <= 1e-12 for (tc, _), (tp, _) in zip(c, py))
 
 
 def test_restart_without_the_saved_state_diverges(tmp_path):
