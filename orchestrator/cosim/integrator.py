@@ -215,7 +215,7 @@ class ChainIntegrator:
         """Earliest crossing (s, axis, target angle, kind) between st.y and y1; s in [0, 1] is the
         Hermite estimate of the crossing as a fraction of the step."""
         best = None
-        travel = self._travel_axis(st)
+        travel = self._travel_axis(st) if self._travel else None
         for i in (0, 1):
             if st.status[i] != _FREE:
                 continue
@@ -278,8 +278,6 @@ class ChainIntegrator:
 
     def _travel_axis(self, st: ChainState) -> int | None:
         """The axis whose crossing of ``travel_angles`` ends the current stage, if any."""
-        if not self._travel:
-            return None
         until = self.sequence.stages[self._stage(st)].until
         return None if until is None or until.fraction == 1.0 else until.axis
 
