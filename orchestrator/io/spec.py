@@ -30,6 +30,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from ..cosim.sequences import SEQUENCES
 from ..errors import SpecError
 from .safe_yaml import load_yaml_file
 
@@ -59,6 +60,18 @@ MAX_INERTIA_SI = 1e4                 # kg*m^2: a UAV wing or plate
 MAX_PANEL_BYTES = 4e9                # memory the panel mesh may need
 PANEL_BYTES_PER_PAIR = 260           # measured: ~260 bytes per (panel, panel) pair at set-up
 # Words of the Fluent TUI: at a prompt they act as commands, so they never name a zone.
+#: the deployment modes (the sequence table) and the case parameters their sequences name
+ModeName = Literal[tuple(SEQUENCES)]
+MODE_PARAMS = {p.name: p for s in SEQUENCES.values() for p in s.params}
+
+
+def mode_param(name: str):
+    """The type of the spec field of sequence parameter ``name``: a number in the table's open
+    range, or absent."""
+    p = MODE_PARAMS[name]
+    return Annotated[float, Field(gt=p.low, lt=p.high)] | None
+
+
 TUI_WORDS = frozenset({"q", "quit", "exit", "yes", "no", "y", "n", "ok", "cancel", "help",
                        "default", "file", "define", "solve", "mesh", "report", "display",
                        "surface", "parallel", "plot", "views", "server", "adapt", "results",
@@ -455,7 +468,7 @@ class CaseSpec(_Strict):
     schema_version: Literal[1] = 1
     name: Name
     description: Annotated[str, Field(max_length=2000)] = ""
-    mode: Literal["synchronous", "nonfixed-first", "fixed-first"]
+    mode: ModeName
     airspeed: Annotated[float, Field(gt=0, le=400)]
     gravity: Annotated[float, Field(ge=0, le=100)] = 9.80665
     air: Air = Air()
@@ -468,15 +481,32 @@ class CaseSpec(_Strict):
     backend: BackendSpec = PanelBackendSpec()
     coupling: CouplingSpec = CouplingSpec()
     fluent: FluentSpec = FluentSpec()
+    #: parameters of the modes' sequences (range: the sequence table); not part of ``case_id``
+    #: while absent
+    stagger_fraction: mode_param("stagger_fraction") = None
     #: OpenFOAM case settings; not part of ``case_id`` while absent
     openfoam: OpenFoamSpec | None = None
     assumptions: dict[Annotated[str, Field(max_length=200)],
                       Annotated[str, Field(max_length=2000)]] = {}
 
+    @model_validator(mode="after")
+    def _mode_params(self) -> CaseSpec:
+        """A mode's sequence parameters are given, and no other mode's."""
+        wanted = {p.name for p in SEQUENCES[self.mode].params}
+        for name, p in MODE_PARAMS.items():
+            if (getattr(self, name) is None) != (name in wanted):
+                continue
+            if name in wanted:
+                raise ValueError(f"{name}: required for mode {self.mode}, a number in "
+                                 f"({p.low:g}, {p.high:g})")
+            users = [s.name for s in SEQUENCES.values() if p in s.params]
+            raise ValueError(f"{name}: only for mode {' or '.join(users)}, not {self.mode}")
+        return self
+
     def data(self) -> dict:
-        """The spec as JSON-able data (``openfoam`` left out while absent)."""
-        return self.model_dump(mode="json",
-                               exclude={"openfoam"} if self.openfoam is None else None)
+        """The spec as JSON-able data (``openfoam`` and absent sequence parameters left out)."""
+        absent = {name for name in ("openfoam", *MODE_PARAMS) if getattr(self, name) is None}
+        return self.model_dump(mode="json", exclude=absent or None)
 
     def canonical_json(self) -> str:
         return json.dumps(self.data(), sort_keys=True, separators=(",", ":"))
@@ -636,8 +666,14 @@ def _loc(err: dict) -> str:
 
 
 def format_validation_error(exc: ValidationError, prefix: str = "") -> list[str]:
-    """One line per problem: ``<prefix>field.path: must be > 0, got -1.5``."""
-    return [f"{prefix}{_loc(e)}: {_describe(e)}" for e in exc.errors()]
+    """One line per problem: ``<prefix>field.path: must be > 0, got -1.5`` (a whole-case check
+    whose message starts with the field it names gets no ``(top level)``)."""
+    lines = []
+    for e in exc.errors():
+        text = _describe(e)
+        named = not e["loc"] and re.match(r"[a-z_][a-z0-9_.]*: ", text)
+        lines.append(f"{prefix}{text}" if named else f"{prefix}{_loc(e)}: {text}")
+    return lines
 
 
 def _plain(data, path: str = "", depth: int = 0) -> None:
