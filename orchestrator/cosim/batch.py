@@ -41,6 +41,7 @@ from .backends import Backend
 from .integrator import ChainIntegrator, ChainState
 from .lane_backends import bytes_per_lane, lane_backend
 from .lanes import LaneIntegrator
+from .lifecycle import is_stateless
 from .loop import (
     ROW_WIDTH,
     CouplingSettings,
@@ -180,11 +181,13 @@ class _Chunk:
 
 def _run_chunk(lanes: list[Lane], record: bool) -> _Chunk:
     """Explicit lanes as one batch (or, fewer than :data:`MIN_LANES`, one by one); implicit
-    lanes (per-lane fixed-point iterations) one by one in the scalar loop."""
+    lanes (per-lane fixed-point iterations) and lanes whose backend has a lifecycle (a flow
+    state of its own, e.g. an external solver) one by one in the scalar loop."""
     n = len(lanes)
     out = _Chunk(lanes=lanes, outcome=[""] * n, arrival=np.full((2, n), math.nan),
                  furthest=np.full((2, n), math.nan), events=[[] for _ in range(n)])
-    batched = [k for k, lane in enumerate(lanes) if lane.coupling.scheme != "implicit"]
+    batched = [k for k, lane in enumerate(lanes)
+               if lane.coupling.scheme != "implicit" and is_stateless(lane.backend)]
     if len(batched) < MIN_LANES:
         batched = []
     for k in sorted(set(range(n)) - set(batched)):

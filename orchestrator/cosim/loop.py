@@ -16,6 +16,11 @@ Coupling schemes (reference/cosim.md, preCICE terminology):
   after latch impacts as before them (``tests/test_order_latches.py``).
 
 The dynamics may sub-step inside a coupling step (``substeps``); the coupling step stays dt.
+
+The backend is driven only through its lifecycle (:mod:`orchestrator.cosim.lifecycle`):
+``initialize`` before the first load, ``advance`` for every load, ``write_checkpoint`` at the
+start of every implicit window and ``read_checkpoint`` before every re-iteration, ``finalize``
+on every exit path. A pure-function backend is wrapped by ``StatelessBackend``.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ import numpy as np
 
 from .backends import Backend
 from .integrator import ChainIntegrator, ChainState, Event
+from .lifecycle import BackendSetup, CoupledBackend, LoadState, coupled, session
 
 
 class BackendError(RuntimeError):
@@ -195,56 +201,111 @@ def diverged_message(n: int, t: float, y) -> str:
     return f"state diverged at step {n} (t={t:.6g} s): {tuple(y[:4])}"
 
 
-def _query(backend: Backend, n: int, t: float, y, acc) -> tuple[float, float]:
-    try:
-        loads = backend.hinge_moments(t, (y[0], y[1]), (y[2], y[3]), acc)
-        q1, q2 = float(loads[0]), float(loads[1])
-    except Exception as exc:  # any backend failure ends the run, history kept
-        raise BackendError(raised_message(backend.name, n, t, y, exc)) from exc
-    if not (math.isfinite(q1) and math.isfinite(q2)):
-        raise BackendError(nonfinite_message(backend.name, n, t, y, q1, q2))
-    return q1, q2
+class _Link:
+    """The loop's end of the backend lifecycle: the backend's time (the end of its last
+    ``advance``), its checkpoint, and one-line reasons for every failure (any exception of the
+    backend becomes a :class:`BackendError`, so the run fails with its history kept)."""
+
+    def __init__(self, backend: CoupledBackend):
+        self.backend = backend
+        self.name = backend.name
+        self._advance = backend.advance
+        self.t = 0.0              # [s] where the backend's flow is
+        self._t_saved = 0.0
+        self._moved = False       # advanced since the last checkpoint written or read
+        self.finalize_error: str | None = None
+
+    def initialize(self, setup: BackendSetup) -> None:
+        try:
+            self.backend.initialize(setup)
+        except Exception as exc:
+            raise BackendError(f"backend '{self.name}' failed to initialize: {exc}") from exc
+
+    def finalize(self) -> None:
+        try:
+            self.backend.finalize()
+        except Exception as exc:  # reported in the outcome, never masks the run's own error
+            self.finalize_error = f"backend '{self.name}' failed to finalize: {exc}"
+
+    def query(self, n: int, t: float, y, acc) -> tuple[float, float]:
+        """The hinge moments at t [s] for the chain state y after step n."""
+        try:
+            loads = self._advance(t, t - self.t, LoadState((y[0], y[1]), (y[2], y[3]), acc))
+            q1, q2 = float(loads[0]), float(loads[1])
+        except Exception as exc:  # any backend failure ends the run, history kept
+            raise BackendError(raised_message(self.name, n, t, y, exc)) from exc
+        self.t, self._moved = t, True
+        if not (math.isfinite(q1) and math.isfinite(q2)):
+            raise BackendError(nonfinite_message(self.name, n, t, y, q1, q2))
+        return q1, q2
+
+    def checkpoint(self) -> None:
+        self._call(self.backend.write_checkpoint, "write_checkpoint")
+        self._t_saved, self._moved = self.t, False
+
+    def restore(self) -> None:
+        if self._moved:
+            self._call(self.backend.read_checkpoint, "read_checkpoint")
+            self.t, self._moved = self._t_saved, False
+
+    def _call(self, method, what: str) -> None:
+        try:
+            method()
+        except Exception as exc:
+            raise BackendError(f"backend '{self.name}' raised in {what} at t={self.t:.6g} s: "
+                               f"{exc}") from exc
 
 
-def run(integrator: ChainIntegrator, backend: Backend, time: TimeSettings,
+def run(integrator: ChainIntegrator, backend: Backend | CoupledBackend, time: TimeSettings,
         coupling: CouplingSettings = CouplingSettings(),
         progress: Callable[[float], None] | None = None,
         initial: ChainState | None = None) -> RunResult:
     """Co-simulate one deployment from the stowed pose (or ``initial``) until both axes have
-    arrived at their deployed angles or t_end."""
+    arrived at their deployed angles or t_end.
+
+    ``backend``: a lifecycle backend (:class:`~orchestrator.cosim.lifecycle.CoupledBackend`)
+    or a pure function of the state (wrapped by ``StatelessBackend``); it is initialized here
+    and finalized on every exit path. A backend failure (an exception, a non-finite moment)
+    ends the run as ``failed: reason`` with the history up to that step."""
     dt, m = time.dt, time.substeps
     n_steps = int(round(time.t_end / dt))
     st = initial if initial is not None else integrator.initial_state()
     rec = _Recorder()
     implicit = coupling.scheme == "implicit"
     outcome, nonconv = None, 0
+    link = _Link(coupled(backend))
+    setup = BackendSetup(dt=dt, t_end=time.t_end, scheme=coupling.scheme,
+                         q0=(float(st.y[0]), float(st.y[1])))
     try:
-        Q = _query(backend, 0, 0.0, st.y, (0.0, 0.0))  # at rest: no acceleration known yet
-        integrator.check_stops(st, 0.0, (0.0, dt, Q[0], Q[1], 0.0, 0.0))
-        rec.add(0.0, st, integrator, Q, 1, 0.0)
-        for n in range(n_steps):
-            t = n * dt
-            if implicit:
-                Q_end, iters, resid, ok = _implicit_window(integrator, backend, st, n, t, dt, m,
-                                                           Q, coupling)
-                nonconv += not ok
-            else:
-                _advance(integrator, st, t, dt, m, Q, Q)
-                Q_end, iters, resid = None, 1, 0.0
-            t1 = (n + 1) * dt
-            if Q_end is None:
-                acc_end = integrator.loads(st.y, st.status, Q[0], Q[1])[:2]
-                Q_end = _query(backend, n + 1, t1, st.y, acc_end)
-            rec.add(t1, st, integrator, Q_end, iters, resid)
-            Q = Q_end
-            if diverged(st.y):
-                raise BackendError(diverged_message(n + 1, t1, st.y))
-            if progress is not None:
-                progress(t1)
-            if not any(math.isnan(a) for a in st.arrival):
-                break
+        with session(link, setup):
+            Q = link.query(0, 0.0, st.y, (0.0, 0.0))  # at rest: no acceleration known yet
+            integrator.check_stops(st, 0.0, (0.0, dt, Q[0], Q[1], 0.0, 0.0))
+            rec.add(0.0, st, integrator, Q, 1, 0.0)
+            for n in range(n_steps):
+                t = n * dt
+                if implicit:
+                    Q_end, iters, resid, ok = _implicit_window(integrator, link, st, n, t, dt,
+                                                               m, Q, coupling)
+                    nonconv += not ok
+                else:
+                    _advance(integrator, st, t, dt, m, Q, Q)
+                    Q_end, iters, resid = None, 1, 0.0
+                t1 = (n + 1) * dt
+                if Q_end is None:
+                    acc_end = integrator.loads(st.y, st.status, Q[0], Q[1])[:2]
+                    Q_end = link.query(n + 1, t1, st.y, acc_end)
+                rec.add(t1, st, integrator, Q_end, iters, resid)
+                Q = Q_end
+                if diverged(st.y):
+                    raise BackendError(diverged_message(n + 1, t1, st.y))
+                if progress is not None:
+                    progress(t1)
+                if not any(math.isnan(a) for a in st.arrival):
+                    break
     except BackendError as exc:
         outcome = f"failed: {exc}"
+    if outcome is None and link.finalize_error is not None:
+        outcome = f"failed: {link.finalize_error}"
     if outcome is None:
         outcome = "deployed" if not any(math.isnan(a) for a in st.arrival) \
             else "not deployed by t_end"
@@ -262,16 +323,21 @@ def _advance(integ: ChainIntegrator, st: ChainState, t: float, dt: float, m: int
         integ.advance(st, t + k * h, h, load)
 
 
-def _checkpoint(st: ChainState):
+def _checkpoint(st: ChainState, link: _Link):
+    """Save the dynamics state and have the backend write its checkpoint (same instant)."""
+    link.checkpoint()
     return st.y, list(st.status), len(st.events), list(st.arrival)
 
 
-def _restore(st: ChainState, saved) -> None:
+def _restore(st: ChainState, saved, link: _Link) -> None:
+    """Back to ``saved``; the backend reads its checkpoint if it has advanced since."""
+    link.restore()
     st.y, st.status, st.arrival = saved[0], list(saved[1]), list(saved[3])
     del st.events[saved[2]:]
 
 
-def _implicit_window(integ, backend, st: ChainState, n, t, dt, m, Q0, cs: CouplingSettings):
+def _implicit_window(integ, link: _Link, st: ChainState, n, t, dt, m, Q0,
+                     cs: CouplingSettings):
     """One implicit coupling step [t, t + dt], split at every latch or stop contact inside it.
 
     A contact makes the hinge moments jump (they depend on the rates: the latching rate drops
@@ -284,29 +350,30 @@ def _implicit_window(integ, backend, st: ChainState, n, t, dt, m, Q0, cs: Coupli
     """
     t_stop, iters, ok = t + dt, 0, True
     while True:
-        saved = _checkpoint(st)
-        Q_end, k, resid, conv = _implicit_step(integ, backend, st, n, t, t_stop - t, m, Q0, cs)
+        saved = _checkpoint(st, link)
+        Q_end, k, resid, conv = _implicit_step(integ, link, st, saved, n, t, t_stop - t, m, Q0,
+                                               cs)
         iters += k
         if not _contacts_inside(st, saved, t, t_stop, dt):
             return Q_end, iters, resid, ok and conv
         t_guess = next(e.time for e in st.events[saved[2]:] if e.kind != "release")
-        _restore(st, saved)
-        contact, Q_e, k, conv = _implicit_to_contact(integ, backend, st, n, t, t_stop, m, Q0, cs,
-                                                     t_guess)
+        _restore(st, saved, link)
+        contact, Q_e, k, conv = _implicit_to_contact(integ, link, st, saved, n, t, t_stop, m,
+                                                     Q0, cs, t_guess)
         iters += k
         if contact is None or contact.time <= t + 1e-9 * dt:
             # with the window's own waveform the contact is not reached inside the step (or
             # only at its start): one window over the rest of the step, as without a contact
-            _restore(st, saved)
-            Q_end, k, resid, conv = _implicit_step(integ, backend, st, n, t, t_stop - t, m, Q0,
-                                                   cs)
+            _restore(st, saved, link)
+            Q_end, k, resid, conv = _implicit_step(integ, link, st, saved, n, t, t_stop - t, m,
+                                                   Q0, cs)
             return Q_end, iters + k, resid, ok and conv
         ok = ok and conv
         integ.impact(st, contact, (contact.time, 1.0, Q_e[0], Q_e[1], 0.0, 0.0))
         t = contact.time
         # the post-impact accelerations under the pre-impact moments (a backend's only hint)
         acc = integ.loads(st.y, st.status, Q_e[0], Q_e[1])[:2]
-        Q0 = _query(backend, n + 1, t, st.y, acc)
+        Q0 = link.query(n + 1, t, st.y, acc)
         iters += 1
 
 
@@ -317,24 +384,23 @@ def _contacts_inside(st: ChainState, saved, t: float, t_stop: float, dt: float) 
                for e in st.events[saved[2]:])
 
 
-def _implicit_to_contact(integ, backend, st: ChainState, n, t, t_stop, m, Q0,
+def _implicit_to_contact(integ, link: _Link, st: ChainState, saved, n, t, t_stop, m, Q0,
                          cs: CouplingSettings, t_guess: float):
     """The window from ``t`` to the first contact before ``t_stop``, its end located with its
     own waveform: the moments ramp linearly from Q0 at t to Q^k at t + tau^k (the ramp
     continued past it), the dynamics stop at the first contact t_c, the backend answers at the
     pre-impact state there, and tau^{k+1} = t_c - t (tau^0 = t_guess - t, the full-step
     attempt's contact). Iterated on Q^k until the moment residual and the change of tau (below
-    1e-10 of the window) both converge.
+    1e-10 of the window) both converge. ``saved``: the checkpoint at t.
 
     Returns (contact or None, Q at the pre-impact state, iterations, converged); ``st`` is left
     at the pre-impact state."""
-    saved = _checkpoint(st)
     h = (t_stop - t) / m
     tau = [t_guess - t]
     found: list = [None]
 
     def window(Qk):
-        _restore(st, saved)
+        _restore(st, saved, link)
         load = (t, tau[0], Q0[0], Q0[1], Qk[0] - Q0[0], Qk[1] - Q0[1])
         contact = None
         for k in range(m):
@@ -347,23 +413,24 @@ def _implicit_to_contact(integ, backend, st: ChainState, n, t, t_stop, m, Q0,
         settled = abs(contact.time - t - tau[0]) <= 1e-10 * (t_stop - t)
         tau[0] = contact.time - t
         acc = integ.loads(st.y, st.status, Qk[0], Qk[1])[:2]
-        return _query(backend, n + 1, contact.time, st.y, acc), settled
+        return link.query(n + 1, contact.time, st.y, acc), settled
 
     Q_e, k, _, ok = _fixed_point(window, Q0, cs)
     return found[0], Q_e, k, ok
 
 
-def _implicit_step(integ, backend, st: ChainState, n, t, dt, m, Q0, cs: CouplingSettings):
-    """Fixed-point iterations on the end-of-step hinge moments.
+def _implicit_step(integ, link: _Link, st: ChainState, saved, n, t, dt, m, Q0,
+                   cs: CouplingSettings):
+    """Fixed-point iterations on the end-of-step hinge moments from the checkpoint ``saved``
+    at t (each iteration restarts there, the backend reading its checkpoint).
 
     Returns (Q_end, iterations, residual, converged)."""
-    saved = _checkpoint(st)
 
     def step(Qk):
-        _restore(st, saved)
+        _restore(st, saved, link)
         _advance(integ, st, t, dt, m, Q0, Qk)
         acc = integ.loads(st.y, st.status, Qk[0], Qk[1])[:2]
-        return _query(backend, n + 1, t + dt, st.y, acc), True
+        return link.query(n + 1, t + dt, st.y, acc), True
 
     return _fixed_point(step, Q0, cs)
 
