@@ -469,8 +469,11 @@ def cmd_calibrate(args) -> int:
 
 
 def _add_backend_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--backend", choices=["panel", "vacuum", "analytic"],
-                   help="override the spec's backend (part of the case identity)")
+    from .io.backend_registry import default_kinds
+
+    p.add_argument("--backend", choices=default_kinds(),
+                   help="override the spec's backend with a kind's defaults (part of the case "
+                        "identity)")
 
 
 def _add_out_options(p: argparse.ArgumentParser, results: bool = True) -> None:

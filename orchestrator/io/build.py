@@ -7,12 +7,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..cosim.backends import AnalyticBackend, Backend, VacuumBackend
+from ..cosim.backends import Backend
 from ..cosim.integrator import ChainIntegrator
 from ..cosim.joints import DriveLaw, Joint, Mode
 from ..cosim.loop import CouplingSettings, TimeSettings
 from ..physics.dynamics import FullDynamics, PaperDynamics
 from ..physics.kinematics import Chain, RigidBody
+from .backend_registry import factory_of
 from .spec import CaseSpec
 
 
@@ -94,20 +95,6 @@ def setup_of(spec: CaseSpec) -> RunSetup:
 
 
 def backend_of(spec: CaseSpec, chain: Chain | None = None) -> Backend:
-    """The hinge-moment backend named in the spec."""
-    b = spec.backend
-    kind = b.kind
-    if kind == "vacuum":
-        return VacuumBackend()
-    if kind == "analytic":
-        return AnalyticBackend(stiffness=b.stiffness, damping=b.damping,
-                               neutral=tuple(math.radians(x) for x in b.neutral_deg))
-    if kind == "panel":
-        from ..cosim.panel_backend import PanelBackend
-
-        return PanelBackend.from_spec(spec, chain or chain_of(spec))
-    if kind == "surrogate":
-        from surrogate.backend import SurrogateBackend
-
-        return SurrogateBackend.from_spec(spec, chain)
-    raise ValueError(f"unknown backend kind {kind!r}")
+    """The backend named in the spec, built by its kind's factory
+    (:data:`orchestrator.io.backend_registry.BACKENDS`)."""
+    return factory_of(spec.backend.kind)(spec, chain or chain_of(spec))

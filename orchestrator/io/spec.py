@@ -28,45 +28,49 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
 from ..errors import SpecError
+from .backend_registry import spec_union
+from .backend_specs import (  # noqa: F401  (re-exported: part of orchestrator.io.spec)
+    MAX_PANEL_BYTES,
+    PANEL_BYTES_PER_PAIR,
+    AnalyticBackendSpec,
+    ExternalBackendSpec,
+    PanelBackendSpec,
+    VacuumBackendSpec,
+)
 from .safe_yaml import load_yaml_file
+from .spec_base import (  # noqa: F401  (re-exported: part of orchestrator.io.spec)
+    NAME_PATTERN,
+    Coord,
+    Dir3,
+    InertiaEntry,
+    Length,
+    Mass,
+    Moment,
+    Name,
+    NonNegative,
+    Positive,
+    Row3,
+    Seconds,
+    Vec3,
+    _Strict,
+)
 
 log = logging.getLogger(__name__)
 SCHEMA_VERSION = 1
-NAME_PATTERN = r"^[A-Za-z0-9_][A-Za-z0-9_-]{0,63}$"   # never starts with '-' (no option)
 DEFAULT_MAX_CASES = 10_000
 MAX_CASES = 100_000
 MAX_SHOWN = 80                       # characters of a value shown in a message
 
-Name = Annotated[str, Field(pattern=NAME_PATTERN)]
-Coord = Annotated[float, Field(ge=-100, le=100)]         # a position [m]
-Vec3 = tuple[Coord, Coord, Coord]
-Dir3 = tuple[Annotated[float, Field(ge=-1e3, le=1e3)], Annotated[float, Field(ge=-1e3, le=1e3)],
-             Annotated[float, Field(ge=-1e3, le=1e3)]]  # a direction (normalised on load)
-Row3 = tuple[Annotated[float, Field(ge=-2, le=2)], Annotated[float, Field(ge=-2, le=2)],
-             Annotated[float, Field(ge=-2, le=2)]]      # a row of a rotation matrix
-Positive = Annotated[float, Field(gt=0)]
-NonNegative = Annotated[float, Field(ge=0)]
-Mass = Annotated[float, Field(gt=0, le=1000)]            # [kg]
-Length = Annotated[float, Field(gt=0, le=100)]           # [m]
-InertiaEntry = Annotated[float, Field(ge=-1e12, le=1e12)]
-Moment = Annotated[float, Field(ge=0, le=1e4)]           # damping, friction [N*m(*s/rad)]
-Seconds = Annotated[float, Field(gt=0, le=1e4)]
 PAPER_R0 = ((0.0, 0.0, 1.0), (0.0, -1.0, 0.0), (1.0, 0.0, 0.0))
 MAX_INERTIA_SI = 1e4                 # kg*m^2: a UAV wing or plate
-MAX_PANEL_BYTES = 4e9                # memory the panel mesh may need
-PANEL_BYTES_PER_PAIR = 260           # measured: ~260 bytes per (panel, panel) pair at set-up
 # Words of the Fluent TUI: at a prompt they act as commands, so they never name a zone.
 TUI_WORDS = frozenset({"q", "quit", "exit", "yes", "no", "y", "n", "ok", "cancel", "help",
                        "default", "file", "define", "solve", "mesh", "report", "display",
                        "surface", "parallel", "plot", "views", "server", "adapt", "results",
                        "setup", "solution", "preferences", "close-fluent", "exit-fluent"})
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
 
 class Inertia(_Strict):
@@ -272,62 +276,8 @@ class TimeSpec(_Strict):
         return self.t_max if self.t_end is None else self.t_end
 
 
-class VacuumBackendSpec(_Strict):
-    kind: Literal["vacuum"]
-
-
-class AnalyticBackendSpec(_Strict):
-    """Linear spring [N*m/rad] and damper [N*m*s/rad] per hinge about neutral angles [deg]."""
-
-    kind: Literal["analytic"]
-    stiffness: tuple[Annotated[float, Field(ge=0, le=1e6)],
-                     Annotated[float, Field(ge=0, le=1e6)]] = (0.0, 0.0)
-    damping: tuple[Moment, Moment] = (0.0, 0.0)
-    neutral_deg: tuple[Annotated[float, Field(ge=-360, le=360)],
-                       Annotated[float, Field(ge=-360, le=360)]] = (0.0, 0.0)
-
-
-class PanelBackendSpec(_Strict):
-    """Built-in quasi-steady panel solver; ``n_chord``/``n_span`` = 0 -> the solver's default
-    mesh; ``cd90``: face-on normal-force coefficient (None -> finite-aspect-ratio value);
-    ``added_mass``: the wing's added fluid inertia in the dynamics (5 % of its own about axis 1)."""
-
-    kind: Literal["panel"] = "panel"
-    n_chord: Annotated[int, Field(ge=0, le=64)] = 0
-    n_span: Annotated[int, Field(ge=0, le=256)] = 0
-    cd90: Annotated[float, Field(gt=0, le=3)] | None = None
-    added_mass: bool = True
-
-    @model_validator(mode="after")
-    def _memory(self) -> PanelBackendSpec:
-        from ..physics.aero.panel import DEFAULT_N_CHORD, DEFAULT_N_SPAN
-
-        n = (self.n_chord or DEFAULT_N_CHORD) * (self.n_span or DEFAULT_N_SPAN)
-        need = PANEL_BYTES_PER_PAIR * float(n) ** 2
-        if need > MAX_PANEL_BYTES:
-            raise ValueError(f"mesh n_chord x n_span = {self.n_chord or DEFAULT_N_CHORD} x "
-                             f"{self.n_span or DEFAULT_N_SPAN} = {n} panels needs about "
-                             f"{need / 1e9:.1f} GB of memory; the limit is "
-                             f"{MAX_PANEL_BYTES / 1e9:g} GB (about "
-                             f"{int(math.sqrt(MAX_PANEL_BYTES / PANEL_BYTES_PER_PAIR))} panels)")
-        return self
-
-
-class SurrogateBackendSpec(_Strict):
-    """Hinge-moment surrogate written by ``foldwing surrogate build`` (package ``surrogate``).
-    ``file``: the HDF5 file, a path relative to the spec's folder (made absolute when the spec
-    file is loaded) or absolute; checked when the backend is built (exists, schema, wing hash).
-    ``out_of_range``: a state outside the sampled range fails the run (``refuse``) or is
-    clamped to it and counted (``clamp``). ``added_mass``: as for ``panel``."""
-
-    kind: Literal["surrogate"]
-    file: Annotated[str, Field(min_length=1, max_length=4096, pattern=r"^[^\x00]*$")]
-    out_of_range: Literal["refuse", "clamp"] = "refuse"
-    added_mass: bool = True
-
-
-BackendSpec = Annotated[VacuumBackendSpec | AnalyticBackendSpec | PanelBackendSpec
-                        | SurrogateBackendSpec, Field(discriminator="kind")]
+# every registered backend kind (orchestrator.io.backend_registry), told apart by ``kind``
+BackendSpec = spec_union()
 
 
 class CouplingSpec(_Strict):

@@ -1,0 +1,121 @@
+"""One registry of backend kinds: ``BACKENDS[kind] = (SpecModel, factory)``.
+
+``SpecModel`` is the pydantic model of ``backend: {kind: ..., ...}`` in a case spec (its
+``kind`` field is ``Literal[kind]``); ``factory(spec, chain)`` builds the backend of a validated
+:class:`~orchestrator.io.spec.CaseSpec` for its SI :class:`~orchestrator.physics.kinematics.Chain`:
+a pure function of the state (``hinge_moments``) or a lifecycle backend
+(:mod:`orchestrator.cosim.lifecycle`). The spec's backend union, the ``--backend`` choices of
+the command line and the spec reference's backend row are all derived from it.
+
+The built-in kinds register here; other packages register theirs through the entry point
+group ``foldwing.backends`` (name: the kind; value: a callable returning ``(SpecModel,
+factory)``), loaded once when this module is first imported, before the spec union is built.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from importlib.metadata import entry_points
+from typing import Annotated, Union, get_args
+
+from pydantic import Field, ValidationError
+
+from .backend_specs import (
+    AnalyticBackendSpec,
+    ExternalBackendSpec,
+    PanelBackendSpec,
+    VacuumBackendSpec,
+)
+
+log = logging.getLogger(__name__)
+ENTRY_POINT_GROUP = "foldwing.backends"
+Factory = Callable[..., object]
+BACKENDS: dict[str, tuple[type, Factory]] = {}
+
+
+def register_backend(kind: str, spec_model: type, factory: Factory) -> None:
+    """Add backend ``kind``: its spec model (``kind: Literal[kind]``) and its factory
+    ``factory(spec, chain) -> backend``. Registering the same pair twice is a no-op."""
+    field = spec_model.model_fields.get("kind")
+    if field is None or get_args(field.annotation) != (kind,):
+        raise ValueError(f"{spec_model.__name__}.kind must be Literal[{kind!r}]")
+    if kind in BACKENDS and BACKENDS[kind] != (spec_model, factory):
+        raise ValueError(f"backend kind {kind!r} is already registered")
+    BACKENDS[kind] = (spec_model, factory)
+
+
+def _vacuum(spec, chain):
+    from ..cosim.backends import VacuumBackend
+
+    return VacuumBackend()
+
+
+def _analytic(spec, chain):
+    from ..cosim.backends import AnalyticBackend
+
+    b = spec.backend
+    return AnalyticBackend(stiffness=b.stiffness, damping=b.damping,
+                           neutral=tuple(math.radians(x) for x in b.neutral_deg))
+
+
+def _panel(spec, chain):
+    from ..cosim.panel_backend import PanelBackend
+
+    return PanelBackend.from_spec(spec, chain)
+
+
+def _external(spec, chain):
+    from ..cosim.external import ExternalBackend
+
+    return ExternalBackend.from_spec(spec)
+
+
+def _load_plugins() -> None:
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            model, factory = ep.load()()
+            register_backend(ep.name, model, factory)
+        except Exception as exc:  # a broken plugin must not break the built-in kinds
+            log.warning("backend plugin %s (%s) not loaded: %s", ep.name, ep.value, exc)
+
+
+register_backend("vacuum", VacuumBackendSpec, _vacuum)
+register_backend("analytic", AnalyticBackendSpec, _analytic)
+register_backend("panel", PanelBackendSpec, _panel)
+register_backend("external", ExternalBackendSpec, _external)
+_load_plugins()
+
+
+def spec_union():
+    """The pydantic type of ``backend:``: every registered spec model, told apart by ``kind``."""
+    models = tuple(model for model, _ in BACKENDS.values())
+    return Annotated[Union[models], Field(discriminator="kind")]  # noqa: UP007
+
+
+def factory_of(kind: str) -> Factory:
+    try:
+        return BACKENDS[kind][1]
+    except KeyError:
+        raise ValueError(f"unknown backend kind {kind!r}; registered: "
+                         f"{', '.join(BACKENDS)}") from None
+
+
+def default_kinds() -> list[str]:
+    """The kinds usable with their defaults alone (``{kind: K}``): the ``--backend`` choices."""
+    out = []
+    for kind, (model, _) in BACKENDS.items():
+        try:
+            model.model_validate({"kind": kind})
+        except ValidationError:
+            continue
+        out.append(kind)
+    return out
+
+
+def reference_row() -> str:
+    """The spec reference's description of ``backend`` (README table): each kind's keys."""
+    return ", ".join("`{" + ", ".join(["kind: " + kind]
+                                      + [f for f in model.model_fields if f != "kind"]) + "}`"
+                     for kind, (model, _) in BACKENDS.items())

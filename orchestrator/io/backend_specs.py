@@ -1,0 +1,107 @@
+"""Spec models of the built-in backend kinds (``backend: {kind: ...}``); the registry
+(:mod:`orchestrator.io.backend_registry`) pairs each with its factory. Other packages register
+their own kinds there (``surrogate`` does)."""
+
+from __future__ import annotations
+
+import ipaddress
+import math
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from .spec_base import Moment, PathText, _Strict
+
+MAX_PANEL_BYTES = 4e9                # memory the panel mesh may need
+PANEL_BYTES_PER_PAIR = 260           # measured: ~260 bytes per (panel, panel) pair at set-up
+Wait = Annotated[float, Field(gt=0, le=86400)]   # [s] a timeout
+
+
+class VacuumBackendSpec(_Strict):
+    kind: Literal["vacuum"]
+
+
+class AnalyticBackendSpec(_Strict):
+    """Linear spring [N*m/rad] and damper [N*m*s/rad] per hinge about neutral angles [deg]."""
+
+    kind: Literal["analytic"]
+    stiffness: tuple[Annotated[float, Field(ge=0, le=1e6)],
+                     Annotated[float, Field(ge=0, le=1e6)]] = (0.0, 0.0)
+    damping: tuple[Moment, Moment] = (0.0, 0.0)
+    neutral_deg: tuple[Annotated[float, Field(ge=-360, le=360)],
+                       Annotated[float, Field(ge=-360, le=360)]] = (0.0, 0.0)
+
+
+class PanelBackendSpec(_Strict):
+    """Built-in quasi-steady panel solver; ``n_chord``/``n_span`` = 0 -> the solver's default
+    mesh; ``cd90``: face-on normal-force coefficient (None -> finite-aspect-ratio value);
+    ``added_mass``: the wing's added fluid inertia in the dynamics (5 % of its own about axis 1)."""
+
+    kind: Literal["panel"] = "panel"
+    n_chord: Annotated[int, Field(ge=0, le=64)] = 0
+    n_span: Annotated[int, Field(ge=0, le=256)] = 0
+    cd90: Annotated[float, Field(gt=0, le=3)] | None = None
+    added_mass: bool = True
+
+    @model_validator(mode="after")
+    def _memory(self) -> PanelBackendSpec:
+        from ..physics.aero.panel import DEFAULT_N_CHORD, DEFAULT_N_SPAN
+
+        n = (self.n_chord or DEFAULT_N_CHORD) * (self.n_span or DEFAULT_N_SPAN)
+        need = PANEL_BYTES_PER_PAIR * float(n) ** 2
+        if need > MAX_PANEL_BYTES:
+            raise ValueError(f"mesh n_chord x n_span = {self.n_chord or DEFAULT_N_CHORD} x "
+                             f"{self.n_span or DEFAULT_N_SPAN} = {n} panels needs about "
+                             f"{need / 1e9:.1f} GB of memory; the limit is "
+                             f"{MAX_PANEL_BYTES / 1e9:g} GB (about "
+                             f"{int(math.sqrt(MAX_PANEL_BYTES / PANEL_BYTES_PER_PAIR))} panels)")
+        return self
+
+
+class ExternalBackendSpec(_Strict):
+    """An external flow solver in another process (the peer), coupled over the JSON-lines
+    protocol of docs/coupling-protocol.md. ``transport: pipe``: ``command`` (argv) is started
+    with its stdin/stdout as the channel. ``transport: socket``: foldwing listens on
+    ``address`` (a loopback ``host:port``; port 0 picks a free one) and starts ``command``,
+    with ``{address}`` in its arguments replaced by the actual address, or, with no
+    ``command``, waits for a peer started by hand. ``timeout`` [s]: the longest wait for one
+    reply; ``startup_timeout`` [s]: for the peer to start, connect and say hello. The peer's
+    loads carry all fluid inertia: no added mass is put into the dynamics."""
+
+    kind: Literal["external"]
+    command: Annotated[tuple[PathText, ...], Field(max_length=256)] = ()
+    transport: Literal["pipe", "socket"] = "pipe"
+    address: Annotated[str, Field(max_length=300)] = "127.0.0.1:0"
+    timeout: Wait = 60.0
+    startup_timeout: Wait = 60.0
+
+    @model_validator(mode="after")
+    def _reachable(self) -> ExternalBackendSpec:
+        if self.transport == "pipe" and not self.command:
+            raise ValueError("command is required with transport: pipe (the peer's argv)")
+        if self.transport == "socket":
+            host, port = split_address(self.address)
+            if port == 0 and not self.command:
+                raise ValueError("address: port 0 (any free port) needs a command to start the "
+                                 "peer with {address}; give a fixed port for a peer started "
+                                 "by hand")
+        return self
+
+
+def split_address(address: str) -> tuple[str, int]:
+    """``host:port`` (``[::1]:port`` for IPv6) -> (host, port); the host must be a loopback
+    address (127.0.0.0/8, ::1 or localhost): the coupling never leaves this machine."""
+    host, sep, port = address.rpartition(":")
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    if not sep or not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise ValueError(f"address must be host:port with a port in [0, 65535], got "
+                         f"{address!r}")
+    if host != "localhost":
+        try:
+            loopback = ipaddress.ip_address(host).is_loopback
+        except ValueError:
+            loopback = False
+        if not loopback:
+            raise ValueError(f"address: host must be a loopback address (127.0.0.1, ::1 or "
+                             f"localhost), got {host!r}")
+    return ("127.0.0.1" if host == "localhost" else host), int(port)

@@ -1,0 +1,35 @@
+"""The surrogate's backend kind (``backend: {kind: surrogate, file: S.h5}``), registered with
+foldwing through the entry point ``foldwing.backends: surrogate`` (see
+:mod:`orchestrator.io.backend_registry`). Light on purpose: the file is loaded by the factory,
+when a case is built, not when specs are parsed."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from orchestrator.io.spec_base import PathText, _Strict
+
+
+class SurrogateBackendSpec(_Strict):
+    """Hinge-moment surrogate written by ``foldwing surrogate build`` (package ``surrogate``).
+    ``file``: the HDF5 file, a path relative to the spec's folder (made absolute when the spec
+    file is loaded) or absolute; checked when the backend is built (exists, schema, wing hash).
+    ``out_of_range``: a state outside the sampled range fails the run (``refuse``) or is
+    clamped to it and counted (``clamp``). ``added_mass``: as for ``panel``."""
+
+    kind: Literal["surrogate"]
+    file: PathText
+    out_of_range: Literal["refuse", "clamp"] = "refuse"
+    added_mass: bool = True
+
+
+def build_backend(spec, chain=None):
+    """The :class:`surrogate.backend.SurrogateBackend` of a case spec."""
+    from .backend import SurrogateBackend
+
+    return SurrogateBackend.from_spec(spec, chain)
+
+
+def backend() -> tuple[type, object]:
+    """The entry point: (spec model, factory)."""
+    return SurrogateBackendSpec, build_backend
