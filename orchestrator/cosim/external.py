@@ -1,0 +1,201 @@
+"""``backend: {kind: external}``: the flow side of a partitioned coupling is another process.
+
+This backend is the dynamics side of the JSON-lines protocol of docs/coupling-protocol.md; the
+lifecycle calls map one to one onto requests, each answered by exactly one reply::
+
+    initialize       start the peer, hello -> hello (protocol version), initialize -> ready
+    advance          advance {t, dt, q, qd, qdd} -> loads {moment: [Q1, Q2]}   (N*m, SI)
+    write_checkpoint checkpoint -> ok
+    read_checkpoint  restore -> ok
+    finalize         finalize -> bye, then the peer is waited for (killed if it lingers)
+
+Angles [rad], rates [rad/s], accelerations [rad/s^2], times [s]; moments positive when they
+assist positive joint motion (virtual work). The peer answers ``error {message}`` when it
+cannot; that, a peer that dies, a reply that is not a protocol message and a reply later than
+``timeout`` all raise :class:`~orchestrator.peers.protocol.PeerError` with a one-line reason,
+which fails the run with its history kept (``orchestrator.cosim.loop``). Only loopback
+addresses are used; nothing leaves this machine.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import subprocess
+import tempfile
+import time
+
+from .. import __version__
+from ..io.backend_specs import split_address
+from ..peers.protocol import PROTOCOL_VERSION, Channel, PeerError, one_line
+from .backends import HingeLoads
+from .lifecycle import BackendSetup, LoadState
+
+FINALIZE_WAIT = 5.0        # [s] for the peer's bye and its exit after finalize
+
+
+class ExternalBackend:
+    """The external solver behind the lifecycle (see the module docstring)."""
+
+    name = "external"
+
+    def __init__(self, command: tuple[str, ...], *, transport: str = "pipe",
+                 address: str = "127.0.0.1:0", timeout: float = 60.0,
+                 startup_timeout: float = 60.0, case: dict | None = None):
+        self.command = tuple(command)
+        self.transport = transport
+        self.address = address
+        self.timeout = float(timeout)
+        self.startup_timeout = float(startup_timeout)
+        self.case = case or {}
+        self.process: subprocess.Popen | None = None
+        self.peer: dict = {}            # the peer's hello
+        self._channel: Channel | None = None
+        self._closers: list = []
+        self._stderr = None
+
+    @classmethod
+    def from_spec(cls, spec) -> ExternalBackend:
+        b = spec.backend
+        return cls(b.command, transport=b.transport, address=b.address, timeout=b.timeout,
+                   startup_timeout=b.startup_timeout, case=spec.data())
+
+    # -- lifecycle ------------------------------------------------------------------------
+    def initialize(self, setup: BackendSetup) -> None:
+        if self.transport == "pipe":
+            self._start_pipe()
+        else:
+            self._start_socket()
+        hello = self._request({"type": "hello", "protocol": PROTOCOL_VERSION,
+                               "software": f"foldwing-cosim {__version__}"}, "hello",
+                              self.startup_timeout)
+        if hello.get("protocol") != PROTOCOL_VERSION:
+            raise PeerError(f"the peer speaks protocol {hello.get('protocol')!r}, this side "
+                            f"{PROTOCOL_VERSION}")
+        self.peer = hello
+        self._request({"type": "initialize", "dt": setup.dt, "t_end": setup.t_end,
+                       "scheme": setup.scheme, "q0": list(setup.q0), "case": self.case},
+                      "ready", self.startup_timeout)
+
+    def advance(self, t: float, dt: float, state: LoadState) -> HingeLoads:
+        reply = self._request({"type": "advance", "t": t, "dt": dt, "q": list(state.q),
+                               "qd": list(state.qd), "qdd": list(state.qdd)}, "loads")
+        moment = reply.get("moment")
+        if not (isinstance(moment, list) and len(moment) == 2
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                        for v in moment)):
+            raise PeerError(f"the peer's loads have no moment [Q1, Q2] of two numbers: "
+                            f"{one_line(repr(moment), 80)}")
+        return HingeLoads(float(moment[0]), float(moment[1]))
+
+    def write_checkpoint(self) -> None:
+        self._request({"type": "checkpoint"}, "ok")
+
+    def read_checkpoint(self) -> None:
+        self._request({"type": "restore"}, "ok")
+
+    def finalize(self) -> None:
+        """Say goodbye if the peer still listens, close everything, reap the process (killed
+        after :data:`FINALIZE_WAIT` s). Never raises; safe to call on a half-started peer."""
+        channel, self._channel = self._channel, None
+        if channel is not None:
+            with contextlib.suppress(PeerError):
+                channel.send({"type": "finalize"}, FINALIZE_WAIT)
+                channel.receive(FINALIZE_WAIT, "finalize")
+        for close in reversed(self._closers):
+            with contextlib.suppress(OSError):
+                close()
+        self._closers = []
+        if self.process is not None:
+            try:
+                self.process.wait(FINALIZE_WAIT)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        if self._stderr is not None:
+            self._stderr.close()
+            self._stderr = None
+
+    # -- transport ------------------------------------------------------------------------
+    def _request(self, message: dict, expect: str, timeout: float | None = None) -> dict:
+        if self._channel is None:
+            raise PeerError("the peer is not started (initialize first)")
+        what = message["type"]
+        self._channel.send(message, self.timeout if timeout is None else timeout)
+        reply = self._channel.receive(self.timeout if timeout is None else timeout, what)
+        if reply["type"] == "error":
+            raise PeerError(f"the peer reported an error on '{what}': "
+                            f"{one_line(reply.get('message', ''), 200)}")
+        if reply["type"] != expect:
+            raise PeerError(f"the peer answered '{what}' with '{one_line(reply['type'], 40)}' "
+                            f"(expected '{expect}')")
+        return reply
+
+    def _spawn(self, argv: list[str], **pipes) -> None:
+        # kept open across the lifecycle, closed by finalize
+        self._stderr = tempfile.TemporaryFile()  # noqa: SIM115
+        try:
+            self.process = subprocess.Popen(argv, stderr=self._stderr, **pipes)
+        except OSError as exc:
+            raise PeerError(f"cannot start the peer {argv[0]!r}: {exc.strerror}") from None
+
+    def _start_pipe(self) -> None:
+        self._spawn(list(self.command), stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+        p = self.process
+        self._closers += [p.stdin.close, p.stdout.close]
+        self._channel = Channel(p.stdout.fileno(), p.stdin.fileno(), self._exit_reason)
+
+    def _start_socket(self) -> None:
+        host, port = split_address(self.address)
+        family = socket.AF_INET6 if ":" in host else socket.AF_INET
+        listener = socket.create_server((host, port), family=family, backlog=1)
+        self._closers.append(listener.close)
+        bound = listener.getsockname()[1]
+        where = f"[{host}]:{bound}" if family == socket.AF_INET6 else f"{host}:{bound}"
+        if self.command:
+            self._spawn([a.replace("{address}", where) for a in self.command],
+                        stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL)
+        deadline = time.monotonic() + self.startup_timeout
+        listener.settimeout(0.2)
+        while True:
+            try:
+                conn, _ = listener.accept()
+                break
+            except TimeoutError:
+                if self.process is not None and self.process.poll() is not None:
+                    raise PeerError(f"the peer exited before connecting to {where}"
+                                    f"{self._exit_reason()}") from None
+                if time.monotonic() > deadline:
+                    raise PeerError(f"no peer connected to {where} within "
+                                    f"{self.startup_timeout:g} s") from None
+        conn.settimeout(None)
+        self._closers.append(conn.close)
+        self._channel = Channel(conn.fileno(), conn.fileno(), self._exit_reason)
+
+    def _exit_reason(self) -> str:
+        """' (peer exited with code N: last stderr line)' once the process is gone."""
+        p = self.process
+        if p is None:
+            return ""
+        try:
+            code = p.wait(1.0)
+        except subprocess.TimeoutExpired:
+            return ""
+        if code < 0:
+            try:
+                how = f"killed by {signal.Signals(-code).name}"
+            except ValueError:
+                how = f"killed by signal {-code}"
+        else:
+            how = f"exited with code {code}"
+        return f" (peer {how}{self._stderr_tail()})"
+
+    def _stderr_tail(self) -> str:
+        if self._stderr is None:
+            return ""
+        self._stderr.seek(max(0, os.fstat(self._stderr.fileno()).st_size - 2000))
+        lines = [ln for ln in self._stderr.read().decode("utf-8", "replace").splitlines()
+                 if ln.strip()]
+        return f": {one_line(lines[-1], 160)}" if lines else ""

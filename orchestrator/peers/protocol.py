@@ -1,0 +1,111 @@
+"""The coupling protocol's framing: JSON lines (one UTF-8 JSON object per line, ``\\n``
+terminated) over a pipe pair or a loopback socket, every read and write bounded by a timeout.
+
+Messages are written compactly (no spaces, keys in a fixed order) so that a minimal adapter can
+scan them with ``strstr``/``strtod`` (see ``analytic_peer.c``); numbers are written with 17
+significant digits or Python's shortest round-trip form, so a float crosses unchanged. Every
+failure is a :class:`PeerError` with a one-line reason.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import select
+import time
+from collections.abc import Callable
+
+PROTOCOL_VERSION = 1
+MAX_LINE = 1 << 20          # [bytes] the longest message accepted
+SHOWN = 60                  # characters of a bad message quoted in a reason
+
+
+class PeerError(RuntimeError):
+    """The peer failed: died, timed out, answered garbage or reported an error (one line)."""
+
+
+def one_line(text: str, limit: int = 300) -> str:
+    """``text`` squeezed onto one line of at most ``limit`` characters."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def encode(message: dict) -> bytes:
+    """One message as a compact JSON line; a non-finite number is refused (ValueError)."""
+    return (json.dumps(message, separators=(",", ":"), allow_nan=False) + "\n").encode()
+
+
+def _finite_only(token: str):
+    raise ValueError(f"non-finite number {token}")
+
+
+def decode(line: bytes, request: str) -> dict:
+    """The JSON object of one line, or a :class:`PeerError` quoting its start."""
+    try:
+        message = json.loads(line.decode("utf-8"), parse_constant=_finite_only)
+    except (UnicodeDecodeError, ValueError):
+        message = None
+    if not isinstance(message, dict) or not isinstance(message.get("type"), str):
+        shown = line[:SHOWN].decode("utf-8", "replace")
+        raise PeerError(f"the answer to '{request}' is not a protocol message (a JSON object "
+                        f"with a type): {shown!r}")
+    return message
+
+
+class Channel:
+    """JSON lines read from file descriptor ``rfd`` and written to ``wfd`` (the same one for
+    a socket). ``on_eof()`` adds why the other side went away (e.g. its exit code)."""
+
+    def __init__(self, rfd: int, wfd: int, on_eof: Callable[[], str] = lambda: ""):
+        self.rfd, self.wfd = rfd, wfd
+        self.on_eof = on_eof
+        self._buffer = bytearray()
+
+    def send(self, message: dict, timeout: float | None) -> None:
+        data = encode(message)
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while data:
+            if not self._ready(self.wfd, deadline, write=True):
+                raise PeerError(f"the peer did not read '{message['type']}' within "
+                                f"{timeout:g} s")
+            try:
+                data = data[os.write(self.wfd, data):]
+            except OSError as exc:
+                raise PeerError(f"the connection to the peer is closed ({exc.strerror}) "
+                                f"before '{message['type']}' was sent{self.on_eof()}") from None
+
+    def receive(self, timeout: float | None, request: str) -> dict:
+        """The next message; ``request`` names what it answers (for the reasons)."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            end = self._buffer.find(b"\n")
+            if end >= 0:
+                line = bytes(self._buffer[:end])
+                del self._buffer[:end + 1]
+                return decode(line, request)
+            if len(self._buffer) > MAX_LINE:
+                raise PeerError(f"the answer to '{request}' is longer than {MAX_LINE} bytes "
+                                "without a newline")
+            if not self._ready(self.rfd, deadline):
+                raise PeerError(f"no answer from the peer to '{request}' within {timeout:g} s")
+            try:
+                chunk = os.read(self.rfd, 65536)
+            except OSError as exc:
+                chunk, reason = b"", exc.strerror
+            else:
+                reason = None
+            if not chunk:
+                why = f" ({reason})" if reason else ""
+                raise PeerError(f"the peer closed the connection before answering "
+                                f"'{request}'{why}{self.on_eof()}")
+            self._buffer += chunk
+
+    @staticmethod
+    def _ready(fd: int, deadline: float | None, write: bool = False) -> bool:
+        while True:
+            wait = None if deadline is None else max(0.0, deadline - time.monotonic())
+            r, w, _ = select.select([] if write else [fd], [fd] if write else [], [], wait)
+            if r or w:
+                return True
+            if deadline is not None and time.monotonic() >= deadline:
+                return False
