@@ -38,9 +38,11 @@ def figures(result: RunResult) -> dict[str, float | tuple[float, float]]:
 
 
 def summary_text(spec, result: RunResult, backend: str, out: str) -> str:
-    f = figures(result)
     head = (f"{spec.name} ({spec.mode}, {spec.airspeed:g} m/s, {backend} backend, "
             f"{spec.coupling.scheme} coupling, {spec.dynamics} dynamics): {result.outcome}")
+    if not len(result.arrays["t"]):   # the backend failed before the first load
+        return f"{head}. Nothing was computed. Written to {out}."
+    f = figures(result)
     if result.deployed:
         head += f" in {f['deploy_time']:.4f} s"
         head += " (within" if f["deploy_time"] <= spec.time.t_max else " (over"

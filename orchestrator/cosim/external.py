@@ -55,6 +55,7 @@ class ExternalBackend:
         self._channel: Channel | None = None
         self._closers: list = []
         self._stderr = None
+        self._broken = False
 
     @classmethod
     def from_spec(cls, spec) -> ExternalBackend:
@@ -98,9 +99,10 @@ class ExternalBackend:
 
     def finalize(self) -> None:
         """Say goodbye if the peer still listens, close everything, reap the process (killed
-        after :data:`FINALIZE_WAIT` s). Never raises; safe to call on a half-started peer."""
+        at once if it failed to answer, else after :data:`FINALIZE_WAIT` s). Never raises;
+        safe to call on a half-started peer."""
         channel, self._channel = self._channel, None
-        if channel is not None:
+        if channel is not None and not self._broken:
             with contextlib.suppress(PeerError):
                 channel.send({"type": "finalize"}, FINALIZE_WAIT)
                 channel.receive(FINALIZE_WAIT, "finalize")
@@ -109,6 +111,8 @@ class ExternalBackend:
                 close()
         self._closers = []
         if self.process is not None:
+            if self._broken and self.process.poll() is None:
+                self.process.kill()
             try:
                 self.process.wait(FINALIZE_WAIT)
             except subprocess.TimeoutExpired:
@@ -123,8 +127,12 @@ class ExternalBackend:
         if self._channel is None:
             raise PeerError("the peer is not started (initialize first)")
         what = message["type"]
-        self._channel.send(message, self.timeout if timeout is None else timeout)
-        reply = self._channel.receive(self.timeout if timeout is None else timeout, what)
+        try:
+            self._channel.send(message, self.timeout if timeout is None else timeout)
+            reply = self._channel.receive(self.timeout if timeout is None else timeout, what)
+        except PeerError:
+            self._broken = True       # out of step (or gone): finalize does not wait for it
+            raise
         if reply["type"] == "error":
             raise PeerError(f"the peer reported an error on '{what}': "
                             f"{one_line(reply.get('message', ''), 200)}")

@@ -8,7 +8,7 @@ import ipaddress
 import math
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from .spec_base import Moment, PathText, _Strict
 
@@ -75,16 +75,21 @@ class ExternalBackendSpec(_Strict):
     timeout: Wait = 60.0
     startup_timeout: Wait = 60.0
 
+    @field_validator("address")
+    @classmethod
+    def _loopback(cls, v: str) -> str:
+        split_address(v)
+        return v
+
     @model_validator(mode="after")
     def _reachable(self) -> ExternalBackendSpec:
         if self.transport == "pipe" and not self.command:
             raise ValueError("command is required with transport: pipe (the peer's argv)")
-        if self.transport == "socket":
-            host, port = split_address(self.address)
-            if port == 0 and not self.command:
-                raise ValueError("address: port 0 (any free port) needs a command to start the "
-                                 "peer with {address}; give a fixed port for a peer started "
-                                 "by hand")
+        if (self.transport == "socket" and not self.command
+                and split_address(self.address)[1] == 0):
+            raise ValueError("address: port 0 (any free port) needs a command to start the "
+                             "peer with {address}; give a fixed port for a peer started by "
+                             "hand")
         return self
 
 
@@ -102,6 +107,6 @@ def split_address(address: str) -> tuple[str, int]:
         except ValueError:
             loopback = False
         if not loopback:
-            raise ValueError(f"address: host must be a loopback address (127.0.0.1, ::1 or "
+            raise ValueError(f"host must be a loopback address (127.0.0.1, ::1 or "
                              f"localhost), got {host!r}")
     return ("127.0.0.1" if host == "localhost" else host), int(port)

@@ -31,7 +31,7 @@ import numpy as np
 from pydantic import Field, ValidationError, field_validator, model_validator
 
 from ..errors import SpecError
-from .backend_registry import spec_union
+from .backend_registry import BACKENDS, spec_union
 from .backend_specs import (  # noqa: F401  (re-exported: part of orchestrator.io.spec)
     MAX_PANEL_BYTES,
     PANEL_BYTES_PER_PAIR,
@@ -523,7 +523,7 @@ class CaseSpec(_Strict):
 # ---------------------------------------------------------------------------------------------
 # Loading: base merge, sweep expansion, error messages
 # ---------------------------------------------------------------------------------------------
-_TAGS = {"constant", "dc_motor", "vacuum", "analytic", "panel", "surrogate"}
+_TAGS = {"constant", "dc_motor", *BACKENDS}   # union tags, left out of a field path
 _FILE_KEYS = {"base", "sweep"}
 
 

@@ -1,0 +1,207 @@
+"""The external-solver backend: a peer process over the JSON-lines coupling protocol.
+
+References: the in-process panel backend (the Python peer serves the same solver, so the runs
+must agree to round-off) and the in-process analytic backend (the C peer serves its law).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+
+import h5py
+import numpy as np
+import pytest
+
+from orchestrator.app.runner import run_case
+from orchestrator.cosim.external import ExternalBackend
+from orchestrator.cosim.loop import run
+from orchestrator.errors import SpecError
+from orchestrator.io.build import setup_of
+from orchestrator.io.spec import CaseSpec, load_case, validate_case
+
+from .conftest import REPO
+
+PANEL_PEER = (sys.executable, "-m", "orchestrator.peers.panel")
+C_PEER = REPO / "orchestrator" / "peers" / "analytic_peer.c"
+
+
+@pytest.fixture(scope="module")
+def case() -> CaseSpec:
+    return load_case(REPO / "cases" / "paper" / "synchronous_40.yaml")
+
+
+def with_backend(case: CaseSpec, backend: dict, **changes) -> CaseSpec:
+    data = case.data()
+    data["backend"] = backend
+    return CaseSpec.model_validate(data).replace(**changes)
+
+
+def max_difference(a, b) -> float:
+    assert a.arrays.keys() == b.arrays.keys()
+    assert all(a.arrays[k].shape == b.arrays[k].shape for k in a.arrays)
+    return max(float(np.max(np.abs(a.arrays[k] - b.arrays[k]), initial=0.0)) for k in a.arrays)
+
+
+@pytest.mark.parametrize("scheme, transport", [("explicit", "pipe"), ("implicit", "socket")])
+def test_python_peer_equals_the_in_process_panel_run(case, scheme, transport):
+    ref = run_case(with_backend(case, {"kind": "panel", "added_mass": False},
+                                **{"coupling.scheme": scheme}))
+    command = PANEL_PEER + (("--connect", "{address}") if transport == "socket" else ())
+    ext = run_case(with_backend(case, {"kind": "external", "command": command,
+                                       "transport": transport},
+                                **{"coupling.scheme": scheme}))
+    assert ref.outcome == ext.outcome == "deployed"
+    assert len(ext.arrays["t"]) > 200
+    assert max_difference(ref, ext) <= 1e-12
+    assert [(e.time, e.axis, e.kind) for e in ref.events] == \
+        [(e.time, e.axis, e.kind) for e in ext.events]
+    if scheme == "implicit":
+        assert ext.arrays["coupling_iterations"][1:].min() >= 2   # restores were exercised
+
+
+def test_killed_peer_fails_the_run_cleanly_with_the_history_kept(case):
+    ref_spec = with_backend(case, {"kind": "panel", "added_mass": False})
+    ref = run_case(ref_spec)
+    setup = setup_of(with_backend(case, {"kind": "external", "command": PANEL_PEER}))
+    backend = setup.backend
+    assert isinstance(backend, ExternalBackend)
+
+    def kill_at_0_1_s(t):
+        if t >= 0.1 and backend.process.poll() is None:
+            backend.process.kill()
+
+    r = run(setup.integrator(), backend, setup.time, setup.coupling, progress=kill_at_0_1_s)
+    assert r.outcome.startswith("failed: backend 'external' raised at step 51")
+    assert "closed the connection" in r.outcome and "SIGKILL" in r.outcome
+    assert "\n" not in r.outcome
+    rows = len(r.arrays["t"])
+    assert rows == 51                            # t = 0 .. 0.1 s recorded, nothing after
+    for k in r.arrays:
+        np.testing.assert_array_equal(r.arrays[k], ref.arrays[k][:rows])
+    assert backend.process.returncode is not None     # reaped, nothing left running
+
+
+BAD_PEER = textwrap.dedent('''
+    import sys, time
+    mode, n = sys.argv[1], 0
+    for line in sys.stdin:
+        if '"type":"hello"' in line:
+            out = '{"type":"hello","protocol":1}'
+        elif '"type":"initialize"' in line:
+            out = '{"type":"ready"}'
+        elif '"type":"advance"' in line:
+            n += 1
+            out = '{"type":"loads","moment":[0.0,0.0]}'
+            if n == 3 and mode == "garbage":
+                out = 'Floating point exception at cell 1234'
+            if n == 3 and mode == "late":
+                time.sleep(3)
+            if n == 3 and mode == "error":
+                out = '{"type":"error","message":"mesh quality too low"}'
+            if n == 3 and mode == "nomoment":
+                out = '{"type":"loads","moment":"big"}'
+        elif '"type":"finalize"' in line:
+            out = '{"type":"bye"}'
+        else:
+            out = '{"type":"ok"}'
+        sys.stdout.write(out + "\\n")
+        sys.stdout.flush()
+''')
+
+
+@pytest.mark.parametrize("mode, reason", [
+    ("garbage", "the answer to 'advance' is not a protocol message (a JSON object with a type): "
+                "'Floating point exception at cell 1234'"),
+    ("late", "no answer from the peer to 'advance' within 0.5 s"),
+    ("error", "the peer reported an error on 'advance': mesh quality too low"),
+    ("nomoment", "the peer's loads have no moment [Q1, Q2] of two numbers: 'big'"),
+])
+def test_a_bad_answer_gives_a_one_line_reason(case, tmp_path, mode, reason):
+    peer = tmp_path / "peer.py"
+    peer.write_text(BAD_PEER)
+    spec = with_backend(case, {"kind": "external", "command": (sys.executable, str(peer), mode),
+                               "timeout": 0.5})
+    r = run_case(spec)
+    assert r.outcome.startswith("failed: backend 'external' raised at step 2 (t=0.004 s")
+    assert r.outcome.endswith(": " + reason)
+    assert "\n" not in r.outcome
+    assert len(r.arrays["t"]) == 2                        # t = 0 and 0.002 s kept
+
+
+def test_a_peer_that_cannot_start_or_speaks_another_protocol(case, tmp_path):
+    r = run_case(with_backend(case, {"kind": "external",
+                                     "command": (str(tmp_path / "no-such-solver"),)}))
+    assert r.outcome == ("failed: backend 'external' failed to initialize: cannot start the "
+                         f"peer '{tmp_path / 'no-such-solver'}': No such file or directory")
+    assert len(r.arrays["t"]) == 0
+    peer = tmp_path / "v2.py"
+    peer.write_text("import sys\nsys.stdin.readline()\n"
+                    "print('{\"type\":\"hello\",\"protocol\":2}', flush=True)\n")
+    r = run_case(with_backend(case, {"kind": "external", "command": (sys.executable, str(peer))}))
+    assert r.outcome == ("failed: backend 'external' failed to initialize: the peer speaks "
+                         "protocol 2, this side 1")
+
+
+def test_the_run_command_reports_a_bad_peer_and_keeps_the_history(case, tmp_path):
+    """foldwing run: exit code 1, the reason on one line, the partial history in the file (and
+    an empty one when the peer never started)."""
+    peer = tmp_path / "peer.py"
+    peer.write_text(BAD_PEER)
+    for command, rows, reason in [((sys.executable, str(peer), "garbage"), 2,
+                                   "not a protocol message"),
+                                  ((str(tmp_path / "missing"),), 0, "cannot start the peer")]:
+        spec = with_backend(case, {"kind": "external", "timeout": 5.0, "command": command})
+        spec_file = tmp_path / "case.yaml"
+        spec_file.write_text(spec.to_yaml())
+        out = tmp_path / f"out{rows}.h5"
+        p = subprocess.run([sys.executable, "-m", "orchestrator", "run", str(spec_file),
+                            "--out", str(out)], capture_output=True, text=True, timeout=120)
+        assert p.returncode == 1, p.stderr
+        assert "Traceback" not in p.stderr + p.stdout
+        assert reason in p.stdout and len(p.stdout.strip().splitlines()) == 1
+        with h5py.File(out, "r") as f:
+            assert f["cases"][spec.case_id]["t"].shape == (rows,)
+
+
+@pytest.mark.parametrize("address, message", [
+    ("10.0.0.1:5000", "backend.address: host must be a loopback address"),
+    ("example.org:5000", "backend.address: host must be a loopback address"),
+    ("127.0.0.1:99999", "port in [0, 65535]"),
+    ("127.0.0.1:0", "port 0 (any free port) needs a command"),
+])
+def test_only_loopback_addresses(case, address, message):
+    data = case.data()
+    data["backend"] = {"kind": "external", "transport": "socket", "address": address}
+    with pytest.raises(SpecError) as err:
+        validate_case(data)
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.fixture(scope="module")
+def c_peer(tmp_path_factory):
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        pytest.skip("gcc not installed")
+    exe = tmp_path_factory.mktemp("cpeer") / "analytic_peer"
+    p = subprocess.run([gcc, "-std=c11", "-Wall", "-Werror", "-O2", "-ffp-contract=off",
+                        "-o", str(exe), str(C_PEER)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    return exe
+
+
+@pytest.mark.parametrize("scheme", ["explicit", "implicit"])
+def test_c_peer_completes_a_coupled_run_like_the_analytic_backend(case, c_peer, scheme):
+    k, c, n_deg = (3.0, 2.0), (0.05, 0.02), (20.0, 30.0)
+    analytic = {"kind": "analytic", "stiffness": k, "damping": c, "neutral_deg": n_deg}
+    ref = run_case(with_backend(case, analytic, **{"coupling.scheme": scheme}))
+    args = [repr(v) for v in (*k, *c, *(math.radians(x) for x in n_deg))]
+    ext = run_case(with_backend(case, {"kind": "external", "command": (str(c_peer), *args)},
+                                **{"coupling.scheme": scheme}))
+    assert ref.outcome == ext.outcome == "deployed"
+    assert max_difference(ref, ext) <= 1e-12
+    assert os.path.getsize(C_PEER) < 4000 and len(C_PEER.read_text().splitlines()) <= 70
