@@ -20,13 +20,13 @@ from ..io.spec import CaseSpec
 from .serve import channel_from_args, serve
 
 
-def panel_solver(options: dict) -> Callable[[dict], Callable]:
-    """``build(case) -> hinge_moments`` of the panel backend with ``options`` (spec keys)."""
+def panel_solver(options: dict) -> Callable[[dict], object]:
+    """``build(case) -> PanelBackend`` with the mesh ``options`` (panel spec keys)."""
 
     def build(case: dict):
         data = dict(case)
         data["backend"] = {"kind": "panel", "added_mass": False, **options}
-        return backend_of(CaseSpec.model_validate(data)).hinge_moments
+        return backend_of(CaseSpec.model_validate(data))
 
     return build
 

@@ -1,11 +1,13 @@
-"""The peer's side of the protocol for a solver given as a pure function of the chain state.
+"""The peer's side of the protocol, for any solver with the backend lifecycle.
 
 :func:`serve` answers one dynamics side (foldwing) until ``finalize`` or the end of the
 connection: ``hello`` -> ``hello``, ``initialize`` -> ``ready`` (the solver is built from the
-case then), ``advance`` -> ``loads``, ``checkpoint`` / ``restore`` -> ``ok`` (a pure function
-has no flow state to save), ``finalize`` -> ``bye``; a request it cannot answer -> ``error``
-with the reason (and the loop goes on). A time-stepping solver would save and restore its
-fields on ``checkpoint`` / ``restore`` and march its flow from t - dt to t on ``advance``.
+case then and initialized), ``advance`` -> ``loads``, ``checkpoint`` / ``restore`` -> ``ok``
+(the solver's ``write_checkpoint`` / ``read_checkpoint``), ``finalize`` -> ``bye``; a request
+it cannot answer -> ``error`` with the reason (and the loop goes on). The solver is what
+``build(case)`` returns: a lifecycle backend (:mod:`orchestrator.cosim.lifecycle`; a
+time-stepping solver marches its flow from t - dt to t in ``advance``) or a pure function
+backend (``hinge_moments``), whose checkpoints are no-ops.
 """
 
 from __future__ import annotations
@@ -16,44 +18,54 @@ import sys
 from collections.abc import Callable
 
 from .. import __version__
+from ..cosim.lifecycle import BackendSetup, LoadState, coupled
 from .protocol import PROTOCOL_VERSION, Channel, PeerError, one_line
 
-SolverFactory = Callable[[dict], Callable]   # case (spec data) -> hinge_moments(t, q, qd, qdd)
+SolverFactory = Callable[[dict], object]    # case (spec data) -> a backend
 
 
 def serve(channel: Channel, build: SolverFactory, name: str) -> None:
     """Answer requests on ``channel`` until ``finalize`` (or the other side goes away)."""
-    hinge_moments = None
-    while True:
-        try:
-            msg = channel.receive(None, "the next request")
-        except PeerError:
-            return                                   # the dynamics side is gone: nothing to do
-        kind = msg["type"]
-        try:
-            if kind == "hello":
-                reply = {"type": "hello", "protocol": PROTOCOL_VERSION, "peer": name,
-                         "software": f"foldwing-cosim {__version__}"}
-            elif kind == "initialize":
-                hinge_moments = build(msg["case"])
-                reply = {"type": "ready"}
-            elif kind == "advance":
-                if hinge_moments is None:
-                    raise ValueError("advance before initialize")
-                loads = hinge_moments(msg["t"], tuple(msg["q"]), tuple(msg["qd"]),
-                                      tuple(msg["qdd"]))
-                reply = {"type": "loads", "t": msg["t"],
-                         "moment": [float(loads[0]), float(loads[1])]}
-            elif kind in ("checkpoint", "restore"):
+    solver = None
+    try:
+        while True:
+            try:
+                msg = channel.receive(None, "the next request")
+            except PeerError:
+                return                               # the dynamics side is gone: nothing to do
+            kind = msg["type"]
+            try:
+                if kind == "finalize":
+                    channel.send({"type": "bye"}, 10.0)
+                    return
+                if kind != "hello" and kind != "initialize" and solver is None:
+                    raise ValueError(f"{kind} before initialize")
                 reply = {"type": "ok"}
-            elif kind == "finalize":
-                channel.send({"type": "bye"}, 10.0)
-                return
-            else:
-                raise ValueError(f"unknown request type {kind!r}")
-        except Exception as exc:  # the reason goes back to the dynamics side
-            reply = {"type": "error", "message": one_line(f"{type(exc).__name__}: {exc}")}
-        channel.send(reply, None)
+                if kind == "hello":
+                    reply = {"type": "hello", "protocol": PROTOCOL_VERSION, "peer": name,
+                             "software": f"foldwing-cosim {__version__}"}
+                elif kind == "initialize":
+                    solver = coupled(build(msg["case"]))
+                    solver.initialize(BackendSetup(dt=msg["dt"], t_end=msg["t_end"],
+                                                   scheme=msg["scheme"], q0=tuple(msg["q0"])))
+                    reply = {"type": "ready"}
+                elif kind == "advance":
+                    loads = solver.advance(msg["t"], msg["dt"], LoadState(
+                        tuple(msg["q"]), tuple(msg["qd"]), tuple(msg["qdd"])))
+                    reply = {"type": "loads", "t": msg["t"],
+                             "moment": [float(loads[0]), float(loads[1])]}
+                elif kind == "checkpoint":
+                    solver.write_checkpoint()
+                elif kind == "restore":
+                    solver.read_checkpoint()
+                else:
+                    raise ValueError(f"unknown request type {kind!r}")
+            except Exception as exc:  # the reason goes back to the dynamics side
+                reply = {"type": "error", "message": one_line(f"{type(exc).__name__}: {exc}")}
+            channel.send(reply, None)
+    finally:
+        if solver is not None:
+            solver.finalize()
 
 
 def channel_from_args(connect: str | None) -> tuple[Channel, object]:
