@@ -209,35 +209,15 @@ def test_c_peer_completes_a_coupled_run_like_the_analytic_backend(case, c_peer, 
 
 STATEFUL_PEER = textwrap.dedent('''
     import json, sys
-    from orchestrator.cosim.backends import HingeLoads
+    sys.path.insert(0, sys.argv[2])
     from orchestrator.peers.serve import channel_from_args, serve
+    from tests.test_backend_contract import CountingBackend
 
-    class Solver:
-        """A flow time that advance moves and restore puts back; counts written at the end."""
-        name = "stateful"
-        def __init__(self):
-            self.counts = {"initialize": 0, "advance": 0, "write": 0, "read": 0, "finalize": 0}
-            self.time = self.saved = None
-            self.mismatch = 0
-        def initialize(self, setup):
-            self.counts["initialize"] += 1
-            self.time = 0.0
-        def advance(self, t, dt, state):
-            self.counts["advance"] += 1
-            self.mismatch += abs(self.time + dt - t) > 1e-12
-            self.time = t
-            return HingeLoads(-2.0 * (state.q[0] - 0.3) - 0.1 * state.qd[0],
-                              -1.0 * (state.q[1] - 0.2) - 0.05 * state.qd[1])
-        def write_checkpoint(self):
-            self.counts["write"] += 1
-            self.saved = self.time
-        def read_checkpoint(self):
-            self.counts["read"] += 1
-            self.time = self.saved
+    class Solver(CountingBackend):
         def finalize(self):
-            self.counts["finalize"] += 1
+            super().finalize()
             with open(sys.argv[1], "w") as f:
-                json.dump({**self.counts, "mismatch": self.mismatch}, f)
+                json.dump({**self.counts, "time_errors": self.time_errors}, f)
 
     channel, _ = channel_from_args(None)
     serve(channel, lambda case: Solver(), "stateful")
@@ -246,7 +226,8 @@ STATEFUL_PEER = textwrap.dedent('''
 
 def test_a_stateful_peer_sees_the_same_lifecycle_as_an_in_process_backend(case, tmp_path):
     """Implicit coupling through the protocol: the peer's checkpoint, restore and advance
-    counts equal those of the same solver in process, and the runs are equal."""
+    counts equal those of the same solver (a flow time that advance moves and restore puts
+    back) in process, its flow time matches every request's (t, dt), and the runs are equal."""
     import json
 
     from orchestrator.cosim.loop import CouplingSettings, TimeSettings
@@ -256,12 +237,13 @@ def test_a_stateful_peer_sees_the_same_lifecycle_as_an_in_process_backend(case, 
     peer, counts = tmp_path / "peer.py", tmp_path / "counts.json"
     peer.write_text(STATEFUL_PEER)
     setup = setup_of(with_backend(case, {"kind": "external", "timeout": 10.0,
-                                         "command": (sys.executable, str(peer), str(counts))}))
+                                         "command": (sys.executable, str(peer), str(counts),
+                                                     str(REPO))}))
     time = TimeSettings(dt=0.002, t_max=0.05, t_end=0.05)
     coupling = CouplingSettings(scheme="implicit", rtol=1e-12, atol=1e-12)
     r = run(setup.integrator(), setup.backend, time, coupling)
     local = CountingBackend()
     ref = run(setup.integrator(), local, time, coupling)
-    assert json.loads(counts.read_text()) == {**local.counts, "mismatch": 0}
+    assert json.loads(counts.read_text()) == {**local.counts, "time_errors": []}
     assert local.counts["read"] > 0
     assert max_difference(r, ref) == 0.0
