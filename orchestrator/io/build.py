@@ -1,4 +1,5 @@
-"""Spec -> the SI physics and co-simulation objects (the one place where units convert)."""
+"""Spec -> the SI physics and co-simulation objects (the one place where units convert, with
+the backend factories of :mod:`.backend_registry`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import numpy as np
 from ..cosim.backends import Backend
 from ..cosim.integrator import ChainIntegrator
 from ..cosim.joints import DriveLaw, Joint, Mode
+from ..cosim.lifecycle import CoupledBackend
 from ..cosim.loop import CouplingSettings, TimeSettings
 from ..physics.dynamics import FullDynamics, PaperDynamics
 from ..physics.kinematics import Chain, RigidBody
@@ -72,7 +74,7 @@ class RunSetup:
 
     chain: Chain
     dynamics: object
-    backend: Backend
+    backend: Backend | CoupledBackend
     time: TimeSettings
     coupling: CouplingSettings
     spec: CaseSpec | None = None
@@ -94,7 +96,7 @@ def setup_of(spec: CaseSpec) -> RunSetup:
                     time=time_of(spec), coupling=coupling_of(spec), spec=spec)
 
 
-def backend_of(spec: CaseSpec, chain: Chain | None = None) -> Backend:
+def backend_of(spec: CaseSpec, chain: Chain | None = None) -> Backend | CoupledBackend:
     """The backend named in the spec, built by its kind's factory
     (:data:`orchestrator.io.backend_registry.BACKENDS`)."""
     return factory_of(spec.backend.kind)(spec, chain or chain_of(spec))
