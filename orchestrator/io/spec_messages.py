@@ -1,0 +1,102 @@
+"""One-line messages of spec validation: a pydantic error as ``field.path: must be > 0, got
+-1.5``, and the check that spec data is plain JSON (no bool or string as a number)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from pydantic import ValidationError
+
+from ..errors import SpecError
+from .backend_registry import BACKENDS
+
+MAX_SHOWN = 80                       # characters of a value shown in a message
+_TAGS = {"constant", "dc_motor", *BACKENDS}   # union tags, left out of a field path
+
+
+def _fmt_value(v) -> str:
+    """A value for a message, cut to :data:`MAX_SHOWN` characters."""
+    if isinstance(v, str):
+        text = repr(v[:MAX_SHOWN + 1])
+    elif isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
+        text = str(int(v))
+    elif isinstance(v, (list, dict)):
+        try:
+            text = json.dumps(v)[:MAX_SHOWN + 1]
+        except (TypeError, ValueError):
+            text = type(v).__name__
+    elif isinstance(v, bool) or v is None:
+        text = json.dumps(v)
+    else:
+        text = str(v)[:MAX_SHOWN + 1]
+    return text if len(text) <= MAX_SHOWN else text[:MAX_SHOWN - 3] + "..."
+
+
+def _describe(err: dict) -> str:
+    t, ctx, got = err["type"], err.get("ctx", {}), err.get("input")
+    if t in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        op, key = {"greater_than": (">", "gt"), "greater_than_equal": (">=", "ge"),
+                   "less_than": ("<", "lt"), "less_than_equal": ("<=", "le")}[t]
+        return f"must be {op} {_fmt_value(ctx[key])}, got {_fmt_value(got)}"
+    if t == "extra_forbidden":
+        return "unknown key"
+    if t == "missing":
+        return "required field is missing"
+    if t == "literal_error":
+        return f"must be one of {ctx.get('expected')}, got {_fmt_value(got)}"
+    if t == "finite_number":
+        return f"must be a finite number, got {_fmt_value(got)}"
+    if t in ("float_parsing", "float_type", "int_parsing", "int_type", "int_from_float"):
+        kind = "an integer" if t.startswith("int") else "a number"
+        return f"must be {kind}, got {_fmt_value(got)}"
+    kinds = {"bool_type": "true or false", "string_type": "a string", "tuple_type": "a list",
+             "list_type": "a list", "dict_type": "a mapping", "model_type": "a mapping",
+             "model_attributes_type": "a mapping"}
+    if t in kinds:
+        return f"must be {kinds[t]}, got {_fmt_value(got)}"
+    if t == "string_pattern_mismatch":
+        return f"must match {ctx.get('pattern')}, got {_fmt_value(got)}"
+    if t in ("union_tag_invalid", "union_tag_not_found"):
+        return f"must have {ctx.get('discriminator')} one of {ctx.get('expected_tags')}, " \
+               f"got {_fmt_value(ctx.get('tag'))}"
+    msg = err["msg"]
+    return msg[len("Value error, "):] if msg.startswith("Value error, ") else msg
+
+
+def _loc(err: dict) -> str:
+    parts = []
+    for p in err["loc"]:
+        if isinstance(p, str) and p in _TAGS:
+            continue
+        parts.append(f"[{p}]" if isinstance(p, int) else p)
+    return ".".join(parts).replace(".[", "[") or "(top level)"
+
+
+def format_validation_error(exc: ValidationError, prefix: str = "") -> list[str]:
+    """One line per problem: ``<prefix>field.path: must be > 0, got -1.5``."""
+    return [f"{prefix}{_loc(e)}: {_describe(e)}" for e in exc.errors()]
+
+
+def _plain(data, path: str = "", depth: int = 0) -> None:
+    """Refuse anything a JSON document could not hold (validation is strict JSON)."""
+    if depth > 32:
+        raise SpecError(f"{path or '(top level)'}: nested too deeply")
+    if isinstance(data, dict):
+        for k, v in data.items():
+            if not isinstance(k, str):
+                raise SpecError(f"{path + '.' if path else ''}{_fmt_value(k)}: a key must be a "
+                                "string")
+            _plain(v, f"{path}.{k}" if path else k, depth + 1)
+    elif isinstance(data, (list, tuple)):
+        for i, v in enumerate(data):
+            _plain(v, f"{path}[{i}]", depth + 1)
+    elif isinstance(data, int) and not isinstance(data, bool) and abs(data) > 10 ** 18:
+        raise SpecError(f"{path}: integer {_fmt_value(data)} is too large")
+    elif not (data is None or isinstance(data, (str, int, float, bool))):
+        raise SpecError(f"{path}: must be plain data, got {type(data).__name__}")
+
+
+def _as_json(data) -> str:
+    return json.dumps(data, allow_nan=True, default=lambda o: o.item()
+                      if isinstance(o, np.generic) else str(o))
