@@ -247,3 +247,26 @@ def test_a_stateful_peer_sees_the_same_lifecycle_as_an_in_process_backend(case, 
     assert json.loads(counts.read_text()) == {**local.counts, "time_errors": []}
     assert local.counts["read"] > 0
     assert max_difference(r, ref) == 0.0
+
+
+def test_a_peer_started_by_hand_connects_to_a_fixed_loopback_port(case):
+    """transport: socket without a command: foldwing listens on the given port and the peer,
+    started first, connects once it does; the run equals the in-process one."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    peer = subprocess.Popen([*PANEL_PEER, "--connect", f"127.0.0.1:{port}"])
+    try:
+        ext = run_case(with_backend(case, {"kind": "external", "transport": "socket",
+                                           "address": f"127.0.0.1:{port}"},
+                                    **{"time.t_end": 0.1}))
+        assert peer.wait(30) == 0
+    finally:
+        if peer.poll() is None:
+            peer.kill()
+    ref = run_case(with_backend(case, {"kind": "panel", "added_mass": False},
+                                **{"time.t_end": 0.1}))
+    assert ext.outcome == ref.outcome and len(ext.arrays["t"]) == 51
+    assert max_difference(ref, ext) <= 1e-12

@@ -9,6 +9,10 @@ the chain state and returns the generalized aero moments about the two joint axe
 they assist positive joint motion (virtual work: Q_i = sum over the loads of (r x F) . a_i about
 joint i). Flow conditions are fixed when the backend is built. ``details`` is optional (a dict
 of arrays for plots) and is never needed by the loop.
+
+These are pure functions of the state; the loop drives them through the lifecycle of
+:mod:`orchestrator.cosim.lifecycle` (``StatelessBackend``), which a backend with a flow state
+of its own (an external solver) implements itself.
 """
 
 from __future__ import annotations

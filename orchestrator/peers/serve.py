@@ -15,6 +15,7 @@ from __future__ import annotations
 import os
 import socket
 import sys
+import time
 from collections.abc import Callable
 
 from .. import __version__
@@ -22,6 +23,7 @@ from ..cosim.lifecycle import BackendSetup, LoadState, coupled
 from .protocol import PROTOCOL_VERSION, Channel, PeerError, one_line
 
 SolverFactory = Callable[[dict], object]    # case (spec data) -> a backend
+CONNECT_WAIT = 60.0                         # [s] for foldwing to listen
 
 
 def serve(channel: Channel, build: SolverFactory, name: str) -> None:
@@ -70,7 +72,8 @@ def serve(channel: Channel, build: SolverFactory, name: str) -> None:
 
 def channel_from_args(connect: str | None) -> tuple[Channel, object]:
     """The channel of a peer process: stdin/stdout (``connect`` None) or a TCP connection to
-    the loopback ``host:port`` foldwing listens on. Returns (channel, what to keep open)."""
+    the loopback ``host:port`` foldwing listens on (retried for :data:`CONNECT_WAIT` s while
+    nobody listens yet). Returns (channel, what to keep open)."""
     if connect is None:
         # protocol on the real stdout; anything the solver prints goes to stderr
         out = os.dup(1)
@@ -80,6 +83,14 @@ def channel_from_args(connect: str | None) -> tuple[Channel, object]:
     from ..io.backend_specs import split_address
 
     host, port = split_address(connect)
-    sock = socket.create_connection((host, port), timeout=60)
+    deadline = time.monotonic() + CONNECT_WAIT
+    while True:                      # the peer may be started before foldwing listens
+        try:
+            sock = socket.create_connection((host, port), timeout=CONNECT_WAIT)
+            break
+        except ConnectionRefusedError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.1)
     sock.settimeout(None)
     return Channel(sock.fileno(), sock.fileno()), sock
