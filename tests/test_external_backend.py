@@ -6,9 +6,11 @@ must agree to round-off) and the in-process analytic backend (the C peer serves 
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import shutil
+import socket
 import subprocess
 import sys
 import textwrap
@@ -16,15 +18,18 @@ import textwrap
 import h5py
 import numpy as np
 import pytest
+import yaml
 
 from orchestrator.app.runner import run_case
+from orchestrator.cosim.batch import MIN_LANES, Lane, run_lanes
 from orchestrator.cosim.external import ExternalBackend
-from orchestrator.cosim.loop import run
+from orchestrator.cosim.loop import CouplingSettings, TimeSettings, run
 from orchestrator.errors import SpecError
 from orchestrator.io.build import setup_of
 from orchestrator.io.spec import CaseSpec, load_case, validate_case
 
 from .conftest import REPO
+from .test_backend_contract import CountingBackend
 
 PANEL_PEER = (sys.executable, "-m", "orchestrator.peers.panel")
 C_PEER = REPO / "orchestrator" / "peers" / "analytic_peer.c"
@@ -228,12 +233,6 @@ def test_a_stateful_peer_sees_the_same_lifecycle_as_an_in_process_backend(case, 
     """Implicit coupling through the protocol: the peer's checkpoint, restore and advance
     counts equal those of the same solver (a flow time that advance moves and restore puts
     back) in process, its flow time matches every request's (t, dt), and the runs are equal."""
-    import json
-
-    from orchestrator.cosim.loop import CouplingSettings, TimeSettings
-
-    from .test_backend_contract import CountingBackend
-
     peer, counts = tmp_path / "peer.py", tmp_path / "counts.json"
     peer.write_text(STATEFUL_PEER)
     setup = setup_of(with_backend(case, {"kind": "external", "timeout": 10.0,
@@ -252,8 +251,6 @@ def test_a_stateful_peer_sees_the_same_lifecycle_as_an_in_process_backend(case, 
 def test_a_peer_started_by_hand_connects_to_a_fixed_loopback_port(case):
     """transport: socket without a command: foldwing listens on the given port and the peer,
     started first, connects once it does; the run equals the in-process one."""
-    import socket
-
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
@@ -270,3 +267,38 @@ def test_a_peer_started_by_hand_connects_to_a_fixed_loopback_port(case):
                                 **{"time.t_end": 0.1}))
     assert ext.outcome == ref.outcome and len(ext.arrays["t"]) == 51
     assert max_difference(ref, ext) <= 1e-12
+
+
+def test_external_lanes_of_a_batch_run_one_by_one(case, c_peer):
+    """A batch of explicit lanes whose backend has a flow state of its own goes through the
+    scalar loop, lane by lane (each lane its own peer): every lane equals its analytic run."""
+    lanes, refs = [], []
+    for i in range(MIN_LANES):
+        k = (1.0 + i, 2.0)
+        spec = with_backend(case, {"kind": "external", "command": (
+            str(c_peer), repr(k[0]), repr(k[1]), "0.01", "0.01", "0.0", "0.0")},
+            **{"time.t_end": 0.04})
+        s = setup_of(spec)
+        lanes.append(Lane(s.integrator(), s.backend, s.time, s.coupling))
+        refs.append(run_case(with_backend(case, {"kind": "analytic", "stiffness": k,
+                                                 "damping": (0.01, 0.01)},
+                                          **{"time.t_end": 0.04})))
+    results = list(run_lanes(lanes))
+    assert len(results) == MIN_LANES
+    for r, ref in zip(results, refs):
+        assert r.outcome == ref.outcome and len(r.arrays["t"]) == 21
+        assert max_difference(r, ref) <= 1e-12
+
+
+def test_a_bad_external_spec_is_one_line_and_exit_code_2(case, tmp_path):
+    spec = case.data()
+    spec["backend"] = {"kind": "external", "transport": "socket", "address": "192.168.1.7:4000",
+                       "command": ["peer"]}
+    f = tmp_path / "bad.yaml"
+    f.write_text(yaml.safe_dump(spec))
+    p = subprocess.run([sys.executable, "-m", "orchestrator", "validate", str(f)],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2
+    assert p.stderr.strip().splitlines() == [
+        f"error: {f}: backend.address: host must be a loopback address (127.0.0.1, ::1 or "
+        "localhost), got '192.168.1.7'"]
