@@ -89,6 +89,9 @@ def test_killed_peer_fails_the_run_cleanly_with_the_history_kept(case):
     for k in r.arrays:
         np.testing.assert_array_equal(r.arrays[k], ref.arrays[k][:rows])
     assert backend.process.returncode is not None     # reaped, nothing left running
+    again = run(setup.integrator(), backend, setup.time, setup.coupling)   # a new peer
+    assert again.outcome == "deployed" and max_difference(again, ref) <= 1e-12
+    assert backend.process.returncode == 0
 
 
 BAD_PEER = textwrap.dedent('''

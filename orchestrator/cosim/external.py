@@ -65,6 +65,7 @@ class ExternalBackend:
 
     # -- lifecycle ------------------------------------------------------------------------
     def initialize(self, setup: BackendSetup) -> None:
+        self.process, self.peer, self._broken = None, {}, False   # a new peer for every run
         if self.transport == "pipe":
             self._start_pipe()
         else:

@@ -64,7 +64,10 @@ def serve(channel: Channel, build: SolverFactory, name: str) -> None:
                     raise ValueError(f"unknown request type {kind!r}")
             except Exception as exc:  # the reason goes back to the dynamics side
                 reply = {"type": "error", "message": one_line(f"{type(exc).__name__}: {exc}")}
-            channel.send(reply, None)
+            try:
+                channel.send(reply, None)
+            except PeerError:
+                return                               # the dynamics side is gone
     finally:
         if solver is not None:
             solver.finalize()
