@@ -73,7 +73,11 @@ def _external(spec, chain):
 
 
 def _load_plugins() -> None:
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
+    found = entry_points(group=ENTRY_POINT_GROUP)
+    if not found:   # this distribution declares one (surrogate): the metadata is out of date
+        log.warning("no backend plugins in the entry point group %s (kind surrogate "
+                    "missing): reinstall the package (pip install -e .)", ENTRY_POINT_GROUP)
+    for ep in found:
         try:
             model, factory = ep.load()()
             register_backend(ep.name, model, factory)
