@@ -1,4 +1,5 @@
-"""Spec -> the SI physics and co-simulation objects (the one place where units convert)."""
+"""Spec -> the SI physics and co-simulation objects (the one place where units convert, with
+the backend factories of :mod:`.backend_registry`)."""
 
 from __future__ import annotations
 
@@ -7,13 +8,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..cosim.backends import AnalyticBackend, Backend, VacuumBackend
+from ..cosim.backends import Backend
 from ..cosim.integrator import ChainIntegrator
 from ..cosim.joints import DriveLaw, Joint
+from ..cosim.lifecycle import CoupledBackend
 from ..cosim.loop import CouplingSettings, TimeSettings
 from ..cosim.sequences import SEQUENCES, Sequence, sequence_of
 from ..physics.dynamics import FullDynamics, PaperDynamics
 from ..physics.kinematics import Chain, RigidBody
+from .backend_registry import factory_of
 from .spec import CaseSpec
 
 
@@ -79,7 +82,7 @@ class RunSetup:
 
     chain: Chain
     dynamics: object
-    backend: Backend
+    backend: Backend | CoupledBackend
     time: TimeSettings
     coupling: CouplingSettings
     spec: CaseSpec | None = None
@@ -101,21 +104,7 @@ def setup_of(spec: CaseSpec) -> RunSetup:
                     time=time_of(spec), coupling=coupling_of(spec), spec=spec)
 
 
-def backend_of(spec: CaseSpec, chain: Chain | None = None) -> Backend:
-    """The hinge-moment backend named in the spec."""
-    b = spec.backend
-    kind = b.kind
-    if kind == "vacuum":
-        return VacuumBackend()
-    if kind == "analytic":
-        return AnalyticBackend(stiffness=b.stiffness, damping=b.damping,
-                               neutral=tuple(math.radians(x) for x in b.neutral_deg))
-    if kind == "panel":
-        from ..cosim.panel_backend import PanelBackend
-
-        return PanelBackend.from_spec(spec, chain or chain_of(spec))
-    if kind == "surrogate":
-        from surrogate.backend import SurrogateBackend
-
-        return SurrogateBackend.from_spec(spec, chain)
-    raise ValueError(f"unknown backend kind {kind!r}")
+def backend_of(spec: CaseSpec, chain: Chain | None = None) -> Backend | CoupledBackend:
+    """The backend named in the spec, built by its kind's factory
+    (:data:`orchestrator.io.backend_registry.BACKENDS`)."""
+    return factory_of(spec.backend.kind)(spec, chain or chain_of(spec))
