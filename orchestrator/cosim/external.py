@@ -28,8 +28,7 @@ import tempfile
 import time
 
 from .. import __version__
-from ..io.backend_specs import split_address
-from ..peers.protocol import PROTOCOL_VERSION, Channel, PeerError, one_line
+from ..peers.protocol import PROTOCOL_VERSION, Channel, PeerError, one_line, split_address
 from .backends import HingeLoads
 from .lifecycle import BackendSetup, LoadState
 

@@ -4,12 +4,12 @@ their own kinds there (``surrogate`` does)."""
 
 from __future__ import annotations
 
-import ipaddress
 import math
 from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
 
+from ..peers.protocol import split_address
 from .spec_base import Moment, PathText, _Strict
 
 MAX_PANEL_BYTES = 4e9                # memory the panel mesh may need
@@ -91,22 +91,3 @@ class ExternalBackendSpec(_Strict):
                              "peer with {address}; give a fixed port for a peer started by "
                              "hand")
         return self
-
-
-def split_address(address: str) -> tuple[str, int]:
-    """``host:port`` (``[::1]:port`` for IPv6) -> (host, port); the host must be a loopback
-    address (127.0.0.0/8, ::1 or localhost): the coupling never leaves this machine."""
-    host, sep, port = address.rpartition(":")
-    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
-    if not sep or not port.isdigit() or not 0 <= int(port) <= 65535:
-        raise ValueError(f"address must be host:port with a port in [0, 65535], got "
-                         f"{address!r}")
-    if host != "localhost":
-        try:
-            loopback = ipaddress.ip_address(host).is_loopback
-        except ValueError:
-            loopback = False
-        if not loopback:
-            raise ValueError(f"host must be a loopback address (127.0.0.1, ::1 or "
-                             f"localhost), got {host!r}")
-    return ("127.0.0.1" if host == "localhost" else host), int(port)

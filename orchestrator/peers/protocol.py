@@ -9,6 +9,7 @@ failure is a :class:`PeerError` with a one-line reason.
 
 from __future__ import annotations
 
+import ipaddress
 import json
 import os
 import select
@@ -109,3 +110,22 @@ class Channel:
                 return True
             if deadline is not None and time.monotonic() >= deadline:
                 return False
+
+
+def split_address(address: str) -> tuple[str, int]:
+    """``host:port`` (``[::1]:port`` for IPv6) -> (host, port); the host must be a loopback
+    address (127.0.0.0/8, ::1 or localhost): the coupling never leaves this machine."""
+    host, sep, port = address.rpartition(":")
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    if not sep or not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise ValueError(f"address must be host:port with a port in [0, 65535], got "
+                         f"{address!r}")
+    if host != "localhost":
+        try:
+            loopback = ipaddress.ip_address(host).is_loopback
+        except ValueError:
+            loopback = False
+        if not loopback:
+            raise ValueError(f"host must be a loopback address (127.0.0.1, ::1 or "
+                             f"localhost), got {host!r}")
+    return ("127.0.0.1" if host == "localhost" else host), int(port)

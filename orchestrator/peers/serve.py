@@ -83,7 +83,7 @@ def channel_from_args(connect: str | None) -> tuple[Channel, object]:
         os.dup2(2, 1)
         sys.stdout = sys.stderr
         return Channel(0, out), None
-    from ..io.backend_specs import split_address
+    from .protocol import split_address
 
     host, port = split_address(connect)
     deadline = time.monotonic() + CONNECT_WAIT
