@@ -156,3 +156,19 @@ def test_the_fraction_is_part_of_the_case_and_absent_elsewhere():
     # the paper's printed equations: both axes move at once, so the coupled (synchronous) form
     assert integrator_of(a.replace(dynamics="paper")).dynamics.synchronous
     assert np.isfinite(integrator_of(a).travel_angles[0])
+
+
+def test_the_example_case_deploys_with_axis2_started_at_half_of_axis1_travel():
+    """``cases/paper/staggered_half.yaml`` (panel backend, 40 m/s): axis 2's release is located
+    where theta1 crosses stowed + 0.5 (deployed - stowed), both axes latch within t_max, and the
+    energy balance closes to the RK4 truncation: -1.35e-2 J at dt = 2 ms, of the ~137 J the latches
+    absorb (measured falling 16.6-16.9x per halving of dt, fourth order)."""
+    spec = fw.load_case(PAPER_DIR / "staggered_half.yaml")
+    res, ig = fw.run_case(spec), integrator_of(spec)
+    j1 = ig.joints[0]
+    ev = _start(res)
+    assert abs(ev.theta[0] - (j1.stowed + 0.5 * (j1.deployed - j1.stowed))) <= 1e-12
+    assert res.outcome == "deployed" and res.deploy_time < 1.0
+    assert {(e.kind, e.axis) for e in res.events} >= {("latch", 0), ("latch", 1)}
+    assert sum(e.energy for e in res.events) > 100.0
+    assert abs(energy_balance_residual(res)) <= 0.05
