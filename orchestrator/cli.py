@@ -121,7 +121,7 @@ def cmd_run(args) -> int:
         backend = result.meta["backend"]
         write_run(out, spec, result, backend=backend, update=update)
     print(summary_text(spec, result, backend, str(out)))
-    return 1 if result.outcome.startswith("failed") else 0
+    return 1 if result.outcome.failed else 0
 
 
 def cmd_sweep(args) -> int:

@@ -41,13 +41,13 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..cosim.loop import CHANNELS
+from ..cosim.outcome import Outcome, Verdict
 from ..errors import SpecError
 from ..io.build import chain_of, dynamics_of
 from ..io.csv_columns import column
 from ..io.fluent import zone_reference_points
 from ..io.fluent_releases import REPORT_FILE, REPORTS
-from ..io.hdf5 import EVENT_DTYPE, atomic_h5, write_summary
+from ..io.hdf5 import atomic_h5, write_attrs, write_channels, write_events, write_summary
 from ..io.safe_yaml import load_yaml_file
 from ..io.spec import CaseSpec, validate_case
 from ..io.untrusted import read_regular_text, unique_names
@@ -262,22 +262,20 @@ def ingest_case(folder: Path, parent: h5py.Group) -> str:
         del parent[key]
     g = parent.create_group(key)
     g.attrs["status"] = "running"
-    g.attrs.update({"case_id": spec.case_id, "name": spec.name, "mode": spec.mode,
+    outcome = Outcome(Verdict.DEPLOYED if deployed else Verdict.NOT_DEPLOYED)
+    write_attrs(g, {"case_id": spec.case_id, "name": spec.name, "mode": spec.mode,
                     "airspeed": float(spec.airspeed), "source": "fluent", "backend": "fluent",
                     "coupling": "explicit (Fluent motion UDF)", "spec_yaml": spec.to_yaml(),
-                    "outcome": "deployed" if deployed else "not deployed by t_end",
+                    "outcome": str(outcome),
                     "deploy_time": max(arrival) if deployed else math.nan,
                     "arrival": np.array(arrival), "nonconverged_steps": 0,
                     "latch_omega": np.array([_first(events, i, 3) for i in (0, 1)]),
                     "latch_energy": np.array([math.nan, math.nan]),
                     "folder": folder.name})
-    for name, arr in arrays.items():
-        d = g.create_dataset(name, data=arr)
-        d.attrs["units"] = "s" if name == "t" else CHANNELS[name][1]
+    write_channels(g, arrays)
     g["alpha"].attrs["note"] = "central differences of the recorded omega"
     g["reaction_torque"].attrs["note"] = "not recorded by the motion UDF"
-    g.create_dataset("events", data=np.array([(t_e, axis + 1, *rest) for t_e, axis, *rest
-                                              in events], dtype=EVENT_DTYPE))
+    write_events(g, [(t_e, axis + 1, *rest) for t_e, axis, *rest in events])
     reports = sorted(p for p in folder.glob("*.out") if p.stem != REPORT_FILE)
     if len(reports) > MAX_REPORT_FILES:
         reasons.append(f"{len(reports)} report files, only the first {MAX_REPORT_FILES} read")
@@ -298,7 +296,7 @@ def ingest_case(folder: Path, parent: h5py.Group) -> str:
         parsed.append((REPORT_FILE, names, rows, "; ".join(problems) or None))
         verdict, detail = check_reports(spec, h, names, rows) if len(h) else (
             "not checked", "no history rows")
-        g.attrs["report_check"], g.attrs["report_check_detail"] = verdict, detail
+        write_attrs(g, {"report_check": verdict, "report_check_detail": detail})
         check = f"; Fluent reports vs UDF hinge moments: {verdict.upper()}, {detail}"
     stems = unique_names([p[0] for p in parsed], "report")
     for stem, (_, names, rows, problem) in zip(stems, parsed):
@@ -313,11 +311,11 @@ def ingest_case(folder: Path, parent: h5py.Group) -> str:
             status = read_regular_text(folder / STATUS, 64 * 2 ** 10).strip().split("\n")[0]
         except SpecError as exc:
             status = f"unknown ({str(exc).split(': ', 1)[-1]})"
-    g.attrs["run_status"] = status[:300]
+    write_attrs(g, {"run_status": status[:300]})
     if not status.startswith("complete"):
         reasons.insert(0, f"run {status[:300]}")
     if reasons:
-        g.attrs["reason"] = "; ".join(reasons)
+        write_attrs(g, {"reason": "; ".join(reasons)})
         g.attrs["status"] = "incomplete"
         return f"{spec.name}: incomplete ({'; '.join(reasons)}), {len(h)} rows kept{check}"
     g.attrs["status"] = "complete"

@@ -198,7 +198,7 @@ def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
                         g.attrs.update(result.meta.get("case_attrs", {}))
                         g.attrs["computed_at"] = time.time()
                     stats.computed += 1
-                    stats.failed += result.outcome.startswith("failed")
+                    stats.failed += result.outcome.failed
                     bar.update(1)
         except BaseException:
             abandon(pool, futures)  # stop computing before the merge: nothing is pending

@@ -53,6 +53,7 @@ from .loop import (
     raised_message,
     run,
 )
+from .outcome import Outcome
 
 #: default working-memory bound of one chunk [bytes]
 MEMORY_LIMIT = 256 * 2 ** 20
@@ -105,7 +106,7 @@ class Outcomes:
     @property
     def failed(self) -> np.ndarray:
         """(n,) bool: the run failed (see ``outcome`` for the reason)."""
-        return np.array([o.startswith("failed") for o in self.outcome], dtype=bool)
+        return np.array([Outcome.parse(o).failed for o in self.outcome], dtype=bool)
 
 
 def lanes_per_chunk(lane: Lane, memory_limit: int = MEMORY_LIMIT, record: bool = True) -> int:
@@ -137,7 +138,7 @@ def lane_outcomes(lanes: Iterable[Lane], *, memory_limit: int = MEMORY_LIMIT) ->
     arr = np.concatenate(arrival, axis=1).T
     both = ~np.isnan(arr).any(axis=1)
     return Outcomes(outcome=tuple(outcome),
-                    deployed=np.array([o.startswith("deployed") for o in outcome], dtype=bool),
+                    deployed=np.array([Outcome.parse(o).deployed for o in outcome], dtype=bool),
                     deploy_time=np.where(both, arr.max(axis=1, initial=-math.inf), math.nan),
                     arrival=arr, furthest_deg=np.degrees(np.concatenate(furthest, axis=1).T))
 

@@ -27,7 +27,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .backends import Backend
+from .history import (  # noqa: F401  (CHANNELS, ROW_WIDTH, history_row: re-exported)
+    CHANNELS,
+    ROW_WIDTH,
+    history_arrays,
+    history_row,
+)
 from .integrator import ChainIntegrator, ChainState, Event
+from .outcome import Outcome, Verdict
 
 
 class BackendError(RuntimeError):
@@ -54,46 +61,32 @@ class CouplingSettings:
     max_iterations: int = 50
 
 
-# Per-step arrays recorded by the loop: name -> (columns, units).
-CHANNELS: dict[str, tuple[int, str]] = {
-    "theta": (2, "rad"),
-    "omega": (2, "rad/s"),
-    "alpha": (2, "rad/s^2"),
-    "hinge_moment_aero": (2, "N*m"),
-    "torque_drive": (2, "N*m"),
-    "torque_joint": (2, "N*m"),
-    "reaction_torque": (2, "N*m"),
-    "joint_status": (2, "1"),
-    "work_drive": (2, "J"),
-    "work_aero": (2, "J"),
-    "work_joint": (2, "J"),
-    "work_gravity": (2, "J"),
-    "energy": (1, "J"),
-    "coupling_iterations": (1, "1"),
-    "coupling_residual": (1, "N*m"),
-}
-
-
 @dataclass
 class RunResult:
     """History and outcome of one co-simulated deployment.
 
-    ``arrays['t']`` [s] and the :data:`CHANNELS` arrays, one row per coupling step boundary
+    ``arrays['t']`` [s] and the :data:`~orchestrator.cosim.history.CHANNELS` arrays (names,
+    shapes, units and meaning in :data:`~orchestrator.cosim.history.CHANNEL_LIST`), one row per
+    coupling step boundary
     (row n: the state at t_n and the hinge moments used from t_n on). The drive, aero and joint
     work integrals are integrated with the motion (exact to the integrator); ``work_gravity``
     per axis is the trapezoidal integral of -G_i omega_i over the steps (their sum matches
     -delta V to O(dt^2); the energy balance uses V itself). ``arrival`` [s]: time
-    each axis reached its deployed angle (nan if not). ``outcome``: 'deployed',
-    'not deployed by t_end' or 'failed: reason', with '; coupling not converged in N steps'
-    appended when implicit iterations hit their cap.
+    each axis reached its deployed angle (nan if not). ``outcome``: an
+    :class:`~orchestrator.cosim.outcome.Outcome`, the text 'deployed', 'not deployed by t_end'
+    or 'failed: reason' (with '; coupling not converged in N steps' appended when implicit
+    iterations hit their cap) carrying its ``verdict`` and ``reason``; a text given is parsed.
     """
 
     arrays: dict[str, np.ndarray]
     events: list[Event]
-    outcome: str
+    outcome: Outcome
     arrival: tuple[float, float]
     nonconverged_steps: int = 0
     meta: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.outcome = Outcome.parse(self.outcome)
 
     @property
     def deploy_time(self) -> float:
@@ -102,7 +95,7 @@ class RunResult:
 
     @property
     def deployed(self) -> bool:
-        return self.outcome.startswith("deployed")
+        return self.outcome.deployed
 
     def to_xarray(self):
         """The histories as an ``xarray.Dataset`` (coordinates ``t`` [s], ``axis`` 1/2; see
@@ -113,48 +106,11 @@ class RunResult:
 
     def to_dataframe(self):
         """The histories as a ``pandas.DataFrame`` indexed by ``t`` [s], columns ``theta_1``,
-        ``theta_2``, ... in :data:`CHANNELS` order (see :func:`orchestrator.frames.to_dataframe`);
+        ``theta_2``, ... in channel order (see :func:`orchestrator.frames.to_dataframe`);
         needs the extra ``[dataframe]``."""
         from ..frames import to_dataframe
 
         return to_dataframe(self)
-
-
-ROW_WIDTH = 1 + sum(ncol for ncol, _ in CHANNELS.values())  # t, then the channels in order
-
-
-def history_row(t, y, status, Q, loads, energy_and_gravity, iters, resid) -> tuple:
-    """The recorded values at one step boundary, in :data:`CHANNELS` order after ``t``.
-
-    ``loads`` is :meth:`ChainIntegrator.loads` at (y, status, Q), ``energy_and_gravity`` the
-    dynamics' (E, G1, G2) at y. Works on floats (one run) or on arrays (lanes of a batch). The
-    ``work_gravity`` columns hold the gravity power -G_i omega_i here; :func:`history_arrays`
-    integrates them over the steps (trapezoidal).
-    """
-    a1, a2, td1, td2, tj1, tj2, R1, R2 = loads
-    energy, G1, G2 = energy_and_gravity
-    return (t, y[0], y[1], y[2], y[3], a1, a2, Q[0], Q[1], td1, td2, tj1, tj2, R1, R2,
-            status[0], status[1], y[4], y[5], y[6], y[7], y[8], y[9], -G1 * y[2], -G2 * y[3],
-            energy, iters, resid)
-
-
-def history_arrays(table: np.ndarray) -> dict[str, np.ndarray]:
-    """``RunResult.arrays`` from the (n, ROW_WIDTH) table of :func:`history_row` rows."""
-    table = np.array(table, dtype=float).reshape(-1, ROW_WIDTH)
-    power, t = table[:, 23:25], table[:, 0]
-    work = np.zeros_like(power)
-    if len(t) > 1:
-        work[1:] = np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t)[:, None], axis=0)
-    table[:, 23:25] = work
-    out = {"t": table[:, 0].copy()}
-    col = 1
-    for name, (ncol, _) in CHANNELS.items():
-        block = table[:, col:col + ncol]
-        out[name] = block.copy() if ncol > 1 else block[:, 0].copy()
-        col += ncol
-    out["joint_status"] = out["joint_status"].astype(np.int8)
-    out["coupling_iterations"] = out["coupling_iterations"].astype(np.int32)
-    return out
 
 
 class _Recorder:
@@ -217,7 +173,7 @@ def run(integrator: ChainIntegrator, backend: Backend, time: TimeSettings,
     st = initial if initial is not None else integrator.initial_state()
     rec = _Recorder()
     implicit = coupling.scheme == "implicit"
-    outcome, nonconv = None, 0
+    failure, nonconv = None, 0
     try:
         Q = _query(backend, 0, 0.0, st.y, (0.0, 0.0))  # at rest: no acceleration known yet
         integrator.check_stops(st, 0.0, (0.0, dt, Q[0], Q[1], 0.0, 0.0))
@@ -244,12 +200,10 @@ def run(integrator: ChainIntegrator, backend: Backend, time: TimeSettings,
             if not any(math.isnan(a) for a in st.arrival):
                 break
     except BackendError as exc:
-        outcome = f"failed: {exc}"
-    if outcome is None:
-        outcome = "deployed" if not any(math.isnan(a) for a in st.arrival) \
-            else "not deployed by t_end"
-    if nonconv:
-        outcome += f"; coupling not converged in {nonconv} steps"
+        failure = str(exc)
+    verdict = Verdict.FAILED if failure is not None else Verdict.NOT_DEPLOYED \
+        if any(math.isnan(a) for a in st.arrival) else Verdict.DEPLOYED
+    outcome = Outcome(verdict, failure or "", nonconv)
     return RunResult(arrays=rec.arrays(), events=list(st.events), outcome=outcome,
                      arrival=(st.arrival[0], st.arrival[1]), nonconverged_steps=nonconv)
 

@@ -1,21 +1,8 @@
-"""HDF5 results files (layout: README, "HDF5 layout").
+"""HDF5 results files: the writer of the layout described by :mod:`orchestrator.io.schema`.
 
-Layout::
-
-    /                     attrs: schema_name, schema_version (2.0, see
-                                 :mod:`orchestrator.io.schema`), tool_version, created
-    /cases/<case_id>/     attrs: case_id, name, mode, airspeed, source, backend, coupling,
-                                 spec_yaml, outcome, deploy_time, arrival (2,), status;
-                                 with a coupling-error estimate also error_dt, error_order,
-                                 error_deploy_time, error_contact_times (n,),
-                                 error_contact_theta (n, 2),
-                                 error_contact_kinds, error_note
-                          datasets (units attr): t, theta, omega, alpha, hinge_moment_aero,
-                                 torque_drive, torque_joint, reaction_torque, joint_status,
-                                 work_drive, work_aero, work_joint, energy,
-                                 coupling_iterations, coupling_residual; events (table:
-                                 time, axis 1 or 2, kind (UTF-8 text), omega, energy)
-    /summary              one row per complete case (rewritten after each write)
+Every attribute, channel and table written here is declared there, with its shape, units and
+meaning (README, "HDF5 layout", and ``docs/hdf5-schema.md`` are generated from it); writing an
+undeclared attribute or leaving out a channel raises ValueError.
 
 ``status`` goes ``running -> complete``; it is written last, so a group whose status is not
 ``complete`` is never taken for a finished case. A file is written to a temporary file
@@ -38,16 +25,22 @@ import h5py
 import numpy as np
 
 from .. import __version__
-from ..cosim.loop import CHANNELS, RunResult
+from ..cosim.loop import RunResult
 from .schema import (  # noqa: F401  (SCHEMA_NAME, SCHEMA_VERSION: re-exported)
+    CASE,
+    CHANNEL_NAMES,
     EVENT_DTYPE,
+    EVENT_UNITS,
     SCHEMA_NAME,
     SCHEMA_VERSION,
     SUMMARY_FIELDS,
+    SUMMARY_UNITS,
     file_major,
     upgrade_case,
     upgrade_file,
 )
+
+_CASE_ATTRS = frozenset(a.name for a in CASE.attrs)
 
 
 def _init_root(f: h5py.File) -> None:
@@ -58,11 +51,10 @@ def _init_root(f: h5py.File) -> None:
     f.require_group("cases")
 
 
-def events_table(result: RunResult) -> np.ndarray:
-    """The stored events table: time [s], axis (1 or 2), kind (str), omega [rad/s] and energy
-    [J] (``RunResult.events`` index the axes 0 and 1)."""
-    return np.array([(e.time, e.axis + 1, e.kind, e.omega, e.energy) for e in result.events],
-                    dtype=EVENT_DTYPE)
+def events_table(result: RunResult) -> list[tuple]:
+    """The rows of the stored events table: time [s], axis (1 or 2), kind (str), omega [rad/s]
+    and energy [J] (``RunResult.events`` index the axes 0 and 1)."""
+    return [(e.time, e.axis + 1, e.kind, e.omega, e.energy) for e in result.events]
 
 
 def latch_summary(result: RunResult) -> dict[str, tuple[float, float]]:
@@ -123,6 +115,41 @@ def copy_case(src: h5py.Group, parent: h5py.Group, name: str) -> h5py.Group:
     return g
 
 
+def write_attrs(g: h5py.Group, values: dict) -> None:
+    """Case attributes ``values`` into case group ``g`` (a name the schema does not declare
+    for a case group raises ValueError)."""
+    unknown = sorted(set(values) - _CASE_ATTRS)
+    if unknown:
+        raise ValueError(f"case attributes not in the results schema: {', '.join(unknown)}")
+    g.attrs.update(values)
+
+
+def write_channels(g: h5py.Group, arrays: dict[str, np.ndarray]) -> None:
+    """``t`` and every channel of the schema (each with its ``units``), chunked and
+    compressed, with their dimension scales; ``arrays`` must hold exactly those."""
+    if set(arrays) != set(CHANNEL_NAMES):
+        missing, extra = set(CHANNEL_NAMES) - set(arrays), set(arrays) - set(CHANNEL_NAMES)
+        raise ValueError(f"channels must be those of the results schema (missing: "
+                         f"{', '.join(sorted(missing)) or '-'}; not declared: "
+                         f"{', '.join(sorted(extra)) or '-'})")
+    n = len(arrays["t"])
+    chunk_rows = max(1, min(n, 4096))
+    for name in CHANNEL_NAMES:
+        arr = arrays[name]
+        chunks = (chunk_rows,) + arr.shape[1:] if n else None
+        d = g.create_dataset(name, data=arr, chunks=chunks, compression="gzip" if n else None,
+                             shuffle=bool(n))
+        d.attrs["units"] = CASE.dataset(name).units
+    attach_scales(g, n)
+
+
+def write_events(g: h5py.Group, rows: list[tuple]) -> None:
+    """The ``events`` table of case group ``g`` from rows (time [s], axis 1 or 2, kind, omega
+    [rad/s], energy [J])."""
+    ev = g.create_dataset("events", data=np.array(rows, dtype=EVENT_DTYPE))
+    ev.attrs["units"] = EVENT_UNITS
+
+
 def write_case(parent: h5py.Group, spec, result: RunResult, *, source: str = "foldwing",
                backend: str = "") -> h5py.Group:
     """Write one case group (replacing an older group of the same case_id); status last."""
@@ -131,28 +158,18 @@ def write_case(parent: h5py.Group, spec, result: RunResult, *, source: str = "fo
         del parent[cid]
     g = parent.create_group(cid)
     g.attrs["status"] = "running"
-    g.attrs.update({"case_id": cid, "name": spec.name, "mode": spec.mode,
+    write_attrs(g, {"case_id": cid, "name": spec.name, "mode": spec.mode,
                     "airspeed": float(spec.airspeed), "source": source,
                     "backend": backend or spec.backend.kind,
                     "coupling": spec.coupling.scheme, "spec_yaml": spec.to_yaml(),
-                    "outcome": result.outcome, "deploy_time": result.deploy_time,
+                    "outcome": str(result.outcome), "deploy_time": result.deploy_time,
                     "arrival": np.array(result.arrival, dtype=float),
                     "nonconverged_steps": int(result.nonconverged_steps)})
-    for k, v in latch_summary(result).items():
-        g.attrs[k] = np.array(v, dtype=float)
+    write_attrs(g, {k: np.array(v, dtype=float) for k, v in latch_summary(result).items()})
     if "error_estimate" in result.meta:
-        g.attrs.update(error_attrs(result.meta["error_estimate"]))
-    n = len(result.arrays["t"])
-    chunk_rows = max(1, min(n, 4096))
-    for name, arr in result.arrays.items():
-        unit = "s" if name == "t" else CHANNELS[name][1]
-        chunks = (chunk_rows,) + arr.shape[1:] if n else None
-        d = g.create_dataset(name, data=arr, chunks=chunks, compression="gzip" if n else None,
-                             shuffle=bool(n))
-        d.attrs["units"] = unit
-    attach_scales(g, n)
-    ev = g.create_dataset("events", data=events_table(result))
-    ev.attrs["units"] = "time: s, axis: 1 (non-fixed) or 2 (fixed), omega: rad/s, energy: J"
+        write_attrs(g, error_attrs(result.meta["error_estimate"]))
+    write_channels(g, result.arrays)
+    write_events(g, events_table(result))
     g.attrs["status"] = "complete"
     return g
 
@@ -190,7 +207,7 @@ def write_summary(f: h5py.File) -> None:
     if "summary" in f:
         del f["summary"]
     d = f.create_dataset("summary", data=np.array(rows, dtype=np.dtype(SUMMARY_FIELDS)))
-    d.attrs["units"] = "airspeed: m/s, T: N*m, times: s, latch_omega: rad/s, latch_energy: J"
+    d.attrs["units"] = SUMMARY_UNITS
 
 
 @contextlib.contextmanager
