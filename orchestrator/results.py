@@ -22,11 +22,21 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .cosim.loop import CHANNELS
+from .cosim.outcome import Outcome
 from .errors import SpecError
 from .io.h5read import MAX_TEXT, Checked, open_h5
 from .io.safe_yaml import load_yaml_text
-from .io.schema import READABLE_MAJORS, SCHEMA_NAME, SCHEMA_VERSION, as_text, events_of, major_of
+from .io.schema import (
+    CASE,
+    MINTORQUE,
+    READABLE_MAJORS,
+    SCHEMA_NAME,
+    SCHEMA_VERSION,
+    SURFACES,
+    as_text,
+    events_of,
+    major_of,
+)
 
 
 class UnitArray(np.ndarray):
@@ -43,7 +53,7 @@ class CaseInfo:
     airspeed: float
     source: str
     status: str
-    outcome: str
+    outcome: Outcome      # the stored text, with its verdict and reason
     deploy_time: float
     arrival: tuple[float, float]
     latch_omega: tuple[float, float]
@@ -61,10 +71,12 @@ class CaseInfo:
         return tuple(out)
 
 
-_STR_ATTRS = {"name": 256, "mode": 64, "source": 64, "status": 64, "outcome": 4096}
-_MINTORQUE_NUMBERS = ("airspeed", "T_minmax", "T1_given_T2", "T2_given_T1", "tol",
-                      "deploy_time")
-_MINTORQUE_PAIRS = ("pair", "given", "furthest_deg")
+_TEXTS = tuple(CASE.attr(k) for k in ("name", "mode", "source", "status", "outcome"))
+# what reports read of a /mintorque/<case> group (kinds and lengths from the schema)
+_MINTORQUE_READ = tuple(MINTORQUE.attr(k) for k in (
+    "mode", "status", "best_case_id", "airspeed", "T_minmax", "T1_given_T2", "T2_given_T1",
+    "tol", "deploy_time", "pair", "given", "furthest_deg"))
+_SURFACE_READ = (SURFACES.attr("mode"), SURFACES.attr("airspeed"))
 
 
 class Results:
@@ -111,7 +123,7 @@ class Results:
 
     def _info(self, cid: str, g: h5py.Group) -> CaseInfo:
         c = self.c
-        text = {k: c.text(g, k, cid if k == "name" else "", n) for k, n in _STR_ATTRS.items()}
+        text = {a.name: c.attr(g, a, cid if a.name == "name" else "") for a in _TEXTS}
         spec_yaml = c.text(g, "spec_yaml", "", MAX_TEXT)
         spec = load_yaml_text(spec_yaml, f"{self.path}: {g.name} attribute 'spec_yaml'") \
             if spec_yaml else {}
@@ -119,7 +131,7 @@ class Results:
         return CaseInfo(case_id=cid, name=text["name"], mode=text["mode"],
                         airspeed=c.number(g, "airspeed", math.nan),
                         source=text["source"] or "foldwing", status=text["status"],
-                        outcome=text["outcome"],
+                        outcome=Outcome.parse(text["outcome"]),
                         deploy_time=c.number(g, "deploy_time", math.nan),
                         arrival=c.numbers(g, "arrival", 2, nan2),
                         latch_omega=c.numbers(g, "latch_omega", 2, nan2),
@@ -155,9 +167,9 @@ class Results:
         if name not in g:
             raise SpecError(f"{self.path}: case {case_id} has no dataset {name!r} "
                             f"(has {', '.join(sorted(g))[:200]})")
-        cols = CHANNELS[name][0] if name in CHANNELS else None
-        shape = {"ndim": 1} if name == "t" or cols == 1 else \
-            {"ndim": 2, "cols": cols} if cols else {}
+        dims = next((d.dims for d in CASE.datasets if d.name == name), None)
+        shape = {"ndim": 1} if dims is not None and len(dims) == 1 else \
+            {"ndim": 2, "cols": dims[1]} if dims is not None else {}
         arr = self.c.dataset(g, name, numeric=name != "events", **shape)
         if name == "events":
             arr = events_of(arr, self.major)
@@ -204,25 +216,23 @@ class Results:
         return len(cases)
 
     def _check_mintorque(self, m: h5py.Group) -> None:
-        c = self.c
-        c.text(m, "mode", max_len=64)
-        c.text(m, "status", max_len=4096)
-        c.text(m, "best_case_id", "", 64)
-        for k in _MINTORQUE_NUMBERS:
-            c.number(m, k)
-        for k in _MINTORQUE_PAIRS:
-            c.numbers(m, k, 2)
+        for a in _MINTORQUE_READ:
+            self.c.attr(m, a, "") if a.when else self.c.attr(m, a)
 
     def _check_surface(self, s: h5py.Group) -> None:
+        """What reports read of a surface: mode, airspeed and the datasets, their lengths
+        consistent (``T1`` (n,), ``T2`` (m,), ``deploy_time`` (n, m))."""
         c = self.c
-        c.text(s, "mode", max_len=64)
-        c.number(s, "airspeed")
-        t1 = c.dataset(s, "T1", ndim=1)
-        t2 = c.dataset(s, "T2", ndim=1)
-        td = c.dataset(s, "deploy_time", ndim=2)
-        if td.shape != (len(t1), len(t2)):
-            raise c.fail(f"{s.name}/deploy_time", f"must have shape ({len(t1)}, {len(t2)}), "
-                         f"got {td.shape}")
+        for a in _SURFACE_READ:
+            c.attr(s, a)
+        lengths: dict[str, int] = {}
+        for item in SURFACES.datasets:
+            arr = c.dataset(s, item.name, ndim=len(item.dims))
+            want = tuple(lengths.setdefault(d, n) if isinstance(d, str) else d
+                         for d, n in zip(item.dims, arr.shape))
+            if arr.shape != want:
+                raise c.fail(f"{s.name}/{item.name}", f"must have shape "
+                             f"({', '.join(map(str, want))}), got {arr.shape}")
 
 
 def _check_reference(ref: dict, where: str) -> None:

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from orchestrator.app.runner import run_case
+from orchestrator.cosim.outcome import Outcome, Verdict
 from orchestrator.io.hdf5 import write_run
 from orchestrator.results import open_results
 
@@ -49,7 +50,8 @@ def test_texts_are_variable_length_utf8_and_read_as_str(run_file):
         assert (s[0]["case_id"], s[0]["name"], s[0]["outcome"]) == (spec.case_id, spec.name,
                                                                   "deployed")
         (case,) = r.cases()
-        assert type(case.name) is str and type(case.outcome) is str
+        assert type(case.name) is str and type(case.outcome) is Outcome
+        assert case.outcome.verdict is Verdict.DEPLOYED and case.outcome == "deployed"
 
 
 def test_events_axis_is_1_or_2_and_matches_the_arrival_of_that_axis(run_file):

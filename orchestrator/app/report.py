@@ -206,7 +206,7 @@ def plot_case(r: Results, case_id: str, path: Path) -> Path:
                frameon=False)
     T1, T2 = c.torques
     fig.suptitle(f"{c.name}: {c.mode}, {c.airspeed:g} m/s, T1/T2 = {_fmt(T1)}/{_fmt(T2)} N*m, "
-                 f"{c.outcome}" + (f" in {c.deploy_time:.3f} s" if c.outcome == "deployed" else ""))
+                 f"{c.outcome}" + (f" in {c.deploy_time:.3f} s" if c.outcome.deployed else ""))
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     fig.savefig(path, dpi=90)
     plt.close(fig)

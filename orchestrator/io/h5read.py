@@ -140,6 +140,19 @@ class Checked:
             raise self.fail(where, "integer too large")
         return x
 
+    def attr(self, obj, item, default=_MISSING):
+        """Attribute ``item`` (a :class:`~orchestrator.io.schema.Item`) of ``obj``, checked
+        by its kind: a text (up to ``item.max_len``), a number, or an array of fixed length
+        (a tuple of floats)."""
+        if item.kind == "text":
+            return self.text(obj, item.name, default, item.max_len)
+        if item.kind in ("number", "integer"):
+            return self.number(obj, item.name, default)
+        dims = item.dims
+        if dims is None or len(dims) != 1 or not isinstance(dims[0], int):
+            raise ValueError(f"{item.name}: kind {item.kind} is not one of a checked attribute")
+        return self.numbers(obj, item.name, dims[0], default)
+
     def numbers(self, obj, key: str, n: int, default=_MISSING) -> tuple[float, ...]:
         v, where, absent = self._raw(obj, key, default)
         if absent:

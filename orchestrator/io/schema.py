@@ -58,6 +58,15 @@ class Item:
     dtype: str = "f8"
 
     @property
+    def dims(self) -> tuple[int | str, ...] | None:
+        """The shape of an array kind, lengths as ints and any-length letters as str: ``(n,
+        2)`` -> ('n', 2); None for a scalar or a text."""
+        if not self.kind.startswith("("):
+            return None
+        parts = [p.strip() for p in self.kind.strip("()").split(",") if p.strip()]
+        return tuple(int(p) if p.isdigit() else p for p in parts)
+
+    @property
     def dtype_of(self):
         """The numpy dtype of a table column."""
         return TEXT if self.kind == "text" else np.dtype(self.dtype)
