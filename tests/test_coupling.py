@@ -17,6 +17,7 @@ from orchestrator.cosim.backends import AnalyticBackend, HingeLoads
 from orchestrator.cosim.integrator import ChainIntegrator, ChainState
 from orchestrator.cosim.joints import DriveLaw, Joint, JointStatus, Mode
 from orchestrator.cosim.loop import CouplingSettings, TimeSettings, run
+from orchestrator.cosim.outcome import Verdict
 from orchestrator.io.build import chain_of
 from orchestrator.io.hdf5 import write_run
 from orchestrator.physics.dynamics import FullDynamics
@@ -174,6 +175,8 @@ def test_backend_failure_keeps_partial_history(tmp_path, how, text):
                             Mode.SYNCHRONOUS)
     res = run(integ, _Failing(10, how), TimeSettings())
     assert res.outcome.startswith("failed: ") and text in res.outcome
+    assert res.outcome.verdict is Verdict.FAILED and text in res.outcome.reason
+    assert res.outcome == "failed: " + res.outcome.reason
     assert "theta=" in res.outcome and "t=0.02 s" in res.outcome
     assert len(res.arrays["t"]) == 10 and np.all(np.isfinite(res.arrays["theta"]))
     out = tmp_path / "failed.h5"

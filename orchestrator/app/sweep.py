@@ -27,7 +27,7 @@ import numpy as np
 
 from ..cosim import batch as batch_engine
 from ..cosim.loop import RunResult
-from ..io.hdf5 import atomic_h5, copy_case, write_case, write_summary
+from ..io.hdf5 import atomic_h5, copy_case, write_attrs, write_case, write_summary
 from ..io.spec import CaseSpec
 from .batch import batch_key, run_batch
 from .execution import abandon, completed, interruptible
@@ -193,10 +193,9 @@ def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
                     spec = todo[cid] if ran is None else CaseSpec.model_validate_json(ran)
                     with atomic_h5(pdir / f"{cid}.h5") as f:
                         g = write_case(f["cases"], spec, result, backend=backend)
-                        if ran is not None:
-                            g.attrs["request_id"] = cid
-                        g.attrs.update(result.meta.get("case_attrs", {}))
-                        g.attrs["computed_at"] = time.time()
+                        extra = {"request_id": cid} if ran is not None else {}
+                        write_attrs(g, {**extra, **result.meta.get("case_attrs", {}),
+                                        "computed_at": time.time()})
                     stats.computed += 1
                     stats.failed += result.outcome.failed
                     bar.update(1)

@@ -43,11 +43,12 @@ TEXT = h5py.string_dtype("utf-8")   # variable length
 class Item:
     """An attribute, a dataset or a table column.
 
-    ``kind``: ``text``, ``number`` (a float), ``integer``, or the shape of a numeric array such
-    as ``(2,)``, ``(n,)``, ``(n, 2)`` (``n``, ``m``, ``p``: any length; in a case group ``n``
-    is the rows of ``t``). ``dtype``: the stored numpy dtype of a number, an array or a table
-    column. ``when``: empty for a member every group of its kind has, else when it is written.
-    ``max_len``: the longest text a reader accepts."""
+    `kind`: `text`, `number` (a float), `integer`, or the shape of a numeric array such
+    as `(2,)`, `(n,)`, `(n, 2)` (`n`, `m`, `p`: any length; in a case group `n`
+    is the rows of `t`). `dtype`: the stored numpy dtype of a number, an array or a table
+    column. `when`: empty for a member every group of its kind has, else when it is written.
+    `max_len`: the longest text a reader accepts. `units_attr`: a dataset carries its units
+    in a `units` attribute."""
 
     name: str
     kind: str
@@ -56,11 +57,12 @@ class Item:
     when: str = ""
     max_len: int = 4096
     dtype: str = "f8"
+    units_attr: bool = True
 
     @property
     def dims(self) -> tuple[int | str, ...] | None:
-        """The shape of an array kind, lengths as ints and any-length letters as str: ``(n,
-        2)`` -> ('n', 2); None for a scalar or a text."""
+        """The shape of an array kind, lengths as ints and any-length letters as str: `(n,
+        2)` -> ('n', 2); None for a scalar or a text."""
         if not self.kind.startswith("("):
             return None
         parts = [p.strip() for p in self.kind.strip("()").split(",") if p.strip()]
@@ -74,8 +76,8 @@ class Item:
 
 @dataclass(frozen=True)
 class Group:
-    """A group of the file: its HDF5 path (``<...>``: one group per case), what it is, its
-    attributes and its datasets; ``tables`` maps a compound dataset to its columns."""
+    """A group of the file: its HDF5 path (`<...>`: one group per case), what it is, its
+    attributes and its datasets; `tables` maps a compound dataset to its columns."""
 
     path: str
     description: str
@@ -97,11 +99,11 @@ def _channel(c) -> Item:
 
 
 ROOT = Group("/", "the file", (
-    Item("schema_name", "text", "", f"``{SCHEMA_NAME}``", max_len=64),
-    Item("schema_version", "text", "", f"``{SCHEMA_VERSION}`` (major.minor)", max_len=32),
+    Item("schema_name", "text", "", f"`{SCHEMA_NAME}`", max_len=64),
+    Item("schema_version", "text", "", f"`{SCHEMA_VERSION}` (major.minor)", max_len=32),
     Item("tool_version", "text", "", "foldwing version that created the file", max_len=64),
     Item("created", "text", "", "UTC creation time, ISO 8601", max_len=64),
-    Item("upgraded_from", "text", "", "``schema 1.x``", "a 1.x file was added to",
+    Item("upgraded_from", "text", "", "`schema 1.x`", "a 1.x file was added to",
          max_len=64),
     Item("reference_yaml", "text", "", "the paper's reference values (Table 3)",
          "written by reproduce", max_len=256_000),
@@ -111,7 +113,7 @@ ROOT = Group("/", "the file", (
 EVENT_FIELDS = (
     Item("time", "number", "s", "time of the contact"),
     Item("axis", "integer", "1", "joint axis: 1 (non-fixed) or 2 (fixed)", dtype="i1"),
-    Item("kind", "text", "", "``latch``, ``stop_high``, ``stop_low`` or ``release``"),
+    Item("kind", "text", "", "`latch`, `stop_high`, `stop_low` or `release`"),
     Item("omega", "number", "rad/s", "rate of the axis just before the contact"),
     Item("energy", "number", "J", "kinetic energy absorbed by the contact"),
 )
@@ -119,22 +121,22 @@ EVENT_DTYPE = np.dtype([(f.name, f.dtype_of) for f in EVENT_FIELDS])
 EVENT_UNITS = "time: s, axis: 1 (non-fixed) or 2 (fixed), omega: rad/s, energy: J"
 
 _ERROR = "run --error-estimate"
-_SAMPLE = "a sample case stored at its minimum torque (uncertainty, design)"
+_SAMPLE = "a sample case at its minimum torque"
 _FLUENT = "a case ingested from Fluent"
 CASE = Group("/cases/<case_id>", "one run of one case", (
-    Item("status", "text", "", "``running`` then ``complete``, written last (``incomplete``: "
-         "a partial Fluent history, see ``reason``)", max_len=64),
+    Item("status", "text", "", "`running` then `complete`, written last (`incomplete`: "
+         "a partial Fluent history, see `reason`)", max_len=64),
     Item("case_id", "text", "", "hash of the resolved spec (the group's name)", max_len=64),
     Item("name", "text", "", "case name", max_len=256),
     Item("mode", "text", "", "deployment mode", max_len=64),
     Item("airspeed", "number", "m/s", "free-stream speed"),
-    Item("source", "text", "", "``foldwing`` (co-simulated) or ``fluent`` (ingested)",
+    Item("source", "text", "", "`foldwing` (co-simulated) or `fluent` (ingested)",
          max_len=64),
     Item("backend", "text", "", "aero backend kind"),
     Item("coupling", "text", "", "coupling scheme"),
     Item("spec_yaml", "text", "", "the resolved case spec (YAML)", max_len=256_000),
-    Item("outcome", "text", "", "``deployed``, ``not deployed by t_end`` or ``failed: reason``"
-         "; ``; coupling not converged in N steps`` appended when implicit iterations hit "
+    Item("outcome", "text", "", "`deployed`, `not deployed by t_end` or `failed: reason`"
+         "; `; coupling not converged in N steps` appended when implicit iterations hit "
          "their cap"),
     Item("deploy_time", "number", "s", "the later arrival (nan unless both axes arrived)"),
     Item("arrival", "(2,)", "s", "first arrival of each axis at its deployed angle (nan: "
@@ -150,7 +152,7 @@ CASE = Group("/cases/<case_id>", "one run of one case", (
     Item("error_contact_times", "(n,)", "s", "error of each contact time", _ERROR),
     Item("error_contact_theta", "(n, 2)", "rad", "error of both angles at each contact",
          _ERROR),
-    Item("error_contact_kinds", "text", "", "the contacts, e.g. ``axis2 latch``", _ERROR),
+    Item("error_contact_kinds", "text", "", "the contacts, e.g. `axis2 latch`", _ERROR),
     Item("error_note", "text", "", "how the estimate was made", _ERROR),
     Item("request_id", "text", "", "case_id of the sample", _SAMPLE, max_len=64),
     Item("computed_at", "number", "s", "Unix time of the run", "a case run by a sweep"),
@@ -163,12 +165,13 @@ CASE = Group("/cases/<case_id>", "one run of one case", (
     Item("metric_tol", "number", "N*m", "torque tolerance of the search", _SAMPLE),
     Item("folder", "text", "", "the case folder", _FLUENT),
     Item("run_status", "text", "", "first line of the run's status.txt", _FLUENT),
-    Item("report_check", "text", "", "Fluent's own loads vs the UDF's hinge moments: ``ok``, "
-         "``mismatch`` or ``not checked``", _FLUENT),
+    Item("report_check", "text", "", "Fluent's own loads vs the UDF's hinge moments: `ok`, "
+         "`mismatch` or `not checked`", _FLUENT),
     Item("report_check_detail", "text", "", "largest difference and tolerance", _FLUENT),
     Item("reason", "text", "", "why the case is incomplete", _FLUENT + ", incomplete"),
 ), (_channel(TIME), *(_channel(c) for c in CHANNEL_LIST),
-    Item("axis", "(2,)", "", "dimension scale of the per-axis columns: 1, 2", dtype="i4")),
+    Item("axis", "(2,)", "", "dimension scale of the per-axis columns: 1, 2", dtype="i4",
+         units_attr=False)),
     ((Item("events", "(p,)", "", "latch and stop contacts, in time order"), EVENT_FIELDS),),
     "orchestrator/io/hdf5.py")
 CHANNEL_NAMES = tuple(d.name for d in CASE.datasets if d.name != "axis")   # t, then channels
@@ -198,8 +201,8 @@ _MARGINS = "a minimum was found"
 MINTORQUE = Group("/mintorque/<case>", "minimum constant drive torques of a case", (
     Item("mode", "text", "", "deployment mode", max_len=64),
     Item("airspeed", "number", "m/s", "free-stream speed"),
-    Item("status", "text", "", "``ok (certificate)``, ``cannot deploy ...`` or "
-         "``non-monotone: ...``"),
+    Item("status", "text", "", "`ok (certificate)`, `cannot deploy ...` or "
+         "`non-monotone: ...`"),
     Item("tol", "number", "N*m", "torque tolerance"),
     Item("cap", "number", "N*m", "largest torque searched"),
     Item("T_minmax", "number", "N*m", "smallest max(T1, T2) deploying by t_max"),
@@ -219,13 +222,13 @@ MINTORQUE = Group("/mintorque/<case>", "minimum constant drive torques of a case
     Item("hazard_area", "number", "N*m^2", "area of pairs that fail although a smaller pair "
          "deploys"),
     Item("evaluations", "integer", "1", "runs of the search"),
-    Item("units", "text", "", "``N*m, s, deg``"),
+    Item("units", "text", "", "`N*m, s, deg`"),
     Item("margins", "(4,)", "N*m", "T1 down, T1 up, T2 down, T2 up from the pair to the "
          "boundary", _MARGINS),
-    Item("margins_edge", "(4,)", "1", "1 where that margin ends at 0 or at the cap (int8)",
-         _MARGINS),
+    Item("margins_edge", "(4,)", "1", "1 where that margin ends at 0 or at the cap", _MARGINS,
+         dtype="i1"),
     Item("robust_margins", "(4,)", "N*m", "margins of robust_pair", _MARGINS),
-    Item("robust_margins_edge", "(4,)", "1", "as margins_edge", _MARGINS),
+    Item("robust_margins_edge", "(4,)", "1", "as margins_edge", _MARGINS, dtype="i1"),
     Item("hazard_evidence", "(m,)", "N*m", "a failing pair above a deploying one",
          "a hazard was found"),
     Item("best_case_id", "text", "", "the case group of the run at the pair",
@@ -244,12 +247,13 @@ FEASIBILITY = Group("/feasibility/<case>", "the map behind a case's minimum torq
     Item("hazard_area", "number", "N*m^2", "area of the hazard zone"),
     Item("regions", "integer", "1", "connected regions of the deploying set"),
     Item("holes", "integer", "1", "holes in it"),
-    Item("units", "text", "", "``N*m, s``"),
+    Item("units", "text", "", "`N*m, s`"),
 ), (Item("samples", "(n, 5)", "N*m, s", "T1, T2, deployed (0/1), deploy_time (nan: not "
-         "deployed by t_max), source (0 map, 1 line search)"),
+         "deployed by t_max), source (0 map, 1 line search)", units_attr=False),
     Item("region", "(m, m)", "1", "uint8 on the lattice T = k * unit: 0 fails, 1 deploys, 2 "
-         "fails although a smaller pair deploys (hazard)", dtype="u1"),
-    Item("boundary/<k>", "(p, 2)", "N*m", "polylines of the boundary of the deploying set")),
+         "fails although a smaller pair deploys (hazard)", dtype="u1", units_attr=False),
+    Item("boundary/<k>", "(p, 2)", "N*m", "polylines of the boundary of the deploying set",
+         units_attr=False)),
     writer="orchestrator/app/feasibility_io.py")
 
 SURFACES = Group("/surfaces/<case>", "deployment time over a regular T1 x T2 grid "
@@ -267,7 +271,7 @@ GROUPS = {"mintorque": MINTORQUE, "feasibility": FEASIBILITY, "surfaces": SURFAC
 
 
 def major_of(version: str) -> int | None:
-    """The major number of a ``schema_version`` text (None when it is not ``N.M``)."""
+    """The major number of a `schema_version` text (None when it is not `N.M`)."""
     head = str(version).split(".")[0]
     return int(head) if head.isdigit() and len(head) < 6 else None
 
@@ -278,7 +282,7 @@ def file_major(f: h5py.File) -> int | None:
 
 
 def as_text(arr: np.ndarray) -> np.ndarray:
-    """A structured array with every text field (bytes, fixed or variable length) as ``str``
+    """A structured array with every text field (bytes, fixed or variable length) as `str`
     objects; numeric fields as they are."""
     if arr.dtype.names is None:
         return arr
@@ -295,7 +299,7 @@ def as_text(arr: np.ndarray) -> np.ndarray:
 
 
 def events_of(arr: np.ndarray, major: int) -> np.ndarray:
-    """A stored events table as schema 2.0 has it: ``kind`` as str, ``axis`` 1 or 2 (a 1.x
+    """A stored events table as schema 2.0 has it: `kind` as str, `axis` 1 or 2 (a 1.x
     table's 0-based axis plus one)."""
     out = as_text(arr)
     if major == 1 and out.dtype.names is not None and "axis" in out.dtype.names \
@@ -305,8 +309,8 @@ def events_of(arr: np.ndarray, major: int) -> np.ndarray:
 
 
 def upgrade_case(g: h5py.Group, major: int, label: str = "") -> None:
-    """Rewrite the events table of a case group of schema ``major`` in the 2.0 layout; a table
-    that is not one of schema ``major`` raises SpecError naming ``label`` (the file) and the
+    """Rewrite the events table of a case group of schema `major` in the 2.0 layout; a table
+    that is not one of schema `major` raises SpecError naming `label` (the file) and the
     HDF5 path."""
     if major >= 2 or "events" not in g:
         return
@@ -328,7 +332,7 @@ def upgrade_case(g: h5py.Group, major: int, label: str = "") -> None:
 
 def upgrade_file(f: h5py.File, label: str = "") -> bool:
     """Upgrade every case group of a 1.x file open for writing and stamp it 2.0; returns
-    whether anything changed (then the caller rewrites ``/summary``). ``label`` names the
+    whether anything changed (then the caller rewrites `/summary`). `label` names the
     file in errors (the file open may be a temporary copy)."""
     major = file_major(f)
     if major is None or major >= 2:
