@@ -194,11 +194,13 @@ def summary_row(g: h5py.Group) -> tuple:
     nan2 = (math.nan, math.nan)
     lo, le = c.numbers(g, "latch_omega", 2, nan2), c.numbers(g, "latch_energy", 2, nan2)
     arr = c.numbers(g, "arrival", 2, nan2)
-    return (c.text(g, "case_id", g.name.rsplit("/", 1)[-1]), c.text(g, "name", ""),
-            c.text(g, "mode", ""),
-            c.number(g, "airspeed", math.nan), torques[0], torques[1],
-            c.number(g, "deploy_time", math.nan), arr[0], arr[1], lo[0], lo[1], le[0], le[1],
-            c.text(g, "outcome", ""))
+    row = {"case_id": c.text(g, "case_id", g.name.rsplit("/", 1)[-1]),
+           "name": c.text(g, "name", ""), "mode": c.text(g, "mode", ""),
+           "airspeed": c.number(g, "airspeed", math.nan), "T1": torques[0], "T2": torques[1],
+           "deploy_time": c.number(g, "deploy_time", math.nan), "arrival1": arr[0],
+           "arrival2": arr[1], "latch_omega1": lo[0], "latch_omega2": lo[1],
+           "latch_energy1": le[0], "latch_energy2": le[1], "outcome": c.text(g, "outcome", "")}
+    return tuple(row[name] for name, _ in SUMMARY_FIELDS)
 
 
 def write_summary(f: h5py.File) -> None:
