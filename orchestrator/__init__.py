@@ -20,14 +20,15 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0+source"
 
-__all__ = ["CaseSpec", "Outcomes", "RunResult", "__version__", "deploy_outcomes", "load_case",
-           "load_cases", "open_results", "run_batch", "run_case"]
+__all__ = ["CaseSpec", "Outcome", "Outcomes", "RunResult", "Verdict", "__version__",
+           "deploy_outcomes", "load_case", "load_cases", "open_results", "run_batch", "run_case"]
 
 _LAZY = {"CaseSpec": "orchestrator.io.spec", "load_case": "orchestrator.io.spec",
          "load_cases": "orchestrator.io.spec", "run_case": "orchestrator.app.runner",
          "RunResult": "orchestrator.cosim.loop", "open_results": "orchestrator.results",
          "run_batch": "orchestrator.app.batch", "deploy_outcomes": "orchestrator.app.outcomes",
-         "Outcomes": "orchestrator.cosim.batch"}
+         "Outcomes": "orchestrator.cosim.batch", "Outcome": "orchestrator.cosim.outcome",
+         "Verdict": "orchestrator.cosim.outcome"}
 
 
 def __getattr__(name: str):
