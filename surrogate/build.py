@@ -36,7 +36,7 @@ import numpy as np
 
 from orchestrator.cosim.panel_backend import PanelBackend
 from orchestrator.errors import SpecError
-from orchestrator.io.build import chain_of
+from orchestrator.io.build import chain_of, joints_of
 from orchestrator.io.spec import CaseSpec
 from orchestrator.physics.aero import cached_panel_model
 from orchestrator.physics.aero.separated import friction_coefficient
@@ -180,14 +180,15 @@ def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
     U_ref = float(math.exp(np.mean(np.log(airspeeds))))
     L = reference_length(model)
     # theta ranges: the union of the cases' joint ranges
-    th = [(min(getattr(s.joints, ax).stowed_deg for s in specs),
-           max(getattr(s.joints, ax).deployed_deg for s in specs)) for ax in ("axis1", "axis2")]
+    joints = [joints_of(s) for s in specs]   # rad
+    th = [(min(j[ax].stowed for j in joints), max(j[ax].deployed for j in joints))
+          for ax in (0, 1)]
     counts = tuple(int(c) for c in counts)
     if len(counts) != 4:
         raise SpecError(f"--grid: four point counts (theta1, theta2, phi, chi), got {counts}")
     try:
-        grid = Grid((Axis(COORDS[0], math.radians(th[0][0]), math.radians(th[0][1]), counts[0]),
-                     Axis(COORDS[1], math.radians(th[1][0]), math.radians(th[1][1]), counts[1]),
+        grid = Grid((Axis(COORDS[0], th[0][0], th[0][1], counts[0]),
+                     Axis(COORDS[1], th[1][0], th[1][1], counts[1]),
                      rate_axis(COORDS[2], phi, counts[2], rate_scale),
                      rate_axis(COORDS[3], chi, counts[3], rate_scale)))
         coarse = grid.sub(friction_stride)

@@ -43,7 +43,7 @@ import numpy as np
 
 from ..cosim.outcome import Outcome, Verdict
 from ..errors import SpecError
-from ..io.build import chain_of, dynamics_of
+from ..io.build import chain_of, dynamics_of, joints_of
 from ..io.csv_columns import column
 from ..io.fluent import zone_reference_points
 from ..io.fluent_releases import REPORT_FILE, REPORTS
@@ -199,7 +199,7 @@ def _arrays(spec: CaseSpec, h: np.ndarray) -> tuple[dict[str, np.ndarray], list[
     theta, omega = h[:, 1:3], h[:, 3:5]
     Q, tau = h[:, 5:7], h[:, 7:9]
     locked = h[:, 9:11] > 0.5
-    deployed = np.radians([spec.joints.axis1.deployed_deg, spec.joints.axis2.deployed_deg])
+    deployed = np.array([j.deployed for j in joints_of(spec)])   # rad
     at_latch = locked & (np.abs(theta - deployed) < 1e-6)
     status = np.where(at_latch, 2, np.where(locked, 0, 1)).astype(np.int8)
     dyn = dynamics_of(spec)

@@ -21,11 +21,11 @@ is ``ok (certified to h N*m)``, ``non-monotone: ...`` (with where) or ``cannot d
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..cosim.loop import RunResult, TimeSettings, run
+from ..cosim.loop import RunResult, run
 from ..io.build import setup_of
 from ..io.spec import CaseSpec
 from .feasibility import Certificate, FeasibilityMap, MapSettings, Margins, find_minima
@@ -79,8 +79,7 @@ class _Evaluator:
         self.spec = spec
         self._outcomes = outcomes or deploy_outcomes
         self.setup = setup_of(spec)
-        t = spec.time
-        self.time = TimeSettings(dt=t.dt, t_max=t.t_max, t_end=t.t_max, substeps=t.substeps)
+        self.time = replace(self.setup.time, t_end=spec.time.t_max)
         self.cache: dict[tuple[float, float], RunResult] = {}
         self.outcomes: dict[tuple[float, float], tuple[bool, float]] = {}
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SpecError
-from ..io.build import chain_of
+from ..io.build import chain_of, joints_of
 from ..io.csv_columns import column
 from ..io.spec import CaseSpec
 from ..physics.aero import hinge_moment, static_polar
@@ -45,7 +45,7 @@ def parse_range(text: str) -> np.ndarray:
 def axes_in_wing_frame(spec: CaseSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(a1_w, a2_w, P2_w) at theta1 = deployed: unit axes and the axis-2 point in W axes."""
     chain = chain_of(spec)
-    R_J = rotation(chain.a1_p, math.radians(spec.joints.axis1.deployed_deg))
+    R_J = rotation(chain.a1_p, joints_of(spec)[0].deployed)
     to_w = (R_J @ chain.R0).T        # plate axes -> W (theta2 drops out: it rotates about a2)
     return chain.R0.T @ chain.a1_p, to_w @ chain.a2_b, -to_w @ chain.d_p
 

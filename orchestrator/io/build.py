@@ -48,9 +48,14 @@ def _drive(d) -> DriveLaw:
     return DriveLaw("dc_motor", stall_torque=d.stall_torque, free_speed=d.free_speed)
 
 
+def joints_of(spec: CaseSpec) -> tuple[Joint, Joint]:
+    """The joints of axis 1 and axis 2 in SI: ``stowed``, ``deployed`` [rad] (the spec's
+    ``*_deg`` fields converted here, and only here), latch, damping, friction."""
+    return _joint(spec.joints.axis1), _joint(spec.joints.axis2)
+
+
 def integrator_of(spec: CaseSpec, dynamics=None) -> ChainIntegrator:
-    return ChainIntegrator(dynamics or dynamics_of(spec),
-                           (_joint(spec.joints.axis1), _joint(spec.joints.axis2)),
+    return ChainIntegrator(dynamics or dynamics_of(spec), joints_of(spec),
                            (_drive(spec.drive.axis1), _drive(spec.drive.axis2)), Mode(spec.mode))
 
 

@@ -24,7 +24,6 @@ from __future__ import annotations
 import csv
 import hashlib
 import io
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,7 +33,7 @@ import numpy as np
 from .. import __version__
 from ..errors import SpecError
 from ..physics.dynamics import FullDynamics
-from .build import chain_of, dynamics_of, integrator_of
+from .build import chain_of, dynamics_of, integrator_of, joints_of
 from .csv_columns import column
 from .fluent_format import (
     c_array,
@@ -162,8 +161,7 @@ def zone_reference_points(spec: CaseSpec) -> dict[str, np.ndarray]:
     """CG locations of the two dynamic zones at t = 0 (body axes, m): the wing zone turns about
     P1 (on axis 1), the plate zone about P2 (on axis 2). The UDF's rates assume these."""
     chain = chain_of(spec)
-    q0 = np.array([math.radians(spec.joints.axis1.stowed_deg),
-                   math.radians(spec.joints.axis2.stowed_deg)])
+    q0 = np.array([j.stowed for j in joints_of(spec)])
     return {"wing": chain.pose(q0).P1_b, "plate": np.array(chain.P2_b, dtype=float)}
 
 
