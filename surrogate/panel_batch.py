@@ -14,44 +14,12 @@ quasi-steady: they depend on (theta1, theta2, omega1, omega2) and the flow (V, r
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 from orchestrator.cosim.panel_backend import PanelBackend
+from orchestrator.physics.kinematics import cross
 
 CHUNK = 4096
-
-
-def _rotations(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """(n,3,3) Rodrigues rotations about the unit ``axis`` by ``angles`` (n,)."""
-    K, KK = _cross_matrices(tuple(float(a) for a in axis))
-    s = np.sin(angles)[:, None, None]
-    c = np.cos(angles)[:, None, None]
-    return _EYE + s * K + (1.0 - c) * KK
-
-
-_EYE = np.eye(3)
-
-
-@functools.lru_cache(maxsize=64)
-def _cross_matrices(axis: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """K (the cross-product matrix of ``axis``) and K @ K, computed once per axis."""
-    x, y, z = axis
-    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return K, K @ K
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``np.cross(a, b)`` of (..., 3) arrays (the same products and differences, without its
-    axis juggling)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a1 * b2 - a2 * b1
-    out[..., 1] = a2 * b0 - a0 * b2
-    out[..., 2] = a0 * b1 - a1 * b0
-    return out
 
 
 class BatchHingeMoments:
@@ -70,18 +38,13 @@ class BatchHingeMoments:
         self.airspeed = float(-backend.v_air_b[0])
 
     def wing_flow(self, q: np.ndarray, qd: np.ndarray, airspeed: np.ndarray):
-        """(v_air_w, omega_w, R_W, a1_b, r_p1) for (n,2) q, qd and (n,) airspeed."""
-        c = self.chain
-        R_P = _rotations(c.a2_b, q[:, 1])
-        R_W = R_P @ _rotations(c.a1_p, q[:, 0]) @ c.R0
-        a1_b = R_P @ c.a1_p
-        r_p1 = R_P @ c.d_p
-        omega_b = qd[:, :1] * a1_b + qd[:, 1:2] * c.a2_b
-        v_p1_b = qd[:, 1:2] * _cross(c.a2_b, r_p1)
-        v_air_b = np.zeros_like(v_p1_b)
+        """(v_air_w, omega_w, R_W, a1_b, r_p1) for (n,2) q, qd and (n,) airspeed (see
+        :meth:`~orchestrator.physics.kinematics.Chain.wing_motion`)."""
+        v_air_b = np.zeros((len(q), 3))
         v_air_b[:, 0] = -airspeed
+        R_W, a1_b, r_p1, v_rel_b, omega_b = self.chain.wing_motion(q, qd, v_air_b)
         RT = np.transpose(R_W, (0, 2, 1))
-        v_w = np.einsum("nij,nj->ni", RT, v_air_b - v_p1_b)
+        v_w = np.einsum("nij,nj->ni", RT, v_rel_b)
         w_w = np.einsum("nij,nj->ni", RT, omega_b)
         return v_w, w_w, R_W, a1_b, r_p1
 
@@ -121,5 +84,5 @@ class BatchHingeMoments:
         M_b = np.einsum("nij,nj->ni", R_W, M_w)
         out = np.empty((len(F_w), 2))
         out[:, 0] = np.einsum("ni,ni->n", M_b, a1_b)
-        out[:, 1] = (M_b + _cross(r_p1, F_b)) @ self.chain.a2_b
+        out[:, 1] = (M_b + cross(r_p1, F_b)) @ self.chain.a2_b
         return out

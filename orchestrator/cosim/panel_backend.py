@@ -14,12 +14,10 @@ Air moves past the body at (-V, 0, 0) (body frame B). Plate aero loads are negle
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..physics.aero import PanelModel, Planform, cached_panel_model
-from ..physics.kinematics import Chain
+from ..physics.kinematics import Chain, cross
 from .backends import HingeLoads
 
 
@@ -36,9 +34,6 @@ class PanelBackend:
         self.v_air_b = np.array([-airspeed, 0.0, 0.0])
         self.rho = density
         self.mu = viscosity
-        # Rodrigues factors of both joint rotations, R(t) = I + sin t K + (1 - cos t) K^2
-        self._K = [_skew(chain.a1_p), _skew(chain.a2_b)]
-        self._K2 = [k @ k for k in self._K]
 
     @classmethod
     def from_spec(cls, spec, chain: Chain) -> PanelBackend:
@@ -55,21 +50,13 @@ class PanelBackend:
         return cls(chain, cached_panel_model(planform, **kwargs), spec.airspeed, spec.air.density,
                    spec.air.viscosity, added_mass=b.added_mass)
 
-    def _rot(self, i: int, angle: float) -> np.ndarray:
-        return _EYE + math.sin(angle) * self._K[i] + (1.0 - math.cos(angle)) * self._K2[i]
-
     def wing_flow(self, q, qd) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(v_air_w, omega_w, R_W, a1_b, r_P1): air velocity relative to P1 and wing rate in
-        W axes, the wing attitude, the current axis-1 direction and P1 - P2 (body axes)."""
-        c = self.chain
-        R_P = self._rot(1, q[1])
-        R_W = R_P @ self._rot(0, q[0]) @ c.R0
-        a1_b = R_P @ c.a1_p
-        r_p1 = R_P @ c.d_p
-        omega_b = qd[0] * a1_b + qd[1] * c.a2_b
-        v_p1_b = qd[1] * _cross(c.a2_b, r_p1)
+        W axes, the wing attitude, the current axis-1 direction and P1 - P2 (body axes); see
+        :meth:`~orchestrator.physics.kinematics.Chain.wing_motion`."""
+        R_W, a1_b, r_p1, v_rel_b, omega_b = self.chain.wing_motion(q, qd, self.v_air_b)
         RT = R_W.T
-        return RT @ (self.v_air_b - v_p1_b), RT @ omega_b, R_W, a1_b, r_p1
+        return RT @ v_rel_b, RT @ omega_b, R_W, a1_b, r_p1
 
     def hinge_moments(self, t, q, qd, qdd) -> HingeLoads:
         v_w, w_w, R_W, a1_b, r_p1 = self.wing_flow(q, qd)
@@ -77,18 +64,6 @@ class PanelBackend:
         F_b = R_W @ loads.force_w
         M_b = R_W @ loads.moment_w
         Q1 = float(M_b @ a1_b)
-        Q2 = float((M_b + _cross(r_p1, F_b)) @ self.chain.a2_b)
+        Q2 = float((M_b + cross(r_p1, F_b)) @ self.chain.a2_b)
         return HingeLoads(Q1, Q2, {"force_b": F_b, "moment_p1_b": M_b})
 
-
-_EYE = np.eye(3)
-
-
-def _skew(a: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for 3-vectors (np.cross costs ~20 us per call on small arrays)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])

@@ -16,17 +16,55 @@ Generalized coordinates ``q = (theta1, theta2)`` [rad], positive by the right-ha
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+
+_EYE = np.eye(3)
+
+
+def cross_matrix(axis) -> np.ndarray:
+    """K with K v = axis x v (3x3)."""
+    x, y, z = axis
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of 3-vectors or of (..., 3) arrays, broadcast (``np.cross`` costs ~20 us per call
+    on small arrays)."""
+    if a.ndim == b.ndim == 1:
+        return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                         a[0] * b[1] - a[1] * b[0]])
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
+
+
+class AxisRotation:
+    """Rotations about one fixed unit ``axis`` (Rodrigues, R(t) = I + sin t K + (1 - cos t) K^2
+    with K the cross-product matrix of the axis, computed once)."""
+
+    def __init__(self, axis):
+        self.K = cross_matrix(axis)
+        self.K2 = self.K @ self.K
+
+    def __call__(self, angle):
+        """R (3x3) for one angle [rad], or (..., 3, 3) for an array of angles."""
+        if isinstance(angle, float) or np.ndim(angle) == 0:
+            return _EYE + math.sin(angle) * self.K + (1.0 - math.cos(angle)) * self.K2
+        a = np.asarray(angle, dtype=float)[..., None, None]
+        return _EYE + np.sin(a) * self.K + (1.0 - np.cos(a)) * self.K2
 
 
 def rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     """Rotation matrix of ``angle`` [rad] about the unit vector ``axis`` (Rodrigues)."""
-    x, y, z = axis
-    c, s = np.cos(angle), np.sin(angle)
-    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+    return AxisRotation(axis)(angle)
 
 
 @dataclass(frozen=True)
@@ -67,6 +105,35 @@ class Chain:
     plate: RigidBody
     g: float = 9.80665
     added_mass_w: np.ndarray | None = None
+
+    @cached_property
+    def joint_rotations(self) -> tuple[AxisRotation, AxisRotation]:
+        """Rotations about axis 1 (``a1_p``, plate axes) and axis 2 (``a2_b``, body axes)."""
+        return AxisRotation(self.a1_p), AxisRotation(self.a2_b)
+
+    def wing_motion(self, q, qd, v_air_b) -> tuple[np.ndarray, ...]:
+        """The wing's attitude and motion at (q, qd), in body axes.
+
+        ``q`` [rad] and ``qd`` [rad/s] are (theta1, theta2) and their rates, shape (2,) or
+        (n, 2) for n states; ``v_air_b`` [m/s] the free-stream air velocity in B (3,) or
+        (n, 3). Returns ``(R_W, a1_b, r_p1_b, v_rel_b, omega_b)``: wing axes -> body axes, the
+        current axis-1 direction, P1 - P2, the air velocity relative to the moving P1 and the
+        wing's angular velocity (all body axes; (..., 3, 3) and (..., 3)). In W axes:
+        ``R_W^T v_rel_b`` and ``R_W^T omega_b``, what a wing-frame aero model takes.
+        """
+        rot1, rot2 = self.joint_rotations
+        if getattr(qd, "ndim", 1) == 1:   # one state (a tuple or a (2,) array)
+            (th1, th2), (w1, w2) = q, qd
+        else:
+            q, qd = np.asarray(q), np.asarray(qd)
+            th1, th2, w1, w2 = q[..., 0], q[..., 1], qd[..., :1], qd[..., 1:2]
+        R_P = rot2(th2)
+        R_W = R_P @ rot1(th1) @ self.R0
+        a1_b = R_P @ self.a1_p
+        r_p1 = R_P @ self.d_p
+        omega_b = w1 * a1_b + w2 * self.a2_b
+        v_p1_b = w2 * cross(self.a2_b, r_p1)
+        return R_W, a1_b, r_p1, v_air_b - v_p1_b, omega_b
 
     def plate_rotation(self, theta2: float) -> np.ndarray:
         """R_P: plate axes -> body axes."""

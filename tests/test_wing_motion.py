@@ -1,0 +1,63 @@
+"""The one chain-to-wing-flow transform and the one Rodrigues rotation of the physics layer,
+against finite differences of the chain's pose and against the panel backend and its batched
+twin (which both use them)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from orchestrator.cosim.panel_backend import PanelBackend
+from orchestrator.io.build import chain_of
+from orchestrator.physics.kinematics import AxisRotation, cross
+from surrogate.panel_batch import BatchHingeMoments
+
+from .conftest import paper_spec
+
+
+def test_axis_rotation_is_a_rotation_about_its_axis_for_one_angle_and_many():
+    axis = np.array([0.6, 0.0, 0.8])
+    rot = AxisRotation(axis)
+    angles = np.array([-2.0, 0.0, 0.3, 1.2, 3.0])
+    many = rot(angles)
+    for k, a in enumerate(angles):
+        R = rot(float(a))
+        assert np.array_equal(R, many[k])          # one formula for both
+        assert np.allclose(R @ R.T, np.eye(3), atol=1e-15) and np.isclose(np.linalg.det(R), 1)
+        assert np.allclose(R @ axis, axis, atol=1e-15)
+        v = np.array([0.8, 0.0, -0.6])             # unit, normal to the axis
+        assert np.isclose(v @ R @ v, np.cos(a)) and np.allclose(cross(v, R @ v),
+                                                                np.sin(a) * axis)
+
+
+def test_wing_motion_matches_finite_differences_of_the_pose():
+    chain = chain_of(paper_spec())
+    q, qd = np.array([0.4, 0.9]), np.array([1.3, -0.7])
+    v_air = np.array([-40.0, 0.0, 0.0])
+    R_W, a1_b, r_p1, v_rel, omega = chain.wing_motion(q, qd, v_air)
+    h = 1e-6
+    plus, minus = chain.pose(q + h * qd), chain.pose(q - h * qd)
+    dR = (plus.R_W - minus.R_W) / (2 * h) @ R_W.T      # = [omega]x
+    assert np.allclose([dR[2, 1], dR[0, 2], dR[1, 0]], omega, atol=1e-8)
+    v_p1 = (plus.P1_b - minus.P1_b) / (2 * h)
+    assert np.allclose(v_rel, v_air - v_p1, atol=1e-8)
+    p = chain.pose(q)
+    assert np.allclose(R_W, p.R_W, atol=1e-15) and np.allclose(a1_b, p.a1_b, atol=1e-15)
+    assert np.allclose(r_p1, p.P1_b - chain.P2_b, atol=1e-15)
+
+
+def test_backend_and_batched_twin_share_the_transform():
+    spec = paper_spec()
+    chain = chain_of(spec)
+    backend = PanelBackend.from_spec(spec, chain)
+    rng = np.random.default_rng(5)
+    q, qd = rng.uniform(0, 1.5, (7, 2)), rng.uniform(-2, 2, (7, 2))
+    many = chain.wing_motion(q, qd, np.broadcast_to(backend.v_air_b, (7, 3)))
+    batch = BatchHingeMoments(backend).wing_flow(q, qd, np.full(7, spec.airspeed))
+    for k in range(7):
+        one = chain.wing_motion(tuple(q[k]), tuple(qd[k]), backend.v_air_b)
+        for a, b in zip(one, many):
+            assert np.array_equal(a, b[k])           # bit for bit, one state or many
+        v_w, w_w, R_W, a1_b, r_p1 = backend.wing_flow(tuple(q[k]), tuple(qd[k]))
+        assert np.array_equal(R_W, one[0]) and np.array_equal(v_w, one[0].T @ one[3])
+        assert np.allclose(batch[0][k], v_w, rtol=0, atol=1e-12)
+        assert np.allclose(batch[1][k], w_w, rtol=0, atol=1e-12)
