@@ -26,7 +26,7 @@ LABELS = {"min_torque": "minimum torque max(T1, T2) [N*m]", "deploy_time": "depl
 
 
 def _plt():
-    from .report import _plt as plt
+    from .report_figures import pyplot as plt
 
     return plt()
 
