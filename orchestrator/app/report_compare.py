@@ -10,7 +10,7 @@ import numpy as np
 
 from ..io.untrusted import output_file
 from ..results import Results
-from .report_figures import pyplot
+from .report_figures import pyplot, save
 from .report_table3 import csv_header, fmt
 
 
@@ -72,11 +72,8 @@ def write_compare(a: Results, b: Results, rows: list[dict], out: Path) -> list[P
         fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=4, fontsize=7,
                    frameon=False)
         fig.suptitle(f"{row['name']}: {row['mode']}, {row['airspeed']:g} m/s (solid A, dashed B)")
-        fig.tight_layout(rect=(0, 0.07, 1, 1))
-        png = output_file(out, "compare_", row["name"], ".png")
-        fig.savefig(png, dpi=90)
-        plt.close(fig)
-        files.append(png)
+        files.append(save(fig, output_file(out, "compare_", row["name"], ".png"),
+                          rect=(0, 0.07, 1, 1)))
     md_path = out / "compare.md"
     md_path.write_text("\n".join(md) + "\n")
     return [md_path] + files

@@ -22,6 +22,21 @@ def pyplot():
     return plt
 
 
+def save(fig, path: Path, rect=None) -> Path:
+    """Lay out (within ``rect`` of the figure, default all of it), write at the report's
+    resolution and free the figure."""
+    fig.tight_layout(**({"rect": rect} if rect is not None else {}))
+    fig.savefig(path, dpi=90)
+    pyplot().close(fig)
+    return path
+
+
+def _legend_right(ax) -> None:
+    """A grid, and the legend outside the axes on the right."""
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1), fontsize=8, frameon=False)
+
+
 def plot_case(r: Results, case_id: str, path: Path) -> Path:
     """theta, omega, hinge moment and drive torque vs time for one case."""
     plt = pyplot()
@@ -45,10 +60,7 @@ def plot_case(r: Results, case_id: str, path: Path) -> Path:
     T1, T2 = c.torques
     fig.suptitle(f"{c.name}: {c.mode}, {c.airspeed:g} m/s, T1/T2 = {fmt(T1)}/{fmt(T2)} N*m, "
                  f"{c.outcome}" + (f" in {c.deploy_time:.3f} s" if c.outcome.deployed else ""))
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save(fig, path, rect=(0, 0.05, 1, 1))
 
 
 def plot_surface(r: Results, name: str, path: Path, t_max: float = 1.0) -> Path:
@@ -105,10 +117,7 @@ def plot_surface(r: Results, name: str, path: Path, t_max: float = 1.0) -> Path:
               fontsize=8, frameon=False)
     fig.suptitle(f"{g.attrs['mode']}, {g.attrs['airspeed']:g} m/s: deployment time over "
                  f"{len(T1)} x {len(T2)} torque pairs")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 
 
 def _cell_edges(x: np.ndarray) -> np.ndarray:
@@ -181,10 +190,7 @@ def plot_feasibility(r: Results, name: str, path: Path) -> Path:
                  f"resolution {fm.unit:.2g} N*m)", fontsize=10)
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=2,
               fontsize=7, frameon=False)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 
 
 def plot_two_modes(r: Results, ids: list[str], path: Path, title: str) -> Path:
@@ -199,12 +205,8 @@ def plot_two_modes(r: Results, ids: list[str], path: Path, title: str) -> Path:
     ax.set_xlabel("time (s)")
     ax.set_ylabel("deployment angle (deg)")
     ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1), fontsize=8, frameon=False)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    _legend_right(ax)
+    return save(fig, path)
 
 
 def plot_modes_vs_airspeed(rows: list[dict], path: Path) -> Path | None:
@@ -225,9 +227,5 @@ def plot_modes_vs_airspeed(rows: list[dict], path: Path) -> Path | None:
     ax.set_xlabel("airspeed (m/s)")
     ax.set_ylabel("max(T1, T2) to deploy within t_max (N*m)")
     ax.set_title("Optimal mode: lowest curve at each airspeed")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1), fontsize=8, frameon=False)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    _legend_right(ax)
+    return save(fig, path)
