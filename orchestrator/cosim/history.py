@@ -69,54 +69,56 @@ CHANNELS: dict[str, tuple[int, str]] = {c.name: (c.columns, c.units) for c in CH
 BY_NAME: dict[str, Channel] = {c.name: c for c in (TIME, *CHANNEL_LIST)}
 
 
-def _columns() -> dict[str, slice]:
-    out, col = {TIME.name: slice(0, 1)}, 1
-    for c in CHANNEL_LIST:
-        out[c.name] = slice(col, col + c.columns)
-        col += c.columns
-    return out
-
-
-COLUMNS: dict[str, slice] = _columns()   # columns of each channel in a recorded row
-ROW_WIDTH = COLUMNS[CHANNEL_LIST[-1].name].stop   # t, then the channels in order
+# One recorded row, by name: t, the chain state y (angles, rates, then the drive, aero and joint
+# work per axis), the joint states, the hinge moments, the integrator's loads (accelerations,
+# drive, joint and reaction torques), energy and gravity moments, the coupling statistics; the
+# order of :func:`history_row`'s arguments. :func:`history_arrays` makes the channels by name.
+ROW: tuple[str, ...] = (
+    "t", "theta_1", "theta_2", "omega_1", "omega_2", "work_drive_1", "work_drive_2",
+    "work_aero_1", "work_aero_2", "work_joint_1", "work_joint_2", "joint_status_1",
+    "joint_status_2", "hinge_moment_aero_1", "hinge_moment_aero_2", "alpha_1", "alpha_2",
+    "torque_drive_1", "torque_drive_2", "torque_joint_1", "torque_joint_2",
+    "reaction_torque_1", "reaction_torque_2", "energy", "gravity_1", "gravity_2",
+    "coupling_iterations", "coupling_residual")
+ROW_INDEX: dict[str, int] = {name: k for k, name in enumerate(ROW)}
+ROW_WIDTH = len(ROW)
+_STATE = 10   # entries of the chain state y
 
 
 def history_row(t, y, status, Q, loads, energy_and_gravity, iters, resid) -> tuple:
-    """The recorded values at one step boundary, laid out by :data:`COLUMNS`.
+    """The recorded values at one step boundary, in :data:`ROW` order.
 
-    ``y`` is the chain state (theta1, theta2, omega1, omega2, then the drive, aero and joint
-    work per axis), ``status`` the joint states, ``Q`` the hinge moments [N*m], ``loads``
-    :meth:`~orchestrator.cosim.integrator.ChainIntegrator.loads` at (y, status, Q) and
-    ``energy_and_gravity`` the dynamics' (E, G1, G2) at y. Works on floats (one run) or on
-    arrays (lanes of a batch). The ``work_gravity`` columns hold the gravity power
-    -G_i omega_i here; :func:`history_arrays` integrates them over the steps (trapezoidal).
+    ``y`` is the chain state (theta1, theta2 [rad], omega1, omega2 [rad/s], then the drive,
+    aero and joint work [J] per axis), ``status`` the joint states, ``Q`` the hinge moments
+    [N*m], ``loads`` :meth:`~orchestrator.cosim.integrator.ChainIntegrator.loads` at
+    (y, status, Q) (a1, a2, td1, td2, tj1, tj2, R1, R2) and ``energy_and_gravity`` the
+    dynamics' (E [J], G1, G2 [N*m]) at y. Works on floats (one run) or on arrays (lanes of a
+    batch).
     """
-    a1, a2, td1, td2, tj1, tj2, R1, R2 = loads
-    energy, G1, G2 = energy_and_gravity
-    values = {"t": (t,), "theta": (y[0], y[1]), "omega": (y[2], y[3]), "alpha": (a1, a2),
-              "hinge_moment_aero": (Q[0], Q[1]), "torque_drive": (td1, td2),
-              "torque_joint": (tj1, tj2), "reaction_torque": (R1, R2),
-              "joint_status": (status[0], status[1]), "work_drive": (y[4], y[5]),
-              "work_aero": (y[6], y[7]), "work_joint": (y[8], y[9]),
-              "work_gravity": (-G1 * y[2], -G2 * y[3]), "energy": (energy,),
-              "coupling_iterations": (iters,), "coupling_residual": (resid,)}
-    return tuple(v for name in COLUMNS for v in values[name])
+    return (t, *y[:_STATE], *status, *Q, *loads, *energy_and_gravity, iters, resid)
 
 
 def history_arrays(table: np.ndarray) -> dict[str, np.ndarray]:
-    """``RunResult.arrays`` (``t`` and every channel, in its dtype) from the (n, ROW_WIDTH)
-    table of :func:`history_row` rows."""
+    """``RunResult.arrays`` (``t`` and every channel of :data:`CHANNEL_LIST`, in its dtype)
+    from the (n, ROW_WIDTH) table of :func:`history_row` rows. ``work_gravity`` is the
+    trapezoidal integral over the steps of the gravity power -G_i omega_i."""
     table = np.array(table, dtype=float).reshape(-1, ROW_WIDTH)
-    t, gravity = table[:, COLUMNS["t"]][:, 0], COLUMNS["work_gravity"]
-    power = table[:, gravity]
+
+    def field(name: str) -> np.ndarray:
+        return table[:, ROW_INDEX[name]]
+
+    t = field("t")
+    power = np.column_stack([-field(f"gravity_{i}") * field(f"omega_{i}") for i in (1, 2)])
     work = np.zeros_like(power)
     if len(t) > 1:
         work[1:] = np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t)[:, None], axis=0)
-    table[:, gravity] = work
-    out = {}
-    for name, cols in COLUMNS.items():
-        block = table[:, cols]
-        ch = BY_NAME[name]
-        arr = block.copy() if ch.columns > 1 else block[:, 0].copy()
-        out[name] = arr if ch.dtype == "f8" else arr.astype(ch.dtype)
+    out = {"t": t.copy()}
+    for ch in CHANNEL_LIST:
+        if ch.name == "work_gravity":
+            arr = work
+        elif ch.columns == 1:
+            arr = field(ch.name).copy()
+        else:
+            arr = np.column_stack([field(f"{ch.name}_{i}") for i in (1, 2)])
+        out[ch.name] = arr if ch.dtype == "f8" else arr.astype(ch.dtype)
     return out

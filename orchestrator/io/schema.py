@@ -43,12 +43,12 @@ TEXT = h5py.string_dtype("utf-8")   # variable length
 class Item:
     """An attribute, a dataset or a table column.
 
-    `kind`: `text`, `number` (a float), `integer`, or the shape of a numeric array such
-    as `(2,)`, `(n,)`, `(n, 2)` (`n`, `m`, `p`: any length; in a case group `n`
-    is the rows of `t`). `dtype`: the stored numpy dtype of a number, an array or a table
-    column. `when`: empty for a member every group of its kind has, else when it is written.
-    `max_len`: the longest text a reader accepts. `units_attr`: a dataset carries its units
-    in a `units` attribute."""
+    ``kind``: ``text``, ``number`` (a float), ``integer``, or the shape of a numeric array such
+    as ``(2,)``, ``(n,)``, ``(n, 2)`` (``n``, ``m``, ``p``: any length; in a case group ``n``
+    is the rows of ``t``). ``dtype``: the stored numpy dtype of a number, an array or a table
+    column. ``when``: empty for a member every group of its kind has, else when it is written.
+    ``max_len``: the longest text a reader accepts. ``units_attr``: a dataset carries its units
+    in a ``units`` attribute."""
 
     name: str
     kind: str
@@ -61,8 +61,8 @@ class Item:
 
     @property
     def dims(self) -> tuple[int | str, ...] | None:
-        """The shape of an array kind, lengths as ints and any-length letters as str: `(n,
-        2)` -> ('n', 2); None for a scalar or a text."""
+        """The shape of an array kind, lengths as ints and any-length letters as str: ``(n,
+        2)`` -> ('n', 2); None for a scalar or a text."""
         if not self.kind.startswith("("):
             return None
         parts = [p.strip() for p in self.kind.strip("()").split(",") if p.strip()]
@@ -76,8 +76,8 @@ class Item:
 
 @dataclass(frozen=True)
 class Group:
-    """A group of the file: its HDF5 path (`<...>`: one group per case), what it is, its
-    attributes and its datasets; `tables` maps a compound dataset to its columns."""
+    """A group of the file: its HDF5 path (``<...>``: one group per case), what it is, its
+    attributes and its datasets; ``tables`` maps a compound dataset to its columns."""
 
     path: str
     description: str
@@ -94,8 +94,7 @@ class Group:
 
 
 def _channel(c) -> Item:
-    return Item(c.name, "(n,)" if c.columns == 1 else f"(n, {c.columns})", c.units,
-                c.description, dtype=c.dtype)
+    return Item(c.name, c.shape, c.units, c.description, dtype=c.dtype)
 
 
 ROOT = Group("/", "the file", (
