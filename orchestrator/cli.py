@@ -18,6 +18,16 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .cli_options import (
+    add_backend_option,
+    add_max_cases,
+    add_out_options,
+    add_pool_options,
+    add_progress_options,
+    out_dir,
+    out_file,
+    results_writer_of,
+)
 from .errors import BusyError, SpecError
 from .logs import configure, level_of
 
@@ -69,29 +79,6 @@ REPRODUCE_WORKERS = 2  # the paper's study is 15 independent cases: use both cor
 MAX_LINE = 300  # error lines are cut to this length (a hostile value is never echoed whole)
 
 
-def _out_file(args, kind: str) -> Path:
-    """``--out`` of a command that replaces its output: refused unless absent or (with
-    ``--force``) a file of the same kind."""
-    from .io.ownership import check_out
-
-    check_out(args.out, kind, force=args.force)
-    return Path(args.out)
-
-
-def _writer(args):
-    """The writer session of a results ``--out`` (lock, stale temporary files, ownership)."""
-    from .io.ownership import results_writer
-
-    return results_writer(args.out, force=args.force, wait=args.wait)
-
-
-def _out_dir(path: str) -> Path:
-    p = Path(path)
-    if p.exists() and not p.is_dir():
-        raise SpecError(f"--out: {path} exists and is not a folder")
-    return p
-
-
 def cmd_validate(args) -> int:
     from .io.spec import load_cases
 
@@ -116,7 +103,7 @@ def cmd_run(args) -> int:
 
     spec = load_case(args.case).with_backend(args.backend)
     out = Path(args.out)
-    with _writer(args) as update:
+    with results_writer_of(args) as update:
         result = run_case(spec, error_estimate=args.error_estimate)
         backend = result.meta["backend"]
         write_run(out, spec, result, backend=backend, update=update)
@@ -132,7 +119,7 @@ def cmd_sweep(args) -> int:
     cases = [c.with_backend(args.backend)
              for c in load_cases(args.spec, max_cases=args.max_cases)]
     out = Path(args.out)
-    with _writer(args), executor(args.workers, args.scheduler) as pool:
+    with results_writer_of(args), executor(args.workers, args.scheduler) as pool:
         stats = run_sweep(cases, out, pool, progress=args.progress, replace=args.force)
     print(f"{out}: {stats.total} cases, {stats.computed} computed, {stats.skipped} already "
           f"complete, {stats.failed} failed, {stats.seconds:.1f} s")
@@ -161,7 +148,7 @@ def cmd_mintorque(args) -> int:
                         f"N*m, got {args.topology}")
     if args.surface == 1 or args.surface < 0 or args.surface > 50:
         raise SpecError(f"--surface: must be 0 (none) or 2..50 grid points, got {args.surface}")
-    with _writer(args) as update:
+    with results_writer_of(args) as update:
         try:
             with executor(args.workers, args.scheduler) as pool:
                 studies = run_study(cases, pool, cap=args.cap, tol=args.tol,
@@ -237,7 +224,7 @@ def cmd_reproduce(args) -> int:
     from .app.reproduce import reproduce
     from .results import Results
 
-    out = _out_dir(args.out)
+    out = out_dir(args.out)
     info = reproduce(out, workers=args.workers, scheduler=args.scheduler, cases_dir=args.cases,
                      grid=args.surface, progress=args.progress)
     with Results(info["results"]) as r:
@@ -374,7 +361,7 @@ def cmd_polar(args) -> int:
                             f"got {args.rate!r}") from None
         if axis not in (1, 2) or not abs(rate) < 1e4:
             raise SpecError(f"--rate: OMEGA finite below 1e4 rad/s, AXIS 1 or 2, got {args.rate!r}")
-    out = _out_file(args, "polar")
+    out = out_file(args, "polar")
     p = polar(spec, alphas, rate, axis)
     write_polar_csv(p, out)
     i90 = int(np.argmin(np.abs(alphas - 90.0)))
@@ -396,7 +383,7 @@ def cmd_report(args) -> int:
     if args.compare is not None:
         with Results(args.results) as a, Results(args.compare) as b:
             common = len(compare_rows(a, b))
-    out = _out_dir(args.out)
+    out = out_dir(args.out)
     files = build_report(Path(args.results), out, compare=args.compare)
     print(f"{len(files)} files written to {out}/; open {out}/index.html")
     if not common:
@@ -413,7 +400,7 @@ def cmd_ingest(args) -> int:
     if (Path(args.fluent_dir) / "manifest.csv").is_file() and \
             _is_openfoam_tree(Path(args.fluent_dir)):
         return ingest_openfoam(args, out)
-    with _writer(args) as update:
+    with results_writer_of(args) as update:
         lines = ingest(Path(args.fluent_dir), out, update=update)
     for line in lines:
         print(line)
@@ -437,7 +424,7 @@ def ingest_openfoam(args, out: Path) -> int:
     from .app.cfd import ingest_poses
     from .io.hdf5 import atomic_h5
 
-    with _writer(args) as update, atomic_h5(out, update=update) as f:
+    with results_writer_of(args) as update, atomic_h5(out, update=update) as f:
         lines = ingest_poses(Path(args.fluent_dir), f)
     for line in lines:
         print(line)
@@ -453,7 +440,7 @@ def cmd_surrogate(args) -> int:
     from surrogate import commands
 
     if args.surrogate_command == "build":
-        args.out_path = _out_file(args, "surrogate")
+        args.out_path = out_file(args, "surrogate")
         return commands.build_command(args)
     return commands.check_command(args)
 
@@ -461,49 +448,11 @@ def cmd_surrogate(args) -> int:
 def cmd_calibrate(args) -> int:
     from surrogate import commands
 
-    args.out_path = _out_file(args, "calibrated")
+    args.out_path = out_file(args, "calibrated")
     beside = args.out_path.with_suffix(".h5")  # the calibrated surrogate, when one is needed
     if beside.exists():
-        _out_file(argparse.Namespace(out=beside, force=args.force), "surrogate")
+        out_file(argparse.Namespace(out=beside, force=args.force), "surrogate")
     return commands.calibrate_command(args)
-
-
-def _add_backend_option(p: argparse.ArgumentParser) -> None:
-    from .io.backend_registry import default_kinds
-
-    p.add_argument("--backend", choices=default_kinds(),
-                   help="override the spec's backend with a kind's defaults (part of the case "
-                        "identity)")
-
-
-def _add_out_options(p: argparse.ArgumentParser, results: bool = True) -> None:
-    if results:
-        p.add_argument("--force", action="store_true",
-                       help="replace an existing results file instead of adding to it")
-        p.add_argument("--wait", action="store_true",
-                       help="wait while another process writes --out (default: refuse)")
-    else:
-        p.add_argument("--force", action="store_true",
-                       help="replace an existing output file written by this command")
-
-
-def _add_max_cases(p: argparse.ArgumentParser) -> None:
-    from .io.spec import DEFAULT_MAX_CASES, MAX_CASES
-
-    p.add_argument("--max-cases", type=int, default=DEFAULT_MAX_CASES, metavar="N",
-                   help=f"refuse a sweep of more than N cases (at most {MAX_CASES})")
-
-
-def _add_progress_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                   help="draw a progress bar on stderr (default: only when stderr is a "
-                   "terminal)")
-
-
-def _add_pool_options(p: argparse.ArgumentParser, workers: int = 1) -> None:
-    p.add_argument("--workers", type=int, default=workers, help="local worker processes")
-    p.add_argument("--scheduler", help="dask.distributed scheduler address (optional extra)")
-    _add_progress_options(p)
 
 
 def _add_verbosity_options(p: argparse.ArgumentParser, default=0) -> None:
@@ -537,7 +486,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("validate", help="check a spec and print it resolved (or its errors)")
     p.add_argument("spec", help="case or sweep spec (.yaml)")
-    _add_max_cases(p)
+    add_max_cases(p)
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("run", help="co-simulate one case and write it to HDF5")
@@ -547,17 +496,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--error-estimate", action="store_true",
                    help="also run the case at dt/2 and report the coupling-error estimate "
                         "(Richardson) of deploy time and angles at the latches")
-    _add_out_options(p)
-    _add_backend_option(p)
+    add_out_options(p)
+    add_backend_option(p)
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("sweep", help="run every case of a sweep spec; resumes after a stop")
     p.add_argument("spec", help="case or sweep spec (.yaml)")
     p.add_argument("--out", required=True, help="results file (.h5); reused to resume")
-    _add_out_options(p)
-    _add_max_cases(p)
-    _add_backend_option(p)
-    _add_pool_options(p)
+    add_out_options(p)
+    add_max_cases(p)
+    add_backend_option(p)
+    add_pool_options(p)
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("mintorque", help="minimum constant drive torques for deployment "
@@ -573,10 +522,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="smallest quadtree cell of the map, N*m")
     p.add_argument("--surface", type=int, default=0,
                    help="also the deployment-time surface on an N x N torque grid (0: none)")
-    _add_out_options(p)
-    _add_max_cases(p)
-    _add_backend_option(p)
-    _add_pool_options(p)
+    add_out_options(p)
+    add_max_cases(p)
+    add_backend_option(p)
+    add_pool_options(p)
     p.set_defaults(func=cmd_mintorque)
 
     p = sub.add_parser("reproduce", help="the paper's whole study: min torques, Table 3, "
@@ -586,7 +535,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--surface", type=int, default=0,
                    help="also regular deployment-time surfaces, N x N (0: none, the "
                         "feasibility maps carry the deployment times)")
-    _add_pool_options(p, workers=REPRODUCE_WORKERS)
+    add_pool_options(p, workers=REPRODUCE_WORKERS)
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("generate", help="Fluent case folders (journal, motion UDF, scripts)")
@@ -597,7 +546,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--throttle", type=int, help="max. concurrent array tasks")
     p.add_argument("--solver", choices=("fluent", "openfoam"), default="fluent",
                    help="Fluent journals and UDFs, or OpenFOAM static-pose cases")
-    _add_max_cases(p)
+    add_max_cases(p)
     p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("validate-aero", help="the panel model against OpenFOAM at static poses "
@@ -609,7 +558,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="only print the error tables of a finished study's poses.csv")
     p.add_argument("--collect", action="store_true",
                    help="do not run: tabulate the runs that have finished so far")
-    _add_progress_options(p)
+    add_progress_options(p)
     p.set_defaults(func=cmd_validate_aero)
 
     p = sub.add_parser("cfd", help="run generated OpenFOAM cases")
@@ -621,7 +570,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "openfoam.ranks)")
     c.add_argument("--slurm", action="store_true",
                    help="print the SLURM array script instead of running")
-    _add_progress_options(c)
+    add_progress_options(c)
     c.set_defaults(func=cmd_cfd_run)
 
     p = sub.add_parser("polar", help="static (or steady-rotation) polar of the spec's wing")
@@ -629,7 +578,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--alpha", required=True, help="START:STOP:STEP in degrees")
     p.add_argument("--rate", help="steady rotation OMEGA[:AXIS], rad/s about axis 1 or 2")
     p.add_argument("--out", required=True, help="CSV file")
-    _add_out_options(p, results=False)
+    add_out_options(p, results=False)
     p.set_defaults(func=cmd_polar)
 
     p = sub.add_parser("report", help="tables, figures and index.html from a results file")
@@ -642,7 +591,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("fluent_dir", help="folder of Fluent or OpenFOAM case folders (as written "
                    "by `foldwing generate`, after the runs)")
     p.add_argument("--out", required=True, help="results file (.h5), created or updated")
-    _add_out_options(p)
+    add_out_options(p)
     p.set_defaults(func=cmd_ingest)
 
     p = sub.add_parser("surrogate", help="fast hinge-moment surrogate of the panel model "
@@ -651,13 +600,13 @@ def build_parser() -> argparse.ArgumentParser:
     q = ssub.add_parser("build", help="sample the spec's panel model and write S.h5")
     q.add_argument("spec", help="spec (.yaml) of the wing to tabulate")
     q.add_argument("--out", required=True, help="surrogate file (.h5)")
-    _add_out_options(q, results=False)
+    add_out_options(q, results=False)
     q.add_argument("--grid", help="points N1,N2,N3,N4 in theta1, theta2, phi, chi (odd; "
                    "default 25,25,49,49)")
     q.add_argument("--validation", type=int, default=4000, help="held-out states")
     q.add_argument("--seed", type=int, default=0, help="seed of the held-out states")
     q.add_argument("--workers", type=int, default=1, help="local worker processes")
-    _add_progress_options(q)
+    add_progress_options(q)
     q.set_defaults(func=cmd_surrogate)
     q = ssub.add_parser("check", help="show a surrogate file and recheck it against the panel "
                         "model")
@@ -669,18 +618,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("results", help="results file (.h5) with ingested Fluent cases")
     p.add_argument("--out", required=True, help="calibrated spec (.yaml); a calibrated "
                    "surrogate (.h5) is written beside it when needed")
-    _add_out_options(p, results=False)
+    add_out_options(p, results=False)
     p.add_argument("--holdout", help="comma-separated case names kept out of the fit "
                    "(default: every third case)")
     p.add_argument("--params", help="comma-separated subset of cd90_scale,cp_shift,"
                    "damping_scale (default: all three)")
     p.add_argument("--grid", help="grid of the calibrated surrogate (see surrogate build)")
     p.add_argument("--workers", type=int, default=1, help="local worker processes")
-    _add_progress_options(p)
+    add_progress_options(p)
     p.set_defaults(func=cmd_calibrate)
 
     from .cli_uq import register  # uncertainty and design studies
-    register(sub, _add_out_options, _add_max_cases, _add_pool_options)
+    register(sub, add_out_options, add_max_cases, add_pool_options)
     return ap
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from .cli_options import results_writer_of
 from .errors import SpecError
 
 
@@ -38,7 +39,6 @@ def cmd_uncertainty(args) -> int:
     from .app.execution import executor
     from .app.uncertainty import read_outputs, run_design
     from .app.uncertainty_io import write_uncertainty
-    from .cli import _writer
     from .io.hdf5 import atomic_h5
     from .uq.design import load_design
 
@@ -50,7 +50,7 @@ def cmd_uncertainty(args) -> int:
                         f"got {args.tol}")
     design = load_design(args.spec, max_cases=args.max_cases)
     out = Path(args.out)
-    with _writer(args):
+    with results_writer_of(args):
         if not args.force:
             _check_metric_of_file(out, {c.case_id for c in design.all_cases}, metric,
                                   args.cap, args.tol)
@@ -128,7 +128,6 @@ def register(sub, add_out_options, add_max_cases, add_pool_options) -> None:
 def cmd_design(args) -> int:
     from .app.design import describe, design_task, load_limits_spec, write_design
     from .app.execution import completed, executor, interruptible
-    from .cli import _writer
     from .io.hdf5 import atomic_h5
 
     if not (0 < args.cap <= 1000):
@@ -140,7 +139,7 @@ def cmd_design(args) -> int:
     cases, limits = load_limits_spec(args.spec, max_cases=args.max_cases)
     out = Path(args.out)
     done = []
-    with _writer(args) as update:
+    with results_writer_of(args) as update:
         try:
             with executor(args.workers, args.scheduler) as pool, interruptible():
                 futs = [pool.submit(design_task, c.canonical_json(), limits.model_dump_json(),
