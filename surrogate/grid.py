@@ -124,16 +124,17 @@ def interpolate(grid: Grid, table: np.ndarray, X) -> np.ndarray:
     flat = table.reshape(-1, k)
     strides = np.cumprod((grid.shape[1:] + (1,))[::-1])[::-1]
     i, f = _cells(grid, X)
-    # the 2^ndim corners of each point's cell: weights (products of 1 - f and f, axis by axis)
-    # and offsets from the cell's first node, built one axis at a time
-    w = np.ones((n, 1))
-    off = np.zeros(1, dtype=np.int64)
-    for d in range(len(grid.axes)):
-        fd = f[:, d:d + 1]
-        w = np.concatenate((w * (1.0 - fd), w * fd), axis=1).reshape(n, 2, -1)
-        w = w.transpose(0, 2, 1).reshape(n, -1)
+    # the 2^ndim corners of each point's cell, first axis slowest: weights (products of 1 - f
+    # and f, axis by axis; built as (corners, n), points fastest) and offsets from the cell's
+    # first node
+    f = f.T
+    w = np.stack((1.0 - f[0], f[0]))
+    off = np.array([0, strides[0]])
+    for d in range(1, len(grid.axes)):
+        w = (w[:, None, :] * np.stack((1.0 - f[d], f[d]))[None, :, :]).reshape(-1, n)
         off = (off[:, None] + np.array([0, strides[d]])).reshape(-1)
-    return np.einsum("nc,nck->nk", w, flat[(i @ strides)[:, None] + off])
+    corners = np.take(flat, (i @ strides)[:, None] + off, axis=0)
+    return np.einsum("nc,nck->nk", np.ascontiguousarray(w.T), corners)
 
 
 def locator(a: Axis):

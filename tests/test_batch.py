@@ -42,6 +42,23 @@ def every_batch_batched(monkeypatch):
     monkeypatch.setattr("orchestrator.cosim.batch.MIN_LANES", 1)
 
 
+@pytest.fixture(params=["lane by lane", "as arrays"])
+def contacts(request, monkeypatch):
+    """Both ways a batch finishes the steps that contain contacts: each such lane by its own
+    ``ChainIntegrator`` (few in a step), or all of them together as arrays (``lane_events``,
+    forced here from one lane on); the fixture checks that the arrays were used."""
+    calls = []
+    if request.param == "as arrays":
+        from orchestrator.cosim import lane_events
+
+        monkeypatch.setattr(lane_events, "MIN_LANES", 1)
+        finish = lane_events.finish_contact_steps
+        monkeypatch.setattr(lane_events, "finish_contact_steps",
+                            lambda *a: calls.append(len(a[1])) or finish(*a))
+    yield request.param
+    assert (request.param == "as arrays") == bool(calls)
+
+
 def scalar_run(spec) -> RunResult:
     return fw.run_case(spec)
 
@@ -78,7 +95,7 @@ def _pairs(spec):
     return [(T1, T2), (0.6 * T1, 0.6 * T2), (T1 + 6.0, T2 + 6.0)]
 
 
-def test_paper_cases_at_several_torque_pairs_equal_the_scalar_runs():
+def test_paper_cases_at_several_torque_pairs_equal_the_scalar_runs(contacts):
     """The 15 paper cases x 3 torque pairs: one batch (one wing) mixing modes and airspeeds."""
     specs = [with_torques(fw.load_case(p), T1, T2) for p in PAPER_CASES
              for T1, T2 in _pairs(fw.load_case(p))]
@@ -115,7 +132,7 @@ def with_drive(data: dict, drive: dict):
     return validate_case({**data, "drive": drive}, "test")
 
 
-def test_random_lanes_mixing_modes_airspeeds_air_losses_and_motors_equal_the_scalar_runs():
+def test_random_lanes_mixing_modes_airspeeds_air_losses_and_motors_equal_the_scalar_runs(contacts):
     rng = np.random.default_rng(12)
     specs = [_random_spec(rng, i) for i in range(18)]
     got = fw.run_batch(specs)
@@ -124,7 +141,7 @@ def test_random_lanes_mixing_modes_airspeeds_air_losses_and_motors_equal_the_sca
     assert len({g.outcome for g in got}) >= 2
 
 
-def test_vacuum_and_analytic_lanes_are_the_scalar_runs_bit_for_bit():
+def test_vacuum_and_analytic_lanes_are_the_scalar_runs_bit_for_bit(contacts):
     """No aero kernel: the batch does the scalar arithmetic in another layout, so every number
     (histories, events, energy) is equal, not just close."""
     rng = np.random.default_rng(3)

@@ -164,7 +164,7 @@ class _Chunk:
     arrival: np.ndarray                 # (2, n) s
     furthest: np.ndarray                # (2, n) rad
     events: list[list]
-    history: np.ndarray | None = None   # (n, rows, ROW_WIDTH): a lane's rows contiguous
+    history: np.ndarray | None = None   # (rows, ROW_WIDTH, n): a step's rows contiguous
     rows: np.ndarray | None = None      # (n,) recorded rows per lane
     scalar: dict[int, RunResult] = field(default_factory=dict)
 
@@ -173,7 +173,7 @@ class _Chunk:
             if k in self.scalar:
                 yield self.scalar[k]
                 continue
-            yield RunResult(arrays=history_arrays(self.history[k, :self.rows[k]]),
+            yield RunResult(arrays=history_arrays(self.history[:self.rows[k], :, k]),
                             events=list(self.events[k]), outcome=self.outcome[k],
                             arrival=(float(self.arrival[0, k]), float(self.arrival[1, k])))
 
@@ -237,8 +237,8 @@ class _Batch:
             out.events[k] = e
         if self.record:
             # rows [0, rows[k]) of lane k are written before they are read; np.empty leaves the
-            # pages of rows a lane never reaches (it ended early) untouched
-            out.history = np.empty((len(out.lanes), int(self.n_steps.max()) + 1, ROW_WIDTH))
+            # pages of the steps after the last lane ended untouched
+            out.history = np.empty((int(self.n_steps.max()) + 1, ROW_WIDTH, len(out.lanes)))
             out.rows = np.zeros(len(out.lanes), dtype=np.int64)
         self.furthest = np.full((2, n), -math.inf)
         self.rows = np.zeros(n, dtype=np.int64)
@@ -300,10 +300,10 @@ class _Batch:
                 values = history_row(
                     t, Y, self.S, Q, self.integ.loads(Y, self.S, Q),
                     self.integ.dynamics.energy_and_gravity(Y[0], Y[1], Y[2], Y[3], np), 1, 0.0)
-            block = np.empty((len(ids), ROW_WIDTH))
+            block = np.empty((ROW_WIDTH, len(ids)))
             for j, v in enumerate(values):
-                block[:, j] = v
-            self.out.history[self.where[ids], self.rows[ids]] = block
+                block[j] = v
+            self.out.history[self.rows[ids], :, self.where[ids]] = block.T
         self.rows[ids] += 1
 
     def _finish_ended(self, n_step: int) -> None:
@@ -327,7 +327,9 @@ class _Batch:
             out.furthest[:, k] = self.furthest[:, lane] if rows else math.nan
             if self.record:
                 out.rows[k] = rows
-        keep = np.setdiff1d(np.arange(len(self.ids)), np.fromiter(reasons, dtype=np.int64))
+        leave = np.zeros(len(self.ids), dtype=bool)
+        leave[np.fromiter(reasons, dtype=np.int64)] = True
+        keep = np.flatnonzero(~leave)
         self.ids = self.ids[keep]
         self.Y, self.S, self.arr = self.Y[:, keep], self.S[:, keep], self.arr[:, keep]
         self.Q = self.Q[:, keep]

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from . import lane_events
 from .integrator import ChainIntegrator, ChainState
 from .joints import JointStatus, loss_torque, motor_torque
 
@@ -135,6 +136,11 @@ class LaneIntegrator:
     def __len__(self) -> int:
         return len(self.integrators)
 
+    @staticmethod
+    def masks(S: np.ndarray) -> _Masks:
+        """The status masks of a step taken with statuses S (2, n)."""
+        return _Masks.of(S)
+
     # -- torques and accelerations ------------------------------------------------------------
     def _drive(self, i: int, omega: np.ndarray, m: _Masks, which: str):
         """Drive torque of axis i [N*m] on the lanes where it acts (``which``: 'free' or
@@ -239,7 +245,12 @@ class LaneIntegrator:
             m = _Masks.of(S)
             Y1 = self._rk4(Y, (t + h) - t, m, Q)   # the scalar step: t_end - t, rounded
         contact = m.free & ((Y1[:2] >= self.deployed) | (Y1[:2] < self.stowed))
-        for k in np.flatnonzero(contact[0] | contact[1]):
+        cols = np.flatnonzero(contact[0] | contact[1])
+        if len(cols) >= lane_events.MIN_LANES:
+            lane_events.finish_contact_steps(self, cols, Y, Y1, S, arrival, events, t, h,
+                                             load, Q)
+            return Y1
+        for k in cols:
             st = ChainState(y=tuple(Y[:, k].tolist()),
                             status=[_STATUS[S0[0, k]], _STATUS[S0[1, k]]], events=events[k],
                             arrival=arrival[:, k].tolist())
