@@ -40,7 +40,7 @@ import numpy as np
 from .backends import Backend
 from .integrator import ChainIntegrator, ChainState
 from .lane_backends import bytes_per_lane, lane_backend
-from .lanes import LaneIntegrator
+from .lanes import LaneIntegrator, object_array
 from .loop import (
     ROW_WIDTH,
     CouplingSettings,
@@ -164,7 +164,7 @@ class _Chunk:
     arrival: np.ndarray                 # (2, n) s
     furthest: np.ndarray                # (2, n) rad
     events: list[list]
-    history: np.ndarray | None = None   # (rows, ROW_WIDTH, n): a step's rows contiguous
+    history: np.ndarray | None = None   # (n, rows, ROW_WIDTH): a lane's rows contiguous
     rows: np.ndarray | None = None      # (n,) recorded rows per lane
     scalar: dict[int, RunResult] = field(default_factory=dict)
 
@@ -173,7 +173,7 @@ class _Chunk:
             if k in self.scalar:
                 yield self.scalar[k]
                 continue
-            yield RunResult(arrays=history_arrays(self.history[:self.rows[k], :, k]),
+            yield RunResult(arrays=history_arrays(self.history[k, :self.rows[k]]),
                             events=list(self.events[k]), outcome=self.outcome[k],
                             arrival=(float(self.arrival[0, k]), float(self.arrival[1, k])))
 
@@ -229,16 +229,16 @@ class _Batch:
         self.Y = np.array([st.y for st in states], dtype=float).T.copy()
         self.S = np.array([[int(s) for s in st.status] for st in states], dtype=np.int8).T.copy()
         self.arr = np.array([st.arrival for st in states], dtype=float).T.copy()
-        self.events = [st.events for st in states]
-        self.active_events = list(self.events)   # of the columns
+        self.events = object_array([st.events for st in states])
+        self.active_events = self.events         # of the columns
         self.ids = np.arange(n)              # batch lane of each column
         self.out, self.where = out, where
         for k, e in zip(where, self.events):
             out.events[k] = e
         if self.record:
             # rows [0, rows[k]) of lane k are written before they are read; np.empty leaves the
-            # pages of the steps after the last lane ended untouched
-            out.history = np.empty((int(self.n_steps.max()) + 1, ROW_WIDTH, len(out.lanes)))
+            # pages of rows a lane never reaches (it ended early) untouched
+            out.history = np.empty((len(out.lanes), int(self.n_steps.max()) + 1, ROW_WIDTH))
             out.rows = np.zeros(len(out.lanes), dtype=np.int64)
         self.furthest = np.full((2, n), -math.inf)
         self.rows = np.zeros(n, dtype=np.int64)
@@ -300,10 +300,10 @@ class _Batch:
                 values = history_row(
                     t, Y, self.S, Q, self.integ.loads(Y, self.S, Q),
                     self.integ.dynamics.energy_and_gravity(Y[0], Y[1], Y[2], Y[3], np), 1, 0.0)
-            block = np.empty((ROW_WIDTH, len(ids)))
+            block = np.empty((ROW_WIDTH, len(ids)))   # filled by rows: lanes contiguous
             for j, v in enumerate(values):
                 block[j] = v
-            self.out.history[self.rows[ids], :, self.where[ids]] = block.T
+            self.out.history[self.where[ids], self.rows[ids]] = block.T
         self.rows[ids] += 1
 
     def _finish_ended(self, n_step: int) -> None:
@@ -334,4 +334,4 @@ class _Batch:
         self.Y, self.S, self.arr = self.Y[:, keep], self.S[:, keep], self.arr[:, keep]
         self.Q = self.Q[:, keep]
         self.integ = self.integ.take(keep)
-        self.active_events = [self.events[i] for i in self.ids]
+        self.active_events = self.events[self.ids]

@@ -30,8 +30,8 @@ from .joints import JointStatus
 
 #: fewer contact lanes than this in a step are redone one by one by their ``ChainIntegrator``
 #: (the same numbers): a numpy RK4 on a few lanes costs ~15 scalar ones, so the arrays pay from
-#: a dozen lanes (``bench/batch.py``)
-MIN_LANES = 12
+#: about 20 lanes (measured: ~0.57 ms a step + 66 us a lane, against 96 us a lane)
+MIN_LANES = 20
 #: Newton iterations at most (``ChainIntegrator._locate``)
 NEWTON_ITERATIONS = 30
 #: a step is over when less than this remains of it [s] (``ChainIntegrator.advance``)

@@ -34,6 +34,14 @@ STOP_HIGH = int(JointStatus.STOP_HIGH)
 _STATUS = tuple(JointStatus)
 
 
+def object_array(items: Sequence) -> np.ndarray:
+    """(n,) array of the objects ``items`` (taking lanes from it is one numpy call)."""
+    out = np.empty(len(items), dtype=object)
+    for k, item in enumerate(items):
+        out[k] = item
+    return out
+
+
 def stack_dynamics(models: Sequence):
     """One dynamics object for all lanes: the shared one if every lane has the same model, else
     the same class with each coefficient an (n,) array (lane k: element k)."""
@@ -98,25 +106,30 @@ class LaneIntegrator:
     """The vectorised twin of n ``ChainIntegrator`` objects (see the module docstring)."""
 
     def __init__(self, integrators: Sequence[ChainIntegrator]):
-        self.integrators = list(integrators)
+        self.integrators = object_array(integrators)
         self.dynamics = stack_dynamics([ig.dynamics for ig in self.integrators])
         self._stacked = self.dynamics is not self.integrators[0].dynamics
 
         def per_axis(get):
-            return np.array([[get(ig, i) for ig in self.integrators] for i in (0, 1)])
+            return [[get(ig, i) for ig in self.integrators] for i in (0, 1)]
 
-        self.stowed = per_axis(lambda ig, i: ig.joints[i].stowed)
-        self.deployed = per_axis(lambda ig, i: ig.joints[i].deployed)
-        self.damping = per_axis(lambda ig, i: ig.joints[i].damping)
-        self.friction = per_axis(lambda ig, i: ig.joints[i].friction)
-        self.friction_speed = per_axis(lambda ig, i: ig.joints[i].friction_speed)
-        self.torque = per_axis(lambda ig, i: ig.drives[i].torque)
-        self.stall_torque = per_axis(lambda ig, i: ig.drives[i].stall_torque)
-        self.free_speed = per_axis(lambda ig, i: ig.drives[i].free_speed)
-        self.motor = per_axis(lambda ig, i: ig.drives[i].kind != "constant")
+        # (parameter, axis, lane), one array so that taking lanes is one call
+        self._params = np.array([
+            per_axis(lambda ig, i: ig.joints[i].stowed),
+            per_axis(lambda ig, i: ig.joints[i].deployed),
+            per_axis(lambda ig, i: ig.joints[i].damping),
+            per_axis(lambda ig, i: ig.joints[i].friction),
+            per_axis(lambda ig, i: ig.joints[i].friction_speed),
+            per_axis(lambda ig, i: ig.drives[i].torque),
+            per_axis(lambda ig, i: ig.drives[i].stall_torque),
+            per_axis(lambda ig, i: ig.drives[i].free_speed)], dtype=float).reshape(8, 2, -1)
+        self.motor = np.array(per_axis(lambda ig, i: ig.drives[i].kind != "constant"),
+                              dtype=bool).reshape(2, -1)
         self._flags()
 
     def _flags(self) -> None:
+        (self.stowed, self.deployed, self.damping, self.friction, self.friction_speed,
+         self.torque, self.stall_torque, self.free_speed) = self._params
         self.lossy = (self.damping != 0.0) | (self.friction != 0.0)
         self._any_motor = self.motor.any(axis=1)
         self._any_loss = self.lossy.any(axis=1)
@@ -124,12 +137,11 @@ class LaneIntegrator:
     def take(self, keep: np.ndarray) -> LaneIntegrator:
         """The lanes ``keep`` (indices into the current lanes), in that order."""
         out = object.__new__(LaneIntegrator)
-        out.integrators = [self.integrators[k] for k in keep]
+        out.integrators = self.integrators[keep]
         out._stacked = self._stacked
         out.dynamics = _take_dynamics(self.dynamics, keep) if self._stacked else self.dynamics
-        for name in ("stowed", "deployed", "damping", "friction", "friction_speed", "torque",
-                     "stall_torque", "free_speed", "motor"):
-            setattr(out, name, getattr(self, name)[:, keep])
+        out._params = self._params[:, :, keep]
+        out.motor = self.motor[:, keep]
         out._flags()
         return out
 
