@@ -9,8 +9,9 @@ at t_max = 1 s or on deployment). For N = 1, 16, 256 and 1024 lanes the batch is
 
 and the scalar loop (``orchestrator.cosim.loop.run``) is timed on 32 of the same lanes. Reported:
 the cost per lane-step (wall time / lane-steps simulated) and the wall time per deployment, with
-the speed-up over the scalar loop (ratios of the figures measured here). Targets: >= 10x per
-deployment at N >= 256 with the panel backend, >= 30x with the surrogate.
+the speed-up over the scalar loop (ratios of the figures measured here; each the best of
+``BENCH_REPEATS`` runs, default 3). Targets: >= 10x per deployment at N >= 256 with the panel
+backend, >= 30x with the surrogate.
 
 Small batches (fewer than ``orchestrator.cosim.batch.MIN_LANES`` lanes) normally run in the
 scalar loop; here every N takes the batch path, to show where it pays. BLAS threads are pinned
@@ -50,6 +51,14 @@ ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "cases" / "paper"
 SIZES = tuple(int(x) for x in os.environ.get("BENCH_SIZES", "1,16,256,1024").split(","))
 N_SCALAR = 32
+#: every figure is the best of this many runs (the machine is shared: the other processes only
+#: ever add time)
+REPEATS = int(os.environ.get("BENCH_REPEATS", "3"))
+
+
+def best_of(measure, *args) -> tuple[float, float]:
+    """``measure(*args)`` (a pair of times) run REPEATS times; the fastest run."""
+    return min((measure(*args) for _ in range(REPEATS)), key=lambda r: r[0])
 
 
 def torque_pairs(n: int, seed: int = 1) -> np.ndarray:
@@ -98,13 +107,13 @@ def report(label: str, spec: CaseSpec) -> None:
     pairs = torque_pairs(max(SIZES))
     setup_of(spec)  # build (and cache) the backend's model outside the timings
     scalar(spec, pairs[:2])
-    per_dep, per_step = scalar(spec, pairs[:N_SCALAR])
+    per_dep, per_step = best_of(scalar, spec, pairs[:N_SCALAR])
     print(f"\n{label}: scalar loop {per_dep * 1e3:.2f} ms per deployment, "
           f"{per_step * 1e6:.1f} us per step ({N_SCALAR} lanes)")
     print(f"{'N':>6} {'mode':>8} {'us/lane-step':>13} {'ms/deployment':>14} {'speed-up':>9}")
     for n in SIZES:
         for mode in ("record", "outcome"):
-            d, s = batch(spec, pairs[:n], mode)
+            d, s = best_of(batch, spec, pairs[:n], mode)
             print(f"{n:>6} {mode:>8} {s * 1e6:>13.2f} {d * 1e3:>14.3f} {per_dep / d:>8.1f}x")
 
 
@@ -118,7 +127,8 @@ def main() -> None:
     args = sys.argv[1:]
     batch_module.MIN_LANES = 1  # time the batch path at every N (small batches default to scalar)
     print(f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; lanes: synchronous 40 m/s, "
-          "T1 ~ U(5, 30), T2 ~ U(0, 10) N*m, t_end = t_max = 1 s")
+          "T1 ~ U(5, 30), T2 ~ U(0, 10) N*m, t_end = t_max = 1 s; best of "
+          f"{REPEATS} runs; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     spec = load_case(PAPER / "synchronous_40.yaml")
     report("panel", spec)
     if "--panel" in args:
