@@ -8,10 +8,10 @@ at t_max = 1 s or on deployment). For N = 1, 16, 256 and 1024 lanes the batch is
 * ``outcome``: ``deploy_outcomes`` (no histories; what a feasibility map needs),
 
 and the scalar loop (``orchestrator.cosim.loop.run``) is timed on 32 of the same lanes. Reported:
-the cost per lane-step (wall time / lane-steps simulated) and the wall time per deployment, with
-the speed-up over the scalar loop (ratios of the figures measured here; each the best of
-``BENCH_REPEATS`` runs, default 3). Targets: >= 10x per deployment at N >= 256 with the panel
-backend, >= 30x with the surrogate.
+the cost per lane-step (time / lane-steps simulated) and the time per deployment, with the
+speed-up over the scalar loop (ratios of the figures measured here; times are CPU times of this
+process, each the best of ``BENCH_REPEATS`` runs, default 3). Targets: >= 10x per deployment at
+N >= 256 with the panel backend, >= 30x with the surrogate.
 
 Small batches (fewer than ``orchestrator.cosim.batch.MIN_LANES`` lanes) normally run in the
 scalar loop; here every N takes the batch path, to show where it pays. BLAS threads are pinned
@@ -56,6 +56,13 @@ N_SCALAR = 32
 REPEATS = int(os.environ.get("BENCH_REPEATS", "3"))
 
 
+def clock() -> float:
+    """CPU time of this process [s] (user + system): what the batch costs, which the other
+    processes of a shared machine do not inflate the way they inflate wall time (BLAS is pinned
+    to one thread, so CPU time is not spread over threads either)."""
+    return time.process_time()
+
+
 def best_of(measure, *args) -> tuple[float, float]:
     """``measure(*args)`` (a pair of times) run REPEATS times; the fastest run."""
     return min((measure(*args) for _ in range(REPEATS)), key=lambda r: r[0])
@@ -77,11 +84,11 @@ def lanes_of(spec: CaseSpec, pairs: np.ndarray) -> list[Lane]:
 def scalar(spec: CaseSpec, pairs: np.ndarray) -> tuple[float, float]:
     """(s per deployment, s per step) of the scalar loop over these pairs."""
     lanes = lanes_of(spec, pairs)
-    steps, t0 = 0, time.perf_counter()
+    steps, t0 = 0, clock()
     for la in lanes:
         r = run(la.integrator, la.backend, la.time, la.coupling)
         steps += len(r.arrays["t"]) - 1
-    wall = time.perf_counter() - t0
+    wall = clock() - t0
     return wall / len(lanes), wall / steps
 
 
@@ -89,14 +96,14 @@ def batch(spec: CaseSpec, pairs: np.ndarray, mode: str) -> tuple[float, float]:
     """(s per deployment, s per lane-step) of the batch over these pairs."""
     if mode == "record":
         lanes = lanes_of(spec, pairs)
-        t0 = time.perf_counter()
+        t0 = clock()
         results = list(run_lanes(lanes))
-        wall = time.perf_counter() - t0
+        wall = clock() - t0
         steps = sum(len(r.arrays["t"]) - 1 for r in results)
     else:
-        t0 = time.perf_counter()
+        t0 = clock()
         o = deploy_outcomes(spec, pairs)
-        wall = time.perf_counter() - t0
+        wall = clock() - t0
         dt = spec.time.dt
         end = np.where(o.deployed, o.deploy_time, spec.time.end)
         steps = int(np.ceil(end / dt - 1e-9).sum())
