@@ -13,7 +13,7 @@ speed-up over the scalar loop (ratios of the figures measured here; times are CP
 process, each the best of ``BENCH_REPEATS`` runs, default 3). Targets: >= 10x per deployment at
 N >= 256 with the panel backend, >= 30x with the surrogate.
 
-Small batches (fewer than ``orchestrator.cosim.batch.MIN_LANES`` lanes) normally run in the
+Small batches (fewer than ``orchestrator.cosim.batch.min_lanes`` lanes) normally run in the
 scalar loop; here every N takes the batch path, to show where it pays. BLAS threads are pinned
 to one (``OPENBLAS_NUM_THREADS=1`` unless set): on a shared 2-core machine OpenBLAS's threads
 spin against the other processes and slow the panel kernel ~5x.
@@ -132,7 +132,8 @@ def surrogate_spec(spec: CaseSpec, path: Path) -> CaseSpec:
 
 def main() -> None:
     args = sys.argv[1:]
-    batch_module.MIN_LANES = 1  # time the batch path at every N (small batches default to scalar)
+    # time the batch path at every N (small batches default to the scalar loop)
+    batch_module.MIN_LANES = batch_module.MIN_LANES_SURROGATE = 1
     print(f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; lanes: synchronous 40 m/s, "
           "T1 ~ U(5, 30), T2 ~ U(0, 10) N*m, t_end = t_max = 1 s; best of "
           f"{REPEATS} runs; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")

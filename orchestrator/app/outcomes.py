@@ -57,7 +57,7 @@ def deploy_outcomes(spec: CaseSpec | str | Path, torque_pairs, *, t_end: float |
     Notes
     -----
     Explicit coupling is batched; implicit coupling runs pair by pair in the scalar loop (same
-    outcomes, scalar speed), as do fewer than ``orchestrator.cosim.batch.MIN_LANES`` pairs.
+    outcomes, scalar speed), as do fewer than ``orchestrator.cosim.batch.min_lanes`` pairs.
     The signature and the meaning of the fields are stable.
     """
     # a generator: the lanes are built chunk by chunk, never all at once

@@ -59,13 +59,13 @@ def sweep_tasks(specs: list[CaseSpec], batch_lanes: int | None = BATCH_LANES
     granularity of progress and resumption). ``batch_lanes`` None or 0: all alone."""
     if not batch_lanes:
         return [[s] for s in specs]
-    size = max(int(batch_lanes), batch_engine.MIN_LANES)
     groups: dict[str, list[CaseSpec]] = {}
     for s in specs:
         key = batch_key(s) if s.coupling.scheme != "implicit" else f"alone:{s.case_id}"
         groups.setdefault(key, []).append(s)
     alone, batches = [], []
     for same in groups.values():
+        size = max(int(batch_lanes), batch_engine.min_lanes(same[0].backend.kind))
         k = len(same) // size
         if k == 0:
             alone += [[s] for s in same]

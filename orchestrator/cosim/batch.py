@@ -60,9 +60,11 @@ MEMORY_LIMIT = 256 * 2 ** 20
 MAX_CHUNK = 4096
 #: fewer explicit lanes than this in a chunk run one by one in the scalar loop: a batch step
 #: costs ~0.5 ms of numpy calls whatever its size, so it pays from a dozen or two lanes
-#: (``bench/batch.py``: 16 lanes 2-3.4x faster than the scalar loop on the panel backend,
-#: 0.7-0.9x on the surrogate; 256 lanes 11-15x and 5-7.5x)
+#: (``bench/batch.py``: 16 lanes 2-2.4x faster than the scalar loop on the panel backend)
 MIN_LANES = 16
+#: the same for surrogate lanes, whose scalar step is cheap (~25 us): 16 lanes are 0.6-0.9x the
+#: scalar loop, 32 lanes 1.1-1.7x, 64 lanes 2.4-3.2x
+MIN_LANES_SURROGATE = 32
 #: per-lane bytes besides the aero kernel and the history: integrator objects, event log,
 #: state and RK4 arrays (checked by the tests with tracemalloc)
 LANE_BYTES = 12_000
@@ -106,6 +108,12 @@ class Outcomes:
     def failed(self) -> np.ndarray:
         """(n,) bool: the run failed (see ``outcome`` for the reason)."""
         return np.array([o.startswith("failed") for o in self.outcome], dtype=bool)
+
+
+def min_lanes(kind: str) -> int:
+    """Fewest explicit lanes of a backend kind (``Backend.name``: 'panel', 'surrogate', ...)
+    that a chunk runs as one batch; fewer run one by one in the scalar loop."""
+    return MIN_LANES_SURROGATE if kind == "surrogate" else MIN_LANES
 
 
 def lanes_per_chunk(lane: Lane, memory_limit: int = MEMORY_LIMIT, record: bool = True) -> int:
@@ -179,13 +187,13 @@ class _Chunk:
 
 
 def _run_chunk(lanes: list[Lane], record: bool) -> _Chunk:
-    """Explicit lanes as one batch (or, fewer than :data:`MIN_LANES`, one by one); implicit
+    """Explicit lanes as one batch (or, fewer than :func:`min_lanes`, one by one); implicit
     lanes (per-lane fixed-point iterations) one by one in the scalar loop."""
     n = len(lanes)
     out = _Chunk(lanes=lanes, outcome=[""] * n, arrival=np.full((2, n), math.nan),
                  furthest=np.full((2, n), math.nan), events=[[] for _ in range(n)])
     batched = [k for k, lane in enumerate(lanes) if lane.coupling.scheme != "implicit"]
-    if len(batched) < MIN_LANES:
+    if batched and len(batched) < min_lanes(lanes[batched[0]].backend.name):
         batched = []
     for k in sorted(set(range(n)) - set(batched)):
         lane = lanes[k]

@@ -23,6 +23,8 @@ from .conftest import paper, with_backend
 def every_batch_batched(monkeypatch):
     """Small batches take the batch path too (by default they run in the scalar loop)."""
     monkeypatch.setattr("orchestrator.cosim.batch.MIN_LANES", 1)
+    monkeypatch.setattr("orchestrator.cosim.batch.MIN_LANES_SURROGATE", 1)
+
 
 def _specs(path, out_of_range="refuse"):
     backend = {"kind": "surrogate", "file": str(path), "out_of_range": out_of_range}
@@ -39,6 +41,25 @@ def test_surrogate_lanes_equal_the_scalar_runs(small_surrogate):
         assert_same_run(fw.run_case(spec), g)
     assert {g.meta["backend"] for g in got} == {"surrogate"}
     assert len({g.outcome for g in got}) == 2
+
+
+def test_surrogate_lanes_have_their_own_floor_for_the_batch_path(small_surrogate, monkeypatch):
+    """Surrogate lanes (a cheap scalar step) take the batch path from MIN_LANES_SURROGATE
+    lanes, whatever MIN_LANES: below it they are the scalar runs bit for bit."""
+    from orchestrator.cosim import batch
+
+    _, path = small_surrogate
+    specs = _specs(path)[:6]
+    batches = []
+    monkeypatch.setattr(batch._Batch, "run", lambda self, out, where: batches.append(len(where)))
+    monkeypatch.setattr(batch, "MIN_LANES", 4)
+    monkeypatch.setattr(batch, "MIN_LANES_SURROGATE", 7)
+    for spec, g in zip(specs, fw.run_batch(specs)):
+        assert_same_run(fw.run_case(spec), g, exact=True)
+    assert batches == []
+    monkeypatch.setattr(batch, "MIN_LANES_SURROGATE", 6)
+    batch._run_chunk(lanes_of(specs), record=True)   # (the stub leaves the results empty)
+    assert batches == [6]
 
 
 def _overreaching(lane: Lane) -> Lane:
