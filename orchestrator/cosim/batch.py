@@ -9,9 +9,10 @@ gravity, mass properties, t_end, the initial state.
 Every coupling step, with explicit coupling (the hinge moments of t_n held over the step):
 
 1. the lanes' chains advance together (:class:`~orchestrator.cosim.lanes.LaneIntegrator`: the
-   scalar RK4 operation for operation; a lane whose step contains a latch or stop contact is
-   redone by its own ``ChainIntegrator``, so events, impacts and mode transitions are the scalar
-   code);
+   scalar RK4 operation for operation; the lanes whose step contains a latch or stop contact
+   finish it with the scalar event location and impacts, as arrays when there are many of
+   them in the step, :mod:`~orchestrator.cosim.lane_events`, else each by its own
+   ``ChainIntegrator``);
 2. the backend evaluates all lanes at once (:mod:`orchestrator.cosim.lane_backends`);
 3. each lane's row is recorded, and lanes that deployed, failed (the backend raised or returned
    a non-finite moment, or the state diverged) or reached t_end leave the batch, their histories

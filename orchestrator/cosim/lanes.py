@@ -12,9 +12,12 @@ and dynamics). The lanes' states are the scalar state tuples as the columns of a
 ``terms`` with ``xp=numpy``, :func:`~orchestrator.cosim.joints.loss_torque`,
 :func:`~orchestrator.cosim.joints.motor_torque`, the same RK4 stages), so a step without an event
 gives each lane the scalar integrator's numbers. A step inside which a free axis reaches its
-latch or a stop is redone for that lane by its own ``ChainIntegrator.advance``: event location,
-plastic impacts and mode transitions are the scalar code itself. Stop releases (a unilateral
-stop whose reaction would have to pull) are decided here with the scalar reaction algebra.
+latch or a stop is finished, from the state at its start, by the scalar event location, plastic
+impacts and mode transitions: for a few such lanes in the step each lane's own
+``ChainIntegrator.advance``, for many (:data:`~orchestrator.cosim.lane_events.MIN_LANES`) the
+same operations on the lanes as arrays (:mod:`~orchestrator.cosim.lane_events`). Stop releases
+(a unilateral stop whose reaction would have to pull) are decided here with the scalar reaction
+algebra.
 """
 
 from __future__ import annotations
@@ -247,9 +250,9 @@ class LaneIntegrator:
         """Advance every lane from ``t`` by ``h`` [s]; returns the new Y, updates S in place.
 
         ``load`` is the scalar load tuple without its moments, ``(t0, dt_c)``; ``Q`` (2, n) the
-        held moments. Lanes whose step contains a contact are redone by their own
-        ``ChainIntegrator.advance`` (``events[k]``: lane k's event list, ``arrival`` (2, n)
-        updated in place).
+        held moments. Lanes whose step contains a contact are redone with the scalar event
+        code (their own ``ChainIntegrator.advance``, or :mod:`.lane_events` when there are
+        many; ``events[k]``: lane k's event list, ``arrival`` (2, n) updated in place).
         """
         S0 = S.copy()
         with np.errstate(all="ignore"):
