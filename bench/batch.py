@@ -8,11 +8,12 @@ at t_max = 1 s or on deployment). For N = 1, 16, 256 and 1024 lanes the batch is
 * ``outcome``: ``deploy_outcomes`` (no histories; what a feasibility map needs),
 
 and the scalar loop (``orchestrator.cosim.loop.run``) is timed on 32 of the same lanes. Reported:
-the cost per lane-step (wall time / lane-steps simulated) and the wall time per deployment, with
-the speed-up over the scalar loop (ratios of the figures measured here). Targets: >= 10x per
-deployment at N >= 256 with the panel backend, >= 30x with the surrogate.
+the cost per lane-step (time / lane-steps simulated) and the time per deployment, with the
+speed-up over the scalar loop (ratios of the figures measured here; times are CPU times of this
+process, each the best of ``BENCH_REPEATS`` runs, default 3). Targets: >= 10x per deployment at
+N >= 256 with the panel backend, >= 30x with the surrogate.
 
-Small batches (fewer than ``orchestrator.cosim.batch.MIN_LANES`` lanes) normally run in the
+Small batches (fewer than ``orchestrator.cosim.batch.min_lanes`` lanes) normally run in the
 scalar loop; here every N takes the batch path, to show where it pays. BLAS threads are pinned
 to one (``OPENBLAS_NUM_THREADS=1`` unless set): on a shared 2-core machine OpenBLAS's threads
 spin against the other processes and slow the panel kernel ~5x.
@@ -50,6 +51,21 @@ ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "cases" / "paper"
 SIZES = tuple(int(x) for x in os.environ.get("BENCH_SIZES", "1,16,256,1024").split(","))
 N_SCALAR = 32
+#: every figure is the best of this many runs (the machine is shared: the other processes only
+#: ever add time)
+REPEATS = int(os.environ.get("BENCH_REPEATS", "3"))
+
+
+def clock() -> float:
+    """CPU time of this process [s] (user + system): what the batch costs, which the other
+    processes of a shared machine do not inflate the way they inflate wall time (BLAS is pinned
+    to one thread, so CPU time is not spread over threads either)."""
+    return time.process_time()
+
+
+def best_of(measure, *args) -> tuple[float, float]:
+    """``measure(*args)`` (a pair of times) run REPEATS times; the fastest run."""
+    return min((measure(*args) for _ in range(REPEATS)), key=lambda r: r[0])
 
 
 def torque_pairs(n: int, seed: int = 1) -> np.ndarray:
@@ -68,11 +84,11 @@ def lanes_of(spec: CaseSpec, pairs: np.ndarray) -> list[Lane]:
 def scalar(spec: CaseSpec, pairs: np.ndarray) -> tuple[float, float]:
     """(s per deployment, s per step) of the scalar loop over these pairs."""
     lanes = lanes_of(spec, pairs)
-    steps, t0 = 0, time.perf_counter()
+    steps, t0 = 0, clock()
     for la in lanes:
         r = run(la.integrator, la.backend, la.time, la.coupling)
         steps += len(r.arrays["t"]) - 1
-    wall = time.perf_counter() - t0
+    wall = clock() - t0
     return wall / len(lanes), wall / steps
 
 
@@ -80,14 +96,14 @@ def batch(spec: CaseSpec, pairs: np.ndarray, mode: str) -> tuple[float, float]:
     """(s per deployment, s per lane-step) of the batch over these pairs."""
     if mode == "record":
         lanes = lanes_of(spec, pairs)
-        t0 = time.perf_counter()
+        t0 = clock()
         results = list(run_lanes(lanes))
-        wall = time.perf_counter() - t0
+        wall = clock() - t0
         steps = sum(len(r.arrays["t"]) - 1 for r in results)
     else:
-        t0 = time.perf_counter()
+        t0 = clock()
         o = deploy_outcomes(spec, pairs)
-        wall = time.perf_counter() - t0
+        wall = clock() - t0
         dt = spec.time.dt
         end = np.where(o.deployed, o.deploy_time, spec.time.end)
         steps = int(np.ceil(end / dt - 1e-9).sum())
@@ -98,13 +114,13 @@ def report(label: str, spec: CaseSpec) -> None:
     pairs = torque_pairs(max(SIZES))
     setup_of(spec)  # build (and cache) the backend's model outside the timings
     scalar(spec, pairs[:2])
-    per_dep, per_step = scalar(spec, pairs[:N_SCALAR])
+    per_dep, per_step = best_of(scalar, spec, pairs[:N_SCALAR])
     print(f"\n{label}: scalar loop {per_dep * 1e3:.2f} ms per deployment, "
           f"{per_step * 1e6:.1f} us per step ({N_SCALAR} lanes)")
     print(f"{'N':>6} {'mode':>8} {'us/lane-step':>13} {'ms/deployment':>14} {'speed-up':>9}")
     for n in SIZES:
         for mode in ("record", "outcome"):
-            d, s = batch(spec, pairs[:n], mode)
+            d, s = best_of(batch, spec, pairs[:n], mode)
             print(f"{n:>6} {mode:>8} {s * 1e6:>13.2f} {d * 1e3:>14.3f} {per_dep / d:>8.1f}x")
 
 
@@ -116,9 +132,11 @@ def surrogate_spec(spec: CaseSpec, path: Path) -> CaseSpec:
 
 def main() -> None:
     args = sys.argv[1:]
-    batch_module.MIN_LANES = 1  # time the batch path at every N (small batches default to scalar)
+    # time the batch path at every N (small batches default to the scalar loop)
+    batch_module.MIN_LANES = batch_module.MIN_LANES_SURROGATE = 1
     print(f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; lanes: synchronous 40 m/s, "
-          "T1 ~ U(5, 30), T2 ~ U(0, 10) N*m, t_end = t_max = 1 s")
+          "T1 ~ U(5, 30), T2 ~ U(0, 10) N*m, t_end = t_max = 1 s; best of "
+          f"{REPEATS} runs; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     spec = load_case(PAPER / "synchronous_40.yaml")
     report("panel", spec)
     if "--panel" in args:

@@ -9,9 +9,10 @@ gravity, mass properties, t_end, the initial state.
 Every coupling step, with explicit coupling (the hinge moments of t_n held over the step):
 
 1. the lanes' chains advance together (:class:`~orchestrator.cosim.lanes.LaneIntegrator`: the
-   scalar RK4 operation for operation; a lane whose step contains a latch or stop contact is
-   redone by its own ``ChainIntegrator``, so events, impacts and mode transitions are the scalar
-   code);
+   scalar RK4 operation for operation; the lanes whose step contains a latch or stop contact
+   finish it with the scalar event location and impacts, as arrays when there are many of
+   them in the step, :mod:`~orchestrator.cosim.lane_events`, else each by its own
+   ``ChainIntegrator``);
 2. the backend evaluates all lanes at once (:mod:`orchestrator.cosim.lane_backends`);
 3. each lane's row is recorded, and lanes that deployed, failed (the backend raised or returned
    a non-finite moment, or the state diverged) or reached t_end leave the batch, their histories
@@ -40,7 +41,7 @@ import numpy as np
 from .backends import Backend
 from .integrator import ChainIntegrator, ChainState
 from .lane_backends import bytes_per_lane, lane_backend
-from .lanes import LaneIntegrator
+from .lanes import LaneIntegrator, object_array
 from .lifecycle import is_stateless
 from .loop import (
     ROW_WIDTH,
@@ -62,9 +63,11 @@ MEMORY_LIMIT = 256 * 2 ** 20
 MAX_CHUNK = 4096
 #: fewer explicit lanes than this in a chunk run one by one in the scalar loop: a batch step
 #: costs ~0.5 ms of numpy calls whatever its size, so it pays from a dozen or two lanes
-#: (``bench/batch.py``: 16 lanes 2-3.4x faster than the scalar loop on the panel backend,
-#: 0.7-0.9x on the surrogate; 256 lanes 11-15x and 5-7.5x)
+#: (``bench/batch.py``: 16 lanes 2-2.4x faster than the scalar loop on the panel backend)
 MIN_LANES = 16
+#: the same for surrogate lanes, whose scalar step is cheap (~25 us): 16 lanes are 0.6-0.9x the
+#: scalar loop, 32 lanes 1.1-1.7x, 64 lanes 2.4-3.2x
+MIN_LANES_SURROGATE = 32
 #: per-lane bytes besides the aero kernel and the history: integrator objects, event log,
 #: state and RK4 arrays (checked by the tests with tracemalloc)
 LANE_BYTES = 12_000
@@ -108,6 +111,12 @@ class Outcomes:
     def failed(self) -> np.ndarray:
         """(n,) bool: the run failed (see ``outcome`` for the reason)."""
         return np.array([Outcome.parse(o).failed for o in self.outcome], dtype=bool)
+
+
+def min_lanes(kind: str) -> int:
+    """Fewest explicit lanes of a backend kind (``Backend.name``: 'panel', 'surrogate', ...)
+    that a chunk runs as one batch; fewer run one by one in the scalar loop."""
+    return MIN_LANES_SURROGATE if kind == "surrogate" else MIN_LANES
 
 
 def lanes_per_chunk(lane: Lane, memory_limit: int = MEMORY_LIMIT, record: bool = True) -> int:
@@ -181,7 +190,7 @@ class _Chunk:
 
 
 def _run_chunk(lanes: list[Lane], record: bool) -> _Chunk:
-    """Explicit lanes as one batch (or, fewer than :data:`MIN_LANES`, one by one); implicit
+    """Explicit lanes as one batch (or, fewer than :func:`min_lanes`, one by one); implicit
     lanes (per-lane fixed-point iterations) and lanes whose backend has a lifecycle (a flow
     state of its own, e.g. an external solver) one by one in the scalar loop."""
     n = len(lanes)
@@ -189,7 +198,7 @@ def _run_chunk(lanes: list[Lane], record: bool) -> _Chunk:
                  furthest=np.full((2, n), math.nan), events=[[] for _ in range(n)])
     batched = [k for k, lane in enumerate(lanes)
                if lane.coupling.scheme != "implicit" and is_stateless(lane.backend)]
-    if len(batched) < MIN_LANES:
+    if batched and len(batched) < min_lanes(lanes[batched[0]].backend.name):
         batched = []
     for k in sorted(set(range(n)) - set(batched)):
         lane = lanes[k]
@@ -233,8 +242,8 @@ class _Batch:
         self.Y = np.array([st.y for st in states], dtype=float).T.copy()
         self.S = np.array([[int(s) for s in st.status] for st in states], dtype=np.int8).T.copy()
         self.arr = np.array([st.arrival for st in states], dtype=float).T.copy()
-        self.events = [st.events for st in states]
-        self.active_events = list(self.events)   # of the columns
+        self.events = object_array([st.events for st in states])
+        self.active_events = self.events         # of the columns
         self.ids = np.arange(n)              # batch lane of each column
         self.out, self.where = out, where
         for k, e in zip(where, self.events):
@@ -304,10 +313,10 @@ class _Batch:
                 values = history_row(
                     t, Y, self.S, Q, self.integ.loads(Y, self.S, Q),
                     self.integ.dynamics.energy_and_gravity(Y[0], Y[1], Y[2], Y[3], np), 1, 0.0)
-            block = np.empty((len(ids), ROW_WIDTH))
+            block = np.empty((ROW_WIDTH, len(ids)))   # filled by rows: lanes contiguous
             for j, v in enumerate(values):
-                block[:, j] = v
-            self.out.history[self.where[ids], self.rows[ids]] = block
+                block[j] = v
+            self.out.history[self.where[ids], self.rows[ids]] = block.T
         self.rows[ids] += 1
 
     def _finish_ended(self, n_step: int) -> None:
@@ -331,9 +340,11 @@ class _Batch:
             out.furthest[:, k] = self.furthest[:, lane] if rows else math.nan
             if self.record:
                 out.rows[k] = rows
-        keep = np.setdiff1d(np.arange(len(self.ids)), np.fromiter(reasons, dtype=np.int64))
+        leave = np.zeros(len(self.ids), dtype=bool)
+        leave[np.fromiter(reasons, dtype=np.int64)] = True
+        keep = np.flatnonzero(~leave)
         self.ids = self.ids[keep]
         self.Y, self.S, self.arr = self.Y[:, keep], self.S[:, keep], self.arr[:, keep]
         self.Q = self.Q[:, keep]
         self.integ = self.integ.take(keep)
-        self.active_events = [self.events[i] for i in self.ids]
+        self.active_events = self.events[self.ids]

@@ -12,10 +12,13 @@ and dynamics). The lanes' states are the scalar state tuples as the columns of a
 ``terms`` with ``xp=numpy``, :func:`~orchestrator.cosim.joints.loss_torque`,
 :func:`~orchestrator.cosim.joints.motor_torque`, the same RK4 stages), so a step without an event
 gives each lane the scalar integrator's numbers. A step inside which a free axis reaches its
-latch or a stop, or crosses the angle that ends a stage of its deployment sequence, is redone for
-that lane by its own ``ChainIntegrator.advance``: event location, plastic impacts and mode
-transitions are the scalar code itself. Stop releases (a unilateral
-stop whose reaction would have to pull) are decided here with the scalar reaction algebra.
+latch or a stop, or crosses the angle that ends a stage of its deployment sequence, is finished,
+from the state at its start, by the scalar event location, plastic impacts and mode transitions:
+for a few such lanes in the step (or any lane with a stage-ending angle) each lane's own
+``ChainIntegrator.advance``, for many (:data:`~orchestrator.cosim.lane_events.MIN_LANES`) the
+same operations on the lanes as arrays (:mod:`~orchestrator.cosim.lane_events`). Stop releases
+(a unilateral stop whose reaction would have to pull) are decided here with the scalar reaction
+algebra.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from . import lane_events
 from .integrator import ChainIntegrator, ChainState
 from .joints import JointStatus, loss_torque, motor_torque
 
@@ -32,6 +36,14 @@ FREE = int(JointStatus.FREE)
 STOP_LOW = int(JointStatus.STOP_LOW)
 STOP_HIGH = int(JointStatus.STOP_HIGH)
 _STATUS = tuple(JointStatus)
+
+
+def object_array(items: Sequence) -> np.ndarray:
+    """(n,) array of the objects ``items`` (taking lanes from it is one numpy call)."""
+    out = np.empty(len(items), dtype=object)
+    for k, item in enumerate(items):
+        out[k] = item
+    return out
 
 
 def stack_dynamics(models: Sequence):
@@ -98,26 +110,31 @@ class LaneIntegrator:
     """The vectorised twin of n ``ChainIntegrator`` objects (see the module docstring)."""
 
     def __init__(self, integrators: Sequence[ChainIntegrator]):
-        self.integrators = list(integrators)
+        self.integrators = object_array(integrators)
         self.dynamics = stack_dynamics([ig.dynamics for ig in self.integrators])
         self._stacked = self.dynamics is not self.integrators[0].dynamics
 
         def per_axis(get):
-            return np.array([[get(ig, i) for ig in self.integrators] for i in (0, 1)])
+            return [[get(ig, i) for ig in self.integrators] for i in (0, 1)]
 
-        self.stowed = per_axis(lambda ig, i: ig.joints[i].stowed)
-        self.deployed = per_axis(lambda ig, i: ig.joints[i].deployed)
-        self.damping = per_axis(lambda ig, i: ig.joints[i].damping)
-        self.friction = per_axis(lambda ig, i: ig.joints[i].friction)
-        self.friction_speed = per_axis(lambda ig, i: ig.joints[i].friction_speed)
-        self.torque = per_axis(lambda ig, i: ig.drives[i].torque)
-        self.stall_torque = per_axis(lambda ig, i: ig.drives[i].stall_torque)
-        self.free_speed = per_axis(lambda ig, i: ig.drives[i].free_speed)
-        self.motor = per_axis(lambda ig, i: ig.drives[i].kind != "constant")
-        self.travel = per_axis(lambda ig, i: ig.travel_angles[i])
+        # (parameter, axis, lane), one array so that taking lanes is one call
+        self._params = np.array([
+            per_axis(lambda ig, i: ig.joints[i].stowed),
+            per_axis(lambda ig, i: ig.joints[i].deployed),
+            per_axis(lambda ig, i: ig.joints[i].damping),
+            per_axis(lambda ig, i: ig.joints[i].friction),
+            per_axis(lambda ig, i: ig.joints[i].friction_speed),
+            per_axis(lambda ig, i: ig.drives[i].torque),
+            per_axis(lambda ig, i: ig.drives[i].stall_torque),
+            per_axis(lambda ig, i: ig.drives[i].free_speed),
+            per_axis(lambda ig, i: ig.travel_angles[i])], dtype=float).reshape(9, 2, -1)
+        self.motor = np.array(per_axis(lambda ig, i: ig.drives[i].kind != "constant"),
+                              dtype=bool).reshape(2, -1)
         self._flags()
 
     def _flags(self) -> None:
+        (self.stowed, self.deployed, self.damping, self.friction, self.friction_speed,
+         self.torque, self.stall_torque, self.free_speed, self.travel) = self._params
         self.lossy = (self.damping != 0.0) | (self.friction != 0.0)
         self._any_motor = self.motor.any(axis=1)
         self._any_loss = self.lossy.any(axis=1)
@@ -126,17 +143,21 @@ class LaneIntegrator:
     def take(self, keep: np.ndarray) -> LaneIntegrator:
         """The lanes ``keep`` (indices into the current lanes), in that order."""
         out = object.__new__(LaneIntegrator)
-        out.integrators = [self.integrators[k] for k in keep]
+        out.integrators = self.integrators[keep]
         out._stacked = self._stacked
         out.dynamics = _take_dynamics(self.dynamics, keep) if self._stacked else self.dynamics
-        for name in ("stowed", "deployed", "damping", "friction", "friction_speed", "torque",
-                     "stall_torque", "free_speed", "motor", "travel"):
-            setattr(out, name, getattr(self, name)[:, keep])
+        out._params = self._params[:, :, keep]
+        out.motor = self.motor[:, keep]
         out._flags()
         return out
 
     def __len__(self) -> int:
         return len(self.integrators)
+
+    @staticmethod
+    def masks(S: np.ndarray) -> _Masks:
+        """The status masks of a step taken with statuses S (2, n)."""
+        return _Masks.of(S)
 
     # -- torques and accelerations ------------------------------------------------------------
     def _drive(self, i: int, omega: np.ndarray, m: _Masks, which: str):
@@ -232,9 +253,9 @@ class LaneIntegrator:
         """Advance every lane from ``t`` by ``h`` [s]; returns the new Y, updates S in place.
 
         ``load`` is the scalar load tuple without its moments, ``(t0, dt_c)``; ``Q`` (2, n) the
-        held moments. Lanes whose step contains a contact are redone by their own
-        ``ChainIntegrator.advance`` (``events[k]``: lane k's event list, ``arrival`` (2, n)
-        updated in place).
+        held moments. Lanes whose step contains a contact are redone with the scalar event
+        code (their own ``ChainIntegrator.advance``, or :mod:`.lane_events` when there are
+        many; ``events[k]``: lane k's event list, ``arrival`` (2, n) updated in place).
         """
         S0 = S.copy()
         with np.errstate(all="ignore"):
@@ -244,7 +265,12 @@ class LaneIntegrator:
         contact = m.free & ((Y1[:2] >= self.deployed) | (Y1[:2] < self.stowed))
         if self._any_travel:   # a stage may end inside the step (the scalar code decides)
             contact |= m.free & (Y[:2] < self.travel) & (Y1[:2] >= self.travel)
-        for k in np.flatnonzero(contact[0] | contact[1]):
+        cols = np.flatnonzero(contact[0] | contact[1])
+        if len(cols) >= lane_events.MIN_LANES and not self._any_travel:
+            lane_events.finish_contact_steps(self, cols, Y, Y1, S, arrival, events, t, h,
+                                             load, Q)
+            return Y1
+        for k in cols:
             st = ChainState(y=tuple(Y[:, k].tolist()),
                             status=[_STATUS[S0[0, k]], _STATUS[S0[1, k]]], events=events[k],
                             arrival=arrival[:, k].tolist())
