@@ -76,6 +76,12 @@ def check_spec(s: Surrogate, spec, where: str = "backend.file") -> None:
 class SurrogateBackend:
     name = "surrogate"
 
+    @classmethod
+    def lane_evaluator(cls, backends) -> SurrogateLanes:
+        """The batch evaluator of ``backends`` (one per lane: the same surrogate and
+        out_of_range; see :mod:`orchestrator.cosim.lane_backends`)."""
+        return SurrogateLanes(backends)
+
     def __init__(self, surrogate: Surrogate, airspeed: float, density: float, viscosity: float,
                  *, out_of_range: str = "refuse", added_mass: bool = True):
         if out_of_range not in ("refuse", "clamp"):
@@ -217,3 +223,47 @@ def warn_clamped(surrogate: Surrogate, x, stacklevel: int = 2) -> None:
     warnings.warn(f"surrogate {surrogate.path}: {surrogate.describe_outside(x)}; clamped to the "
                   "range (out_of_range: clamp), further calls counted in clamped_calls",
                   RuntimeWarning, stacklevel=stacklevel)
+
+
+class SurrogateLanes:
+    """The lanes of a batch on one surrogate: vectorised interpolation; a state outside the
+    sampled range fails its lane (``out_of_range: refuse``) or is clamped (``clamp``), as in
+    the scalar backend."""
+
+    name = "surrogate"
+    needs_acceleration = False
+
+    def __init__(self, backends):
+        first = backends[0]
+        self.surrogate = first.surrogate
+        if any(b.surrogate is not first.surrogate or b.out_of_range != first.out_of_range
+               for b in backends):
+            raise ValueError("surrogate lanes of one batch need the same surrogate file and "
+                             "out_of_range")
+        self.refuse = first.out_of_range == "refuse"
+        self.airspeed = np.array([b.airspeed for b in backends])
+        self.rho = np.array([b.rho for b in backends])
+        self.mu = np.array([b.mu for b in backends])
+        self.clamped_calls = 0
+        self._warned = False
+
+    def moments(self, lanes, t, Y, acc):
+        sg = self.surrogate
+        qd, V = Y[2:4].T, self.airspeed[lanes]
+        X, U = sg.coordinates(Y[:2].T, qd, V)
+        bad = sg.outside(X).any(axis=1)
+        errors = {}
+        if bad.any():
+            if self.refuse:
+                errors = {int(c): out_of_range_text(sg, X[c], float(V[c]), qd[c])
+                          for c in np.flatnonzero(bad)}
+            else:
+                if not self._warned:
+                    self._warned = True
+                    warn_clamped(sg, X[np.flatnonzero(bad)[0]], stacklevel=3)
+                self.clamped_calls += int(bad.sum())
+                X[bad] = np.clip(X[bad], sg.grid.lo, sg.grid.hi)
+        Q = sg.moments_at(X, U, self.rho[lanes], self.mu[lanes]).T
+        if errors:
+            Q[:, bad] = math.nan
+        return Q, errors

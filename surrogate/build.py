@@ -35,6 +35,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from orchestrator.cosim.panel_backend import PanelBackend
+from orchestrator.cosim.panel_batch import BatchHingeMoments
 from orchestrator.errors import SpecError
 from orchestrator.io.build import chain_of, joints_of
 from orchestrator.io.spec import CaseSpec
@@ -43,7 +44,6 @@ from orchestrator.physics.aero.separated import friction_coefficient
 
 from .grid import Axis, Grid, interpolate
 from .model import COLUMNS, Surrogate, dependencies, error_stats, wing_hash
-from .panel_batch import BatchHingeMoments
 from .similarity import COORDS, from_similarity
 
 DEFAULT_COUNTS = (25, 25, 49, 49)

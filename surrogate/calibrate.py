@@ -39,13 +39,13 @@ from scipy import stats
 from scipy.optimize import least_squares
 
 from orchestrator.cosim.panel_backend import PanelBackend
+from orchestrator.cosim.panel_batch import BatchHingeMoments
 from orchestrator.errors import SpecError
 from orchestrator.io.build import chain_of
 from orchestrator.io.spec import CaseSpec
 from orchestrator.physics.aero import cached_panel_model
 
 from .model import wing_hash
-from .panel_batch import BatchHingeMoments
 
 PARAMS = ("cd90_scale", "cp_shift", "damping_scale")
 NOMINAL = {"cd90_scale": 1.0, "cp_shift": 0.0, "damping_scale": 1.0}

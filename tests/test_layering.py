@@ -53,8 +53,6 @@ def test_layer_imports_only_what_is_below_it(layer):
             if top not in {layer, "__version__"} and top not in ALLOWED[layer] \
                     and target not in ALLOWED[layer]:
                 bad.append(f"{path.relative_to(REPO)} imports {target}")
-    # the batch lanes of the surrogate backend come from the surrogate package (a plugin)
-    bad = [b for b in bad if not b.endswith(("lane_backends.py imports surrogate",))]
     assert not bad, "\n".join(bad)
 
 

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 
 from orchestrator.cosim.panel_backend import PanelBackend
+from orchestrator.cosim.panel_batch import BatchHingeMoments
 from orchestrator.io.build import chain_of
 from orchestrator.physics.kinematics import AxisRotation, cross
-from surrogate.panel_batch import BatchHingeMoments
 
 from .conftest import paper_spec
 

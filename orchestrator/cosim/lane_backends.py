@@ -13,10 +13,11 @@ in ``errors`` is a lane whose evaluation raised (the reason is the exception's t
 are nan and the other columns are unaffected.
 
 * ``vacuum``: zeros; ``analytic``: the spring-damper formula on arrays (per-lane constants);
-* ``panel``: :class:`surrogate.panel_batch.BatchHingeMoments` (the panel model's batch
-  kernel), lanes grouped by air (density, viscosity), airspeed per lane;
-* ``surrogate``: the surrogate's vectorised interpolation; a state outside the sampled range
-  fails its lane (``out_of_range: refuse``) or is clamped (``clamp``), as in the scalar backend;
+* ``panel``: :class:`~orchestrator.cosim.panel_batch.BatchHingeMoments` (the panel model's
+  batch kernel), lanes grouped by air (density, viscosity), airspeed per lane;
+* a backend class of its own (a plugin such as ``surrogate``) with a ``lane_evaluator(backends)``
+  class method: what that returns (an object with ``name``, ``needs_acceleration`` and
+  ``moments``);
 * anything else, or a mix of kinds: each lane's own ``hinge_moments`` (the scalar calls).
 
 Each lane's moments depend on that lane alone: the kernels are elementwise or matrix products
@@ -32,6 +33,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .backends import AnalyticBackend, Backend, VacuumBackend, spring_damper
+from .panel_backend import PanelBackend
+from .panel_batch import BatchHingeMoments
 
 
 def lane_backend(backends: Sequence[Backend]):
@@ -39,20 +42,19 @@ def lane_backend(backends: Sequence[Backend]):
     kinds = {type(b) for b in backends}
     if len(kinds) == 1:
         kind = kinds.pop()
-        if kind is VacuumBackend:
-            return _Vacuum()
-        if kind is AnalyticBackend:
-            return _Analytic(backends)
-        if kind.__name__ == "PanelBackend":
-            return _Panel(backends)
-        if kind.__name__ == "SurrogateBackend":
-            return _Surrogate(backends)
+        if kind in _BUILT_IN:
+            return _BUILT_IN[kind](backends)
+        if hasattr(kind, "lane_evaluator"):
+            return kind.lane_evaluator(backends)
     return _PerLane(backends)
 
 
 class _Vacuum:
     name = "vacuum"
     needs_acceleration = False
+
+    def __init__(self, backends):
+        pass
 
     def moments(self, lanes, t, Y, acc):
         return np.zeros((2, len(lanes))), {}
@@ -98,8 +100,6 @@ class _Panel:
     needs_acceleration = False
 
     def __init__(self, backends):
-        from surrogate.panel_batch import BatchHingeMoments
-
         first = backends[0]
         c0 = first.chain
         for b in backends:
@@ -133,48 +133,6 @@ class _Panel:
         return Q, errors
 
 
-class _Surrogate:
-    name = "surrogate"
-    needs_acceleration = False
-
-    def __init__(self, backends):
-        first = backends[0]
-        self.surrogate = first.surrogate
-        if any(b.surrogate is not first.surrogate or b.out_of_range != first.out_of_range
-               for b in backends):
-            raise ValueError("surrogate lanes of one batch need the same surrogate file and "
-                             "out_of_range")
-        self.refuse = first.out_of_range == "refuse"
-        self.airspeed = np.array([b.airspeed for b in backends])
-        self.rho = np.array([b.rho for b in backends])
-        self.mu = np.array([b.mu for b in backends])
-        self.clamped_calls = 0
-        self._warned = False
-
-    def moments(self, lanes, t, Y, acc):
-        from surrogate.backend import out_of_range_text, warn_clamped
-
-        sg = self.surrogate
-        qd, V = Y[2:4].T, self.airspeed[lanes]
-        X, U = sg.coordinates(Y[:2].T, qd, V)
-        bad = sg.outside(X).any(axis=1)
-        errors = {}
-        if bad.any():
-            if self.refuse:
-                errors = {int(c): out_of_range_text(sg, X[c], float(V[c]), qd[c])
-                          for c in np.flatnonzero(bad)}
-            else:
-                if not self._warned:
-                    self._warned = True
-                    warn_clamped(sg, X[np.flatnonzero(bad)[0]], stacklevel=3)
-                self.clamped_calls += int(bad.sum())
-                X[bad] = np.clip(X[bad], sg.grid.lo, sg.grid.hi)
-        Q = sg.moments_at(X, U, self.rho[lanes], self.mu[lanes]).T
-        if errors:
-            Q[:, bad] = math.nan
-        return Q, errors
-
-
 class _PerLane:
     """Each lane's own scalar backend (custom backends, mixed kinds)."""
 
@@ -196,6 +154,10 @@ class _PerLane:
             except Exception as exc:
                 errors[c] = str(exc)
         return Q, errors
+
+
+#: the batch evaluators of the built-in backends (plugins bring their own ``lane_evaluator``)
+_BUILT_IN = {VacuumBackend: _Vacuum, AnalyticBackend: _Analytic, PanelBackend: _Panel}
 
 
 def bytes_per_lane(backend: Backend) -> int:

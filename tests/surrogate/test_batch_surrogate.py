@@ -97,3 +97,18 @@ def test_clamped_lanes_equal_the_scalar_runs_and_warn(small_surrogate):
         (got,) = run_lanes([lane])
     assert not ref.outcome.startswith("failed")
     assert_same_run(ref, got)
+
+
+def test_surrogate_lanes_use_the_plugins_own_evaluator(small_surrogate):
+    """The batch finds the surrogate's vectorised evaluator through the backend class (the cosim
+    layer does not import the surrogate package), not the per-lane fallback; a mix of kinds
+    falls back to the scalar calls."""
+    from orchestrator.cosim.lane_backends import lane_backend
+    from surrogate.backend import SurrogateLanes
+
+    _, path = small_surrogate
+    backends = [setup_of(s).backend for s in _specs(path)[:3]]
+    assert isinstance(lane_backend(backends), SurrogateLanes)
+    panel = setup_of(paper("synchronous_40")).backend
+    assert lane_backend([panel, panel]).name == "panel"
+    assert lane_backend([backends[0], panel]).name == "mixed"

@@ -11,12 +11,12 @@ import pytest
 from scipy.interpolate import RegularGridInterpolator
 
 from orchestrator.cosim.panel_backend import PanelBackend
+from orchestrator.cosim.panel_batch import BatchHingeMoments
 from orchestrator.io.build import chain_of, setup_of
 from orchestrator.physics.aero import cached_panel_model
 from surrogate.backend import SurrogateBackend
 from surrogate.build import curvature_corrected, panel_backends
 from surrogate.grid import Axis, Grid, interpolate, scalar_interpolator
-from surrogate.panel_batch import BatchHingeMoments
 from surrogate.similarity import from_similarity, to_similarity
 
 from .conftest import paper, with_backend

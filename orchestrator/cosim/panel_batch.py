@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from orchestrator.cosim.panel_backend import PanelBackend
-from orchestrator.physics.kinematics import cross
+from ..physics.kinematics import cross
+from .panel_backend import PanelBackend
 
 CHUNK = 4096
 
