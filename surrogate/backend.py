@@ -24,6 +24,7 @@ import numpy as np
 
 from orchestrator.cosim.backends import HingeLoads
 from orchestrator.errors import SpecError
+from orchestrator.io.build import joints_of
 from orchestrator.physics.aero.separated import friction_coefficient_scalar
 
 from .model import RANGE_TOL, Surrogate, dependencies, load, wing_hash
@@ -64,9 +65,9 @@ def check_spec(s: Surrogate, spec, where: str = "backend.file") -> None:
         diff = _differences(s.dependencies, dependencies(spec)) or ["(hash only)"]
         raise SpecError(f"{where}: {s.path} was built for another wing (wing hash {s.wing_hash}, "
                         f"this spec {h}; differs in {', '.join(diff[:4])})")
-    for d, j in enumerate((spec.joints.axis1, spec.joints.axis2)):
+    for d, (j, joint) in enumerate(zip((spec.joints.axis1, spec.joints.axis2), joints_of(spec))):
         a = s.grid.axes[d]
-        lo, hi = math.radians(j.stowed_deg), math.radians(j.deployed_deg)
+        lo, hi = joint.stowed, joint.deployed
         if lo < a.lo - RANGE_TOL or hi > a.hi + RANGE_TOL:
             raise SpecError(f"{where}: joint axis{d + 1} range [{j.stowed_deg:g}, "
                             f"{j.deployed_deg:g}] deg is not inside the surrogate's "
