@@ -463,6 +463,10 @@ def _add_verbosity_options(p: argparse.ArgumentParser, default=0) -> None:
     p.add_argument("-q", "--quiet", action="count", default=default,
                    help="fewer diagnostics on stderr and no progress bar (-q: warnings and "
                    "errors only, -qq: errors only)")
+    p.add_argument("--allow-peer-command", action="store_true",
+                   default=default if default is argparse.SUPPRESS else False,
+                   help="let an external backend's spec start its peer program (backend."
+                   "command); refused otherwise")
 
 
 class _SubParser(argparse.ArgumentParser):
@@ -648,6 +652,10 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.code or 0)
     configure(level_of(args.verbose, args.quiet))
     args.progress = show_progress(args)  # one decision, read by every command
+    if args.allow_peer_command:   # read where specs are validated, in workers too
+        from .io.backend_specs import ALLOW_PEER_COMMANDS
+
+        os.environ[ALLOW_PEER_COMMANDS] = "1"
     log.debug("foldwing %s (Python %s): %s", __version__, sys.version.split()[0],
               " ".join(argv if argv is not None else sys.argv[1:]))
     try:

@@ -21,6 +21,7 @@ from orchestrator.cosim.backends import HingeLoads
 from orchestrator.cosim.lifecycle import BackendSetup, LoadState, StatelessBackend, coupled
 from orchestrator.cosim.loop import CouplingSettings, TimeSettings, run
 from orchestrator.io.backend_registry import BACKENDS
+from orchestrator.io.backend_specs import ALLOW_PEER_COMMANDS
 from orchestrator.io.build import setup_of
 from orchestrator.io.spec import CaseSpec, load_cases
 
@@ -28,6 +29,12 @@ from .conftest import REPO
 
 PANEL_PEER = [sys.executable, "-m", "orchestrator.peers.panel"]
 STATES = [((0.3, 0.2), (1.5, -0.7)), ((1.0, 0.9), (-2.0, 3.0)), ((0.6, 1.3), (0.0, 0.0))]
+
+
+@pytest.fixture(autouse=True)
+def peer_commands_allowed(monkeypatch):
+    """These tests start their peers: the opt-in that ``--allow-peer-command`` gives."""
+    monkeypatch.setenv(ALLOW_PEER_COMMANDS, "1")
 
 
 @pytest.fixture(scope="module")

@@ -25,6 +25,7 @@ from orchestrator.cosim.batch import MIN_LANES, Lane, run_lanes
 from orchestrator.cosim.external import ExternalBackend
 from orchestrator.cosim.loop import CouplingSettings, TimeSettings, run
 from orchestrator.errors import SpecError
+from orchestrator.io.backend_specs import ALLOW_PEER_COMMANDS
 from orchestrator.io.build import setup_of
 from orchestrator.io.spec import CaseSpec, load_case, validate_case
 
@@ -33,6 +34,12 @@ from .test_backend_contract import CountingBackend
 
 PANEL_PEER = (sys.executable, "-m", "orchestrator.peers.panel")
 C_PEER = REPO / "orchestrator" / "peers" / "analytic_peer.c"
+
+
+@pytest.fixture(autouse=True)
+def peer_commands_allowed(monkeypatch):
+    """These tests start their peers: the opt-in that ``--allow-peer-command`` gives."""
+    monkeypatch.setenv(ALLOW_PEER_COMMANDS, "1")
 
 
 @pytest.fixture(scope="module")
@@ -305,3 +312,29 @@ def test_a_bad_external_spec_is_one_line_and_exit_code_2(case, tmp_path):
     assert p.stderr.strip().splitlines() == [
         f"error: {f}: backend.address: host must be a loopback address (127.0.0.1, ::1 or "
         "localhost), got '192.168.1.7'"]
+
+
+def test_a_spec_starts_a_peer_program_only_when_allowed(case, tmp_path, monkeypatch):
+    """Reading a spec never starts a program by itself: without ``--allow-peer-command`` (or
+    its environment switch) a peer ``command`` is a one-line spec error, exit 2, nothing
+    written; with it, given before or after the command name, the run goes ahead."""
+    spec = with_backend(case, {"kind": "external", "command": PANEL_PEER})
+    spec_file = tmp_path / "case.yaml"
+    spec_file.write_text(spec.to_yaml())
+    monkeypatch.delenv(ALLOW_PEER_COMMANDS)
+    with pytest.raises(SpecError, match=r"backend\.command: this spec starts a program"):
+        validate_case(spec.data())
+    base = [sys.executable, "-m", "orchestrator"]
+    out = tmp_path / "out.h5"
+    p = subprocess.run(base + ["run", str(spec_file), "--out", str(out)], capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 2 and not out.exists() and not list(tmp_path.glob("*.tmp*"))
+    assert "--allow-peer-command" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in p.stderr
+    for flags in (["--allow-peer-command", "run"], ["run", "--allow-peer-command"]):
+        out.unlink(missing_ok=True)
+        p = subprocess.run(base + flags + [str(spec_file), "--out", str(out)],
+                           capture_output=True, text=True, timeout=120)
+        assert p.returncode == 0, p.stderr
+        with h5py.File(out, "r") as f:
+            assert f["cases"][spec.case_id].attrs["outcome"] == "deployed"

@@ -5,6 +5,7 @@ their own kinds there (``surrogate`` does)."""
 from __future__ import annotations
 
 import math
+import os
 from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
@@ -58,6 +59,10 @@ class PanelBackendSpec(_Strict):
         return self
 
 
+#: environment switch that lets an external backend's spec start its peer's ``command``
+ALLOW_PEER_COMMANDS = "FOLDWING_ALLOW_PEER_COMMANDS"
+
+
 class ExternalBackendSpec(_Strict):
     """An external flow solver in another process (the peer), coupled over the JSON-lines
     protocol of docs/coupling-protocol.md. ``transport: pipe``: ``command`` (argv) is started
@@ -66,7 +71,9 @@ class ExternalBackendSpec(_Strict):
     with ``{address}`` in its arguments replaced by the actual address, or, with no
     ``command``, waits for a peer started by hand. ``timeout`` [s]: the longest wait for one
     reply; ``startup_timeout`` [s]: for the peer to start, connect and say hello. The peer's
-    loads carry all fluid inertia: no added mass is put into the dynamics."""
+    loads carry all fluid inertia: no added mass is put into the dynamics. A ``command`` is
+    refused unless :data:`ALLOW_PEER_COMMANDS` is ``1`` in the environment (``foldwing
+    --allow-peer-command`` sets it): reading a spec never starts a program by itself."""
 
     kind: Literal["external"]
     command: Annotated[tuple[PathText, ...], Field(max_length=256)] = ()
@@ -74,6 +81,15 @@ class ExternalBackendSpec(_Strict):
     address: Annotated[str, Field(max_length=300)] = "127.0.0.1:0"
     timeout: Wait = 60.0
     startup_timeout: Wait = 60.0
+
+    @field_validator("command")
+    @classmethod
+    def _allowed(cls, v: tuple[str, ...]) -> tuple[str, ...]:
+        if v and os.environ.get(ALLOW_PEER_COMMANDS) != "1":
+            raise ValueError(f"this spec starts a program ({v[0][:80]}); a spec from someone "
+                             f"else could run anything, so allow it with --allow-peer-command "
+                             f"(or {ALLOW_PEER_COMMANDS}=1)")
+        return v
 
     @field_validator("address")
     @classmethod
