@@ -194,7 +194,7 @@ def test_a_failing_lane_fails_alone_and_its_neighbours_are_bit_identical():
     assert len(without) == 5
 
 
-@pytest.mark.parametrize("how", ["raise", "nan"])
+@pytest.mark.parametrize("how", ["raise", "nan", "huge"])
 def test_a_custom_backend_that_fails_fails_its_lane_only(how):
     """Backends the batch does not know are called lane by lane (their own hinge_moments)."""
     specs = [vacuum_case(m, 14.0, 9.0) for m in ("synchronous", "nonfixed-first")]

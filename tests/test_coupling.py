@@ -162,12 +162,15 @@ class _Failing:
         if self.n > self.step_fail:
             if self.how == "raise":
                 raise RuntimeError("solver diverged")
-            return HingeLoads(float("nan"), 0.0)
+            return HingeLoads(1e300 if self.how == "huge" else float("nan"), 0.0)
         return HingeLoads(0.0, 0.0)
 
 
-@pytest.mark.parametrize("how,text", [("raise", "raised at step 10"),
-                                      ("nan", "non-finite hinge moments (nan, 0.0) at step 10")])
+@pytest.mark.parametrize("how,text", [
+    ("raise", "raised at step 10"),
+    ("nan", "non-finite hinge moments (nan, 0.0) at step 10"),
+    # finite but absurd: would overflow the impact's energy arithmetic (1e300 squared)
+    ("huge", "implausible (beyond 1e+09 N*m) hinge moments (1e+300, 0.0) at step 10")])
 def test_backend_failure_keeps_partial_history(tmp_path, how, text):
     spec = paper_spec(gravity=9.81, backend={"kind": "vacuum"})
     integ = ChainIntegrator(_dynamics(9.81), (Joint(0, math.pi / 2), Joint(0, math.pi / 2)),

@@ -44,6 +44,7 @@ from .lane_backends import bytes_per_lane, lane_backend
 from .lanes import LaneIntegrator, object_array
 from .lifecycle import is_stateless
 from .loop import (
+    MAX_HINGE_MOMENT,
     ROW_WIDTH,
     CouplingSettings,
     RunResult,
@@ -291,7 +292,7 @@ class _Batch:
         for c, text in errors.items():
             reasons[c] = "failed: " + raised_message(self._name(c), n_step, t,
                                                      self.Y[:4, c].tolist(), text)
-        for c in np.flatnonzero(~np.isfinite(Q).all(axis=0)):
+        for c in np.flatnonzero(~(np.abs(Q) <= MAX_HINGE_MOMENT).all(axis=0)):
             if int(c) not in reasons:
                 reasons[int(c)] = "failed: " + nonfinite_message(
                     self._name(c), n_step, t, self.Y[:4, c].tolist(), float(Q[0, c]),

@@ -142,9 +142,22 @@ def raised_message(name: str, n: int, t: float, y, exc) -> str:
             f"theta={y[0]:.6g},{y[1]:.6g} rad, omega={y[2]:.6g},{y[3]:.6g} rad/s): {exc}")
 
 
+#: largest plausible hinge moment [N*m]: far above any wing the specs admit, far below where
+#: the chain's energy arithmetic would overflow
+MAX_HINGE_MOMENT = 1e9
+
+
+def plausible(q1: float, q2: float) -> bool:
+    """Both hinge moments finite and within :data:`MAX_HINGE_MOMENT`."""
+    return abs(q1) <= MAX_HINGE_MOMENT and abs(q2) <= MAX_HINGE_MOMENT   # False for nan
+
+
 def nonfinite_message(name: str, n: int, t: float, y, q1: float, q2: float) -> str:
-    """Why a run failed: backend ``name`` returned a non-finite moment at step n."""
-    return (f"backend '{name}' returned non-finite hinge moments ({q1}, {q2}) at step {n} "
+    """Why a run failed: backend ``name`` returned a non-finite or implausible moment at step
+    n."""
+    what = "non-finite" if not (math.isfinite(q1) and math.isfinite(q2)) else \
+        f"implausible (beyond {MAX_HINGE_MOMENT:g} N*m)"
+    return (f"backend '{name}' returned {what} hinge moments ({q1}, {q2}) at step {n} "
             f"(t={t:.6g} s, theta={y[0]:.6g},{y[1]:.6g} rad, omega={y[2]:.6g},{y[3]:.6g} rad/s)")
 
 
@@ -191,7 +204,7 @@ class _Link:
         except Exception as exc:  # any backend failure ends the run, history kept
             raise BackendError(raised_message(self.name, n, t, y, exc)) from exc
         self.t, self._moved = t, True
-        if not (math.isfinite(q1) and math.isfinite(q2)):
+        if not plausible(q1, q2):
             raise BackendError(nonfinite_message(self.name, n, t, y, q1, q2))
         return q1, q2
 
