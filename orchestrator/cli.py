@@ -11,10 +11,13 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import logging
 import math
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from . import __version__
@@ -644,6 +647,19 @@ def _print_error(exc: Exception) -> None:
         log.error(line)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill``, SLURM's ``scancel``): unwinds like Ctrl-C, so that result files are
+    closed, locks released and peer processes reaped."""
+
+
+def _on_sigterm(signum, frame, main_pid: int) -> None:
+    if os.getpid() != main_pid:   # a forked worker: die as before, its parent cleans up
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGTERM)
+        return
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -658,6 +674,18 @@ def main(argv: list[str] | None = None) -> int:
         os.environ[ALLOW_PEER_COMMANDS] = "1"
     log.debug("foldwing %s (Python %s): %s", __version__, sys.version.split()[0],
               " ".join(argv if argv is not None else sys.argv[1:]))
+    if threading.current_thread() is not threading.main_thread():   # no signals there
+        return _dispatch(args)
+    previous = signal.signal(signal.SIGTERM,
+                             functools.partial(_on_sigterm, main_pid=os.getpid()))
+    try:
+        return _dispatch(args)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _dispatch(args) -> int:
+    """Run the command; map its errors to one line and an exit code."""
     try:
         return args.func(args)
     except SpecError as exc:
@@ -669,23 +697,23 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0
-    except KeyboardInterrupt:
-        log.warning("interrupted: finished results are kept")
-        _leave_after_interrupt()
-        return 130
+    except KeyboardInterrupt as exc:
+        log.warning("%s: finished results are kept",
+                    "terminated" if isinstance(exc, Terminated) else "interrupted")
+        code = 143 if isinstance(exc, Terminated) else 130
+        _leave_after_interrupt(code)
+        return code
 
 
-def _leave_after_interrupt() -> None:
+def _leave_after_interrupt(code: int = 130) -> None:
     """Exit 130 now if threads of an abandoned process pool are still alive: at interpreter exit
     ``concurrent.futures`` joins its manager thread without a timeout, and after its workers
     were terminated that join can hang for ever. Every result file was closed while the
     interrupt unwound, so nothing is lost by skipping the exit handlers."""
-    import threading
-
     if threading.active_count() > 1:
         sys.stdout.flush()
         sys.stderr.flush()
-        os._exit(130)
+        os._exit(code)
 
 
 if __name__ == "__main__":

@@ -10,10 +10,12 @@ import json
 import math
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
 import textwrap
+import time
 
 import h5py
 import numpy as np
@@ -120,6 +122,9 @@ BAD_PEER = textwrap.dedent('''
                 out = '{"type":"error","message":"mesh quality too low"}'
             if n == 3 and mode == "nomoment":
                 out = '{"type":"loads","moment":"big"}'
+            if n == 3 and mode == "hang":   # computing for ever: tell the test who we are
+                open(sys.argv[2], "w").write(str(__import__("os").getpid()))
+                time.sleep(120)
         elif '"type":"finalize"' in line:
             out = '{"type":"bye"}'
         else:
@@ -315,15 +320,17 @@ def test_a_bad_external_spec_is_one_line_and_exit_code_2(case, tmp_path):
 
 
 def test_a_spec_starts_a_peer_program_only_when_allowed(case, tmp_path, monkeypatch):
-    """Reading a spec never starts a program by itself: without ``--allow-peer-command`` (or
-    its environment switch) a peer ``command`` is a one-line spec error, exit 2, nothing
-    written; with it, given before or after the command name, the run goes ahead."""
+    """Reading or validating a spec never starts a program: without ``--allow-peer-command``
+    (or its environment switch) the spec validates, but building its backend is a one-line
+    spec error, and ``foldwing run`` exits 2 with nothing written; with it, given before or
+    after the command name, the run goes ahead."""
     spec = with_backend(case, {"kind": "external", "command": PANEL_PEER})
     spec_file = tmp_path / "case.yaml"
     spec_file.write_text(spec.to_yaml())
     monkeypatch.delenv(ALLOW_PEER_COMMANDS)
+    validate_case(spec.data())
     with pytest.raises(SpecError, match=r"backend\.command: this spec starts a program"):
-        validate_case(spec.data())
+        setup_of(spec)
     base = [sys.executable, "-m", "orchestrator"]
     out = tmp_path / "out.h5"
     p = subprocess.run(base + ["run", str(spec_file), "--out", str(out)], capture_output=True,
@@ -338,3 +345,32 @@ def test_a_spec_starts_a_peer_program_only_when_allowed(case, tmp_path, monkeypa
         assert p.returncode == 0, p.stderr
         with h5py.File(out, "r") as f:
             assert f["cases"][spec.case_id].attrs["outcome"] == "deployed"
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_an_interrupted_run_reaps_its_peer_at_once(case, tmp_path, sig, code):
+    """SIGTERM (kill, scancel) or Ctrl-C sent to foldwing alone while the peer computes: exit
+    143 / 130 within a few seconds (no waiting for a bye that cannot come), the peer killed, no
+    lock file left behind, no results file half-written."""
+    peer, pid_file = tmp_path / "peer.py", tmp_path / "peer.pid"
+    peer.write_text(BAD_PEER)
+    spec = with_backend(case, {"kind": "external", "command": (
+        sys.executable, str(peer), "hang", str(pid_file))})
+    spec_file, out = tmp_path / "case.yaml", tmp_path / "out.h5"
+    spec_file.write_text(spec.to_yaml())
+    p = subprocess.Popen([sys.executable, "-m", "orchestrator", "run", str(spec_file), "--out",
+                          str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not pid_file.exists() or not pid_file.read_text():
+        assert time.monotonic() < deadline and p.poll() is None
+        time.sleep(0.05)
+    peer_pid = int(pid_file.read_text())
+    t0 = time.monotonic()
+    p.send_signal(sig)
+    _, err = p.communicate(timeout=30)
+    assert p.returncode == code and time.monotonic() - t0 < 3.0, err
+    assert "Traceback" not in err and "finished results are kept" in err
+    with pytest.raises(ProcessLookupError):
+        os.kill(peer_pid, 0)
+    assert not [f for f in tmp_path.iterdir() if f.name.startswith(".out.h5")], \
+        list(tmp_path.iterdir())

@@ -20,6 +20,7 @@ addresses are used; nothing leaves this machine.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import signal
 import socket
@@ -32,6 +33,7 @@ from ..peers.protocol import PROTOCOL_VERSION, Channel, PeerError, one_line, spl
 from .backends import HingeLoads
 from .lifecycle import BackendSetup, LoadState
 
+log = logging.getLogger(__name__)
 FINALIZE_WAIT = 5.0        # [s] for the peer's bye and its exit after finalize
 
 
@@ -98,29 +100,39 @@ class ExternalBackend:
         self._request({"type": "restore"}, "ok")
 
     def finalize(self) -> None:
-        """Say goodbye if the peer still listens, close everything, reap the process (killed
-        at once if it failed to answer, else after :data:`FINALIZE_WAIT` s). Never raises;
-        safe to call on a half-started peer."""
+        """Say goodbye if the peer still listens, close everything, reap the process: killed at
+        once if it is out of step (failed to answer, or the run was interrupted while it was
+        computing) or does not say bye within :data:`FINALIZE_WAIT` s, else after that long.
+        Never raises (but an interrupt); the process is killed on every path, a second Ctrl-C
+        included. Safe to call on a half-started peer."""
         channel, self._channel = self._channel, None
-        if channel is not None and not self._broken:
-            with contextlib.suppress(PeerError):
-                channel.send({"type": "finalize"}, FINALIZE_WAIT)
-                channel.receive(FINALIZE_WAIT, "finalize")
-        for close in reversed(self._closers):
-            with contextlib.suppress(OSError):
-                close()
-        self._closers = []
-        if self.process is not None:
-            if self._broken and self.process.poll() is None:
-                self.process.kill()
-            try:
-                self.process.wait(FINALIZE_WAIT)
-            except subprocess.TimeoutExpired:
+        try:
+            if channel is not None and not self._broken:
+                try:
+                    channel.send({"type": "finalize"}, FINALIZE_WAIT)
+                    channel.receive(FINALIZE_WAIT, "finalize")
+                except PeerError as exc:
+                    self._broken = True
+                    log.warning("external peer: no bye after finalize (%s); killed", exc)
+            for close in reversed(self._closers):
+                with contextlib.suppress(OSError):
+                    close()
+            self._closers = []
+            if self.process is not None:
+                if self._broken and self.process.poll() is None:
+                    self.process.kill()
+                try:
+                    self.process.wait(FINALIZE_WAIT)
+                except subprocess.TimeoutExpired:
+                    log.warning("external peer: still running %g s after bye; killed",
+                                FINALIZE_WAIT)
+        finally:
+            if self.process is not None and self.process.poll() is None:
                 self.process.kill()
                 self.process.wait()
-        if self._stderr is not None:
-            self._stderr.close()
-            self._stderr = None
+            if self._stderr is not None:
+                self._stderr.close()
+                self._stderr = None
 
     # -- transport ------------------------------------------------------------------------
     def _request(self, message: dict, expect: str, timeout: float | None = None) -> dict:
@@ -130,7 +142,7 @@ class ExternalBackend:
         try:
             self._channel.send(message, self.timeout if timeout is None else timeout)
             reply = self._channel.receive(self.timeout if timeout is None else timeout, what)
-        except PeerError:
+        except BaseException:   # PeerError, or an interrupt while the peer computes
             self._broken = True       # out of step (or gone): finalize does not wait for it
             raise
         if reply["type"] == "error":

@@ -68,7 +68,9 @@ def _panel(spec, chain):
 
 def _external(spec, chain):
     from ..cosim.external import ExternalBackend
+    from .backend_specs import check_peer_command_allowed
 
+    check_peer_command_allowed(spec.backend.command)
     return ExternalBackend.from_spec(spec)
 
 

@@ -10,6 +10,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
 
+from ..errors import SpecError
 from ..peers.protocol import split_address
 from .spec_base import Moment, PathText, _Strict
 
@@ -63,6 +64,15 @@ class PanelBackendSpec(_Strict):
 ALLOW_PEER_COMMANDS = "FOLDWING_ALLOW_PEER_COMMANDS"
 
 
+def check_peer_command_allowed(command: tuple[str, ...]) -> None:
+    """Refuse to start a spec's peer ``command`` without the user's permission (a spec from
+    someone else could name any program)."""
+    if command and os.environ.get(ALLOW_PEER_COMMANDS) != "1":
+        raise SpecError(f"backend.command: this spec starts a program ({command[0][:80]}); "
+                        f"a spec from someone else could run anything, so allow it with "
+                        f"--allow-peer-command (or {ALLOW_PEER_COMMANDS}=1)")
+
+
 class ExternalBackendSpec(_Strict):
     """An external flow solver in another process (the peer), coupled over the JSON-lines
     protocol of docs/coupling-protocol.md. ``transport: pipe``: ``command`` (argv) is started
@@ -72,8 +82,10 @@ class ExternalBackendSpec(_Strict):
     ``command``, waits for a peer started by hand. ``timeout`` [s]: the longest wait for one
     reply; ``startup_timeout`` [s]: for the peer to start, connect and say hello. The peer's
     loads carry all fluid inertia: no added mass is put into the dynamics. A ``command`` is
-    refused unless :data:`ALLOW_PEER_COMMANDS` is ``1`` in the environment (``foldwing
-    --allow-peer-command`` sets it): reading a spec never starts a program by itself."""
+    started only if :data:`ALLOW_PEER_COMMANDS` is ``1`` in the environment (``foldwing
+    --allow-peer-command`` sets it): reading or validating a spec never starts a program, and
+    building its backend without the permission is a spec error
+    (:func:`check_peer_command_allowed`)."""
 
     kind: Literal["external"]
     command: Annotated[tuple[PathText, ...], Field(max_length=256)] = ()
@@ -81,15 +93,6 @@ class ExternalBackendSpec(_Strict):
     address: Annotated[str, Field(max_length=300)] = "127.0.0.1:0"
     timeout: Wait = 60.0
     startup_timeout: Wait = 60.0
-
-    @field_validator("command")
-    @classmethod
-    def _allowed(cls, v: tuple[str, ...]) -> tuple[str, ...]:
-        if v and os.environ.get(ALLOW_PEER_COMMANDS) != "1":
-            raise ValueError(f"this spec starts a program ({v[0][:80]}); a spec from someone "
-                             f"else could run anything, so allow it with --allow-peer-command "
-                             f"(or {ALLOW_PEER_COMMANDS}=1)")
-        return v
 
     @field_validator("address")
     @classmethod
