@@ -106,6 +106,10 @@ def written(tmp_path_factory):
                  "--error-estimate"]) == 0
     assert main(["-qq", "mintorque", str(case), "--out", str(mt), "--backend", "vacuum",
                  "--surface", "3", "--tol", "0.5"]) == 0
+    # a non-monotone map (more torque fails): the hazard evidence is stored too
+    hz = root / "hazard.h5"
+    assert main(["-qq", "mintorque", str(PAPER_DIR / "staggered_half.yaml"), "--out", str(hz),
+                 "--grid", "4", "--topology", "6", "--tol", "1.5", "--cap", "12"]) == 0
     assert main(["-qq", "generate", str(PAPER_DIR / "fixed_first_30.yaml"), "--out",
                  str(root / "gen")]) == 0
     (folder,) = [p for p in (root / "gen").iterdir() if (p / "case.yaml").is_file()]
@@ -117,13 +121,17 @@ def written(tmp_path_factory):
         ",".join(f"{v:.17g}" for v in r) + "\n" for r in rows)
     (folder / "hinge_history.csv").write_text(text)
     ingest(root / "gen", ing)
-    return {"run": run, "mintorque": mt, "ingest": ing}
+    return {"run": run, "mintorque": mt, "ingest": ing, "hazard": hz}
 
 
-@pytest.mark.parametrize("which", ["run", "mintorque", "ingest"])
+@pytest.mark.parametrize("which", ["run", "mintorque", "ingest", "hazard"])
 def test_written_files_conform_to_the_schema(written, which):
     with h5py.File(written[which], "r") as f:
         assert check_file(f) == []
+        if which == "hazard":
+            (m,) = f["mintorque"].values()
+            ok, bad = m.attrs["hazard_evidence"]
+            assert (bad >= ok).all() and (bad > ok).any()
         groups = [g for g in f["cases"].values()]
         assert groups and all(set(CHANNEL_NAMES) <= set(g) for g in groups)
         if which == "mintorque":

@@ -228,8 +228,8 @@ MINTORQUE = Group("/mintorque/<case>", "minimum constant drive torques of a case
          dtype="i1"),
     Item("robust_margins", "(4,)", "N*m", "margins of robust_pair", _MARGINS),
     Item("robust_margins_edge", "(4,)", "1", "as margins_edge", _MARGINS, dtype="i1"),
-    Item("hazard_evidence", "(m,)", "N*m", "a failing pair above a deploying one",
-         "a hazard was found"),
+    Item("hazard_evidence", "(2, 2)", "N*m", "rows (T1, T2): a deploying pair, then a failing "
+         "pair at or above it on both axes", "a hazard was found"),
     Item("best_case_id", "text", "", "the case group of the run at the pair",
          "the best run was stored", max_len=64),
 ), (Item("frontier", "(n, 2)", "N*m", "T1_min over T2 (columns T1_min, T2)"),),
