@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from orchestrator.app.polar import COLUMNS
+from orchestrator.io.spec import load_case
 
 from .conftest import PAPER_DIR, read_csv_with_units
 
@@ -50,3 +51,18 @@ def test_steady_roll_rate_about_axis_1_is_damped(tmp_path, cli):
     assert cli("polar", spec, "--alpha", "5:5:1", "--rate", "2:1", "--out", rolled)[0] == 0
     h0, h1 = (float(read_csv_with_units(p)[0]["hinge_moment_1 [N*m]"]) for p in (base, rolled))
     assert h1 < h0
+
+
+def test_polar_of_a_spec_with_another_backend_is_the_panel_models(tmp_path, cli):
+    """A vacuum (or analytic, external...) spec: the panel model with its defaults, the same
+    numbers as the panel spec, and one warning line saying so."""
+    panel, other = tmp_path / "panel.csv", tmp_path / "other.csv"
+    spec = PAPER_DIR / "synchronous_40.yaml"
+    assert cli("polar", spec, "--alpha", "0:90:45", "--out", panel)[0] == 0
+    vacuum = tmp_path / "vacuum.yaml"
+    vacuum.write_text(load_case(spec).with_backend("vacuum").to_yaml())
+    code, _, err = cli("polar", vacuum, "--alpha", "0:90:45", "--out", other)
+    assert code == 0 and "Traceback" not in err
+    assert err.startswith("warning: polar: the polar is the panel model's; backend kind "
+                          "'vacuum'") and len(err.strip().splitlines()) == 1
+    assert read_csv_with_units(other) == read_csv_with_units(panel)

@@ -9,6 +9,7 @@ sign convention of the co-simulation (positive assists positive joint motion), i
 from __future__ import annotations
 
 import csv
+import logging
 import math
 from pathlib import Path
 
@@ -27,6 +28,8 @@ COLUMNS = [("alpha_deg", column("alpha", "deg")), ("CL", column("CL", "-")),
            ("hinge_moment_1", column("hinge_moment_1", "N*m")),
            ("hinge_moment_2", column("hinge_moment_2", "N*m"))]   # (key of polar(), header)
 
+
+log = logging.getLogger(__name__)
 
 def parse_range(text: str) -> np.ndarray:
     """'START:STOP:STEP' in degrees, STOP included when it lies on the grid."""
@@ -51,8 +54,14 @@ def axes_in_wing_frame(spec: CaseSpec) -> tuple[np.ndarray, np.ndarray, np.ndarr
 
 
 def polar(spec: CaseSpec, alpha_deg: np.ndarray, rate: float = 0.0, rate_axis: int = 1):
+    """The panel model's static polar of the spec's wing (a spec with another backend kind:
+    the panel model with its defaults, said in a warning)."""
     from ..cosim.panel_backend import PanelBackend
 
+    if spec.backend.kind != "panel":
+        log.warning("polar: the polar is the panel model's; backend kind %r replaced by "
+                    "panel with its defaults", spec.backend.kind)
+        spec = spec.with_backend("panel")
     model = PanelBackend.from_spec(spec, chain_of(spec)).model
     a1, a2, P2 = axes_in_wing_frame(spec)
     if rate and rate_axis == 2 and np.linalg.norm(P2) > 1e-12:
