@@ -315,7 +315,7 @@ def test_a_bad_external_spec_is_one_line_and_exit_code_2(case, tmp_path):
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 2
     assert p.stderr.strip().splitlines() == [
-        f"error: {f}: backend.address: host must be a loopback address (127.0.0.1, ::1 or "
+        f"error: {f}: backend.address: host must be a loopback address (127.0.0.0/8, ::1 or "
         "localhost), got '192.168.1.7'"]
 
 
@@ -374,3 +374,15 @@ def test_an_interrupted_run_reaps_its_peer_at_once(case, tmp_path, sig, code):
         os.kill(peer_pid, 0)
     assert not [f for f in tmp_path.iterdir() if f.name.startswith(".out.h5")], \
         list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--connect", "10.0.0.1:5"], "--connect: loopback address: host must be a loopback"),
+    (["--connect", "nonsense"], "--connect: loopback address: address must be host:port"),
+    (["--n-chord", "-5"], "--n-chord: panels: must be in [0, 64], got -5"),
+    (["--cd90", "nan"], "--cd90: C_D90: must be in (0, 3], got nan"),
+])
+def test_the_reference_peer_refuses_bad_arguments_with_a_usage_line(args, text):
+    p = subprocess.run([*PANEL_PEER, *args], capture_output=True, text=True, timeout=60,
+                       stdin=subprocess.DEVNULL)
+    assert p.returncode == 2 and text in p.stderr and "Traceback" not in p.stderr

@@ -126,6 +126,6 @@ def split_address(address: str) -> tuple[str, int]:
         except ValueError:
             loopback = False
         if not loopback:
-            raise ValueError(f"host must be a loopback address (127.0.0.1, ::1 or "
+            raise ValueError(f"host must be a loopback address (127.0.0.0/8, ::1 or "
                              f"localhost), got {host!r}")
     return ("127.0.0.1" if host == "localhost" else host), int(port)
