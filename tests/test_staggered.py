@@ -172,3 +172,27 @@ def test_the_example_case_deploys_with_axis2_started_at_half_of_axis1_travel():
     assert {(e.kind, e.axis) for e in res.events} >= {("latch", 0), ("latch", 1)}
     assert sum(e.energy for e in res.events) > 100.0
     assert abs(energy_balance_residual(res)) <= 0.05
+
+
+def test_a_sweep_over_modes_can_include_staggered(tmp_path):
+    """``sweep: {mode: [...]}`` with a top-level ``stagger_fraction``: the staggered case keeps
+    it, every other case drops it (same case as without it); outside a mode sweep the
+    parameter of another mode is still refused."""
+    import shutil
+
+    from orchestrator.errors import SpecError
+    from orchestrator.io.spec import load_case, load_cases
+
+    shutil.copy(PAPER_DIR / "paper_wing.yaml", tmp_path)
+    body = ("base: paper_wing.yaml\nname: cmp\nmode: synchronous\nstagger_fraction: 0.3\n"
+            "airspeed: 40.0\n")
+    (tmp_path / "sweep.yaml").write_text(body + "sweep:\n  mode: [synchronous, staggered]\n")
+    sync, stag = load_cases(tmp_path / "sweep.yaml")
+    assert (stag.mode, stag.stagger_fraction) == ("staggered", 0.3)
+    assert sync.stagger_fraction is None
+    (tmp_path / "plain.yaml").write_text(body.replace("stagger_fraction: 0.3\n", "")
+                                         .replace("name: cmp", "name: cmp-synchronous"))
+    assert sync.case_id == load_case(tmp_path / "plain.yaml").case_id
+    (tmp_path / "bad.yaml").write_text(body)
+    with pytest.raises(SpecError, match="stagger_fraction: only for mode staggered"):
+        load_case(tmp_path / "bad.yaml")

@@ -430,12 +430,24 @@ def _sweep_names(base_name, axes: list[tuple[str, list]], source: str) -> list |
     return names
 
 
+def _fit_mode_params(case: dict, axes: list[tuple[str, list]]) -> dict:
+    """In a sweep over ``mode``, each case keeps only its own mode's sequence parameters, so
+    one file can compare staggered (with its ``stagger_fraction``) with the other modes."""
+    mode = case.get("mode")
+    if "mode" not in (key for key, _ in axes) or not isinstance(mode, str) \
+            or mode not in SEQUENCES:
+        return case
+    own = {p.name for p in SEQUENCES[mode].params}
+    return {k: v for k, v in case.items() if k not in MODE_PARAMS or k in own}
+
+
 def _expand(data: dict, axes: list[tuple[str, list]], names: list | None) -> list[dict]:
     cases = []
     for k, values in enumerate(itertools.product(*(v for _, v in axes))):
         case = data
         for (key, _), value in zip(axes, values):
             case = _set_path(case, key, value)
+        case = _fit_mode_params(case, axes)
         if names is not None:
             case["name"] = names[k]
         cases.append(case)
@@ -458,8 +470,9 @@ def _probe(data: dict, axes: list[tuple[str, list]], source: str, folder: Path) 
     first = data
     for key, values in axes:
         first = _set_path(first, key, values[0])
-    probes = [(first, f"{source} [sweep: first values]")]
-    probes += [(_set_path(first, key, v), f"{source} [sweep.{key} = {_fmt_value(v)}]")
+    probes = [(_fit_mode_params(first, axes), f"{source} [sweep: first values]")]
+    probes += [(_fit_mode_params(_set_path(first, key, v), axes),
+                f"{source} [sweep.{key} = {_fmt_value(v)}]")
                for key, values in axes for v in values[1:]]
     _validate_all([(_resolve_backend_file(case, folder), src) for case, src in probes])
 
