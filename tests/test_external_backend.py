@@ -386,3 +386,28 @@ def test_the_reference_peer_refuses_bad_arguments_with_a_usage_line(args, text):
     p = subprocess.run([*PANEL_PEER, *args], capture_output=True, text=True, timeout=60,
                        stdin=subprocess.DEVNULL)
     assert p.returncode == 2 and text in p.stderr and "Traceback" not in p.stderr
+
+
+def test_a_resumed_sweep_retries_the_external_runs_that_failed(case, tmp_path):
+    """A peer that fails its first start (a port taken, a licence, a crash) fails that case;
+    rerunning the sweep computes it again instead of counting it as done."""
+    peer = tmp_path / "peer.py"
+    peer.write_text("import os, sys\nmarker = sys.argv[1]\nif not os.path.exists(marker):\n"
+                    "    open(marker, 'w').close()\n    sys.exit(3)\n"
+                    + BAD_PEER.replace("mode, n = sys.argv[1], 0", "mode, n = 'ok', 0"))
+    spec = with_backend(case, {"kind": "external", "command": (
+        sys.executable, str(peer), str(tmp_path / "started-once"))})
+    data = spec.data()
+    data["sweep"] = {"airspeed": [40.0]}
+    spec_file, out = tmp_path / "sweep.yaml", tmp_path / "sweep.h5"
+    spec_file.write_text(yaml.safe_dump(data))
+    argv = [sys.executable, "-m", "orchestrator", "sweep", str(spec_file), "--out", str(out)]
+    outcomes = []
+    for _ in range(2):
+        p = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+        assert p.returncode in (0, 1), p.stderr
+        with h5py.File(out, "r") as f:
+            (g,) = f["cases"].values()
+            outcomes.append(str(g.attrs["outcome"]))
+    assert outcomes[0].startswith("failed:") and "exit" in outcomes[0], outcomes
+    assert outcomes[1] == "deployed", outcomes

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..cosim import batch as batch_engine
 from ..cosim.loop import RunResult
+from ..cosim.outcome import Outcome
 from ..io.hdf5 import atomic_h5, copy_case, write_attrs, write_case, write_summary
 from ..io.spec import CaseSpec
 from .batch import batch_key, run_batch
@@ -79,12 +80,22 @@ def parts_dir(out: Path) -> Path:
     return out.parent / f".{out.name}.parts"
 
 
+def _finished(g: h5py.Group) -> bool:
+    """A stored case a resumed sweep keeps: complete, unless it is a failed run of an external
+    solver (the peer's port, start-up or crash may fail where the case would not: retried)."""
+    if g.attrs.get("status") != "complete":
+        return False
+    if str(g.attrs.get("backend", "")) != "external":
+        return True
+    return not Outcome.parse(str(g.attrs.get("outcome", ""))).failed
+
+
 def _complete_ids(path: Path) -> set[str]:
     """Ids of the complete cases, and of the tasks they answer (``request_id``: a task that
     stored a derived case, see :func:`run_sweep`)."""
     with h5py.File(path, "r") as f:
         done = {(cid, str(g.attrs.get("request_id", cid)))
-                for cid, g in f.get("cases", {}).items() if g.attrs.get("status") == "complete"}
+                for cid, g in f.get("cases", {}).items() if _finished(g)}
     return {i for pair in done for i in pair}
 
 
