@@ -12,7 +12,8 @@ import pytest
 import yaml
 
 from orchestrator.cosim.sequences import SEQUENCES
-from orchestrator.io.spec import load_case, load_cases
+from orchestrator.errors import SpecError
+from orchestrator.io.spec import _merge, load_case, load_cases, validate_case
 
 from .conftest import PAPER_DIR, paper_data
 
@@ -229,3 +230,24 @@ def test_generate_prints_the_fluent_lag_estimate(tmp_path, cli):
     # the explicit deploy-time error at the paper's dt is about -5 ms on this case
     ms = float(line[0].split("deploy time ")[1].split(" ms")[0])
     assert -7.0 < ms < -3.5, line
+
+
+@pytest.mark.parametrize("patch, field, allowed, inside", [
+    ({"wing": {"mass": -1.5}}, "wing.mass", "(0, 1000]", {"wing": {"mass": 1000}}),
+    ({"airspeed": 500}, "airspeed", "(0, 400]", {"airspeed": 400}),
+    ({"joints": {"axis1": {"point": [0, 101, 0]}}}, "joints.axis1.point[1]", "[-100, 100]",
+     {"joints": {"axis1": {"point": [0, -100, 0]}}}),
+    ({"backend": {"kind": "panel", "n_chord": 65}}, "backend.n_chord", "[0, 64]",
+     {"backend": {"kind": "panel", "n_chord": 0}}),
+    ({"mode": "staggered", "stagger_fraction": 1.0}, "stagger_fraction", "(0, 1)",
+     {"mode": "staggered", "stagger_fraction": 0.999}),
+])
+def test_a_bound_error_states_the_whole_allowed_range(patch, field, allowed, inside):
+    """The range a message states is the validator's: a value at the stated closed end (or
+    just inside an open one) validates."""
+    base = load_case(PAPER_DIR / "synchronous_40.yaml").data()
+    with pytest.raises(SpecError) as exc:
+        validate_case(_merge(base, patch))
+    assert f"{field}: must be " in str(exc.value)
+    assert str(exc.value).endswith(f"(allowed: {allowed})"), str(exc.value)
+    validate_case(_merge(base, inside))

@@ -125,8 +125,10 @@ def test_a_fraction_near_one_starts_axis2_at_axis1s_arrival():
 
 @pytest.mark.parametrize("over,message", [
     ({"mode": "staggered"}, "stagger_fraction: required for mode staggered, a number in (0, 1)"),
-    ({"mode": "staggered", "stagger_fraction": 0.0}, "stagger_fraction: must be > 0, got 0"),
-    ({"mode": "staggered", "stagger_fraction": 1.0}, "stagger_fraction: must be < 1, got 1"),
+    ({"mode": "staggered", "stagger_fraction": 0.0},
+     "stagger_fraction: must be > 0, got 0 (allowed: (0, 1))"),
+    ({"mode": "staggered", "stagger_fraction": 1.0},
+     "stagger_fraction: must be < 1, got 1 (allowed: (0, 1))"),
     ({"mode": "staggered", "stagger_fraction": "half"},
      "stagger_fraction: must be a number, got 'half'"),
     ({"mode": "synchronous", "stagger_fraction": 0.5},

@@ -269,7 +269,8 @@ def validate_case(data: dict, source: str = "spec") -> CaseSpec:
     except SpecError as exc:
         raise SpecError(f"{source}: {exc}") from None
     except ValidationError as exc:
-        raise SpecError("\n".join(format_validation_error(exc, f"{source}: "))) from None
+        raise SpecError("\n".join(format_validation_error(exc, f"{source}: ",
+                                                           CaseSpec))) from None
 
 
 def _merge(base: dict, over: dict) -> dict:

@@ -5,9 +5,13 @@ from __future__ import annotations
 
 import json
 import re
+import types
+import typing
 
+import annotated_types
 import numpy as np
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
+from pydantic.fields import FieldInfo
 
 from ..errors import SpecError
 from .backend_registry import BACKENDS
@@ -74,12 +78,91 @@ def _loc(err: dict) -> str:
     return ".".join(parts).replace(".[", "[") or "(top level)"
 
 
-def format_validation_error(exc: ValidationError, prefix: str = "") -> list[str]:
+def _strip(ann, meta: list):
+    """``ann`` without Annotated (its constraints added to ``meta``) and without an Optional
+    around a single type."""
+    while True:
+        origin = typing.get_origin(ann)
+        if origin is typing.Annotated:
+            ann, *extra = typing.get_args(ann)
+            for m in extra:
+                meta = meta + (list(m.metadata) if isinstance(m, FieldInfo) else [m])
+        elif origin in (typing.Union, types.UnionType):
+            members = [a for a in typing.get_args(ann) if a is not type(None)]
+            if len(members) != 1:
+                return ann, meta
+            ann = members[0]
+        else:
+            return ann, meta
+
+
+def _tagged(union, tag) -> type | None:
+    """The member model of a tagged union whose Literal field is ``tag``."""
+    for m in typing.get_args(union):
+        if isinstance(m, type) and issubclass(m, BaseModel) and any(
+                typing.get_origin(f.annotation) is typing.Literal
+                and tag in typing.get_args(f.annotation) for f in m.model_fields.values()):
+            return m
+    return None
+
+
+def field_constraints(model: type[BaseModel], loc: tuple) -> list:
+    """The constraints (``annotated_types`` Gt, Ge, Lt, Le, ...) of the field at ``loc`` (a
+    pydantic error location) in ``model``; [] when the path cannot be followed."""
+    ann, meta = model, []
+    for part in loc:
+        ann, meta = _strip(ann, meta)
+        if typing.get_origin(ann) in (typing.Union, types.UnionType):
+            ann, meta = _tagged(ann, part), []
+            if ann is None:
+                return []
+            continue
+        if isinstance(ann, type) and issubclass(ann, BaseModel):
+            field = ann.model_fields.get(part) if isinstance(part, str) else None
+            if field is None:
+                return []
+            ann, meta = field.annotation, list(field.metadata)
+        elif typing.get_origin(ann) is tuple and isinstance(part, int):
+            args = typing.get_args(ann)
+            ann = args[0] if len(args) == 2 and args[1] is Ellipsis else args[part]
+            meta = []
+        else:
+            return []
+    return _strip(ann, meta)[1]
+
+
+def _allowed_range(model: type[BaseModel] | None, loc: tuple) -> str:
+    """`` (allowed: (0, 1))`` for a field bounded on both sides, else ``''``."""
+    if model is None:
+        return ""
+    try:
+        meta = field_constraints(model, loc)
+    except (TypeError, IndexError, AttributeError):
+        return ""
+    lo = [(m.gt, "(") for m in meta if isinstance(m, annotated_types.Gt)] + \
+        [(m.ge, "[") for m in meta if isinstance(m, annotated_types.Ge)]
+    hi = [(m.lt, ")") for m in meta if isinstance(m, annotated_types.Lt)] + \
+        [(m.le, "]") for m in meta if isinstance(m, annotated_types.Le)]
+    if not (lo and hi):
+        return ""
+    return (f" (allowed: {lo[0][1]}{_fmt_value(lo[0][0])}, {_fmt_value(hi[0][0])}"
+            f"{hi[0][1]})")
+
+
+_BOUNDS = {"greater_than", "greater_than_equal", "less_than", "less_than_equal"}
+
+
+def format_validation_error(exc: ValidationError, prefix: str = "",
+                            model: type[BaseModel] | None = None) -> list[str]:
     """One line per problem: ``<prefix>field.path: must be > 0, got -1.5`` (a whole-case check
-    whose message starts with the field it names gets no ``(top level)``)."""
+    whose message starts with the field it names gets no ``(top level)``); with ``model`` (the
+    validated model), a bound error also states the field's whole range, ``(allowed: (0,
+    1000])``."""
     lines = []
     for e in exc.errors():
         text = _describe(e)
+        if e["type"] in _BOUNDS:
+            text += _allowed_range(model, e["loc"])
         named = not e["loc"] and re.match(r"[a-z_][a-z0-9_.]*: ", text)
         lines.append(f"{prefix}{text}" if named else f"{prefix}{_loc(e)}: {text}")
     return lines
