@@ -22,11 +22,11 @@ def pyplot():
     return plt
 
 
-def save(fig, path: Path, rect=None) -> Path:
-    """Lay out (within ``rect`` of the figure, default all of it), write at the report's
-    resolution and free the figure."""
+def save(fig, path: Path, rect=None, dpi: int = 90) -> Path:
+    """Lay out (within ``rect`` of the figure, default all of it), write at ``dpi`` (the
+    report's resolution unless told) and free the figure."""
     fig.tight_layout(**({"rect": rect} if rect is not None else {}))
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=dpi)
     pyplot().close(fig)
     return path
 

@@ -25,6 +25,9 @@ LABELS = {"min_torque": "minimum torque max(T1, T2) [N*m]", "deploy_time": "depl
           "drive_torque": "peak drive torque [N*m]"}
 
 
+STUDY_DPI = 110   # the study figures' resolution
+
+
 def _plt():
     from .report_figures import pyplot as plt
 
@@ -33,9 +36,9 @@ def _plt():
 
 def _save(fig, path: Path) -> None:
     """Lay out, write at the study figures' resolution and free the figure."""
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    _plt().close(fig)
+    from .report_figures import save
+
+    save(fig, path, dpi=STUDY_DPI)
 
 
 def _what(g: h5py.Group) -> str:
