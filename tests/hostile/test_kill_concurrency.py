@@ -125,8 +125,11 @@ def test_second_ctrl_c_exits_at_once(tmp_path):
 
 @pytest.mark.parametrize("disjoint", [False, True])
 def test_two_sweeps_on_one_file(disjoint, tmp_path):
-    a = _spec(tmp_path, [1.0, 2.0, 3.0], t_end=20.0, name="a")
-    b = _spec(tmp_path, [4.0, 5.0, 6.0] if disjoint else [1.0, 2.0, 3.0], t_end=20.0,
+    # t_end = 60 s of simulated time: ~7 s of work, so that the first sweep is certainly still
+    # writing when the other two arrive (at t_end = 20 s it took 2.9 s, too close to the ~3 s
+    # the checks below need)
+    a = _spec(tmp_path, [1.0, 2.0, 3.0], t_end=60.0, name="a")
+    b = _spec(tmp_path, [4.0, 5.0, 6.0] if disjoint else [1.0, 2.0, 3.0], t_end=60.0,
               name="b" if disjoint else "a2")
     if not disjoint:
         b.write_text(a.read_text())
