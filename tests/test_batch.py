@@ -45,16 +45,17 @@ def every_batch_batched(monkeypatch):
 @pytest.fixture(params=["lane by lane", "as arrays"])
 def contacts(request, monkeypatch):
     """Both ways a batch finishes the steps that contain contacts: each such lane by its own
-    ``ChainIntegrator`` (few in a step), or all of them together as arrays (``lane_events``,
-    forced here from one lane on); the fixture checks that the arrays were used."""
-    calls = []
-    if request.param == "as arrays":
-        from orchestrator.cosim import lane_events
+    ``ChainIntegrator`` (what lanes with a stage-ending angle take), or the contact lanes of the
+    step together by the compiled event location (``lane_events``, the default); the fixture
+    checks which was used."""
+    from orchestrator.cosim import lane_events, lanes
 
-        monkeypatch.setattr(lane_events, "MIN_LANES", 1)
-        finish = lane_events.finish_contact_steps
-        monkeypatch.setattr(lane_events, "finish_contact_steps",
-                            lambda *a: calls.append(len(a[1])) or finish(*a))
+    calls = []
+    if request.param == "lane by lane":
+        monkeypatch.setattr(lanes, "ARRAY_EVENTS", False)
+    finish = lane_events.finish_contact_steps
+    monkeypatch.setattr(lane_events, "finish_contact_steps",
+                        lambda *a: calls.append(len(a[1])) or finish(*a))
     yield request.param
     assert (request.param == "as arrays") == bool(calls)
 

@@ -60,16 +60,17 @@ class DriveLaw:
         return motor_torque(self.stall_torque, self.free_speed, omega)
 
 
-def motor_torque(stall_torque, free_speed, omega):
-    """DC-motor line T_stall (1 - omega / omega_free) [N*m]; floats or arrays (a batch)."""
+def motor_torque(stall_torque: float, free_speed: float, omega: float) -> float:
+    """DC-motor line T_stall (1 - omega / omega_free) [N*m] (also compiled for the lanes of a
+    batch, :mod:`orchestrator.cosim.lane_kernels`)."""
     return stall_torque * (1.0 - omega / free_speed)
 
 
-def loss_torque(omega, damping, friction, friction_speed, sqrt=math.sqrt):
-    """Damper + regularised Coulomb torque -c w - F w / sqrt(w^2 + w_f^2) [N*m] (opposes omega);
-    floats, or arrays with ``sqrt=numpy.sqrt`` (a batch)."""
+def loss_torque(omega: float, damping: float, friction: float, friction_speed: float) -> float:
+    """Damper + regularised Coulomb torque -c w - F w / sqrt(w^2 + w_f^2) [N*m] (opposes omega;
+    also compiled for the lanes of a batch, :mod:`orchestrator.cosim.lane_kernels`)."""
     return (-damping * omega
-            - friction * omega / sqrt(omega * omega + friction_speed * friction_speed))
+            - friction * omega / math.sqrt(omega * omega + friction_speed * friction_speed))
 
 
 @dataclass(frozen=True)

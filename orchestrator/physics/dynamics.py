@@ -60,6 +60,47 @@ def _basis2(t: np.ndarray) -> np.ndarray:
     return np.column_stack([np.ones_like(t), np.cos(t), np.sin(t), np.cos(2 * t), np.sin(2 * t)])
 
 
+# The terms as pure functions of the coefficients and of cos/sin of the angles: floats, numpy
+# arrays (one lane per element) and the compiled lane kernels (``numba.njit`` of these very
+# functions, orchestrator.cosim.lane_kernels) all run this one source.
+
+def full_terms(m11, m12, m22, v, c1, s1, c2, s2, omega1, omega2):
+    """:meth:`FullDynamics.terms` from the coefficients (``m12``, ``m22``, ``v`` as the fields)
+    and c_i = cos(theta_i), s_i = sin(theta_i)."""
+    cc, ss = c1 * c1 - s1 * s1, 2.0 * s1 * c1
+    a0, a1, a2 = m12
+    b0, b1, b2, b3, b4 = m22
+    M12 = a0 + a1 * c1 + a2 * s1
+    M22 = b0 + b1 * c1 + b2 * s1 + b3 * cc + b4 * ss
+    dM12 = a2 * c1 - a1 * s1
+    dM22 = b2 * c1 - b1 * s1 + 2.0 * (b4 * cc - b3 * ss)
+    (v00, v01, v02), (v10, v11, v12), (v20, v21, v22) = v
+    G1 = (v02 + v12 * c2 + v22 * s2) * c1 - (v01 + v11 * c2 + v21 * s2) * s1
+    G2 = (v20 + v21 * c1 + v22 * s1) * c2 - (v10 + v11 * c1 + v12 * s1) * s2
+    b_1 = -0.5 * dM22 * omega2 * omega2 + G1
+    b_2 = dM12 * omega1 * omega1 + dM22 * omega1 * omega2 + G2
+    return m11, M12, M22, b_1, b_2
+
+
+def paper_terms(M1, H1, I1, M2, H2, g, synchronous, c1, s1, c2, s2, omega1, omega2):
+    """:meth:`PaperDynamics.terms` from the parameters and c_i = cos(theta_i),
+    s_i = sin(theta_i)."""
+    k1 = M1 * (H1 * H1)
+    k2 = M2 * (H2 * H2)
+    I2 = k2 * c1 * c1
+    M11 = k1 + I1
+    if synchronous:
+        M22 = k2 + I2 + k1 * c1
+        b1 = k1 * c1 * s1 * (omega2 * omega2) + M1 * g * H1 * s1 * s2
+        b2 = (-2.0 * k1 * c1 * s1 * omega2 * omega1 + M2 * g * H2 * s2
+              - M1 * g * H1 * c1 * c2)
+    else:
+        M22 = k2 + I2
+        b1 = 0.0
+        b2 = M2 * g * H2 * s2
+    return M11, 0.0, M22, b1, b2
+
+
 @dataclass(frozen=True)
 class FullDynamics:
     """Full rigid-body Lagrangian of the chain as exact trigonometric coefficients.
@@ -100,19 +141,7 @@ class FullDynamics:
         products: a float's ``x ** 2`` is libm's pow, an ulp away from numpy's at times)."""
         c1, s1 = xp.cos(theta1), xp.sin(theta1)
         c2, s2 = xp.cos(theta2), xp.sin(theta2)
-        cc, ss = c1 * c1 - s1 * s1, 2.0 * s1 * c1
-        a0, a1, a2 = self.m12
-        b0, b1, b2, b3, b4 = self.m22
-        M12 = a0 + a1 * c1 + a2 * s1
-        M22 = b0 + b1 * c1 + b2 * s1 + b3 * cc + b4 * ss
-        dM12 = a2 * c1 - a1 * s1
-        dM22 = b2 * c1 - b1 * s1 + 2.0 * (b4 * cc - b3 * ss)
-        (v00, v01, v02), (v10, v11, v12), (v20, v21, v22) = self.v
-        G1 = (v02 + v12 * c2 + v22 * s2) * c1 - (v01 + v11 * c2 + v21 * s2) * s1
-        G2 = (v20 + v21 * c1 + v22 * s1) * c2 - (v10 + v11 * c1 + v12 * s1) * s2
-        b_1 = -0.5 * dM22 * omega2 * omega2 + G1
-        b_2 = dM12 * omega1 * omega1 + dM22 * omega1 * omega2 + G2
-        return self.m11, M12, M22, b_1, b_2
+        return full_terms(self.m11, self.m12, self.m22, self.v, c1, s1, c2, s2, omega1, omega2)
 
     def gravity(self, theta1: float, theta2: float) -> tuple[float, float]:
         """Generalized gravity torques G = dV/dq [N*m] (positive resists positive motion)."""
@@ -202,20 +231,8 @@ class PaperDynamics:
         :meth:`FullDynamics.terms`)."""
         c1, s1 = xp.cos(theta1), xp.sin(theta1)
         c2, s2 = xp.cos(theta2), xp.sin(theta2)
-        k1 = self.M1 * (self.H1 * self.H1)
-        k2 = self.M2 * (self.H2 * self.H2)
-        I2 = k2 * c1 * c1
-        M11 = k1 + self.I1
-        if self.synchronous:
-            M22 = k2 + I2 + k1 * c1
-            b1 = k1 * c1 * s1 * (omega2 * omega2) + self.M1 * self.g * self.H1 * s1 * s2
-            b2 = (-2.0 * k1 * c1 * s1 * omega2 * omega1 + self.M2 * self.g * self.H2 * s2
-                  - self.M1 * self.g * self.H1 * c1 * c2)
-        else:
-            M22 = k2 + I2
-            b1 = 0.0
-            b2 = self.M2 * self.g * self.H2 * s2
-        return M11, 0.0, M22, b1, b2
+        return paper_terms(self.M1, self.H1, self.I1, self.M2, self.H2, self.g, self.synchronous,
+                           c1, s1, c2, s2, omega1, omega2)
 
     def gravity(self, theta1: float, theta2: float) -> tuple[float, float]:
         """The gravity terms of the printed equations [N*m]."""

@@ -1,0 +1,302 @@
+"""Compiled lane kernels: the scalar integrator's arithmetic, lane by lane, in one call.
+
+The lanes of a batch (:class:`~orchestrator.cosim.lanes.LaneIntegrator`) are advanced here by
+loops compiled with numba. Each lane runs the operations of
+:class:`~orchestrator.cosim.integrator.ChainIntegrator` in the same order (``_rhs``, ``loads``,
+``_rk4``, ``check_stops``, ``_first_crossing`` and ``_locate``), and the dynamics terms, the drive
+and loss laws and the Hermite root are *the same Python functions* compiled
+(:func:`~orchestrator.physics.dynamics.full_terms`, :func:`~orchestrator.cosim.joints.loss_torque`,
+...), so a lane gives the scalar run's numbers: IEEE arithmetic without contraction into fused
+multiply-adds (numba's default), cos/sin from the C library as ``math.cos`` (the tests compare
+the lanes with the scalar runs bit for bit).
+
+Arrays (n lanes)::
+
+    Y (10, n)     the scalar state tuples as columns (theta, omega, works; see lanes.py)
+    S (2, n)      int8 JointStatus codes, axis 1 and axis 2
+    Q (2, n)      hinge moments held over the step [N*m]
+    P (11, 2, n)  per axis and lane: stowed, deployed [rad], damping [N*m*s/rad], friction [N*m],
+                  friction_speed [rad/s], torque, stall_torque [N*m], free_speed [rad/s],
+                  travel angle [rad] (inf: none), latch (1/0), motor (1: DC-motor line)
+    C (1 or n, k) dynamics coefficients, one row shared or one per lane (:func:`coefficients`)
+
+Contacts are coded 0 latch, 1 stop_high, 2 stop_low (:data:`CONTACT_KINDS`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..physics.dynamics import FullDynamics, PaperDynamics, full_terms, paper_terms
+from . import integrator as _integrator
+from .joints import JointStatus, loss_torque, motor_torque
+
+#: dynamics model codes (:func:`coefficients`)
+FULL, PAPER_SYNCHRONOUS, PAPER_STEPWISE = 0, 1, 2
+#: contact kind codes -> the scalar event names
+CONTACT_KINDS = ("latch", "stop_high", "stop_low")
+#: rows of P
+(STOWED, DEPLOYED, DAMPING, FRICTION, FRICTION_SPEED, TORQUE, STALL_TORQUE, FREE_SPEED, TRAVEL,
+ LATCH, MOTOR) = range(11)
+N_PARAMS = 11
+
+_HELD = int(JointStatus.HELD)
+_FREE = int(JointStatus.FREE)
+_LATCHED = int(JointStatus.LATCHED)
+_STOP_LOW = int(JointStatus.STOP_LOW)
+_STOP_HIGH = int(JointStatus.STOP_HIGH)
+_EVENT_TOL = _integrator._EVENT_TOL
+_NEWTON = 30   # iterations at most (ChainIntegrator._locate)
+
+_jit = njit(cache=True, error_model="numpy")
+_full = _jit(full_terms)
+_paper = _jit(paper_terms)
+_motor = _jit(motor_torque)
+_loss = _jit(loss_torque)
+_hermite_root = _jit(_integrator._hermite_root)
+
+
+def coefficients(model) -> tuple[int, np.ndarray]:
+    """(model code, C) of a dynamics model whose fields are floats (one row) or (n,) arrays
+    (a stacked model, one row per lane; :func:`~orchestrator.cosim.lanes.stack_dynamics`)."""
+    if isinstance(model, FullDynamics):
+        cols = [model.m11, *model.m12, *model.m22, *(x for row in model.v for x in row)]
+        code = FULL
+    elif isinstance(model, PaperDynamics):
+        cols = [model.M1, model.H1, model.I1, model.M2, model.H2, model.g]
+        code = PAPER_SYNCHRONOUS if model.synchronous else PAPER_STEPWISE
+    else:
+        raise TypeError(f"batch lanes need FullDynamics or PaperDynamics, not "
+                        f"{type(model).__name__}")
+    n = max(np.size(c) for c in cols)
+    return code, np.ascontiguousarray(
+        np.column_stack([np.broadcast_to(np.asarray(c, dtype=float), (n,)) for c in cols]))
+
+
+@_jit
+def _terms(model, C, k, th1, th2, w1, w2):
+    c = C[k if C.shape[0] > 1 else 0]
+    c1, s1 = math.cos(th1), math.sin(th1)
+    c2, s2 = math.cos(th2), math.sin(th2)
+    if model == FULL:
+        return _full(c[0], (c[1], c[2], c[3]), (c[4], c[5], c[6], c[7], c[8]),
+                     ((c[9], c[10], c[11]), (c[12], c[13], c[14]), (c[15], c[16], c[17])),
+                     c1, s1, c2, s2, w1, w2)
+    return _paper(c[0], c[1], c[2], c[3], c[4], c[5], model == PAPER_SYNCHRONOUS,
+                  c1, s1, c2, s2, w1, w2)
+
+
+@_jit
+def _drive(P, i, k, w):
+    """``DriveLaw.__call__`` of axis i, lane k."""
+    if P[MOTOR, i, k] != 0.0:
+        return _motor(P[STALL_TORQUE, i, k], P[FREE_SPEED, i, k], w)
+    return P[TORQUE, i, k]
+
+
+@_jit
+def _joint_loss(P, i, k, w):
+    """``Joint.loss_torque`` of axis i, lane k."""
+    if P[DAMPING, i, k] != 0.0 or P[FRICTION, i, k] != 0.0:
+        return _loss(w, P[DAMPING, i, k], P[FRICTION, i, k], P[FRICTION_SPEED, i, k])
+    return 0.0
+
+
+@_jit
+def _rhs(model, C, P, k, y, s1, s2, q1, q2, out):
+    """``ChainIntegrator._rhs`` of lane k at state y (moments held) into out (10,)."""
+    w1, w2 = y[2], y[3]
+    M11, M12, M22, b1, b2 = _terms(model, C, k, y[0], y[1], w1, w2)
+    a1 = a2 = td1 = td2 = tj1 = tj2 = 0.0
+    if s1 == _FREE:
+        td1 = _drive(P, 0, k, w1)
+        tj1 = _joint_loss(P, 0, k, w1)
+    if s2 == _FREE:
+        td2 = _drive(P, 1, k, w2)
+        tj2 = _joint_loss(P, 1, k, w2)
+    if s1 == _FREE and s2 == _FREE:
+        f1 = td1 + tj1 + q1 - b1
+        f2 = td2 + tj2 + q2 - b2
+        det = M11 * M22 - M12 * M12
+        a1 = (M22 * f1 - M12 * f2) / det
+        a2 = (M11 * f2 - M12 * f1) / det
+    elif s1 == _FREE:
+        a1 = (td1 + tj1 + q1 - b1) / M11
+    elif s2 == _FREE:
+        a2 = (td2 + tj2 + q2 - b2) / M22
+    out[0], out[1], out[2], out[3] = w1, w2, a1, a2
+    out[4], out[5] = td1 * w1, td2 * w2
+    out[6], out[7] = q1 * w1, q2 * w2
+    out[8], out[9] = tj1 * w1, tj2 * w2
+
+
+@_jit
+def _rk4(model, C, P, k, y, h, s1, s2, q1, q2, out, work):
+    """``ChainIntegrator._rk4`` of lane k from y over h [s] into out (10,); work (5, 10)."""
+    k1, k2, k3, k4, yt = work[0], work[1], work[2], work[3], work[4]
+    _rhs(model, C, P, k, y, s1, s2, q1, q2, k1)
+    hh = 0.5 * h
+    for r in range(10):
+        yt[r] = y[r] + hh * k1[r]
+    _rhs(model, C, P, k, yt, s1, s2, q1, q2, k2)
+    for r in range(10):
+        yt[r] = y[r] + hh * k2[r]
+    _rhs(model, C, P, k, yt, s1, s2, q1, q2, k3)
+    for r in range(10):
+        yt[r] = y[r] + h * k3[r]
+    _rhs(model, C, P, k, yt, s1, s2, q1, q2, k4)
+    h6 = h / 6.0
+    for r in range(10):
+        out[r] = y[r] + h6 * (k1[r] + 2.0 * (k2[r] + k3[r]) + k4[r])
+
+
+@_jit
+def _driven(s):
+    """The drive acts: free, or on a unilateral stop (it pushes on the stop)."""
+    return s != _HELD and s != _LATCHED
+
+
+@_jit
+def _loads(model, C, P, k, y, s1, s2, q1, q2):
+    """``ChainIntegrator.loads`` of lane k: (a1, a2, td1, td2, tj1, tj2, R1, R2)."""
+    th1, th2, w1, w2 = y[0], y[1], y[2], y[3]
+    M11, M12, M22, b1, b2 = _terms(model, C, k, th1, th2, w1, w2)
+    td1 = _drive(P, 0, k, w1) if _driven(s1) else 0.0
+    td2 = _drive(P, 1, k, w2) if _driven(s2) else 0.0
+    tj1 = _joint_loss(P, 0, k, w1) if s1 == _FREE else 0.0
+    tj2 = _joint_loss(P, 1, k, w2) if s2 == _FREE else 0.0
+    f1 = td1 + tj1 + q1 - b1
+    f2 = td2 + tj2 + q2 - b2
+    a1 = a2 = R1 = R2 = 0.0
+    if s1 == _FREE and s2 == _FREE:
+        det = M11 * M22 - M12 * M12
+        a1 = (M22 * f1 - M12 * f2) / det
+        a2 = (M11 * f2 - M12 * f1) / det
+    elif s1 == _FREE:
+        a1 = f1 / M11
+        R2 = M12 * a1 - f2
+    elif s2 == _FREE:
+        a2 = f2 / M22
+        R1 = M12 * a2 - f1
+    else:
+        R1, R2 = -f1, -f2
+    return a1, a2, td1, td2, tj1, tj2, R1, R2
+
+
+@_jit
+def _check_stops(model, C, P, k, y, S, q1, q2):
+    """``ChainIntegrator.check_stops`` of lane k, in place on S[:, k] (axis 1 first)."""
+    for i in range(2):
+        s = S[i, k]
+        if s != _STOP_LOW and s != _STOP_HIGH:
+            continue
+        R = _loads(model, C, P, k, y, S[0, k], S[1, k], q1, q2)[6 + i]
+        if (s == _STOP_LOW and R < 0.0) or (s == _STOP_HIGH and R > 0.0):
+            S[i, k] = _FREE
+
+
+@_jit
+def check_stops(model, C, P, Y, S, Q):
+    """:func:`_check_stops` on every lane."""
+    for k in range(Y.shape[1]):
+        _check_stops(model, C, P, k, Y[:, k], S, Q[0, k], Q[1, k])
+
+
+@_jit
+def loads(model, C, P, Y, S, Q, out):
+    """``ChainIntegrator.loads`` of every lane into out (8, n)."""
+    for k in range(Y.shape[1]):
+        r = _loads(model, C, P, k, Y[:, k], S[0, k], S[1, k], Q[0, k], Q[1, k])
+        for j in range(8):
+            out[j, k] = r[j]
+
+
+@_jit
+def advance(model, C, P, Y, S, Q, h, Y1, contact):
+    """One step h [s] of every lane: the stops released (S in place), the RK4 into Y1, and
+    ``contact[k]`` set where a free axis ended the step on or beyond its deployed angle, below
+    its stowed one, or across its travel angle (the scalar event code decides there)."""
+    work = np.empty((5, 10))
+    for k in range(Y.shape[1]):
+        y = Y[:, k]
+        q1, q2 = Q[0, k], Q[1, k]
+        _check_stops(model, C, P, k, y, S, q1, q2)
+        s1, s2 = S[0, k], S[1, k]
+        _rk4(model, C, P, k, y, h, s1, s2, q1, q2, Y1[:, k], work)
+        hit = False
+        for i in range(2):
+            if S[i, k] != _FREE:
+                continue
+            x = Y1[i, k]
+            if x >= P[DEPLOYED, i, k] or x < P[STOWED, i, k]:
+                hit = True
+            travel = P[TRAVEL, i, k]
+            if y[i] < travel and x >= travel:
+                hit = True
+        contact[k] = hit
+
+
+@_jit
+def rk4(model, C, P, Y, S, Q, H, lanes, out):
+    """RK4 of the lanes ``lanes`` from Y over their own step H[k] [s] into out[:, k]."""
+    work = np.empty((5, 10))
+    for k in lanes:
+        _rk4(model, C, P, k, Y[:, k], H[k], S[0, k], S[1, k], Q[0, k], Q[1, k], out[:, k], work)
+
+
+@_jit
+def _pymax(a, b):
+    return b if b > a else a     # Python's max(a, b), NaN included
+
+
+@_jit
+def _pymin(a, b):
+    return b if b < a else a     # Python's min(a, b)
+
+
+@_jit
+def locate(model, C, P, Y, Y1, S, Q, H, lanes, tau, axis, kind, YE):
+    """The first contact of each lane k of ``lanes`` in its step from Y[:, k] (RK4 end Y1[:, k],
+    length H[k] [s]): ``ChainIntegrator._first_crossing`` (latch and stop crossings; travel
+    angles are left to the scalar code) and ``_locate`` (Newton from the Hermite guess).
+
+    Writes, per lane, ``axis[k]`` (-1: no contact), ``kind[k]`` (:data:`CONTACT_KINDS`),
+    ``tau[k]`` [s] the event's offset in the step and ``YE[:, k]`` the state there with the
+    axis exactly on its stop.
+    """
+    work = np.empty((5, 10))
+    for k in lanes:
+        y, y1, h = Y[:, k], Y1[:, k], H[k]
+        s1, s2, q1, q2 = S[0, k], S[1, k], Q[0, k], Q[1, k]
+        best_s, best_i, target, code = 0.0, -1, 0.0, 0
+        for i in range(2):
+            if S[i, k] != _FREE:
+                continue
+            if y1[i] >= P[DEPLOYED, i, k]:
+                cand, c = P[DEPLOYED, i, k], (0 if P[LATCH, i, k] != 0.0 else 1)
+            elif y1[i] < P[STOWED, i, k]:
+                cand, c = P[STOWED, i, k], 2
+            else:
+                continue
+            s = _hermite_root(y[i] - cand, y[2 + i] * h, y1[i] - cand, y1[2 + i] * h)
+            if best_i < 0 or s < best_s:
+                best_s, best_i, target, code = s, i, cand, c
+        axis[k] = best_i
+        if best_i < 0:
+            continue
+        kind[k] = code
+        ye = YE[:, k]
+        t = _pymin(_pymax(best_s, 0.0), 1.0) * h
+        for _ in range(_NEWTON):
+            _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye, work)
+            err = ye[best_i] - target
+            rate = ye[2 + best_i]
+            if abs(err) < _EVENT_TOL or rate == 0.0:
+                break
+            t = _pymin(_pymax(t - err / rate, 0.0), h)
+        _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye, work)
+        ye[best_i] = target
+        tau[k] = t
