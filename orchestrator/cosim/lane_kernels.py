@@ -78,15 +78,17 @@ def coefficients(model) -> tuple[int, np.ndarray]:
 
 @_jit
 def _terms(model, C, k, th1, th2, w1, w2):
-    c = C[k if C.shape[0] > 1 else 0]
+    r = k if C.shape[0] > 1 else 0
     c1, s1 = math.cos(th1), math.sin(th1)
     c2, s2 = math.cos(th2), math.sin(th2)
     if model == FULL:
-        return _full(c[0], (c[1], c[2], c[3]), (c[4], c[5], c[6], c[7], c[8]),
-                     ((c[9], c[10], c[11]), (c[12], c[13], c[14]), (c[15], c[16], c[17])),
+        return _full(C[r, 0], (C[r, 1], C[r, 2], C[r, 3]),
+                     (C[r, 4], C[r, 5], C[r, 6], C[r, 7], C[r, 8]),
+                     ((C[r, 9], C[r, 10], C[r, 11]), (C[r, 12], C[r, 13], C[r, 14]),
+                      (C[r, 15], C[r, 16], C[r, 17])),
                      c1, s1, c2, s2, w1, w2)
-    return _paper(c[0], c[1], c[2], c[3], c[4], c[5], model == PAPER_SYNCHRONOUS,
-                  c1, s1, c2, s2, w1, w2)
+    return _paper(C[r, 0], C[r, 1], C[r, 2], C[r, 3], C[r, 4], C[r, 5],
+                  model == PAPER_SYNCHRONOUS, c1, s1, c2, s2, w1, w2)
 
 
 @_jit
@@ -134,9 +136,9 @@ def _rhs(model, C, P, k, y, s1, s2, q1, q2, out):
 
 
 @_jit
-def _rk4(model, C, P, k, y, h, s1, s2, q1, q2, out, work):
-    """``ChainIntegrator._rk4`` of lane k from y over h [s] into out (10,); work (5, 10)."""
-    k1, k2, k3, k4, yt = work[0], work[1], work[2], work[3], work[4]
+def _rk4(model, C, P, k, y, h, s1, s2, q1, q2, out, k1, k2, k3, k4, yt):
+    """``ChainIntegrator._rk4`` of lane k from y (10,) over h [s] into out (10,); k1..k4, yt:
+    work rows (10,)."""
     _rhs(model, C, P, k, y, s1, s2, q1, q2, k1)
     hh = 0.5 * h
     for r in range(10):
@@ -201,17 +203,33 @@ def _check_stops(model, C, P, k, y, S, q1, q2):
 @_jit
 def check_stops(model, C, P, Y, S, Q):
     """:func:`_check_stops` on every lane."""
+    y = np.empty(10)
     for k in range(Y.shape[1]):
-        _check_stops(model, C, P, k, Y[:, k], S, Q[0, k], Q[1, k])
+        _get(Y, k, y)
+        _check_stops(model, C, P, k, y, S, Q[0, k], Q[1, k])
 
 
 @_jit
 def loads(model, C, P, Y, S, Q, out):
     """``ChainIntegrator.loads`` of every lane into out (8, n)."""
+    y = np.empty(10)
     for k in range(Y.shape[1]):
-        r = _loads(model, C, P, k, Y[:, k], S[0, k], S[1, k], Q[0, k], Q[1, k])
+        _get(Y, k, y)
+        r = _loads(model, C, P, k, y, S[0, k], S[1, k], Q[0, k], Q[1, k])
         for j in range(8):
             out[j, k] = r[j]
+
+
+@_jit
+def _get(Y, k, y):
+    for r in range(10):
+        y[r] = Y[r, k]
+
+
+@_jit
+def _put(y, Y, k):
+    for r in range(10):
+        Y[r, k] = y[r]
 
 
 @_jit
@@ -219,18 +237,20 @@ def advance(model, C, P, Y, S, Q, h, Y1, contact):
     """One step h [s] of every lane: the stops released (S in place), the RK4 into Y1, and
     ``contact[k]`` set where a free axis ended the step on or beyond its deployed angle, below
     its stowed one, or across its travel angle (the scalar event code decides there)."""
-    work = np.empty((5, 10))
+    work = np.empty((7, 10))
+    y, y1, k1, k2, k3, k4, yt = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
     for k in range(Y.shape[1]):
-        y = Y[:, k]
+        _get(Y, k, y)
         q1, q2 = Q[0, k], Q[1, k]
         _check_stops(model, C, P, k, y, S, q1, q2)
         s1, s2 = S[0, k], S[1, k]
-        _rk4(model, C, P, k, y, h, s1, s2, q1, q2, Y1[:, k], work)
+        _rk4(model, C, P, k, y, h, s1, s2, q1, q2, y1, k1, k2, k3, k4, yt)
+        _put(y1, Y1, k)
         hit = False
         for i in range(2):
             if S[i, k] != _FREE:
                 continue
-            x = Y1[i, k]
+            x = y1[i]
             if x >= P[DEPLOYED, i, k] or x < P[STOWED, i, k]:
                 hit = True
             travel = P[TRAVEL, i, k]
@@ -242,9 +262,12 @@ def advance(model, C, P, Y, S, Q, h, Y1, contact):
 @_jit
 def rk4(model, C, P, Y, S, Q, H, lanes, out):
     """RK4 of the lanes ``lanes`` from Y over their own step H[k] [s] into out[:, k]."""
-    work = np.empty((5, 10))
+    work = np.empty((7, 10))
+    y, y1, k1, k2, k3, k4, yt = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
     for k in lanes:
-        _rk4(model, C, P, k, Y[:, k], H[k], S[0, k], S[1, k], Q[0, k], Q[1, k], out[:, k], work)
+        _get(Y, k, y)
+        _rk4(model, C, P, k, y, H[k], S[0, k], S[1, k], Q[0, k], Q[1, k], y1, k1, k2, k3, k4, yt)
+        _put(y1, out, k)
 
 
 @_jit
@@ -267,9 +290,13 @@ def locate(model, C, P, Y, Y1, S, Q, H, lanes, tau, axis, kind, YE):
     ``tau[k]`` [s] the event's offset in the step and ``YE[:, k]`` the state there with the
     axis exactly on its stop.
     """
-    work = np.empty((5, 10))
+    work = np.empty((7, 10))
+    y, y1, ye, k1, k2, k3, k4, yt = (work[0], work[1], np.empty(10), work[2], work[3], work[4],
+                                     work[5], work[6])
     for k in lanes:
-        y, y1, h = Y[:, k], Y1[:, k], H[k]
+        _get(Y, k, y)
+        _get(Y1, k, y1)
+        h = H[k]
         s1, s2, q1, q2 = S[0, k], S[1, k], Q[0, k], Q[1, k]
         best_s, best_i, target, code = 0.0, -1, 0.0, 0
         for i in range(2):
@@ -288,15 +315,15 @@ def locate(model, C, P, Y, Y1, S, Q, H, lanes, tau, axis, kind, YE):
         if best_i < 0:
             continue
         kind[k] = code
-        ye = YE[:, k]
         t = _pymin(_pymax(best_s, 0.0), 1.0) * h
         for _ in range(_NEWTON):
-            _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye, work)
+            _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye, k1, k2, k3, k4, yt)
             err = ye[best_i] - target
             rate = ye[2 + best_i]
             if abs(err) < _EVENT_TOL or rate == 0.0:
                 break
             t = _pymin(_pymax(t - err / rate, 0.0), h)
-        _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye, work)
+        _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye, k1, k2, k3, k4, yt)
         ye[best_i] = target
+        _put(ye, YE, k)
         tau[k] = t
