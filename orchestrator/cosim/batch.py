@@ -38,6 +38,7 @@ from itertools import islice
 
 import numpy as np
 
+from . import lane_kernels
 from .backends import Backend
 from .integrator import ChainIntegrator, ChainState
 from .lane_backends import bytes_per_lane, lane_backend
@@ -259,8 +260,7 @@ class _Batch:
 
         self._query(0, 0.0, None)
         self.integ.check_stops(self.Y, self.S, self.Q)
-        self._record(0.0)
-        self._finish_ended(0)
+        self._settle(0, 0.0, check_divergence=False)
         dt, m = self.dt, self.substeps
         h = dt / m
         n_step = 0
@@ -272,60 +272,56 @@ class _Batch:
             t1 = (n_step + 1) * dt
             acc = None
             if self.backend.needs_acceleration:
-                acc = np.array(self.integ.loads(self.Y, self.S, self.Q)[:2])
-            self._query(n_step + 1, t1, acc)
-            self._record(t1)
-            ys = self.Y[:4]
-            bad = ~(np.abs(ys) < 1e6).all(axis=0)   # loop.diverged, per lane
-            self._finish({int(c): "failed: " + diverged_message(n_step + 1, t1,
-                                                                tuple(ys[:, c].tolist()))
-                          for c in np.flatnonzero(bad)})
+                acc = self.integ.loads(self.Y, self.S, self.Q)[:2]
             n_step += 1
-            self._finish_ended(n_step)
+            self._query(n_step, t1, acc)
+            self._settle(n_step, t1, check_divergence=True)
 
     # -- pieces of the loop -------------------------------------------------------------------
     def _query(self, n_step: int, t: float, acc) -> None:
-        """Hinge moments ``self.Q`` of the active lanes at step ``n_step``; lanes whose
-        evaluation fails leave the batch (``loop._query``'s reasons)."""
+        """Hinge moments ``self.Q`` of the active lanes at step ``n_step``; a lane whose
+        evaluation raised gets nan moments and its reason in ``self.errors``."""
         Q, errors = self.backend.moments(self.ids, t, self.Y, acc)
-        reasons = {}
-        for c, text in errors.items():
-            reasons[c] = "failed: " + raised_message(self._name(c), n_step, t,
-                                                     self.Y[:4, c].tolist(), text)
-        for c in np.flatnonzero(~(np.abs(Q) <= MAX_HINGE_MOMENT).all(axis=0)):
-            if int(c) not in reasons:
-                reasons[int(c)] = "failed: " + nonfinite_message(
-                    self._name(c), n_step, t, self.Y[:4, c].tolist(), float(Q[0, c]),
-                    float(Q[1, c]))
-        self.Q = Q
-        self._finish(reasons)
+        Q = np.array(Q, dtype=float)
+        for c in errors:
+            Q[:, c] = math.nan
+        self.Q, self.errors = Q, errors
 
-    def _name(self, c: int) -> str:
-        return self.lanes[self.ids[c]].backend.name
-
-    def _record(self, t: float) -> None:
-        """The row of step time ``t`` of every active lane (``loop._Recorder.add``)."""
+    def _settle(self, n_step: int, t: float, check_divergence: bool) -> None:
+        """Record the row of step ``n_step`` (time ``t`` [s]) of every active lane and let the
+        lanes leave whose moments failed (``loop._query``'s reasons), whose state diverged,
+        that deployed or that reached their last step (``loop.run``'s order)."""
         Y, ids, Q = self.Y, self.ids, self.Q
-        if not len(ids):
-            return
-        self.furthest[:, ids] = np.fmax(self.furthest[:, ids], Y[:2])
         if self.record:
             with np.errstate(all="ignore"):
                 values = history_row(
                     t, Y, self.S, Q, self.integ.loads(Y, self.S, Q),
                     self.integ.dynamics.energy_and_gravity(Y[0], Y[1], Y[2], Y[3], np), 1, 0.0)
-            block = np.empty((ROW_WIDTH, len(ids)))   # filled by rows: lanes contiguous
+            block = np.empty((ROW_WIDTH, len(ids)))   # filled by rows
             for j, v in enumerate(values):
                 block[j] = v
-            self.out.history[self.where[ids], self.rows[ids]] = block.T
-        self.rows[ids] += 1
+            lane_kernels.scatter_rows(self.out.history, self.where, ids, self.rows, block)
+        code = np.empty(len(ids), dtype=np.int8)
+        lane_kernels.settle(Y, Q, self.arr, ids, self.n_steps, n_step, check_divergence,
+                            MAX_HINGE_MOMENT, self.furthest, self.rows, code)
+        leave = np.flatnonzero(code)
+        if len(leave):
+            self._finish({int(c): self._reason(int(code[c]), c, n_step, t) for c in leave})
 
-    def _finish_ended(self, n_step: int) -> None:
-        """Lanes that deployed or reached their last step leave the batch."""
-        arrived = ~np.isnan(self.arr).any(axis=0)
-        ended = self.n_steps[self.ids] <= n_step
-        self._finish({int(c): "deployed" if arrived[c] else "not deployed by t_end"
-                      for c in np.flatnonzero(arrived | ended)})
+    def _reason(self, code: int, c: int, n_step: int, t: float) -> str:
+        """The outcome of column c leaving with :func:`lane_kernels.settle` code ``code``."""
+        y = self.Y[:4, c].tolist()
+        if code == lane_kernels.LANE_BAD_MOMENT:
+            if c in self.errors:
+                return "failed: " + raised_message(self._name(c), n_step, t, y, self.errors[c])
+            return "failed: " + nonfinite_message(self._name(c), n_step, t, y,
+                                                  float(self.Q[0, c]), float(self.Q[1, c]))
+        if code == lane_kernels.LANE_DIVERGED:
+            return "failed: " + diverged_message(n_step, t, tuple(y))
+        return "deployed" if code == lane_kernels.LANE_DEPLOYED else "not deployed by t_end"
+
+    def _name(self, c: int) -> str:
+        return self.lanes[self.ids[c]].backend.name
 
     def _finish(self, reasons: dict[int, str]) -> None:
         """Columns ``reasons`` leave the batch with that outcome; the arrays are compacted."""

@@ -327,3 +327,52 @@ def locate(model, C, P, Y, Y1, S, Q, H, lanes, tau, axis, kind, YE):
         ye[best_i] = target
         _put(ye, YE, k)
         tau[k] = t
+
+
+# -- the coupling loop's bookkeeping (orchestrator.cosim.batch) --------------------------------
+#: :func:`settle` codes: the lane goes on, or leaves the batch and why
+LANE_GOES_ON, LANE_BAD_MOMENT, LANE_DIVERGED, LANE_DEPLOYED, LANE_ENDED = range(5)
+
+
+@_jit
+def settle(Y, Q, arrival, ids, n_steps, n_step, check_divergence, max_moment, furthest, rows,
+           code):
+    """End of coupling step ``n_step`` for every column c (batch lane ``ids[c]``).
+
+    A lane whose hinge moments are not both within ``max_moment`` [N*m] (``loop.plausible``;
+    nan included) gets ``LANE_BAD_MOMENT`` and no row; the others get their row counted
+    (``rows[lane] += 1``) and their furthest angles updated (``furthest`` (2, lanes) [rad]),
+    then ``LANE_DIVERGED`` (an angle or rate not below 1e6, ``loop.diverged``; if
+    ``check_divergence``), ``LANE_DEPLOYED`` (both axes have an arrival time), ``LANE_ENDED``
+    (the lane's last step, ``n_steps[lane] <= n_step``) or ``LANE_GOES_ON``.
+    """
+    for c in range(Y.shape[1]):
+        lane = ids[c]
+        if not (abs(Q[0, c]) <= max_moment and abs(Q[1, c]) <= max_moment):
+            code[c] = LANE_BAD_MOMENT
+            continue
+        rows[lane] += 1
+        for i in range(2):   # numpy.fmax: a nan angle does not replace the furthest one
+            x = Y[i, c]
+            if x > furthest[i, lane] or furthest[i, lane] != furthest[i, lane]:
+                furthest[i, lane] = x
+        if check_divergence and not (abs(Y[0, c]) < 1e6 and abs(Y[1, c]) < 1e6
+                                     and abs(Y[2, c]) < 1e6 and abs(Y[3, c]) < 1e6):
+            code[c] = LANE_DIVERGED
+        elif arrival[0, c] == arrival[0, c] and arrival[1, c] == arrival[1, c]:
+            code[c] = LANE_DEPLOYED
+        elif n_steps[lane] <= n_step:
+            code[c] = LANE_ENDED
+        else:
+            code[c] = LANE_GOES_ON
+
+
+@_jit
+def scatter_rows(history, where, ids, rows, block):
+    """Row ``rows[lane]`` of history[where[lane]] (lane = ids[c]) := block[:, c] for every
+    column c (``block`` (width, columns): one recorded row per column)."""
+    for c in range(block.shape[1]):
+        lane = ids[c]
+        out = history[where[lane], rows[lane]]
+        for j in range(block.shape[0]):
+            out[j] = block[j, c]
