@@ -40,6 +40,7 @@ import numpy as np
 
 from . import lane_kernels
 from .backends import Backend
+from .history import ROW_INDEX
 from .integrator import ChainIntegrator, ChainState
 from .lane_backends import bytes_per_lane, lane_backend
 from .lanes import LaneIntegrator, object_array
@@ -52,7 +53,6 @@ from .loop import (
     TimeSettings,
     diverged_message,
     history_arrays,
-    history_row,
     nonfinite_message,
     raised_message,
     run,
@@ -73,6 +73,10 @@ MIN_LANES_SURROGATE = 32
 #: per-lane bytes besides the aero kernel and the history: integrator objects, event log,
 #: state and RK4 arrays (checked by the tests with tracemalloc)
 LANE_BYTES = 12_000
+#: where ``lane_kernels.record`` writes the groups of a row (``loop.history_row``'s order)
+_ROW_LAYOUT = np.array([ROW_INDEX[name] for name in (
+    "t", "theta_1", "joint_status_1", "hinge_moment_aero_1", "alpha_1", "energy",
+    "coupling_iterations", "coupling_residual")])
 
 
 @dataclass(frozen=True)
@@ -293,14 +297,8 @@ class _Batch:
         that deployed or that reached their last step (``loop.run``'s order)."""
         Y, ids, Q = self.Y, self.ids, self.Q
         if self.record:
-            with np.errstate(all="ignore"):
-                values = history_row(
-                    t, Y, self.S, Q, self.integ.loads(Y, self.S, Q),
-                    self.integ.dynamics.energy_and_gravity(Y[0], Y[1], Y[2], Y[3], np), 1, 0.0)
-            block = np.empty((ROW_WIDTH, len(ids)))   # filled by rows
-            for j, v in enumerate(values):
-                block[j] = v
-            lane_kernels.scatter_rows(self.out.history, self.where, ids, self.rows, block)
+            lane_kernels.record(*self.integ.kernel_args(), Y, self.S, Q, t, _ROW_LAYOUT,
+                                self.out.history, self.where, ids, self.rows)
         code = np.empty(len(ids), dtype=np.int8)
         lane_kernels.settle(Y, Q, self.arr, ids, self.n_steps, n_step, check_divergence,
                             MAX_HINGE_MOMENT, self.furthest, self.rows, code)

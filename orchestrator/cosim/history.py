@@ -92,8 +92,8 @@ def history_row(t, y, status, Q, loads, energy_and_gravity, iters, resid) -> tup
     aero and joint work [J] per axis), ``status`` the joint states, ``Q`` the hinge moments
     [N*m], ``loads`` :meth:`~orchestrator.cosim.integrator.ChainIntegrator.loads` at
     (y, status, Q) (a1, a2, td1, td2, tj1, tj2, R1, R2) and ``energy_and_gravity`` the
-    dynamics' (E [J], G1, G2 [N*m]) at y. Works on floats (one run) or on arrays (lanes of a
-    batch).
+    dynamics' (E [J], G1, G2 [N*m]) at y (the lanes of a batch write the same row in a
+    compiled kernel, ``lane_kernels.record``).
     """
     return (t, *y[:_STATE], *status, *Q, *loads, *energy_and_gravity, iters, resid)
 

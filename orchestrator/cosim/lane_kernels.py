@@ -30,7 +30,14 @@ import math
 import numpy as np
 from numba import njit
 
-from ..physics.dynamics import FullDynamics, PaperDynamics, full_terms, paper_terms
+from ..physics.dynamics import (
+    FullDynamics,
+    PaperDynamics,
+    full_potential,
+    full_terms,
+    kinetic_energy,
+    paper_terms,
+)
 from . import integrator as _integrator
 from .joints import JointStatus, loss_torque, motor_torque
 
@@ -54,6 +61,8 @@ _NEWTON = 30   # iterations at most (ChainIntegrator._locate)
 _jit = njit(cache=True, error_model="numpy")
 _full = _jit(full_terms)
 _paper = _jit(paper_terms)
+_potential = _jit(full_potential)
+_kinetic = _jit(kinetic_energy)
 _motor = _jit(motor_torque)
 _loss = _jit(loss_torque)
 _hermite_root = _jit(_integrator._hermite_root)
@@ -77,18 +86,34 @@ def coefficients(model) -> tuple[int, np.ndarray]:
 
 
 @_jit
+def _full_v(C, r):
+    """FullDynamics.v of row r of C."""
+    return ((C[r, 9], C[r, 10], C[r, 11]), (C[r, 12], C[r, 13], C[r, 14]),
+            (C[r, 15], C[r, 16], C[r, 17]))
+
+
+@_jit
 def _terms(model, C, k, th1, th2, w1, w2):
     r = k if C.shape[0] > 1 else 0
     c1, s1 = math.cos(th1), math.sin(th1)
     c2, s2 = math.cos(th2), math.sin(th2)
     if model == FULL:
         return _full(C[r, 0], (C[r, 1], C[r, 2], C[r, 3]),
-                     (C[r, 4], C[r, 5], C[r, 6], C[r, 7], C[r, 8]),
-                     ((C[r, 9], C[r, 10], C[r, 11]), (C[r, 12], C[r, 13], C[r, 14]),
-                      (C[r, 15], C[r, 16], C[r, 17])),
+                     (C[r, 4], C[r, 5], C[r, 6], C[r, 7], C[r, 8]), _full_v(C, r),
                      c1, s1, c2, s2, w1, w2)
     return _paper(C[r, 0], C[r, 1], C[r, 2], C[r, 3], C[r, 4], C[r, 5],
                   model == PAPER_SYNCHRONOUS, c1, s1, c2, s2, w1, w2)
+
+
+@_jit
+def _energy_and_gravity(model, C, k, th1, th2, w1, w2):
+    """``energy_and_gravity`` of the lane's dynamics: (T + V [J], G1, G2 [N*m])."""
+    M11, M12, M22, G1, G2 = _terms(model, C, k, th1, th2, 0.0, 0.0)
+    energy = _kinetic(M11, M12, M22, w1, w2)
+    if model == FULL:   # the paper's printed equations have no potential
+        energy = energy + _potential(_full_v(C, k if C.shape[0] > 1 else 0), math.cos(th1),
+                                     math.sin(th1), math.cos(th2), math.sin(th2))
+    return energy, G1, G2
 
 
 @_jit
@@ -368,11 +393,28 @@ def settle(Y, Q, arrival, ids, n_steps, n_step, check_divergence, max_moment, fu
 
 
 @_jit
-def scatter_rows(history, where, ids, rows, block):
-    """Row ``rows[lane]`` of history[where[lane]] (lane = ids[c]) := block[:, c] for every
-    column c (``block`` (width, columns): one recorded row per column)."""
-    for c in range(block.shape[1]):
+def record(model, C, P, Y, S, Q, t, layout, history, where, ids, rows):
+    """The recorded row of time ``t`` [s] of every column c (batch lane ``ids[c]``) into
+    ``history[where[lane], rows[lane]]``: ``loop.history_row`` of the state, statuses, moments,
+    ``ChainIntegrator.loads`` and the dynamics' ``energy_and_gravity``, one explicit coupling
+    query. ``layout``: the row positions of t, theta_1, joint_status_1, hinge_moment_aero_1,
+    alpha_1, energy, coupling_iterations and coupling_residual (each group contiguous, in
+    ``history_row``'s order)."""
+    y = np.empty(10)
+    H = history
+    for c in range(Y.shape[1]):
         lane = ids[c]
-        out = history[where[lane], rows[lane]]
-        for j in range(block.shape[0]):
-            out[j] = block[j, c]
+        w, n = where[lane], rows[lane]
+        _get(Y, c, y)
+        s1, s2, q1, q2 = S[0, c], S[1, c], Q[0, c], Q[1, c]
+        H[w, n, layout[0]] = t
+        for r in range(10):
+            H[w, n, layout[1] + r] = y[r]
+        H[w, n, layout[2]], H[w, n, layout[2] + 1] = s1, s2
+        H[w, n, layout[3]], H[w, n, layout[3] + 1] = q1, q2
+        L = _loads(model, C, P, c, y, s1, s2, q1, q2)
+        for j in range(8):
+            H[w, n, layout[4] + j] = L[j]
+        E, G1, G2 = _energy_and_gravity(model, C, c, y[0], y[1], y[2], y[3])
+        H[w, n, layout[5]], H[w, n, layout[5] + 1], H[w, n, layout[5] + 2] = E, G1, G2
+        H[w, n, layout[6]], H[w, n, layout[7]] = 1.0, 0.0

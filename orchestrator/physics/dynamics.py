@@ -82,6 +82,18 @@ def full_terms(m11, m12, m22, v, c1, s1, c2, s2, omega1, omega2):
     return m11, M12, M22, b_1, b_2
 
 
+def full_potential(v, c1, s1, c2, s2):
+    """:meth:`FullDynamics.potential` [J] from ``v`` and c_i = cos(theta_i), s_i = sin(theta_i)."""
+    (v00, v01, v02), (v10, v11, v12), (v20, v21, v22) = v
+    return ((v00 + v01 * c1 + v02 * s1) + (v10 + v11 * c1 + v12 * s1) * c2
+            + (v20 + v21 * c1 + v22 * s1) * s2)
+
+
+def kinetic_energy(M11, M12, M22, omega1, omega2):
+    """1/2 qd^T M qd [J] of the mass matrix entries (either model)."""
+    return 0.5 * (M11 * omega1 * omega1 + 2 * M12 * omega1 * omega2 + M22 * omega2 * omega2)
+
+
 def paper_terms(M1, H1, I1, M2, H2, g, synchronous, c1, s1, c2, s2, omega1, omega2):
     """:meth:`PaperDynamics.terms` from the parameters and c_i = cos(theta_i),
     s_i = sin(theta_i)."""
@@ -131,16 +143,13 @@ class FullDynamics:
         return cls(m11=float(np.mean(Ms[:, 0, 0])), m12=tuple(map(float, m12)),
                    m22=tuple(map(float, m22)), v=tuple(tuple(map(float, r)) for r in v))
 
-    def terms(self, theta1: float, theta2: float, omega1: float, omega2: float, xp=math
+    def terms(self, theta1: float, theta2: float, omega1: float, omega2: float
               ) -> tuple[float, float, float, float, float]:
-        """(M11, M12, M22, b1, b2) at one state; b = h + G [N*m].
-
-        ``xp`` is ``math`` for floats or ``numpy`` for arrays of states (one lane of a batch per
-        element; the coefficients may be arrays of the same shape, one wing per lane): the same
-        operations in the same order, so a lane gives the scalar path's numbers (squares are
-        products: a float's ``x ** 2`` is libm's pow, an ulp away from numpy's at times)."""
-        c1, s1 = xp.cos(theta1), xp.sin(theta1)
-        c2, s2 = xp.cos(theta2), xp.sin(theta2)
+        """(M11, M12, M22, b1, b2) at one state; b = h + G [N*m] (:func:`full_terms`, which the
+        lanes of a batch run compiled; squares are products: a float's ``x ** 2`` is libm's pow,
+        an ulp away from a product at times)."""
+        c1, s1 = math.cos(theta1), math.sin(theta1)
+        c2, s2 = math.cos(theta2), math.sin(theta2)
         return full_terms(self.m11, self.m12, self.m22, self.v, c1, s1, c2, s2, omega1, omega2)
 
     def gravity(self, theta1: float, theta2: float) -> tuple[float, float]:
@@ -152,25 +161,21 @@ class FullDynamics:
         m11, m12, m22, _, _ = self.terms(theta1, 0.0, 0.0, 0.0)
         return np.array([[m11, m12], [m12, m22]])
 
-    def potential(self, theta1: float, theta2: float, xp=math) -> float:
-        """V(q) [J] (``xp`` as in :meth:`terms`)."""
-        c1, s1 = xp.cos(theta1), xp.sin(theta1)
-        (v00, v01, v02), (v10, v11, v12), (v20, v21, v22) = self.v
-        return ((v00 + v01 * c1 + v02 * s1) + (v10 + v11 * c1 + v12 * s1) * xp.cos(theta2)
-                + (v20 + v21 * c1 + v22 * s1) * xp.sin(theta2))
+    def potential(self, theta1: float, theta2: float) -> float:
+        """V(q) [J]."""
+        return full_potential(self.v, math.cos(theta1), math.sin(theta1), math.cos(theta2),
+                              math.sin(theta2))
 
     def energy(self, theta1: float, theta2: float, omega1: float, omega2: float) -> float:
         """Mechanical energy T + V [J]."""
         return self.energy_and_gravity(theta1, theta2, omega1, omega2)[0]
 
-    def energy_and_gravity(self, theta1: float, theta2: float, omega1: float, omega2: float,
-                           xp=math) -> tuple[float, float, float]:
-        """(T + V [J], G1, G2 [N*m]) in one evaluation (what a recorded step needs; ``xp`` as
-        in :meth:`terms`)."""
-        m11, m12, m22, G1, G2 = self.terms(theta1, theta2, 0.0, 0.0, xp)
-        kinetic = 0.5 * (m11 * omega1 * omega1 + 2 * m12 * omega1 * omega2
-                         + m22 * omega2 * omega2)
-        return kinetic + self.potential(theta1, theta2, xp), G1, G2
+    def energy_and_gravity(self, theta1: float, theta2: float, omega1: float, omega2: float
+                           ) -> tuple[float, float, float]:
+        """(T + V [J], G1, G2 [N*m]) in one evaluation (what a recorded step needs)."""
+        m11, m12, m22, G1, G2 = self.terms(theta1, theta2, 0.0, 0.0)
+        return (kinetic_energy(m11, m12, m22, omega1, omega2) + self.potential(theta1, theta2),
+                G1, G2)
 
 
 @dataclass(frozen=True)
@@ -225,12 +230,11 @@ class PaperDynamics:
         return cls(M1=chain.wing.mass, H1=H1, I1=float(a1_w @ chain.wing.inertia @ a1_w),
                    M2=chain.plate.mass, H2=H2, g=chain.g, synchronous=synchronous)
 
-    def terms(self, theta1: float, theta2: float, omega1: float, omega2: float, xp=math
+    def terms(self, theta1: float, theta2: float, omega1: float, omega2: float
               ) -> tuple[float, float, float, float, float]:
-        """(M11, M12, M22, b1, b2) of the printed equations (``xp`` as in
-        :meth:`FullDynamics.terms`)."""
-        c1, s1 = xp.cos(theta1), xp.sin(theta1)
-        c2, s2 = xp.cos(theta2), xp.sin(theta2)
+        """(M11, M12, M22, b1, b2) of the printed equations (:func:`paper_terms`)."""
+        c1, s1 = math.cos(theta1), math.sin(theta1)
+        c2, s2 = math.cos(theta2), math.sin(theta2)
         return paper_terms(self.M1, self.H1, self.I1, self.M2, self.H2, self.g, self.synchronous,
                            c1, s1, c2, s2, omega1, omega2)
 
@@ -243,7 +247,7 @@ class PaperDynamics:
         """Not conserved by this model; reported as 1/2 qd^T M qd (no potential) for reference."""
         return self.energy_and_gravity(theta1, theta2, omega1, omega2)[0]
 
-    def energy_and_gravity(self, theta1: float, theta2: float, omega1: float, omega2: float,
-                           xp=math) -> tuple[float, float, float]:
-        M11, _, M22, G1, G2 = self.terms(theta1, theta2, 0.0, 0.0, xp)
-        return 0.5 * (M11 * omega1 * omega1 + M22 * omega2 * omega2), G1, G2
+    def energy_and_gravity(self, theta1: float, theta2: float, omega1: float, omega2: float
+                           ) -> tuple[float, float, float]:
+        M11, M12, M22, G1, G2 = self.terms(theta1, theta2, 0.0, 0.0)   # M12 = 0
+        return kinetic_energy(M11, M12, M22, omega1, omega2), G1, G2
