@@ -74,6 +74,18 @@ def check_spec(s: Surrogate, spec, where: str = "backend.file") -> None:
                             f"[{math.degrees(a.lo):g}, {math.degrees(a.hi):g}] deg")
 
 
+def _axis_constants(s: Surrogate) -> dict[str, list]:
+    """The lookup's constants per coordinate (theta1, theta2, phi, chi): ``lo``, ``hi`` [rad]
+    (the sampled range), ``s_lo`` (the first node in the axis coordinate s), ``inv_step``
+    (1 / node spacing in s), ``last`` (the last cell index, nodes - 2), ``asinh`` (s =
+    asinh(x / scale), else s = x) and ``inv_scale`` (1 / scale [1/rad])."""
+    axes = s.grid.axes
+    return {"lo": [a.lo for a in axes], "hi": [a.hi for a in axes],
+            "s_lo": [a.s_lo for a in axes], "inv_step": [1.0 / a.step for a in axes],
+            "last": [a.n - 2 for a in axes], "asinh": [a.warp == "asinh" for a in axes],
+            "inv_scale": [1.0 / a.scale for a in axes]}
+
+
 class SurrogateBackend:
     name = "surrogate"
 
@@ -96,8 +108,9 @@ class SurrogateBackend:
         self.clamped_calls = 0
         self.worst_excursion = [0.0, 0.0, 0.0, 0.0]
         self._warned = False
-        self._lo = [a.lo for a in surrogate.grid.axes]
-        self._hi = [a.hi for a in surrogate.grid.axes]
+        ax = _axis_constants(surrogate)
+        self._lo = ax["lo"]
+        self._hi = ax["hi"]
         self.hinge_moments = self._kernel()
 
     @classmethod
@@ -118,15 +131,14 @@ class SurrogateBackend:
         sg = self.surrogate
         T = np.ascontiguousarray(sg.table, dtype=float)
         k = T.shape[-1]
-        (lo0, lo1, lo2, lo3) = self._lo
-        (hi0, hi1, hi2, hi3) = self._hi
-        axes = sg.grid.axes
-        (s0, s1, s2, s3) = (a.s_lo for a in axes)
-        (iv0, iv1, iv2, iv3) = (1.0 / a.step for a in axes)
-        (m0, m1, m2, m3) = (a.n - 2 for a in axes)
-        # axes in s = asinh(x / scale) (denser nodes at zero rate) or s = x
-        (ah0, ah1, ah2, ah3) = (a.warp == "asinh" for a in axes)
-        (c0, c1, c2, c3) = (1.0 / a.scale for a in axes)
+        ax = _axis_constants(sg)
+        (lo0, lo1, lo2, lo3) = ax["lo"]
+        (hi0, hi1, hi2, hi3) = ax["hi"]
+        (s0, s1, s2, s3) = ax["s_lo"]
+        (iv0, iv1, iv2, iv3) = ax["inv_step"]
+        (m0, m1, m2, m3) = ax["last"]
+        (ah0, ah1, ah2, ah3) = ax["asinh"]
+        (c0, c1, c2, c3) = ax["inv_scale"]
         asinh = math.asinh
         t0lo, t0hi = lo0 - RANGE_TOL, hi0 + RANGE_TOL
         t1lo, t1hi = lo1 - RANGE_TOL, hi1 + RANGE_TOL
@@ -227,16 +239,20 @@ def warn_clamped(surrogate: Surrogate, x, stacklevel: int = 2) -> None:
 
 
 class SurrogateLanes:
-    """The lanes of a batch on one surrogate: vectorised interpolation; a state outside the
-    sampled range fails its lane (``out_of_range: refuse``) or is clamped (``clamp``), as in
-    the scalar backend."""
+    """The lanes of a batch on one surrogate: one compiled loop over the lanes
+    (:func:`surrogate.lane_kernel.lane_moments`, the scalar lookup per lane); a state outside
+    the sampled range fails its lane (``out_of_range: refuse``, the scalar backend's reason) or
+    is clamped (``clamp``: counted in ``clamped_calls``, warned about once), as in the scalar
+    backend."""
 
     name = "surrogate"
     needs_acceleration = False
 
     def __init__(self, backends):
+        from .lane_kernel import lane_moments, pack_axes
+
         first = backends[0]
-        self.surrogate = first.surrogate
+        sg = self.surrogate = first.surrogate
         if any(b.surrogate is not first.surrogate or b.out_of_range != first.out_of_range
                for b in backends):
             raise ValueError("surrogate lanes of one batch need the same surrogate file and "
@@ -244,27 +260,33 @@ class SurrogateLanes:
         self.refuse = first.out_of_range == "refuse"
         self.airspeed = np.array([b.airspeed for b in backends])
         self.rho = np.array([b.rho for b in backends])
-        self.mu = np.array([b.mu for b in backends])
+        # the scalar backend's rho * mean_chord / mu, in its order of operations
+        self.k_re = np.array([b.rho * sg.mean_chord / b.mu for b in backends])
         self.clamped_calls = 0
         self._warned = False
+        self._constants = (np.ascontiguousarray(sg.table, dtype=float),
+                           *pack_axes(_axis_constants(sg)), float(sg.reference_length),
+                           not self.refuse)
+        self._kernel = lane_moments
 
     def moments(self, lanes, t, Y, acc):
+        """``(Q (2, n) [N*m], errors {column: reason})`` of the lanes ``lanes`` (n,) at states
+        ``Y`` (>= 4, n) (see :mod:`orchestrator.cosim.lane_backends`); ``t`` and ``acc`` are
+        not used (quasi-steady)."""
+        lanes = np.asarray(lanes, dtype=np.int64)
+        # (one layout, so one compiled specialisation: Y[:4] of a C-ordered Y is not copied)
+        Y = np.ascontiguousarray(Y[:4], dtype=float)
+        Q, outside, X = self._kernel(lanes, Y, self.airspeed, self.rho, self.k_re,
+                                     *self._constants)
+        bad = np.flatnonzero(outside)
+        if not len(bad):
+            return Q, {}
         sg = self.surrogate
-        qd, V = Y[2:4].T, self.airspeed[lanes]
-        X, U = sg.coordinates(Y[:2].T, qd, V)
-        bad = sg.outside(X).any(axis=1)
-        errors = {}
-        if bad.any():
-            if self.refuse:
-                errors = {int(c): out_of_range_text(sg, X[c], float(V[c]), qd[c])
-                          for c in np.flatnonzero(bad)}
-            else:
-                if not self._warned:
-                    self._warned = True
-                    warn_clamped(sg, X[np.flatnonzero(bad)[0]], stacklevel=3)
-                self.clamped_calls += int(bad.sum())
-                X[bad] = np.clip(X[bad], sg.grid.lo, sg.grid.hi)
-        Q = sg.moments_at(X, U, self.rho[lanes], self.mu[lanes]).T
-        if errors:
-            Q[:, bad] = math.nan
-        return Q, errors
+        if self.refuse:
+            return Q, {int(c): out_of_range_text(sg, X[c], float(self.airspeed[lanes[c]]),
+                                                 Y[2:4, c]) for c in bad}
+        if not self._warned:
+            self._warned = True
+            warn_clamped(sg, X[bad[0]], stacklevel=3)
+        self.clamped_calls += len(bad)
+        return Q, {}

@@ -52,6 +52,42 @@ def test_recorder_puts_every_value_in_its_named_channel():
         - {"work_gravity_1", "work_gravity_2"} <= set(ROW)
 
 
+def test_history_channels_are_own_copies_of_their_columns_with_trapezoidal_gravity_work():
+    """A many-row table, a view into a batch's (lanes, rows, width) history: every channel is
+    its columns (cast to its dtype), C-contiguous and not sharing memory with the table;
+    work_gravity is the trapezoidal sum of -G_i omega_i, accumulated step by step."""
+    rng = np.random.default_rng(7)
+    history = rng.normal(size=(3, 50, ROW_WIDTH))
+    history[1, :, ROW.index("t")] = np.cumsum(rng.uniform(1e-4, 2e-3, 50))
+    history[1, :, ROW.index("joint_status_1"):ROW.index("joint_status_2") + 1] = \
+        rng.integers(0, 5, (50, 2))
+    history[1, :, ROW.index("coupling_iterations")] = rng.integers(1, 9, 50)
+    table = history[1, :37]
+    a = history_arrays(table)
+    assert list(a) == ["t", *(c.name for c in CHANNEL_LIST)]
+    col = {name: table[:, ROW.index(name)] for name in ROW}
+    for c in CHANNEL_LIST:
+        if c.name == "work_gravity":
+            continue
+        want = (col[c.name] if c.columns == 1 else
+                np.column_stack([col[f"{c.name}_{i}"] for i in (1, 2)])).astype(c.dtype)
+        assert a[c.name].dtype == np.dtype(c.dtype) and np.array_equal(a[c.name], want), c.name
+    t = col["t"]
+    for i in (1, 2):
+        p = -col[f"gravity_{i}"] * col[f"omega_{i}"]
+        w = [0.0]
+        for k in range(1, len(t)):
+            w.append(w[-1] + 0.5 * (p[k] + p[k - 1]) * (t[k] - t[k - 1]))
+        assert np.array_equal(a["work_gravity"][:, i - 1], w)
+    assert np.array_equal(a["t"], t)
+    for name, x in a.items():
+        assert x.shape == ((37,) if name in ("t", "energy", "coupling_iterations",
+                                             "coupling_residual") else (37, 2)), name
+        assert x.flags.c_contiguous and not np.shares_memory(x, history), name
+    assert [len(v) for v in history_arrays(history[0, :0]).values()] == [0] * len(a)
+    assert np.array_equal(history_arrays(history[1, :1])["work_gravity"], [[0.0, 0.0]])
+
+
 # ---------------------------------------------------------------------------- the outcome
 @pytest.mark.parametrize("text,verdict,reason,steps", [
     ("deployed", Verdict.DEPLOYED, "", 0),

@@ -98,27 +98,42 @@ def history_row(t, y, status, Q, loads, energy_and_gravity, iters, resid) -> tup
     return (t, *y[:_STATE], *status, *Q, *loads, *energy_and_gravity, iters, resid)
 
 
+#: per channel (``t``, then :data:`CHANNEL_LIST`): name, dtype and its columns of :data:`ROW`
+#: (one per axis; None for work_gravity, which is computed), and whether it is (n,)
+_PLAN: tuple[tuple[str, str, tuple[int, ...] | None, bool], ...] = tuple(
+    (ch.name, ch.dtype, None if ch.name == "work_gravity" else
+     (ROW_INDEX[ch.name],) if ch.columns == 1 else
+     tuple(ROW_INDEX[f"{ch.name}_{i}"] for i in range(1, ch.columns + 1)), ch.columns == 1)
+    for ch in (TIME, *CHANNEL_LIST))
+_GRAVITY_POWER = tuple((ROW_INDEX[f"gravity_{i}"], ROW_INDEX[f"omega_{i}"]) for i in (1, 2))
+
+
 def history_arrays(table: np.ndarray) -> dict[str, np.ndarray]:
-    """``RunResult.arrays`` (``t`` and every channel of :data:`CHANNEL_LIST`, in its dtype)
-    from the (n, ROW_WIDTH) table of :func:`history_row` rows. ``work_gravity`` is the
-    trapezoidal integral over the steps of the gravity power -G_i omega_i."""
-    table = np.array(table, dtype=float).reshape(-1, ROW_WIDTH)
+    """``RunResult.arrays`` (``t`` and every channel of :data:`CHANNEL_LIST`, in its dtype;
+    each a C-contiguous array of its own) from the (n, ROW_WIDTH) table of :func:`history_row`
+    rows. ``work_gravity`` [J] is the trapezoidal integral over the steps of the gravity power
+    -G_i omega_i.
 
-    def field(name: str) -> np.ndarray:
-        return table[:, ROW_INDEX[name]]
-
-    t = field("t")
-    power = np.column_stack([-field(f"gravity_{i}") * field(f"omega_{i}") for i in (1, 2)])
-    work = np.zeros_like(power)
-    if len(t) > 1:
-        work[1:] = np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t)[:, None], axis=0)
-    out = {"t": t.copy()}
-    for ch in CHANNEL_LIST:
-        if ch.name == "work_gravity":
-            arr = work
-        elif ch.columns == 1:
-            arr = field(ch.name).copy()
+    The table is not copied first: every channel is filled column by column (one-dimensional
+    copies: numpy copies or sums a two-column slice of the wide table row by row, ~5x
+    slower)."""
+    table = np.asarray(table, dtype=float).reshape(-1, ROW_WIDTH)
+    n = len(table)
+    out = {}
+    for name, dtype, cols, single in _PLAN:
+        if single:
+            out[name] = table[:, cols[0]].astype(dtype)
+            continue
+        if cols is None:
+            arr = np.zeros((n, 2))
+            if n > 1:
+                dt = np.diff(out["t"])
+                for k, (g, w) in enumerate(_GRAVITY_POWER):
+                    power = -table[:, g] * table[:, w]
+                    arr[1:, k] = np.cumsum(0.5 * (power[1:] + power[:-1]) * dt)
         else:
-            arr = np.column_stack([field(f"{ch.name}_{i}") for i in (1, 2)])
-        out[ch.name] = arr if ch.dtype == "f8" else arr.astype(ch.dtype)
+            arr = np.empty((n, len(cols)), dtype)
+            for k, c in enumerate(cols):
+                arr[:, k] = table[:, c]
+        out[name] = arr
     return out

@@ -1,0 +1,187 @@
+"""The surrogate's hinge moments for the lanes of a batch: one compiled (numba) loop over lanes.
+
+Per lane it does what the scalar ``SurrogateBackend.hinge_moments`` does, operation for
+operation: the similarity coordinates (``surrogate.similarity``; two atan2, two sqrt), the range
+check (``RANGE_TOL``), the cell location (s = asinh(x / scale) or s = x), the 16-corner
+multilinear weights, the sum over the five table columns, ``Cf(Re)``
+(``friction_coefficient_scalar``, compiled from its source) and ``Q_i = rho U^2 (A_i + Cf B_i)``.
+The scalar backend sums the 16 corners with BLAS (``buf.dot``), this loop in corner order, so
+the two can differ in the last bits (measured: at most a few 1e-16 relative).
+
+Imported on first use by :class:`surrogate.backend.SurrogateLanes`, so that importing the
+backend (the command line's start-up) does not import numba. The compiled code is cached next to
+this file (``cache=True``); numba checks only this file's time stamp, so after an edit of
+``orchestrator/physics/aero/separated.py`` delete ``surrogate/__pycache__/lane_kernel.*`` (or
+touch this file).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from orchestrator.physics.aero.separated import friction_coefficient_scalar
+
+from .model import RANGE_TOL
+
+_friction = numba.njit(cache=True)(friction_coefficient_scalar)
+
+# rows of the ``axes`` (7, 4) array: per coordinate (theta1, theta2, phi, chi)
+TOL_LO, TOL_HI, LO, HI, S_LO, INV_STEP, INV_SCALE = range(7)
+# rows of the ``cells`` (2, 4) array: the last cell index (n - 2), 1 if s = asinh(x / scale)
+LAST, ASINH = range(2)
+
+
+def pack_axes(ax: dict[str, list]) -> tuple[np.ndarray, np.ndarray]:
+    """The ``axes`` (7, 4) and ``cells`` (2, 4) arguments of :func:`lane_moments` from the
+    per-coordinate constants of ``surrogate.backend._axis_constants``."""
+    axes = np.empty((7, 4))
+    axes[LO], axes[HI] = ax["lo"], ax["hi"]
+    axes[TOL_LO], axes[TOL_HI] = axes[LO] - RANGE_TOL, axes[HI] + RANGE_TOL
+    axes[S_LO], axes[INV_STEP], axes[INV_SCALE] = ax["s_lo"], ax["inv_step"], ax["inv_scale"]
+    cells = np.empty((2, 4), dtype=np.int64)
+    cells[LAST], cells[ASINH] = ax["last"], ax["asinh"]
+    return axes, cells
+
+
+@numba.njit(cache=True)
+def lane_moments(lanes, Y, airspeed, rho, k_re, table, axes, cells, L, clamp):
+    """Hinge moments of the lanes ``lanes`` (n,) (indices into the per-lane constants).
+
+    Parameters
+    ----------
+    lanes : (n,) int array
+        Per column of ``Y``, the index into ``airspeed``, ``rho`` and ``k_re``.
+    Y : (>= 4, n) float array
+        The lanes' states: rows theta1, theta2 [rad], omega1, omega2 [rad/s] (positive towards
+        deployment).
+    airspeed, rho, k_re : float arrays
+        Per lane: airspeed V [m/s], air density [kg/m^3], and ``rho mean_chord / mu`` [s/m^2]
+        (the Reynolds number per unit U G).
+    table : (n1, n2, n3, n4, 5) float64 array
+        The surrogate's columns A1, A2, B1, B2, G at the grid nodes (C-contiguous).
+    axes : (7, 4) float64 array
+        Per coordinate: lo - RANGE_TOL, hi + RANGE_TOL, lo, hi [rad], s of the first node,
+        1 / node spacing in s, 1 / scale (rows ``TOL_LO`` ... ``INV_SCALE``).
+    cells : (2, 4) int64 array
+        Per coordinate: the last cell index (nodes - 2), 1 for an asinh axis.
+    L : float
+        The surrogate's reference length [m].
+    clamp : bool
+        ``out_of_range: clamp``: a lane outside the range is evaluated at the nearest point of
+        the range; otherwise (``refuse``) its moments are nan.
+
+    Returns
+    -------
+    Q : (2, n) float64
+        Hinge moments [N*m] (axis 1, axis 2; positive towards deployment); nan for a refused
+        lane, and for a clamped lane whose coordinates are nan.
+    outside : (n,) bool
+        The lane's coordinates are outside the sampled range (beyond ``RANGE_TOL``).
+    X : (n, 4) float64
+        The lanes' similarity coordinates (theta1, theta2, phi, chi) [rad], before clamping
+        (phi = chi = 0 for a lane at U = 0, where Q = 0 and there is no range check).
+    """
+    n = lanes.shape[0]
+    Q = np.empty((2, n))
+    outside = np.zeros(n, dtype=np.bool_)
+    X = np.empty((n, 4))
+    x = np.empty(4)
+    cell = np.empty(4, dtype=np.int64)
+    frac = np.empty(4)
+    w = np.empty(16)
+    col = np.empty(5)
+    for c in range(n):
+        lane = lanes[c]
+        V = airspeed[lane]
+        a = L * Y[2, c]
+        b = L * Y[3, c]
+        hh = V * V + a * a
+        U2 = hh + b * b
+        x[0] = Y[0, c]
+        x[1] = Y[1, c]
+        if U2 == 0.0:
+            x[2] = 0.0
+            x[3] = 0.0
+            X[c] = x
+            Q[0, c] = 0.0
+            Q[1, c] = 0.0
+            continue
+        x[2] = math.atan2(a, V)
+        x[3] = math.atan2(b, math.sqrt(hh))
+        X[c] = x
+        for d in range(4):
+            if not (axes[TOL_LO, d] <= x[d] <= axes[TOL_HI, d]):
+                outside[c] = True
+        if outside[c]:
+            if not clamp:
+                Q[0, c] = math.nan
+                Q[1, c] = math.nan
+                continue
+            for d in range(4):   # min(max(x, lo), hi), as the scalar backend
+                if axes[LO, d] > x[d]:
+                    x[d] = axes[LO, d]
+                if axes[HI, d] < x[d]:
+                    x[d] = axes[HI, d]
+        finite = True
+        for d in range(4):
+            s = math.asinh(x[d] * axes[INV_SCALE, d]) if cells[ASINH, d] else x[d]
+            u = (s - axes[S_LO, d]) * axes[INV_STEP, d]
+            if u != u:
+                finite = False
+                break
+            i = int(u)
+            i = cells[LAST, d] if i > cells[LAST, d] else (0 if i < 0 else i)
+            cell[d] = i
+            frac[d] = u - i
+        if not finite:
+            Q[0, c] = math.nan
+            Q[1, c] = math.nan
+            continue
+        f0, f1, f2, f3 = frac[0], frac[1], frac[2], frac[3]
+        g0 = 1.0 - f0
+        g2 = 1.0 - f2
+        g3 = 1.0 - f3
+        w00 = g0 * (1.0 - f1)
+        w01 = g0 * f1
+        w10 = f0 * (1.0 - f1)
+        w11 = f0 * f1
+        e = g2 * g3
+        g = g2 * f3
+        h = f2 * g3
+        j = f2 * f3
+        w[0] = w00 * e
+        w[1] = w00 * g
+        w[2] = w00 * h
+        w[3] = w00 * j
+        w[4] = w01 * e
+        w[5] = w01 * g
+        w[6] = w01 * h
+        w[7] = w01 * j
+        w[8] = w10 * e
+        w[9] = w10 * g
+        w[10] = w10 * h
+        w[11] = w10 * j
+        w[12] = w11 * e
+        w[13] = w11 * g
+        w[14] = w11 * h
+        w[15] = w11 * j
+        col[:] = 0.0
+        i0, i1, i2, i3 = cell[0], cell[1], cell[2], cell[3]
+        k = 0
+        for d0 in range(2):
+            for d1 in range(2):
+                for d2 in range(2):
+                    for d3 in range(2):
+                        wk = w[k]
+                        for m in range(5):
+                            col[m] += wk * table[i0 + d0, i1 + d1, i2 + d2, i3 + d3, m]
+                        k += 1
+        U = math.sqrt(U2)
+        cf = _friction(k_re[lane] * U * col[4])
+        s = rho[lane] * U2
+        Q[0, c] = s * (col[0] + cf * col[2])
+        Q[1, c] = s * (col[1] + cf * col[3])
+    return Q, outside, X
