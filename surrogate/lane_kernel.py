@@ -5,14 +5,16 @@ operation: the similarity coordinates (``surrogate.similarity``; two atan2, two 
 check (``RANGE_TOL``), the cell location (s = asinh(x / scale) or s = x), the 16-corner
 multilinear weights, the sum over the five table columns, ``Cf(Re)``
 (``friction_coefficient_scalar``, compiled from its source) and ``Q_i = rho U^2 (A_i + Cf B_i)``.
-The scalar backend sums the 16 corners with BLAS (``buf.dot``), this loop in corner order, so
-the two can differ in the last bits (measured: at most a few 1e-16 relative).
+The scalar backend sums the 16 corners with BLAS (``buf.dot``; its order and fused multiply-adds
+depend on the CPU's kernel), this loop in corner order: about half the moments are equal bit
+for bit, the others differ by at most 2.1e-16 of rho U^2 max|A, B| (the size of the summed
+terms; 8e-13 of the moment itself where it nearly cancels; measured on 20,000 random states).
 
 Imported on first use by :class:`surrogate.backend.SurrogateLanes`, so that importing the
 backend (the command line's start-up) does not import numba. The compiled code is cached next to
-this file (``cache=True``); numba checks only this file's time stamp, so after an edit of
-``orchestrator/physics/aero/separated.py`` delete ``surrogate/__pycache__/lane_kernel.*`` (or
-touch this file).
+this file (``cache=True``). Numba checks only this file's time stamp, not those of the functions
+it calls: after an edit of ``friction_coefficient_scalar`` touch this file (the tests, which
+compare with the scalar backend, fail on a stale cache).
 """
 
 from __future__ import annotations
