@@ -93,8 +93,6 @@ def lane_moments(lanes, Y, airspeed, rho, k_re, table, axes, cells, L, clamp):
     x = np.empty(4)
     cell = np.empty(4, dtype=np.int64)
     frac = np.empty(4)
-    w = np.empty(16)
-    col = np.empty(5)
     for c in range(n):
         lane = lanes[c]
         V = airspeed[lane]
@@ -154,36 +152,26 @@ def lane_moments(lanes, Y, airspeed, rho, k_re, table, axes, cells, L, clamp):
         g = g2 * f3
         h = f2 * g3
         j = f2 * f3
-        w[0] = w00 * e
-        w[1] = w00 * g
-        w[2] = w00 * h
-        w[3] = w00 * j
-        w[4] = w01 * e
-        w[5] = w01 * g
-        w[6] = w01 * h
-        w[7] = w01 * j
-        w[8] = w10 * e
-        w[9] = w10 * g
-        w[10] = w10 * h
-        w[11] = w10 * j
-        w[12] = w11 * e
-        w[13] = w11 * g
-        w[14] = w11 * h
-        w[15] = w11 * j
-        col[:] = 0.0
+        # the 16 corners in C order (axis 0 slowest), weight (w00, w01, w10, w11)[axes 0, 1] *
+        # (e, g, h, j)[axes 2, 3] as in the scalar backend, summed in that order
+        wa = (w00, w01, w10, w11)
+        wb = (e, g, h, j)
+        A1 = A2 = B1 = B2 = G = 0.0
         i0, i1, i2, i3 = cell[0], cell[1], cell[2], cell[3]
-        k = 0
         for d0 in range(2):
             for d1 in range(2):
                 for d2 in range(2):
                     for d3 in range(2):
-                        wk = w[k]
-                        for m in range(5):
-                            col[m] += wk * table[i0 + d0, i1 + d1, i2 + d2, i3 + d3, m]
-                        k += 1
+                        wk = wa[2 * d0 + d1] * wb[2 * d2 + d3]
+                        j0, j1, j2, j3 = i0 + d0, i1 + d1, i2 + d2, i3 + d3
+                        A1 += wk * table[j0, j1, j2, j3, 0]
+                        A2 += wk * table[j0, j1, j2, j3, 1]
+                        B1 += wk * table[j0, j1, j2, j3, 2]
+                        B2 += wk * table[j0, j1, j2, j3, 3]
+                        G += wk * table[j0, j1, j2, j3, 4]
         U = math.sqrt(U2)
-        cf = _friction(k_re[lane] * U * col[4])
+        cf = _friction(k_re[lane] * U * G)
         s = rho[lane] * U2
-        Q[0, c] = s * (col[0] + cf * col[2])
-        Q[1, c] = s * (col[1] + cf * col[3])
+        Q[0, c] = s * (A1 + cf * B1)
+        Q[1, c] = s * (A2 + cf * B2)
     return Q, outside, X
