@@ -12,9 +12,9 @@ terms; 8e-13 of the moment itself where it nearly cancels; measured on 20,000 ra
 
 Imported on first use by :class:`surrogate.backend.SurrogateLanes`, so that importing the
 backend (the command line's start-up) does not import numba. The compiled code is cached next to
-this file (``cache=True``). Numba checks only this file's time stamp, not those of the functions
-it calls: after an edit of ``friction_coefficient_scalar`` touch this file (the tests, which
-compare with the scalar backend, fail on a stale cache).
+this file (``cache=True``); numba checks only this file's time stamp, so
+:func:`orchestrator.cosim.compiled.refresh_cache` flushes the cache when the source of
+``friction_coefficient_scalar`` or of ``surrogate.model`` changed too.
 """
 
 from __future__ import annotations
@@ -24,8 +24,11 @@ import math
 import numba
 import numpy as np
 
+from orchestrator.cosim.compiled import refresh_cache
+from orchestrator.physics.aero import separated
 from orchestrator.physics.aero.separated import friction_coefficient_scalar
 
+from . import model
 from .model import RANGE_TOL
 
 _friction = numba.njit(cache=True)(friction_coefficient_scalar)
@@ -175,3 +178,6 @@ def lane_moments(lanes, Y, airspeed, rho, k_re, table, axes, cells, L, clamp):
         Q[0, c] = s * (A1 + cf * B1)
         Q[1, c] = s * (A2 + cf * B2)
     return Q, outside, X
+
+
+refresh_cache(__name__, (separated, model))

@@ -8,7 +8,9 @@ and loss laws and the Hermite root are *the same Python functions* compiled
 (:func:`~orchestrator.physics.dynamics.full_terms`, :func:`~orchestrator.cosim.joints.loss_torque`,
 ...), so a lane gives the scalar run's numbers: IEEE arithmetic without contraction into fused
 multiply-adds (numba's default), cos/sin from the C library as ``math.cos`` (the tests compare
-the lanes with the scalar runs bit for bit).
+the lanes with the scalar runs bit for bit). Compiled on first use and cached
+(:mod:`~orchestrator.cosim.compiled`, which also flushes the cache when any of those sources
+changed).
 
 Arrays (n lanes)::
 
@@ -28,8 +30,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ..physics import dynamics
 from ..physics.dynamics import (
     FullDynamics,
     PaperDynamics,
@@ -39,6 +41,9 @@ from ..physics.dynamics import (
     paper_terms,
 )
 from . import integrator as _integrator
+from . import joints
+from .compiled import jit as _jit
+from .compiled import refresh_cache
 from .joints import JointStatus, loss_torque, motor_torque
 
 #: dynamics model codes (:func:`coefficients`)
@@ -58,7 +63,6 @@ _STOP_HIGH = int(JointStatus.STOP_HIGH)
 _EVENT_TOL = _integrator._EVENT_TOL
 _NEWTON = 30   # iterations at most (ChainIntegrator._locate)
 
-_jit = njit(cache=True, error_model="numpy")
 _full = _jit(full_terms)
 _paper = _jit(paper_terms)
 _potential = _jit(full_potential)
@@ -418,3 +422,6 @@ def record(model, C, P, Y, S, Q, t, layout, history, where, ids, rows):
         E, G1, G2 = _energy_and_gravity(model, C, c, y[0], y[1], y[2], y[3])
         H[w, n, layout[5]], H[w, n, layout[5] + 1], H[w, n, layout[5] + 2] = E, G1, G2
         H[w, n, layout[6]], H[w, n, layout[7]] = 1.0, 0.0
+
+
+refresh_cache(__name__, (dynamics, joints, _integrator))

@@ -1,0 +1,68 @@
+"""Numba compilation of the lane kernels: one decorator, and a cache that follows its sources.
+
+The kernels are compiled on first use and cached next to their module (numba's ``cache=True``;
+a few seconds once, ~0.2 s to load afterwards). Numba keys a cached kernel to the time stamp of
+the file that defines it only, not to the files of the functions compiled into it: the lane
+kernels compile :func:`~orchestrator.physics.dynamics.full_terms`, the drive and loss laws and
+the Hermite root from their modules, so an edit there would leave stale machine code behind.
+:func:`refresh_cache` closes that gap: it fingerprints the sources of a kernel module and of
+every module it compiles from, and flushes the module's cached kernels when the fingerprint
+changed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from types import ModuleType
+
+from numba import njit
+from numba.core.dispatcher import Dispatcher
+
+#: the decorator of the lane kernels: cached, and IEEE results for a zero divisor (inf, nan)
+#: rather than an exception, as numpy's arithmetic gives
+jit = njit(cache=True, error_model="numpy")
+
+
+def source_fingerprint(modules: Sequence[ModuleType]) -> str:
+    """sha256 over the source files of ``modules``, in order."""
+    h = hashlib.sha256()
+    for m in modules:
+        h.update(Path(m.__file__).read_bytes())
+    return h.hexdigest()
+
+
+def refresh_cache(module_name: str, sources: Sequence[ModuleType]) -> bool:
+    """Flush the cached kernels of module ``module_name`` (its numba dispatchers defined there)
+    if the fingerprint of its own source and of ``sources`` (the modules it compiles functions
+    from) differs from the one stored with the cache. Returns True if it flushed.
+
+    Call it at the end of the kernel module, before any kernel runs. A cache that cannot be
+    read or written (a read-only install) is left to numba.
+    """
+    module = sys.modules[module_name]
+    kernels = [v for v in vars(module).values()
+               if isinstance(v, Dispatcher) and v.py_func.__module__ == module_name]
+    caches = [c for c in (getattr(k, "_cache", None) for k in kernels) if hasattr(c, "flush")]
+    if not caches:
+        return False
+    digest = source_fingerprint([module, *sources])
+    stamp = Path(caches[0].cache_path) / f"{module_name}.sources"
+    try:
+        if stamp.read_text() == digest:
+            return False
+    except OSError:
+        pass
+    for c in caches:
+        c.flush()
+    try:
+        stamp.parent.mkdir(parents=True, exist_ok=True)
+        tmp = stamp.with_name(f"{stamp.name}.{os.getpid()}.tmp")
+        tmp.write_text(digest)
+        os.replace(tmp, stamp)
+    except OSError:
+        pass
+    return True

@@ -1,0 +1,48 @@
+"""The compiled-kernel cache follows the sources of the functions compiled into a kernel."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+KERNEL = '''
+from orchestrator.cosim.compiled import jit, refresh_cache
+from . import law
+
+_law = jit(law.drive)
+
+
+@jit
+def kernel(x):
+    return _law(x) + 1.0
+''' + "\n\nrefresh_cache(__name__, (law,){flush})\n"
+
+
+def _package(tmp_path, flush: bool, factor: float):
+    pkg = tmp_path / "pkg"
+    pkg.mkdir(exist_ok=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "law.py").write_text(f"def drive(x):\n    return {factor!r} * x\n")
+    (pkg / "kernels.py").write_text(KERNEL.replace("{flush}", "" if flush else "[:0]"))
+
+
+def _value(tmp_path) -> float:
+    code = "from pkg.kernels import kernel; print(kernel(2.0))"
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                         text=True, check=True)
+    return float(out.stdout)
+
+
+@pytest.mark.parametrize("flush", [True, False])
+def test_a_changed_dependency_recompiles_the_kernel(tmp_path, flush):
+    """numba alone keeps the cached kernel of an unchanged kernel file although a function
+    compiled into it changed (the case ``flush=False``: refresh_cache given no sources shows the
+    stale value); with the dependency fingerprinted the kernel is recompiled."""
+    _package(tmp_path, flush, 3.0)
+    assert _value(tmp_path) == 7.0
+    assert list((tmp_path / "pkg" / "__pycache__").glob("kernels.kernel-*.nbi"))
+    (tmp_path / "pkg" / "law.py").write_text("def drive(x):\n    return 5.0 * x\n")
+    assert _value(tmp_path) == (11.0 if flush else 7.0)
+    assert _value(tmp_path) == (11.0 if flush else 7.0)   # and cached again
