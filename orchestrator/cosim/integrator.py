@@ -255,12 +255,12 @@ class ChainIntegrator:
         w = y[2 + axis]
         M11, M12, M22, _, _ = self.dynamics.terms(y[0], y[1], 0.0, 0.0)
         M = ((M11, M12), (M12, M22))
-        ke_before = 0.5 * (M11 * y[2] ** 2 + 2 * M12 * y[2] * y[3] + M22 * y[3] ** 2)
+        ke_before = rate_energy(M11, M12, M22, y[2], y[3])
         y[2 + axis] = 0.0
         if st.status[other] == _FREE:
             # generalized momentum of the free axis is conserved through the impact
             y[2 + other] += M[other][axis] * w / M[other][other]
-        ke_after = 0.5 * (M11 * y[2] ** 2 + 2 * M12 * y[2] * y[3] + M22 * y[3] ** 2)
+        ke_after = rate_energy(M11, M12, M22, y[2], y[3])
         st.y = tuple(y)
         st.events.append(Event(time=t, axis=axis, kind=kind, omega=w,
                                energy=ke_before - ke_after, theta=(y[0], y[1])))
@@ -308,6 +308,12 @@ class ChainIntegrator:
             R = self.loads(st.y, st.status, q1 + dq1 * x, q2 + dq2 * x)[6 + i]
             if (s == JointStatus.STOP_LOW and R < 0.0) or (s == JointStatus.STOP_HIGH and R > 0.0):
                 st.status[i] = _FREE
+
+
+def rate_energy(M11: float, M12: float, M22: float, w1: float, w2: float) -> float:
+    """Kinetic energy 1/2 w^T M w [J] as an impact's energy loss is computed (the event log;
+    the batch lanes log theirs with this function too, so the numbers are the same)."""
+    return 0.5 * (M11 * w1 ** 2 + 2 * M12 * w1 * w2 + M22 * w2 ** 2)
 
 
 def _hermite_root(f0: float, d0: float, f1: float, d1: float) -> float:

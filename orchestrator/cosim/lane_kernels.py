@@ -62,6 +62,7 @@ _STOP_LOW = int(JointStatus.STOP_LOW)
 _STOP_HIGH = int(JointStatus.STOP_HIGH)
 _EVENT_TOL = _integrator._EVENT_TOL
 _NEWTON = 30   # iterations at most (ChainIntegrator._locate)
+_STEP_REST = 1e-15   # a step is over when less than this remains of it [s] (advance)
 
 _full = _jit(full_terms)
 _paper = _jit(paper_terms)
@@ -218,24 +219,28 @@ def _loads(model, C, P, k, y, s1, s2, q1, q2):
 
 
 @_jit
-def _check_stops(model, C, P, k, y, S, q1, q2):
-    """``ChainIntegrator.check_stops`` of lane k, in place on S[:, k] (axis 1 first)."""
+def _check_stops(model, C, P, k, y, st, q1, q2):
+    """``ChainIntegrator.check_stops`` of lane k at state y (10,), in place on its statuses
+    st (2,) (axis 1 first)."""
     for i in range(2):
-        s = S[i, k]
+        s = st[i]
         if s != _STOP_LOW and s != _STOP_HIGH:
             continue
-        R = _loads(model, C, P, k, y, S[0, k], S[1, k], q1, q2)[6 + i]
+        R = _loads(model, C, P, k, y, st[0], st[1], q1, q2)[6 + i]
         if (s == _STOP_LOW and R < 0.0) or (s == _STOP_HIGH and R > 0.0):
-            S[i, k] = _FREE
+            st[i] = _FREE
 
 
 @_jit
 def check_stops(model, C, P, Y, S, Q):
     """:func:`_check_stops` on every lane."""
     y = np.empty(10)
+    st = np.empty(2, dtype=S.dtype)
     for k in range(Y.shape[1]):
         _get(Y, k, y)
-        _check_stops(model, C, P, k, y, S, Q[0, k], Q[1, k])
+        st[0], st[1] = S[0, k], S[1, k]
+        _check_stops(model, C, P, k, y, st, Q[0, k], Q[1, k])
+        S[0, k], S[1, k] = st[0], st[1]
 
 
 @_jit
@@ -268,11 +273,14 @@ def advance(model, C, P, Y, S, Q, h, Y1, contact):
     its stowed one, or across its travel angle (the scalar event code decides there)."""
     work = np.empty((7, 10))
     y, y1, k1, k2, k3, k4, yt = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
+    st = np.empty(2, dtype=S.dtype)
     for k in range(Y.shape[1]):
         _get(Y, k, y)
         q1, q2 = Q[0, k], Q[1, k]
-        _check_stops(model, C, P, k, y, S, q1, q2)
-        s1, s2 = S[0, k], S[1, k]
+        st[0], st[1] = S[0, k], S[1, k]
+        _check_stops(model, C, P, k, y, st, q1, q2)
+        s1, s2 = st[0], st[1]
+        S[0, k], S[1, k] = s1, s2
         _rk4(model, C, P, k, y, h, s1, s2, q1, q2, y1, k1, k2, k3, k4, yt)
         _put(y1, Y1, k)
         hit = False
@@ -289,17 +297,6 @@ def advance(model, C, P, Y, S, Q, h, Y1, contact):
 
 
 @_jit
-def rk4(model, C, P, Y, S, Q, H, lanes, out):
-    """RK4 of the lanes ``lanes`` from Y over their own step H[k] [s] into out[:, k]."""
-    work = np.empty((7, 10))
-    y, y1, k1, k2, k3, k4, yt = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
-    for k in lanes:
-        _get(Y, k, y)
-        _rk4(model, C, P, k, y, H[k], S[0, k], S[1, k], Q[0, k], Q[1, k], y1, k1, k2, k3, k4, yt)
-        _put(y1, out, k)
-
-
-@_jit
 def _pymax(a, b):
     return b if b > a else a     # Python's max(a, b), NaN included
 
@@ -309,53 +306,155 @@ def _pymin(a, b):
     return b if b < a else a     # Python's min(a, b)
 
 
-@_jit
-def locate(model, C, P, Y, Y1, S, Q, H, lanes, tau, axis, kind, YE):
-    """The first contact of each lane k of ``lanes`` in its step from Y[:, k] (RK4 end Y1[:, k],
-    length H[k] [s]): ``ChainIntegrator._first_crossing`` (latch and stop crossings; travel
-    angles are left to the scalar code) and ``_locate`` (Newton from the Hermite guess).
+#: rows of the stage table G (3, 4, n): for each held pattern p = held(axis 1) + 2 held(axis 2)
+#: of a lane, its stage's trigger axis (-1: the last stage), whether the trigger is the axis's
+#: arrival (fraction 1), and the axes released when it fires (bit i: axis i)
+UNTIL_AXIS, UNTIL_ARRIVES, RELEASES = range(3)
+#: columns of an event row of :func:`finish_contacts`
+(EV_LANE, EV_TIME, EV_AXIS, EV_KIND, EV_OMEGA, EV_M11, EV_M12, EV_M22, EV_W1_BEFORE,
+ EV_W2_BEFORE, EV_W1_AFTER, EV_W2_AFTER, EV_THETA1, EV_THETA2) = range(14)
+EV_WIDTH = 14
+#: an event row's kind beyond CONTACT_KINDS: an axis released by the mode logic
+EV_RELEASE = 3
+#: contacts one lane may have in one step before its step is left to the scalar code
+MAX_CONTACTS = 16
 
-    Writes, per lane, ``axis[k]`` (-1: no contact), ``kind[k]`` (:data:`CONTACT_KINDS`),
-    ``tau[k]`` [s] the event's offset in the step and ``YE[:, k]`` the state there with the
-    axis exactly on its stop.
-    """
-    work = np.empty((7, 10))
-    y, y1, ye, k1, k2, k3, k4, yt = (work[0], work[1], np.empty(10), work[2], work[3], work[4],
-                                     work[5], work[6])
+
+@_jit
+def _first_crossing(P, k, y, y1, s1, s2, h):
+    """``ChainIntegrator._first_crossing`` of lane k without travel angles:
+    (Hermite fraction, axis (-1: none), target angle, contact kind)."""
+    best_s, best_i, target, code = 0.0, -1, 0.0, 0
+    for i in range(2):
+        if (s1 if i == 0 else s2) != _FREE:
+            continue
+        if y1[i] >= P[DEPLOYED, i, k]:
+            cand, c = P[DEPLOYED, i, k], (0 if P[LATCH, i, k] != 0.0 else 1)
+        elif y1[i] < P[STOWED, i, k]:
+            cand, c = P[STOWED, i, k], 2
+        else:
+            continue
+        s = _hermite_root(y[i] - cand, y[2 + i] * h, y1[i] - cand, y1[2 + i] * h)
+        if best_i < 0 or s < best_s:
+            best_s, best_i, target, code = s, i, cand, c
+    return best_s, best_i, target, code
+
+
+@_jit
+def _locate(model, C, P, k, y, h, s1, s2, q1, q2, axis, target, s, ye, k1, k2, k3, k4, yt):
+    """``ChainIntegrator._locate``: the event offset tau in [0, h] [s] by Newton on
+    theta_axis(rk4(y, tau)) = target from the Hermite guess s * h; ye := rk4(y, tau) with the
+    axis put exactly on target."""
+    t = _pymin(_pymax(s, 0.0), 1.0) * h
+    for _ in range(_NEWTON):
+        _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye, k1, k2, k3, k4, yt)
+        err = ye[axis] - target
+        rate = ye[2 + axis]
+        if abs(err) < _EVENT_TOL or rate == 0.0:
+            break
+        t = _pymin(_pymax(t - err / rate, 0.0), h)
+    _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye, k1, k2, k3, k4, yt)
+    ye[axis] = target
+    return t
+
+
+@_jit
+def _log(ev, n, lane, t, axis, kind, omega, M, before, y):
+    """Event row n of ev: the contact (or release) of ``axis`` at t [s]; M the mass matrix
+    entries and ``before`` the rates before an impact (the energy is computed in Python, as the
+    scalar event log does); y the state after it."""
+    ev[n, EV_LANE], ev[n, EV_TIME], ev[n, EV_AXIS], ev[n, EV_KIND] = lane, t, axis, kind
+    ev[n, EV_OMEGA] = omega
+    ev[n, EV_M11], ev[n, EV_M12], ev[n, EV_M22] = M[0], M[1], M[2]
+    ev[n, EV_W1_BEFORE], ev[n, EV_W2_BEFORE] = before[0], before[1]
+    ev[n, EV_W1_AFTER], ev[n, EV_W2_AFTER] = y[2], y[3]
+    ev[n, EV_THETA1], ev[n, EV_THETA2] = y[0], y[1]
+    return n + 1
+
+
+@_jit
+def _impact(model, C, G, k, y, st, arr, t, axis, kind, ev, n):
+    """``ChainIntegrator._contact`` of lane k at t [s] (plastic impact, statuses, arrival, the
+    stage's releases) on y (10,), st (2,) statuses and arr (2,) arrivals, events logged from
+    row n of ev; returns the next free row."""
+    other = 1 - axis
+    w = y[2 + axis]
+    M11, M12, M22, _, _ = _terms(model, C, k, y[0], y[1], 0.0, 0.0)
+    before = (y[2], y[3])
+    y[2 + axis] = 0.0
+    if st[other] == _FREE:   # the free axis keeps its generalized momentum
+        y[2 + other] += M12 * w / (M22 if other == 1 else M11)
+    n = _log(ev, n, k, t, axis, kind, w, (M11, M12, M22), before, y)
+    if kind == 2:
+        st[axis] = _STOP_LOW
+        return n
+    st[axis] = _LATCHED if kind == 0 else _STOP_HIGH
+    if arr[axis] != arr[axis]:
+        arr[axis] = t
+    held = (1 if st[0] == _HELD else 0) + (2 if st[1] == _HELD else 0)
+    if G[UNTIL_AXIS, held, k] == axis and G[UNTIL_ARRIVES, held, k] != 0:
+        for i in range(2):
+            if G[RELEASES, held, k] & (1 << i):
+                st[i] = _STOP_LOW
+                n = _log(ev, n, k, t, i, EV_RELEASE, 0.0, (0.0, 0.0, 0.0), (0.0, 0.0), y)
+    return n
+
+
+@_jit
+def finish_contacts(model, C, P, G, Y, Y1, S, Q, arrival, t, h, lanes, ev, fallback):
+    """Finish the step [t, t + h] [s] of the lanes ``lanes`` that contain contacts:
+    ``ChainIntegrator.advance`` from Y[:, k] with the statuses S[:, k] its step was taken with
+    and Y1[:, k] the RK4 step without events (the first crossing, its time by Newton, the
+    impact and the mode logic, the stops released, the rest of the step, again), then
+    Y1[:, k], S[:, k] and arrival[:, k] := the lane's end of step. Events go to the rows of ev
+    (:data:`EV_WIDTH` columns) in order; returns their number. A lane with more than
+    :data:`MAX_CONTACTS` contacts in the step is left untouched with ``fallback[k] = True``
+    (the scalar code finishes it)."""
+    work = np.empty((9, 10))
+    y, y1, ye, k1, k2, k3, k4, yt = (work[0], work[1], work[2], work[3], work[4], work[5],
+                                     work[6], work[7])
+    st = np.empty(2, dtype=S.dtype)
+    arr = np.empty(2)
+    t_end = t + h
+    n = 0
     for k in lanes:
         _get(Y, k, y)
         _get(Y1, k, y1)
-        h = H[k]
-        s1, s2, q1, q2 = S[0, k], S[1, k], Q[0, k], Q[1, k]
-        best_s, best_i, target, code = 0.0, -1, 0.0, 0
-        for i in range(2):
-            if S[i, k] != _FREE:
-                continue
-            if y1[i] >= P[DEPLOYED, i, k]:
-                cand, c = P[DEPLOYED, i, k], (0 if P[LATCH, i, k] != 0.0 else 1)
-            elif y1[i] < P[STOWED, i, k]:
-                cand, c = P[STOWED, i, k], 2
-            else:
-                continue
-            s = _hermite_root(y[i] - cand, y[2 + i] * h, y1[i] - cand, y1[2 + i] * h)
-            if best_i < 0 or s < best_s:
-                best_s, best_i, target, code = s, i, cand, c
-        axis[k] = best_i
-        if best_i < 0:
-            continue
-        kind[k] = code
-        t = _pymin(_pymax(best_s, 0.0), 1.0) * h
-        for _ in range(_NEWTON):
-            _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye, k1, k2, k3, k4, yt)
-            err = ye[best_i] - target
-            rate = ye[2 + best_i]
-            if abs(err) < _EVENT_TOL or rate == 0.0:
+        st[0], st[1] = S[0, k], S[1, k]
+        arr[0], arr[1] = arrival[0, k], arrival[1, k]
+        q1, q2 = Q[0, k], Q[1, k]
+        tl = t
+        start = n
+        contacts = 0
+        fallback[k] = False
+        while True:
+            span = t_end - tl
+            s, axis, target, kind = _first_crossing(P, k, y, y1, st[0], st[1], span)
+            if axis < 0:
+                for r in range(10):
+                    y[r] = y1[r]
                 break
-            t = _pymin(_pymax(t - err / rate, 0.0), h)
-        _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye, k1, k2, k3, k4, yt)
-        ye[best_i] = target
-        _put(ye, YE, k)
-        tau[k] = t
+            contacts += 1
+            if contacts > MAX_CONTACTS:
+                fallback[k] = True
+                break
+            tau = _locate(model, C, P, k, y, span, st[0], st[1], q1, q2, axis, target, s, ye,
+                          k1, k2, k3, k4, yt)
+            for r in range(10):
+                y[r] = ye[r]
+            tl = tl + tau
+            n = _impact(model, C, G, k, y, st, arr, tl, axis, kind, ev, n)
+            _check_stops(model, C, P, k, y, st, q1, q2)
+            if not (t_end - tl > _STEP_REST):
+                break
+            _rk4(model, C, P, k, y, t_end - tl, st[0], st[1], q1, q2, y1, k1, k2, k3, k4, yt)
+        if fallback[k]:
+            n = start
+            continue
+        _put(y, Y1, k)
+        S[0, k], S[1, k] = st[0], st[1]
+        arrival[0, k], arrival[1, k] = arr[0], arr[1]
+    return n
 
 
 # -- the coupling loop's bookkeeping (orchestrator.cosim.batch) --------------------------------

@@ -29,6 +29,7 @@ import numpy as np
 from . import lane_events, lane_kernels
 from .integrator import ChainIntegrator, ChainState
 from .joints import JointStatus
+from .sequences import Sequence as Sequence_
 
 _STATUS = tuple(JointStatus)
 #: False: every step with a contact is finished by the lane's own ``ChainIntegrator.advance``
@@ -63,6 +64,23 @@ def stack_dynamics(models: Sequence):
 
     return dataclasses.replace(first, **{f.name: stack([getattr(m, f.name) for m in models])
                                          for f in dataclasses.fields(first)})
+
+
+def stage_table(sequence: Sequence_) -> np.ndarray:
+    """The stage table of one lane (``lane_kernels``' G[:, :, lane], int8 (3, 4)): for each
+    held pattern p = held(axis 1) + 2 held(axis 2), the stage's trigger axis (-1: none), whether
+    the trigger is that axis's arrival, and the axes its end releases (bit i: axis i)."""
+    out = np.zeros((3, 4), dtype=np.int8)
+    for p in range(4):
+        k = sequence.stage_of((bool(p & 1), bool(p & 2)))
+        until = sequence.stages[k].until
+        if until is None:
+            out[lane_kernels.UNTIL_AXIS, p] = -1
+            continue
+        out[lane_kernels.UNTIL_AXIS, p] = until.axis
+        out[lane_kernels.UNTIL_ARRIVES, p] = until.fraction == 1.0
+        out[lane_kernels.RELEASES, p] = sum(1 << i for i in sequence.released_after(k))
+    return out
 
 
 def _take_dynamics(model, keep: np.ndarray):
@@ -103,6 +121,8 @@ class LaneIntegrator:
             per_axis(lambda ig, i: ig.joints[i].latch),
             per_axis(lambda ig, i: ig.drives[i].kind != "constant")],
             dtype=float).reshape(lane_kernels.N_PARAMS, 2, -1))
+        self._stages = np.ascontiguousarray(np.stack(
+            [stage_table(ig.sequence) for ig in self.integrators], axis=-1))
         self._flags()
 
     def _flags(self) -> None:
@@ -120,15 +140,34 @@ class LaneIntegrator:
         else:
             out.dynamics, out._coef = self.dynamics, self._coef
         out._params = np.ascontiguousarray(self._params[:, :, keep])
+        out._stages = np.ascontiguousarray(self._stages[:, :, keep])
         out._flags()
         return out
 
     def __len__(self) -> int:
         return len(self.integrators)
 
+    def _scalar_steps(self, cols, Y, Y1, S0, S, arrival, events, t, h, load, Q) -> None:
+        """The step of lanes ``cols`` by their own ``ChainIntegrator.advance`` from Y and the
+        statuses S0 at its start."""
+        for k in cols:
+            st = ChainState(y=tuple(Y[:, k].tolist()),
+                            status=[_STATUS[S0[0, k]], _STATUS[S0[1, k]]],
+                            events=events[k], arrival=arrival[:, k].tolist())
+            self.integrators[k].advance(st, t, h, (load[0], load[1], float(Q[0, k]),
+                                                   float(Q[1, k]), 0.0, 0.0))
+            Y1[:, k] = st.y
+            S[:, k] = [int(s) for s in st.status]
+            arrival[:, k] = st.arrival
+
     def kernel_args(self) -> tuple:
         """(model code, C, P): the lanes as the kernels of :mod:`.lane_kernels` take them."""
         return self.model, self._coef, self._params
+
+    @property
+    def stages(self) -> np.ndarray:
+        """The lanes' stage tables G (3, 4, n) (:func:`stage_table`)."""
+        return self._stages
 
     # -- loads and stepping ---------------------------------------------------------------------
     def loads(self, Y: np.ndarray, S: np.ndarray, Q: np.ndarray) -> np.ndarray:
@@ -160,15 +199,8 @@ class LaneIntegrator:
         if not len(cols):
             return Y1
         if self._any_travel or not ARRAY_EVENTS:
-            for k in cols:
-                st = ChainState(y=tuple(Y[:, k].tolist()),
-                                status=[_STATUS[S0[0, k]], _STATUS[S0[1, k]]],
-                                events=events[k], arrival=arrival[:, k].tolist())
-                self.integrators[k].advance(st, t, h, (load[0], load[1], float(Q[0, k]),
-                                                       float(Q[1, k]), 0.0, 0.0))
-                Y1[:, k] = st.y
-                S[:, k] = [int(s) for s in st.status]
-                arrival[:, k] = st.arrival
+            self._scalar_steps(cols, Y, Y1, S0, S, arrival, events, t, h, load, Q)
             return Y1
-        lane_events.finish_contact_steps(self, cols, Y, Y1, S, arrival, events, t, h, load, Q)
+        fallback = lane_events.finish_contact_steps(self, cols, Y, Y1, S, arrival, events, t, h, Q)
+        self._scalar_steps(fallback, Y, Y1, S0, S, arrival, events, t, h, load, Q)
         return Y1
