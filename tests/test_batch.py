@@ -42,22 +42,34 @@ def every_batch_batched(monkeypatch):
     monkeypatch.setattr("orchestrator.cosim.batch.MIN_LANES", 1)
 
 
-@pytest.fixture(params=["lane by lane", "as arrays"])
+@pytest.fixture(params=["lane by lane", "compiled", "handed back"])
 def contacts(request, monkeypatch):
-    """Both ways a batch finishes the steps that contain contacts: each such lane by its own
-    ``ChainIntegrator`` (what lanes with a stage-ending angle take), or the contact lanes of the
-    step together by the compiled event location (``lane_events``, the default); the fixture
+    """The ways a batch finishes the steps that contain contacts: each such lane by its own
+    ``ChainIntegrator`` (what lanes with a stage-ending angle take), the contact lanes of the
+    step by the compiled event code (``lane_events``, the default), or the compiled code
+    handing every lane back to the scalar code (what a lane with more than
+    ``lane_events.MAX_CONTACTS`` contacts in one step gets; here from the first); the fixture
     checks which was used."""
     from orchestrator.cosim import lane_events, lanes
 
     calls = []
     if request.param == "lane by lane":
         monkeypatch.setattr(lanes, "ARRAY_EVENTS", False)
+    if request.param == "handed back":
+        monkeypatch.setattr(lane_events, "MAX_CONTACTS", 0)
     finish = lane_events.finish_contact_steps
-    monkeypatch.setattr(lane_events, "finish_contact_steps",
-                        lambda *a: calls.append(len(a[1])) or finish(*a))
+
+    def counted(*args):
+        handed_back = finish(*args)
+        calls.append(len(handed_back) / len(args[1]))
+        return handed_back
+
+    monkeypatch.setattr(lane_events, "finish_contact_steps", counted)
     yield request.param
-    assert (request.param == "as arrays") == bool(calls)
+    if request.param == "lane by lane":
+        assert not calls
+    else:   # every lane handed back, or none
+        assert calls and set(calls) == ({1.0} if request.param == "handed back" else {0.0})
 
 
 def scalar_run(spec) -> RunResult:

@@ -27,6 +27,8 @@ from . import lane_kernels as lk
 from .integrator import Event, rate_energy
 
 _KINDS = (*lk.CONTACT_KINDS, "release")
+#: contacts one lane may have in one step before its step is left to the scalar code
+MAX_CONTACTS = 16
 
 
 def finish_contact_steps(integ, cols: np.ndarray, Y: np.ndarray, Y1: np.ndarray,
@@ -42,10 +44,10 @@ def finish_contact_steps(integ, cols: np.ndarray, Y: np.ndarray, Y1: np.ndarray,
     code (untouched).
     """
     lanes = cols.astype(np.int64)
-    ev = np.empty((len(lanes) * 3 * lk.MAX_CONTACTS, lk.EV_WIDTH))
+    ev = np.empty((len(lanes) * 3 * MAX_CONTACTS, lk.EV_WIDTH))
     fallback = np.zeros(Y.shape[1], dtype=np.bool_)
     n = lk.finish_contacts(*integ.kernel_args(), integ.stages, Y, Y1, S, Q, arrival, t, h,
-                          lanes, ev, fallback)
+                          lanes, MAX_CONTACTS, ev, fallback)
     for row in ev[:n].tolist():
         kind = _KINDS[int(row[lk.EV_KIND])]
         energy = 0.0

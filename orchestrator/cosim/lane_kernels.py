@@ -316,8 +316,6 @@ UNTIL_AXIS, UNTIL_ARRIVES, RELEASES = range(3)
 EV_WIDTH = 14
 #: an event row's kind beyond CONTACT_KINDS: an axis released by the mode logic
 EV_RELEASE = 3
-#: contacts one lane may have in one step before its step is left to the scalar code
-MAX_CONTACTS = 16
 
 
 @_jit
@@ -401,15 +399,16 @@ def _impact(model, C, G, k, y, st, arr, t, axis, kind, ev, n):
 
 
 @_jit
-def finish_contacts(model, C, P, G, Y, Y1, S, Q, arrival, t, h, lanes, ev, fallback):
+def finish_contacts(model, C, P, G, Y, Y1, S, Q, arrival, t, h, lanes, max_contacts, ev,
+                    fallback):
     """Finish the step [t, t + h] [s] of the lanes ``lanes`` that contain contacts:
     ``ChainIntegrator.advance`` from Y[:, k] with the statuses S[:, k] its step was taken with
     and Y1[:, k] the RK4 step without events (the first crossing, its time by Newton, the
     impact and the mode logic, the stops released, the rest of the step, again), then
     Y1[:, k], S[:, k] and arrival[:, k] := the lane's end of step. Events go to the rows of ev
-    (:data:`EV_WIDTH` columns) in order; returns their number. A lane with more than
-    :data:`MAX_CONTACTS` contacts in the step is left untouched with ``fallback[k] = True``
-    (the scalar code finishes it)."""
+    (:data:`EV_WIDTH` columns, room for 3 per contact) in order; returns their number. A lane
+    with more than ``max_contacts`` contacts in the step is left untouched with
+    ``fallback[k] = True`` (the scalar code finishes it)."""
     work = np.empty((9, 10))
     y, y1, ye, k1, k2, k3, k4, yt = (work[0], work[1], work[2], work[3], work[4], work[5],
                                      work[6], work[7])
@@ -435,7 +434,7 @@ def finish_contacts(model, C, P, G, Y, Y1, S, Q, arrival, t, h, lanes, ev, fallb
                     y[r] = y1[r]
                 break
             contacts += 1
-            if contacts > MAX_CONTACTS:
+            if contacts > max_contacts:
                 fallback[k] = True
                 break
             tau = _locate(model, C, P, k, y, span, st[0], st[1], q1, q2, axis, target, s, ye,
