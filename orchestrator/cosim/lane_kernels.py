@@ -99,9 +99,14 @@ def _full_v(C, r):
 
 @_jit
 def _terms(model, C, k, th1, th2, w1, w2):
+    return _terms_cs(model, C, k, math.cos(th1), math.sin(th1), math.cos(th2), math.sin(th2),
+                     w1, w2)
+
+
+@_jit
+def _terms_cs(model, C, k, c1, s1, c2, s2, w1, w2):
+    """The dynamics terms of lane k from c_i = cos(theta_i), s_i = sin(theta_i)."""
     r = k if C.shape[0] > 1 else 0
-    c1, s1 = math.cos(th1), math.sin(th1)
-    c2, s2 = math.cos(th2), math.sin(th2)
     if model == FULL:
         return _full(C[r, 0], (C[r, 1], C[r, 2], C[r, 3]),
                      (C[r, 4], C[r, 5], C[r, 6], C[r, 7], C[r, 8]), _full_v(C, r),
@@ -113,11 +118,11 @@ def _terms(model, C, k, th1, th2, w1, w2):
 @_jit
 def _energy_and_gravity(model, C, k, th1, th2, w1, w2):
     """``energy_and_gravity`` of the lane's dynamics: (T + V [J], G1, G2 [N*m])."""
-    M11, M12, M22, G1, G2 = _terms(model, C, k, th1, th2, 0.0, 0.0)
+    c1, s1, c2, s2 = math.cos(th1), math.sin(th1), math.cos(th2), math.sin(th2)
+    M11, M12, M22, G1, G2 = _terms_cs(model, C, k, c1, s1, c2, s2, 0.0, 0.0)
     energy = _kinetic(M11, M12, M22, w1, w2)
     if model == FULL:   # the paper's printed equations have no potential
-        energy = energy + _potential(_full_v(C, k if C.shape[0] > 1 else 0), math.cos(th1),
-                                     math.sin(th1), math.cos(th2), math.sin(th2))
+        energy = energy + _potential(_full_v(C, k if C.shape[0] > 1 else 0), c1, s1, c2, s2)
     return energy, G1, G2
 
 
