@@ -66,7 +66,8 @@ def _compare(a, b, exact: bool) -> None:
                 np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12, err_msg=f"{cid} {k}")
 
 
-def test_tasks_group_cases_by_batch_key_and_leave_small_groups_alone(tmp_path):
+def test_tasks_group_cases_by_batch_key_and_leave_small_groups_alone(tmp_path, monkeypatch):
+    monkeypatch.setattr("orchestrator.cosim.batch.MIN_LANES", 16)
     cases = _sweep(tmp_path, [float(t) for t in range(1, 21)])   # 40 cases, one key
     tasks = sweep_tasks(cases, 16)
     assert [len(t) for t in tasks] == [20, 20]   # 40 // 16 = 2 batches of near-equal size

@@ -61,15 +61,14 @@ from .outcome import Outcome
 
 #: default working-memory bound of one chunk [bytes]
 MEMORY_LIMIT = 256 * 2 ** 20
-#: largest chunk [lanes]: beyond this numpy's per-call overhead is already amortised
+#: largest chunk [lanes]: beyond this a step's fixed cost is already amortised
 MAX_CHUNK = 4096
 #: fewer explicit lanes than this in a chunk run one by one in the scalar loop: a batch step
-#: costs ~0.5 ms of numpy calls whatever its size, so it pays from a dozen or two lanes
-#: (``bench/batch.py``: 16 lanes 2-2.4x faster than the scalar loop on the panel backend)
-MIN_LANES = 16
-#: the same for surrogate lanes, whose scalar step is cheap (~25 us): 16 lanes are 0.6-0.9x the
-#: scalar loop, 32 lanes 1.1-1.7x, 64 lanes 2.4-3.2x
-MIN_LANES_SURROGATE = 32
+#: has a fixed cost (the panel kernel's set-up, a few compiled calls), so it pays from a few
+#: lanes (``bench/batch.py``, panel: 2 lanes 0.8-0.9x the scalar loop, 4 lanes 1.7x)
+MIN_LANES = 4
+#: the same for surrogate lanes (2 lanes 3x the scalar loop; one lane stays a scalar run)
+MIN_LANES_SURROGATE = 2
 #: per-lane bytes besides the aero kernel and the history: integrator objects, event log,
 #: state and RK4 arrays (checked by the tests with tracemalloc)
 LANE_BYTES = 12_000
