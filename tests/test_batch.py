@@ -173,6 +173,30 @@ def test_vacuum_and_analytic_lanes_are_the_scalar_runs_bit_for_bit(contacts):
         assert_same_run(scalar_run(spec), g, exact=True)
 
 
+def test_unilateral_stops_and_falls_back_are_the_scalar_runs_bit_for_bit(contacts):
+    """A non-latching deployed stop (``latch: false``) on axis 1 and a spring backend swinging
+    it about 55 deg under a weak drive: the lanes hit, rest on and leave both of its stops (and
+    axis 2, released after it, falls back on its stowed stop); every number equals the scalar
+    run's."""
+    rng = np.random.default_rng(8)
+    specs = [with_drive(paper_data(
+        name=f"stops{i}", mode=m,
+        joints={"axis1": {"axis": [0, 0, 1], "latch": False, "damping": float(0.02 * (i % 2))},
+                "axis2": {"axis": [0, 1, 0]}},
+        backend={"kind": "analytic", "stiffness": [float(rng.uniform(18, 24)), 0.0],
+                 "damping": [0.0, 0.0], "neutral_deg": [55.0, 0.0]},
+        time={"t_end": 0.6}),
+        {"axis1": {"law": "constant", "torque": 2.0},
+         "axis2": {"law": "dc_motor", "stall_torque": float(rng.uniform(50, 70)),
+                   "free_speed": 6.0}})
+        for i, m in enumerate(["nonfixed-first", "nonfixed-first", "synchronous"] * 3)]
+    kinds = set()
+    for spec, g in zip(specs, fw.run_batch(specs)):
+        assert_same_run(scalar_run(spec), g, exact=True)
+        kinds |= {e.kind for e in g.events}
+    assert {"stop_high", "stop_low", "latch", "release"} <= kinds, kinds
+
+
 def lanes_of(specs) -> list[Lane]:
     """The batch lanes of these cases (what run_case would run)."""
     out = []
