@@ -143,10 +143,10 @@ def _joint_loss(P, i, k, w):
 
 
 @_jit
-def _rhs(model, C, P, k, y, s1, s2, q1, q2, out):
-    """``ChainIntegrator._rhs`` of lane k at state y (moments held) into out (10,)."""
-    w1, w2 = y[2], y[3]
-    M11, M12, M22, b1, b2 = _terms(model, C, k, y[0], y[1], w1, w2)
+def _rhs(model, C, P, k, th1, th2, w1, w2, s1, s2, q1, q2):
+    """``ChainIntegrator._rhs`` of lane k at (theta, omega) with the moments held: the
+    derivative of the state tuple (10 floats)."""
+    M11, M12, M22, b1, b2 = _terms(model, C, k, th1, th2, w1, w2)
     a1 = a2 = td1 = td2 = tj1 = tj2 = 0.0
     if s1 == _FREE:
         td1 = _drive(P, 0, k, w1)
@@ -164,27 +164,22 @@ def _rhs(model, C, P, k, y, s1, s2, q1, q2, out):
         a1 = (td1 + tj1 + q1 - b1) / M11
     elif s2 == _FREE:
         a2 = (td2 + tj2 + q2 - b2) / M22
-    out[0], out[1], out[2], out[3] = w1, w2, a1, a2
-    out[4], out[5] = td1 * w1, td2 * w2
-    out[6], out[7] = q1 * w1, q2 * w2
-    out[8], out[9] = tj1 * w1, tj2 * w2
+    return (w1, w2, a1, a2, td1 * w1, td2 * w2, q1 * w1, q2 * w2, tj1 * w1, tj2 * w2)
 
 
 @_jit
-def _rk4(model, C, P, k, y, h, s1, s2, q1, q2, out, k1, k2, k3, k4, yt):
-    """``ChainIntegrator._rk4`` of lane k from y (10,) over h [s] into out (10,); k1..k4, yt:
-    work rows (10,)."""
-    _rhs(model, C, P, k, y, s1, s2, q1, q2, k1)
+def _rk4(model, C, P, k, y, h, s1, s2, q1, q2, out):
+    """``ChainIntegrator._rk4`` of lane k from y (10,) over h [s] into out (10,) (the stage
+    states' work entries are never read by the derivative, so only the angles and rates of
+    each stage state are formed)."""
+    k1 = _rhs(model, C, P, k, y[0], y[1], y[2], y[3], s1, s2, q1, q2)
     hh = 0.5 * h
-    for r in range(10):
-        yt[r] = y[r] + hh * k1[r]
-    _rhs(model, C, P, k, yt, s1, s2, q1, q2, k2)
-    for r in range(10):
-        yt[r] = y[r] + hh * k2[r]
-    _rhs(model, C, P, k, yt, s1, s2, q1, q2, k3)
-    for r in range(10):
-        yt[r] = y[r] + h * k3[r]
-    _rhs(model, C, P, k, yt, s1, s2, q1, q2, k4)
+    k2 = _rhs(model, C, P, k, y[0] + hh * k1[0], y[1] + hh * k1[1], y[2] + hh * k1[2],
+              y[3] + hh * k1[3], s1, s2, q1, q2)
+    k3 = _rhs(model, C, P, k, y[0] + hh * k2[0], y[1] + hh * k2[1], y[2] + hh * k2[2],
+              y[3] + hh * k2[3], s1, s2, q1, q2)
+    k4 = _rhs(model, C, P, k, y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2],
+              y[3] + h * k3[3], s1, s2, q1, q2)
     h6 = h / 6.0
     for r in range(10):
         out[r] = y[r] + h6 * (k1[r] + 2.0 * (k2[r] + k3[r]) + k4[r])
@@ -276,8 +271,7 @@ def advance(model, C, P, Y, S, Q, h, Y1, contact):
     """One step h [s] of every lane: the stops released (S in place), the RK4 into Y1, and
     ``contact[k]`` set where a free axis ended the step on or beyond its deployed angle, below
     its stowed one, or across its travel angle (the scalar event code decides there)."""
-    work = np.empty((7, 10))
-    y, y1, k1, k2, k3, k4, yt = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
+    y, y1 = np.empty(10), np.empty(10)
     st = np.empty(2, dtype=S.dtype)
     for k in range(Y.shape[1]):
         _get(Y, k, y)
@@ -286,7 +280,7 @@ def advance(model, C, P, Y, S, Q, h, Y1, contact):
         _check_stops(model, C, P, k, y, st, q1, q2)
         s1, s2 = st[0], st[1]
         S[0, k], S[1, k] = s1, s2
-        _rk4(model, C, P, k, y, h, s1, s2, q1, q2, y1, k1, k2, k3, k4, yt)
+        _rk4(model, C, P, k, y, h, s1, s2, q1, q2, y1)
         _put(y1, Y1, k)
         hit = False
         for i in range(2):
@@ -344,19 +338,19 @@ def _first_crossing(P, k, y, y1, s1, s2, h):
 
 
 @_jit
-def _locate(model, C, P, k, y, h, s1, s2, q1, q2, axis, target, s, ye, k1, k2, k3, k4, yt):
+def _locate(model, C, P, k, y, h, s1, s2, q1, q2, axis, target, s, ye):
     """``ChainIntegrator._locate``: the event offset tau in [0, h] [s] by Newton on
     theta_axis(rk4(y, tau)) = target from the Hermite guess s * h; ye := rk4(y, tau) with the
     axis put exactly on target."""
     t = _pymin(_pymax(s, 0.0), 1.0) * h
     for _ in range(_NEWTON):
-        _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye, k1, k2, k3, k4, yt)
+        _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye)
         err = ye[axis] - target
         rate = ye[2 + axis]
         if abs(err) < _EVENT_TOL or rate == 0.0:
             break
         t = _pymin(_pymax(t - err / rate, 0.0), h)
-    _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye, k1, k2, k3, k4, yt)
+    _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye)
     ye[axis] = target
     return t
 
@@ -414,9 +408,7 @@ def finish_contacts(model, C, P, G, Y, Y1, S, Q, arrival, t, h, lanes, max_conta
     (:data:`EV_WIDTH` columns, room for 3 per contact) in order; returns their number. A lane
     with more than ``max_contacts`` contacts in the step is left untouched with
     ``fallback[k] = True`` (the scalar code finishes it)."""
-    work = np.empty((9, 10))
-    y, y1, ye, k1, k2, k3, k4, yt = (work[0], work[1], work[2], work[3], work[4], work[5],
-                                     work[6], work[7])
+    y, y1, ye = np.empty(10), np.empty(10), np.empty(10)
     st = np.empty(2, dtype=S.dtype)
     arr = np.empty(2)
     t_end = t + h
@@ -442,8 +434,7 @@ def finish_contacts(model, C, P, G, Y, Y1, S, Q, arrival, t, h, lanes, max_conta
             if contacts > max_contacts:
                 fallback[k] = True
                 break
-            tau = _locate(model, C, P, k, y, span, st[0], st[1], q1, q2, axis, target, s, ye,
-                          k1, k2, k3, k4, yt)
+            tau = _locate(model, C, P, k, y, span, st[0], st[1], q1, q2, axis, target, s, ye)
             for r in range(10):
                 y[r] = ye[r]
             tl = tl + tau
@@ -451,7 +442,7 @@ def finish_contacts(model, C, P, G, Y, Y1, S, Q, arrival, t, h, lanes, max_conta
             _check_stops(model, C, P, k, y, st, q1, q2)
             if not (t_end - tl > _STEP_REST):
                 break
-            _rk4(model, C, P, k, y, t_end - tl, st[0], st[1], q1, q2, y1, k1, k2, k3, k4, yt)
+            _rk4(model, C, P, k, y, t_end - tl, st[0], st[1], q1, q2, y1)
         if fallback[k]:
             n = start
             continue
