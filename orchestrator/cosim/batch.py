@@ -9,14 +9,14 @@ gravity, mass properties, t_end, the initial state.
 Every coupling step, with explicit coupling (the hinge moments of t_n held over the step):
 
 1. the lanes' chains advance together (:class:`~orchestrator.cosim.lanes.LaneIntegrator`: the
-   scalar RK4 operation for operation; the lanes whose step contains a latch or stop contact
-   finish it with the scalar event location and impacts, as arrays when there are many of
-   them in the step, :mod:`~orchestrator.cosim.lane_events`, else each by its own
-   ``ChainIntegrator``);
+   scalar RK4 operation for operation, compiled, :mod:`~orchestrator.cosim.lane_kernels`; the
+   lanes whose step contains a latch or stop contact finish it with the scalar event location,
+   impacts and mode logic, compiled too, :mod:`~orchestrator.cosim.lane_events`);
 2. the backend evaluates all lanes at once (:mod:`orchestrator.cosim.lane_backends`);
 3. each lane's row is recorded, and lanes that deployed, failed (the backend raised or returned
    a non-finite moment, or the state diverged) or reached t_end leave the batch, their histories
-   frozen. A failing lane fails alone, with the scalar run's reason.
+   frozen (one compiled pass, ``lane_kernels.settle`` and ``record``). A failing lane fails
+   alone, with the scalar run's reason.
 
 The results are the scalar loop's: one :class:`~orchestrator.cosim.loop.RunResult` per lane with
 the same :data:`~orchestrator.cosim.loop.CHANNELS`, events, arrival and outcome (to round-off
