@@ -27,6 +27,7 @@ from orchestrator.errors import SpecError
 from orchestrator.io.build import joints_of
 from orchestrator.physics.aero.separated import friction_coefficient_scalar
 
+from .grid import corner_factors
 from .model import RANGE_TOL, Surrogate, dependencies, load, wing_hash
 
 
@@ -188,17 +189,7 @@ class SurrogateBackend:
             i3 = int(u)
             i3 = m3 if i3 > m3 else (0 if i3 < 0 else i3)
             f3 = u - i3
-            g0 = 1.0 - f0
-            g2 = 1.0 - f2
-            g3 = 1.0 - f3
-            w00 = g0 * (1.0 - f1)
-            w01 = g0 * f1
-            w10 = f0 * (1.0 - f1)
-            w11 = f0 * f1
-            e = g2 * g3
-            g = g2 * f3
-            h = f2 * g3
-            j = f2 * f3
+            (w00, w01, w10, w11), (e, g, h, j) = corner_factors(f0, f1, f2, f3)
             buf[:] = (w00 * e, w00 * g, w00 * h, w00 * j, w01 * e, w01 * g, w01 * h, w01 * j,
                       w10 * e, w10 * g, w10 * h, w10 * j, w11 * e, w11 * g, w11 * h, w11 * j)
             A1, A2, B1, B2, G = buf.dot(

@@ -160,6 +160,19 @@ def locator(a: Axis):
     return loc
 
 
+def corner_factors(f0: float, f1: float, f2: float, f3: float) -> tuple[tuple, tuple]:
+    """The multilinear weights of a 4-D cell from the fractions f_d in [0, 1] of a point along
+    each axis: corner (d0, d1, d2, d3) (0: the cell's first node, 1: its last) weighs
+    ``wa[2 d0 + d1] * wb[2 d2 + d3]``; returns (wa, wb). (The surrogate's scalar backend, this
+    module's fast path and the batch kernel, compiled, all use this one function.)"""
+    g0 = 1.0 - f0
+    g2 = 1.0 - f2
+    g3 = 1.0 - f3
+    wa = (g0 * (1.0 - f1), g0 * f1, f0 * (1.0 - f1), f0 * f1)
+    wb = (g2 * g3, g2 * f3, f2 * g3, f2 * f3)
+    return wa, wb
+
+
 def scalar_interpolator(grid: Grid, table: np.ndarray):
     """``f(x0, x1, x2, x3) -> list of k floats`` for a 4-D grid; points must lie inside."""
     if len(grid.axes) != 4:
@@ -175,17 +188,7 @@ def scalar_interpolator(grid: Grid, table: np.ndarray):
         i2, f2 = l2(x2)
         i3, f3 = l3(x3)
         blk = T[i0:i0 + 2, i1:i1 + 2, i2:i2 + 2, i3:i3 + 2].reshape(16, k)
-        g0 = 1.0 - f0
-        g2 = 1.0 - f2
-        g3 = 1.0 - f3
-        a = g0 * (1.0 - f1)
-        b = g0 * f1
-        c = f0 * (1.0 - f1)
-        d = f0 * f1
-        e = g2 * g3
-        g = g2 * f3
-        h = f2 * g3
-        j = f2 * f3
+        (a, b, c, d), (e, g, h, j) = corner_factors(f0, f1, f2, f3)
         w = array((a * e, a * g, a * h, a * j, b * e, b * g, b * h, b * j,
                    c * e, c * g, c * h, c * j, d * e, d * g, d * h, d * j))
         return (w @ blk).tolist()

@@ -28,10 +28,11 @@ from orchestrator.cosim.compiled import refresh_cache
 from orchestrator.physics.aero import separated
 from orchestrator.physics.aero.separated import friction_coefficient_scalar
 
-from . import model
+from . import grid, model
 from .model import RANGE_TOL
 
 _friction = numba.njit(cache=True)(friction_coefficient_scalar)
+_corner_factors = numba.njit(cache=True)(grid.corner_factors)
 
 # rows of the ``axes`` (7, 4) array: per coordinate (theta1, theta2, phi, chi)
 TOL_LO, TOL_HI, LO, HI, S_LO, INV_STEP, INV_SCALE = range(7)
@@ -143,22 +144,9 @@ def lane_moments(lanes, Y, airspeed, rho, k_re, table, axes, cells, L, clamp):
             Q[0, c] = math.nan
             Q[1, c] = math.nan
             continue
-        f0, f1, f2, f3 = frac[0], frac[1], frac[2], frac[3]
-        g0 = 1.0 - f0
-        g2 = 1.0 - f2
-        g3 = 1.0 - f3
-        w00 = g0 * (1.0 - f1)
-        w01 = g0 * f1
-        w10 = f0 * (1.0 - f1)
-        w11 = f0 * f1
-        e = g2 * g3
-        g = g2 * f3
-        h = f2 * g3
-        j = f2 * f3
-        # the 16 corners in C order (axis 0 slowest), weight (w00, w01, w10, w11)[axes 0, 1] *
-        # (e, g, h, j)[axes 2, 3] as in the scalar backend, summed in that order
-        wa = (w00, w01, w10, w11)
-        wb = (e, g, h, j)
+        # the 16 corners in C order (axis 0 slowest), weight wa[axes 0, 1] * wb[axes 2, 3] as in
+        # the scalar backend, summed in that order
+        wa, wb = _corner_factors(frac[0], frac[1], frac[2], frac[3])
         A1 = A2 = B1 = B2 = G = 0.0
         i0, i1, i2, i3 = cell[0], cell[1], cell[2], cell[3]
         for d0 in range(2):
@@ -180,4 +168,4 @@ def lane_moments(lanes, Y, airspeed, rho, k_re, table, axes, cells, L, clamp):
     return Q, outside, X
 
 
-refresh_cache(__name__, (separated, model))
+refresh_cache(__name__, (separated, model, grid))

@@ -118,19 +118,7 @@ class ChainIntegrator:
         tj2 = self.joints[1].loss_torque(w2) if s2 == _FREE else 0.0
         f1 = td1 + tj1 + Q1 - b1
         f2 = td2 + tj2 + Q2 - b2
-        a1 = a2 = R1 = R2 = 0.0
-        if s1 == _FREE and s2 == _FREE:
-            det = M11 * M22 - M12 * M12
-            a1 = (M22 * f1 - M12 * f2) / det
-            a2 = (M11 * f2 - M12 * f1) / det
-        elif s1 == _FREE:
-            a1 = f1 / M11
-            R2 = M12 * a1 - f2
-        elif s2 == _FREE:
-            a2 = f2 / M22
-            R1 = M12 * a2 - f1
-        else:
-            R1, R2 = -f1, -f2
+        a1, a2, R1, R2 = joint_accelerations(M11, M12, M22, f1, f2, s1 == _FREE, s2 == _FREE)
         return a1, a2, td1, td2, tj1, tj2, R1, R2
 
     def _rhs(self, y: State, t: float, load: Load, status) -> State:
@@ -143,23 +131,15 @@ class ChainIntegrator:
         w1, w2 = y[2], y[3]
         M11, M12, M22, b1, b2 = self.dynamics.terms(y[0], y[1], w1, w2)
         s1, s2 = status
-        a1 = a2 = td1 = td2 = tj1 = tj2 = 0.0
+        td1 = td2 = tj1 = tj2 = 0.0
         if s1 == _FREE:
             td1 = self.drives[0](w1)
             tj1 = self.joints[0].loss_torque(w1)
         if s2 == _FREE:
             td2 = self.drives[1](w2)
             tj2 = self.joints[1].loss_torque(w2)
-        if s1 == _FREE and s2 == _FREE:
-            f1 = td1 + tj1 + q1 - b1
-            f2 = td2 + tj2 + q2 - b2
-            det = M11 * M22 - M12 * M12
-            a1 = (M22 * f1 - M12 * f2) / det
-            a2 = (M11 * f2 - M12 * f1) / det
-        elif s1 == _FREE:
-            a1 = (td1 + tj1 + q1 - b1) / M11
-        elif s2 == _FREE:
-            a2 = (td2 + tj2 + q2 - b2) / M22
+        a1, a2, _, _ = joint_accelerations(M11, M12, M22, td1 + tj1 + q1 - b1,
+                                           td2 + tj2 + q2 - b2, s1 == _FREE, s2 == _FREE)
         return (w1, w2, a1, a2, td1 * w1, td2 * w2, q1 * w1, q2 * w2, tj1 * w1, tj2 * w2)
 
     def _rk4(self, y: State, t: float, h: float, load: Load, status) -> State:
@@ -308,6 +288,27 @@ class ChainIntegrator:
             R = self.loads(st.y, st.status, q1 + dq1 * x, q2 + dq2 * x)[6 + i]
             if (s == JointStatus.STOP_LOW and R < 0.0) or (s == JointStatus.STOP_HIGH and R > 0.0):
                 st.status[i] = _FREE
+
+
+def joint_accelerations(M11: float, M12: float, M22: float, f1: float, f2: float,
+                        free1: bool, free2: bool) -> tuple[float, float, float, float]:
+    """(a1 [rad/s^2], a2, R1 [N*m], R2) of ``M a = f + R`` with the axes that are not free held:
+    a free axis has R = 0, a held one a = 0 and the reaction R its lock supplies. ``f`` [N*m]
+    is drive + joint loss + aero - b per axis. (The lanes of a batch run this compiled.)"""
+    a1 = a2 = R1 = R2 = 0.0
+    if free1 and free2:
+        det = M11 * M22 - M12 * M12
+        a1 = (M22 * f1 - M12 * f2) / det
+        a2 = (M11 * f2 - M12 * f1) / det
+    elif free1:
+        a1 = f1 / M11
+        R2 = M12 * a1 - f2
+    elif free2:
+        a2 = f2 / M22
+        R1 = M12 * a2 - f1
+    else:
+        R1, R2 = -f1, -f2
+    return a1, a2, R1, R2
 
 
 def rate_energy(M11: float, M12: float, M22: float, w1: float, w2: float) -> float:

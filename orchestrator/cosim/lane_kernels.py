@@ -71,6 +71,7 @@ _kinetic = _jit(kinetic_energy)
 _motor = _jit(motor_torque)
 _loss = _jit(loss_torque)
 _hermite_root = _jit(_integrator._hermite_root)
+_accelerations = _jit(_integrator.joint_accelerations)
 
 
 def coefficients(model) -> tuple[int, np.ndarray]:
@@ -147,23 +148,15 @@ def _rhs(model, C, P, k, th1, th2, w1, w2, s1, s2, q1, q2):
     """``ChainIntegrator._rhs`` of lane k at (theta, omega) with the moments held: the
     derivative of the state tuple (10 floats)."""
     M11, M12, M22, b1, b2 = _terms(model, C, k, th1, th2, w1, w2)
-    a1 = a2 = td1 = td2 = tj1 = tj2 = 0.0
+    td1 = td2 = tj1 = tj2 = 0.0
     if s1 == _FREE:
         td1 = _drive(P, 0, k, w1)
         tj1 = _joint_loss(P, 0, k, w1)
     if s2 == _FREE:
         td2 = _drive(P, 1, k, w2)
         tj2 = _joint_loss(P, 1, k, w2)
-    if s1 == _FREE and s2 == _FREE:
-        f1 = td1 + tj1 + q1 - b1
-        f2 = td2 + tj2 + q2 - b2
-        det = M11 * M22 - M12 * M12
-        a1 = (M22 * f1 - M12 * f2) / det
-        a2 = (M11 * f2 - M12 * f1) / det
-    elif s1 == _FREE:
-        a1 = (td1 + tj1 + q1 - b1) / M11
-    elif s2 == _FREE:
-        a2 = (td2 + tj2 + q2 - b2) / M22
+    a1, a2, _, _ = _accelerations(M11, M12, M22, td1 + tj1 + q1 - b1, td2 + tj2 + q2 - b2,
+                                  s1 == _FREE, s2 == _FREE)
     return (w1, w2, a1, a2, td1 * w1, td2 * w2, q1 * w1, q2 * w2, tj1 * w1, tj2 * w2)
 
 
@@ -200,21 +193,8 @@ def _loads(model, C, P, k, y, s1, s2, q1, q2):
     td2 = _drive(P, 1, k, w2) if _driven(s2) else 0.0
     tj1 = _joint_loss(P, 0, k, w1) if s1 == _FREE else 0.0
     tj2 = _joint_loss(P, 1, k, w2) if s2 == _FREE else 0.0
-    f1 = td1 + tj1 + q1 - b1
-    f2 = td2 + tj2 + q2 - b2
-    a1 = a2 = R1 = R2 = 0.0
-    if s1 == _FREE and s2 == _FREE:
-        det = M11 * M22 - M12 * M12
-        a1 = (M22 * f1 - M12 * f2) / det
-        a2 = (M11 * f2 - M12 * f1) / det
-    elif s1 == _FREE:
-        a1 = f1 / M11
-        R2 = M12 * a1 - f2
-    elif s2 == _FREE:
-        a2 = f2 / M22
-        R1 = M12 * a2 - f1
-    else:
-        R1, R2 = -f1, -f2
+    a1, a2, R1, R2 = _accelerations(M11, M12, M22, td1 + tj1 + q1 - b1, td2 + tj2 + q2 - b2,
+                                    s1 == _FREE, s2 == _FREE)
     return a1, a2, td1, td2, tj1, tj2, R1, R2
 
 
