@@ -474,3 +474,38 @@ def test_lanes_of_the_papers_printed_equations_equal_the_scalar_runs():
     got = fw.run_batch(specs)
     for spec, g in zip(specs, got):
         assert_same_run(scalar_run(spec), g, exact=True)
+
+
+def test_lanes_from_initial_states_equal_the_scalar_runs_from_them():
+    """``Lane(initial=...)``: a lane that starts deployed (both arrivals set) takes its first
+    step as the scalar loop does (it leaves after it, or at once if it has no step), and lanes
+    started moving, near or past a latch are the scalar runs from the same states."""
+    deg = math.pi / 180
+    rest = (0.0,) * 6
+    starts = [
+        ChainState(y=(90 * deg, 90 * deg, 0.0, 0.0, *rest),
+                   status=[JointStatus.LATCHED, JointStatus.LATCHED], arrival=[0.1, 0.2]),
+        ChainState(y=(45 * deg, 10 * deg, 2.0, 1.0, *rest),
+                   status=[JointStatus.FREE, JointStatus.FREE]),
+        ChainState(y=(89.99 * deg, 0.0, 5.0, 0.0, *rest),
+                   status=[JointStatus.FREE, JointStatus.HELD]),
+        ChainState(y=(95 * deg, 0.0, 1.0, 0.0, *rest), status=[JointStatus.FREE, JointStatus.HELD]),
+    ]
+    lane = lanes_of([vacuum_case("nonfixed-first", 14.0, 9.0)])[0]
+    one_step = replace(lane.time, t_end=lane.time.dt)
+    no_step = replace(lane.time, t_end=0.4 * lane.time.dt)
+    lanes = [Lane(lane.integrator, lane.backend, time, initial=st)
+             for st in starts for time in (lane.time, one_step)]
+    lanes.append(Lane(lane.integrator, lane.backend, no_step, initial=starts[0]))
+
+    def fresh(st):
+        return ChainState(y=st.y, status=list(st.status), arrival=list(st.arrival))
+
+    got = list(run_lanes(lanes))
+    outcomes = lane_outcomes(lanes)
+    for k, (la, g) in enumerate(zip(lanes, got)):
+        ref = run(la.integrator, la.backend, la.time, initial=fresh(la.initial))
+        assert_same_run(ref, g, exact=True)
+        assert outcomes.outcome[k] == ref.outcome
+    assert len(got[0].arrays["t"]) == 2 and got[0].deployed
+    assert len(got[-1].arrays["t"]) == 1 and got[-1].deployed

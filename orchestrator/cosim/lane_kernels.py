@@ -468,6 +468,9 @@ def settle(Y, Q, arrival, ids, n_steps, n_step, check_divergence, max_moment, fu
     then ``LANE_DIVERGED`` (an angle or rate not below 1e6, ``loop.diverged``; if
     ``check_divergence``), ``LANE_DEPLOYED`` (both axes have an arrival time), ``LANE_ENDED``
     (the lane's last step, ``n_steps[lane] <= n_step``) or ``LANE_GOES_ON``.
+    ``check_divergence`` is False only for the row of step 0, before any step: there, as in
+    ``loop.run``, a lane that starts deployed (an initial state with both arrivals) still takes
+    its first step, unless it has none.
     """
     for c in range(Y.shape[1]):
         lane = ids[c]
@@ -479,10 +482,11 @@ def settle(Y, Q, arrival, ids, n_steps, n_step, check_divergence, max_moment, fu
             x = Y[i, c]
             if x > furthest[i, lane] or furthest[i, lane] != furthest[i, lane]:
                 furthest[i, lane] = x
+        deployed = arrival[0, c] == arrival[0, c] and arrival[1, c] == arrival[1, c]
         if check_divergence and not (abs(Y[0, c]) < 1e6 and abs(Y[1, c]) < 1e6
                                      and abs(Y[2, c]) < 1e6 and abs(Y[3, c]) < 1e6):
             code[c] = LANE_DIVERGED
-        elif arrival[0, c] == arrival[0, c] and arrival[1, c] == arrival[1, c]:
+        elif deployed and (check_divergence or n_steps[lane] <= n_step):
             code[c] = LANE_DEPLOYED
         elif n_steps[lane] <= n_step:
             code[c] = LANE_ENDED
