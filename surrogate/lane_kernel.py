@@ -21,17 +21,16 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
-from orchestrator.cosim.compiled import refresh_cache
+from orchestrator.cosim.compiled import cached_njit, refresh_cache
 from orchestrator.physics.aero import separated
 from orchestrator.physics.aero.separated import friction_coefficient_scalar
 
 from . import model
 from .model import RANGE_TOL
 
-_friction = numba.njit(cache=True)(friction_coefficient_scalar)
+_friction = cached_njit()(friction_coefficient_scalar)
 
 # rows of the ``axes`` (7, 4) array: per coordinate (theta1, theta2, phi, chi)
 TOL_LO, TOL_HI, LO, HI, S_LO, INV_STEP, INV_SCALE = range(7)
@@ -51,7 +50,7 @@ def pack_axes(ax: dict[str, list]) -> tuple[np.ndarray, np.ndarray]:
     return axes, cells
 
 
-@numba.njit(cache=True)
+@cached_njit()
 def lane_moments(lanes, Y, airspeed, rho, k_re, table, axes, cells, L, clamp):
     """Hinge moments of the lanes ``lanes`` (n,) (indices into the per-lane constants).
 

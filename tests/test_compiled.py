@@ -46,3 +46,20 @@ def test_a_changed_dependency_recompiles_the_kernel(tmp_path, flush):
     (tmp_path / "pkg" / "law.py").write_text("def drive(x):\n    return 5.0 * x\n")
     assert _value(tmp_path) == (11.0 if flush else 7.0)
     assert _value(tmp_path) == (11.0 if flush else 7.0)   # and cached again
+
+
+def test_kernels_compile_without_a_cache_where_numba_has_no_place_for_one(tmp_path):
+    """A read-only install without a writable user cache directory: numba finds no cache
+    locator and raises at decoration time for ``cache=True``; the kernels are compiled uncached
+    instead, give the same value, and refresh_cache has nothing to flush."""
+    _package(tmp_path, True, 3.0)
+    code = ("import numba.core.caching as c; c.CacheImpl._locator_classes = []\n"
+            "from orchestrator.cosim.compiled import refresh_cache\n"
+            "from pkg import kernels, law\n"
+            "print(kernels.kernel(2.0), refresh_cache('pkg.kernels', (law,)))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                         text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["7.0", "False"]
+    assert not (tmp_path / "pkg" / "__pycache__").exists() or not list(
+        (tmp_path / "pkg" / "__pycache__").glob("*.nbi"))

@@ -22,9 +22,27 @@ from types import ModuleType
 from numba import njit
 from numba.core.dispatcher import Dispatcher
 
+
+def cached_njit(**options):
+    """``numba.njit(cache=True, **options)``, or the same without the cache where numba finds no
+    writable place for one (a read-only install without a writable user cache directory:
+    numba raises at decoration time there); the kernels are then compiled on every start."""
+    cached, uncached = njit(cache=True, **options), njit(**options)
+
+    def decorate(func):
+        try:
+            return cached(func)
+        except RuntimeError as exc:   # "cannot cache function ...: no locator available ..."
+            if "cannot cache" not in str(exc):
+                raise
+            return uncached(func)
+
+    return decorate
+
+
 #: the decorator of the lane kernels: cached, and IEEE results for a zero divisor (inf, nan)
 #: rather than an exception, as numpy's arithmetic gives
-jit = njit(cache=True, error_model="numpy")
+jit = cached_njit(error_model="numpy")
 
 
 def source_fingerprint(modules: Sequence[ModuleType]) -> str:
@@ -41,12 +59,14 @@ def refresh_cache(module_name: str, sources: Sequence[ModuleType]) -> bool:
     from) differs from the one stored with the cache. Returns True if it flushed.
 
     Call it at the end of the kernel module, before any kernel runs. A cache that cannot be
-    read or written (a read-only install) is left to numba.
+    read or written (a read-only install) is left to numba; kernels without a cache
+    (:func:`cached_njit` found no place for one) have nothing to flush.
     """
     module = sys.modules[module_name]
     kernels = [v for v in vars(module).values()
                if isinstance(v, Dispatcher) and v.py_func.__module__ == module_name]
-    caches = [c for c in (getattr(k, "_cache", None) for k in kernels) if hasattr(c, "flush")]
+    caches = [c for c in (getattr(k, "_cache", None) for k in kernels)
+              if hasattr(c, "flush") and getattr(c, "cache_path", None) is not None]
     if not caches:
         return False
     digest = source_fingerprint([module, *sources])
