@@ -25,6 +25,7 @@ from orchestrator.cosim.batch import LANE_BYTES, Lane, lane_outcomes, lanes_per_
 from orchestrator.cosim.integrator import ChainIntegrator, ChainState
 from orchestrator.cosim.joints import DriveLaw, Joint, JointStatus, Mode
 from orchestrator.cosim.loop import CHANNELS, CouplingSettings, RunResult, TimeSettings, run
+from orchestrator.errors import SpecError
 from orchestrator.io.build import chain_of, integrator_of, setup_of, time_of
 from orchestrator.io.hdf5 import write_run
 from orchestrator.io.spec import validate_case
@@ -509,3 +510,14 @@ def test_lanes_from_initial_states_equal_the_scalar_runs_from_them():
         assert outcomes.outcome[k] == ref.outcome
     assert len(got[0].arrays["t"]) == 2 and got[0].deployed
     assert len(got[-1].arrays["t"]) == 1 and got[-1].deployed
+
+
+def test_the_printed_equations_with_the_plate_cg_on_axis_2_are_refused_not_divided_by_zero():
+    """``dynamics: paper`` with H2 = 0 has M22 = 0 (stepwise modes): the scalar loop raised
+    ZeroDivisionError when axis 2 was released while a batch lane diverged to nan; both refuse
+    the case now, with one reason."""
+    spec = paper_spec(mode="nonfixed-first", dynamics="paper", plate={"cg": [0.0, 0.0, 0.0]},
+                      backend={"kind": "vacuum"})
+    for go in (fw.run_case, lambda s: fw.run_batch([s, s])):
+        with pytest.raises(SpecError, match="plate CG off axis 2"):
+            go(spec)

@@ -14,6 +14,7 @@ from ..cosim.joints import DriveLaw, Joint
 from ..cosim.lifecycle import CoupledBackend
 from ..cosim.loop import CouplingSettings, TimeSettings
 from ..cosim.sequences import SEQUENCES, Sequence, sequence_of
+from ..errors import SpecError
 from ..physics.dynamics import FullDynamics, PaperDynamics
 from ..physics.kinematics import Chain, RigidBody
 from .backend_registry import factory_of
@@ -34,9 +35,22 @@ def chain_of(spec: CaseSpec) -> Chain:
 
 
 def dynamics_of(spec: CaseSpec, chain: Chain | None = None):
+    """The dynamics model of ``spec`` (``dynamics: full`` or ``paper``).
+
+    Raises
+    ------
+    SpecError
+        ``dynamics: paper`` with the plate CG on axis 2 (H2 = 0): the printed equations then
+        have no inertia about axis 2 (M22 = M2 H2^2 (1 + cos^2 theta1) = 0 in the stepwise
+        modes), so no run of the case is defined.
+    """
     chain = chain or chain_of(spec)
     if spec.dynamics == "paper":
-        return PaperDynamics.from_chain(chain, synchronous=SEQUENCES[spec.mode].concurrent)
+        model = PaperDynamics.from_chain(chain, synchronous=SEQUENCES[spec.mode].concurrent)
+        if not model.M2 * (model.H2 * model.H2) > 0.0:
+            raise SpecError("plate.cg: dynamics: paper needs the plate CG off axis 2 (H2 = 0 "
+                            "leaves the printed equations no inertia about axis 2)")
+        return model
     return FullDynamics.from_chain(chain)
 
 
