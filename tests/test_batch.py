@@ -69,8 +69,10 @@ def contacts(request, monkeypatch):
     yield request.param
     if request.param == "lane by lane":
         assert not calls
-    else:   # every lane handed back, or none
-        assert calls and set(calls) == ({1.0} if request.param == "handed back" else {0.0})
+    elif request.param == "handed back":   # every lane handed back
+        assert calls and set(calls) == {1.0}
+    else:   # steps finished by the compiled code (a chattering lane is handed back)
+        assert 0.0 in calls
 
 
 def scalar_run(spec) -> RunResult:
@@ -205,6 +207,42 @@ def lanes_of(specs) -> list[Lane]:
         s = setup_of(spec)
         out.append(Lane(s.integrator(), s.backend, s.time, s.coupling))
     return out
+
+
+class _Pressing:
+    """A backend pressing axis 2 down with a constant moment [N*m] (positive: towards
+    deployment)."""
+
+    name = "pressing"
+
+    def __init__(self, q2: float):
+        self.q2 = q2
+
+    def hinge_moments(self, t, theta, omega, acc):
+        return (0.0, self.q2)
+
+
+def test_an_axis_chattering_on_its_stop_fails_its_run_instead_of_hanging(contacts):
+    """1e7 N*m on axis 2 (below MAX_HINGE_MOMENT) presses axis 1 onto its stowed stop through
+    the inertial coupling so hard that the stop's release test and the acceleration disagree at
+    round-off level: the axis would touch the stop ~1e18 times a step. The scalar run fails
+    with the chatter reason within one step; the batch lane fails with the same words and
+    events, its neighbours (a moderate moment) are their scalar runs."""
+    from orchestrator.cosim.integrator import MAX_CONTACTS_PER_STEP
+    from orchestrator.cosim.loop import run
+
+    good, bad = lanes_of([vacuum_case("synchronous", 14.0, 9.0)] * 2)
+    chatter = Lane(bad.integrator, _Pressing(1e7), bad.time)
+    calm = Lane(good.integrator, _Pressing(1e3), good.time)
+    ref = run(chatter.integrator, chatter.backend, chatter.time)
+    assert ref.outcome.startswith("failed: axis 1 chatters on its stop low: more than 1000 "
+                                  "contacts in the step from t="), ref.outcome
+    assert len(ref.events) > MAX_CONTACTS_PER_STEP
+    got = list(run_lanes([calm, chatter, calm]))
+    assert_same_run(ref, got[1], exact=True)
+    alone = run(calm.integrator, calm.backend, calm.time)
+    assert_same_run(alone, got[0], exact=True)
+    assert_same_run(alone, got[2], exact=True)
 
 
 def test_a_failing_lane_fails_alone_and_its_neighbours_are_bit_identical():

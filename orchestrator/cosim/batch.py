@@ -272,6 +272,10 @@ class _Batch:
             for k in range(m):
                 self.Y = self.integ.advance(self.Y, self.S, self.arr, self.active_events,
                                             t + k * h, h, (t, dt), self.Q)
+                if self.integ.failed:   # the loop's reason: the integrator's own words
+                    self._finish({c: "failed: " + why for c, why in self.integ.failed.items()})
+                    if not len(self.ids):
+                        return
             t1 = (n_step + 1) * dt
             acc = None
             if self.backend.needs_acceleration:

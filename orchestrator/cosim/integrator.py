@@ -37,6 +37,14 @@ Load = tuple[float, float, float, float, float, float]  # (t0, dt_c, Q0_1, Q0_2,
 _FREE = JointStatus.FREE
 _DRIVEN = (JointStatus.FREE, JointStatus.STOP_LOW, JointStatus.STOP_HIGH)
 _EVENT_TOL = 1e-13  # rad
+#: contacts in one step beyond which a run fails (:class:`ChatterError`) instead of going on
+MAX_CONTACTS_PER_STEP = 1000
+
+
+class ChatterError(RuntimeError):
+    """An axis chatters on a stop: more than :data:`MAX_CONTACTS_PER_STEP` contacts inside one
+    step (loads so large that the stop's release test and the acceleration disagree at
+    round-off level); the run fails with this reason."""
 
 
 @dataclass
@@ -164,6 +172,7 @@ class ChainIntegrator:
         are released there and the step goes on."""
         t_end = t + h
         self.check_stops(st, t, load)
+        t_start, contacts = t, 0
         while t_end - t > 1e-15:
             y1 = self._rk4(st.y, t, t_end - t, load, st.status)
             hit = self._first_crossing(st, y1, t_end - t)
@@ -182,6 +191,13 @@ class ChainIntegrator:
                 continue
             if until_contact:
                 return Contact(t, axis, kind)
+            contacts += 1
+            if contacts > MAX_CONTACTS_PER_STEP:
+                raise ChatterError(
+                    f"axis {axis + 1} chatters on its {kind.replace('_', ' ')}: more than "
+                    f"{MAX_CONTACTS_PER_STEP} contacts in the step from t={t_start:.6g} s "
+                    f"(the last at t={t:.17g} s); the loads press it against the stop beyond "
+                    "what the integrator resolves")
             self.impact(st, Contact(t, axis, kind), load)
         return None
 

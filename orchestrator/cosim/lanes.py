@@ -27,7 +27,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from . import lane_events, lane_kernels
-from .integrator import ChainIntegrator, ChainState
+from .integrator import ChainIntegrator, ChainState, ChatterError
 from .joints import JointStatus
 from .sequences import Sequence as Sequence_
 
@@ -126,6 +126,7 @@ class LaneIntegrator:
         self._flags()
 
     def _flags(self) -> None:
+        self.failed: dict[int, str] = {}
         self._any_travel = bool(np.isfinite(self._params[lane_kernels.TRAVEL]).any())
 
     def take(self, keep: np.ndarray) -> LaneIntegrator:
@@ -149,13 +150,19 @@ class LaneIntegrator:
 
     def _scalar_steps(self, cols, Y, Y1, S0, S, arrival, events, t, h, load, Q) -> None:
         """The step of lanes ``cols`` by their own ``ChainIntegrator.advance`` from Y and the
-        statuses S0 at its start."""
+        statuses S0 at its start; a lane whose step raises ``ChatterError`` goes into
+        ``self.failed`` (column -> reason)."""
         for k in cols:
             st = ChainState(y=tuple(Y[:, k].tolist()),
                             status=[_STATUS[S0[0, k]], _STATUS[S0[1, k]]],
                             events=events[k], arrival=arrival[:, k].tolist())
-            self.integrators[k].advance(st, t, h, (load[0], load[1], float(Q[0, k]),
-                                                   float(Q[1, k]), 0.0, 0.0))
+            try:
+                self.integrators[k].advance(st, t, h, (load[0], load[1], float(Q[0, k]),
+                                                       float(Q[1, k]), 0.0, 0.0))
+            except ChatterError as exc:   # the lane fails (batch.py), as its scalar run does
+                self.failed[int(k)] = str(exc)
+                arrival[:, k] = st.arrival
+                continue
             Y1[:, k] = st.y
             S[:, k] = [int(s) for s in st.status]
             arrival[:, k] = st.arrival

@@ -38,7 +38,7 @@ from .history import (  # noqa: F401  (CHANNELS, ROW_WIDTH, history_row: re-expo
     history_arrays,
     history_row,
 )
-from .integrator import ChainIntegrator, ChainState, Event
+from .integrator import ChainIntegrator, ChainState, ChatterError, Event
 from .lifecycle import BackendSetup, CoupledBackend, LoadState, coupled, session
 from .outcome import Outcome, Verdict
 
@@ -271,7 +271,7 @@ def run(integrator: ChainIntegrator, backend: Backend | CoupledBackend, time: Ti
                     progress(t1)
                 if not any(math.isnan(a) for a in st.arrival):
                     break
-    except BackendError as exc:
+    except (BackendError, ChatterError) as exc:
         failure = str(exc)
     if failure is None and link.finalize_error is not None:
         failure = str(link.finalize_error)
