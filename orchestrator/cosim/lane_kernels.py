@@ -128,33 +128,41 @@ def _energy_and_gravity(model, C, k, th1, th2, w1, w2):
 
 
 @_jit
-def _drive(P, i, k, w):
-    """``DriveLaw.__call__`` of axis i, lane k."""
-    if P[MOTOR, i, k] != 0.0:
-        return _motor(P[STALL_TORQUE, i, k], P[FREE_SPEED, i, k], w)
-    return P[TORQUE, i, k]
+def _axis_laws(P, i, k):
+    """The drive and loss parameters of axis i of lane k, read once for all stages:
+    (motor, torque, stall_torque, free_speed, damping, friction, friction_speed)."""
+    return (P[MOTOR, i, k], P[TORQUE, i, k], P[STALL_TORQUE, i, k], P[FREE_SPEED, i, k],
+            P[DAMPING, i, k], P[FRICTION, i, k], P[FRICTION_SPEED, i, k])
 
 
 @_jit
-def _joint_loss(P, i, k, w):
-    """``Joint.loss_torque`` of axis i, lane k."""
-    if P[DAMPING, i, k] != 0.0 or P[FRICTION, i, k] != 0.0:
-        return _loss(w, P[DAMPING, i, k], P[FRICTION, i, k], P[FRICTION_SPEED, i, k])
+def _drive(law, w):
+    """``DriveLaw.__call__`` of an axis (``law``: :func:`_axis_laws`)."""
+    if law[0] != 0.0:
+        return _motor(law[2], law[3], w)
+    return law[1]
+
+
+@_jit
+def _joint_loss(law, w):
+    """``Joint.loss_torque`` of an axis (``law``: :func:`_axis_laws`)."""
+    if law[4] != 0.0 or law[5] != 0.0:
+        return _loss(w, law[4], law[5], law[6])
     return 0.0
 
 
 @_jit
-def _rhs(model, C, P, k, th1, th2, w1, w2, s1, s2, q1, q2):
+def _rhs(model, C, law1, law2, k, th1, th2, w1, w2, s1, s2, q1, q2):
     """``ChainIntegrator._rhs`` of lane k at (theta, omega) with the moments held: the
     derivative of the state tuple (10 floats)."""
     M11, M12, M22, b1, b2 = _terms(model, C, k, th1, th2, w1, w2)
     td1 = td2 = tj1 = tj2 = 0.0
     if s1 == _FREE:
-        td1 = _drive(P, 0, k, w1)
-        tj1 = _joint_loss(P, 0, k, w1)
+        td1 = _drive(law1, w1)
+        tj1 = _joint_loss(law1, w1)
     if s2 == _FREE:
-        td2 = _drive(P, 1, k, w2)
-        tj2 = _joint_loss(P, 1, k, w2)
+        td2 = _drive(law2, w2)
+        tj2 = _joint_loss(law2, w2)
     a1, a2, _, _ = _accelerations(M11, M12, M22, td1 + tj1 + q1 - b1, td2 + tj2 + q2 - b2,
                                   s1 == _FREE, s2 == _FREE)
     return (w1, w2, a1, a2, td1 * w1, td2 * w2, q1 * w1, q2 * w2, tj1 * w1, tj2 * w2)
@@ -165,13 +173,14 @@ def _rk4(model, C, P, k, y, h, s1, s2, q1, q2, out):
     """``ChainIntegrator._rk4`` of lane k from y (10,) over h [s] into out (10,) (the stage
     states' work entries are never read by the derivative, so only the angles and rates of
     each stage state are formed)."""
-    k1 = _rhs(model, C, P, k, y[0], y[1], y[2], y[3], s1, s2, q1, q2)
+    law1, law2 = _axis_laws(P, 0, k), _axis_laws(P, 1, k)
+    k1 = _rhs(model, C, law1, law2, k, y[0], y[1], y[2], y[3], s1, s2, q1, q2)
     hh = 0.5 * h
-    k2 = _rhs(model, C, P, k, y[0] + hh * k1[0], y[1] + hh * k1[1], y[2] + hh * k1[2],
+    k2 = _rhs(model, C, law1, law2, k, y[0] + hh * k1[0], y[1] + hh * k1[1], y[2] + hh * k1[2],
               y[3] + hh * k1[3], s1, s2, q1, q2)
-    k3 = _rhs(model, C, P, k, y[0] + hh * k2[0], y[1] + hh * k2[1], y[2] + hh * k2[2],
+    k3 = _rhs(model, C, law1, law2, k, y[0] + hh * k2[0], y[1] + hh * k2[1], y[2] + hh * k2[2],
               y[3] + hh * k2[3], s1, s2, q1, q2)
-    k4 = _rhs(model, C, P, k, y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2],
+    k4 = _rhs(model, C, law1, law2, k, y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2],
               y[3] + h * k3[3], s1, s2, q1, q2)
     h6 = h / 6.0
     for r in range(10):
@@ -189,10 +198,11 @@ def _loads(model, C, P, k, y, s1, s2, q1, q2):
     """``ChainIntegrator.loads`` of lane k: (a1, a2, td1, td2, tj1, tj2, R1, R2)."""
     th1, th2, w1, w2 = y[0], y[1], y[2], y[3]
     M11, M12, M22, b1, b2 = _terms(model, C, k, th1, th2, w1, w2)
-    td1 = _drive(P, 0, k, w1) if _driven(s1) else 0.0
-    td2 = _drive(P, 1, k, w2) if _driven(s2) else 0.0
-    tj1 = _joint_loss(P, 0, k, w1) if s1 == _FREE else 0.0
-    tj2 = _joint_loss(P, 1, k, w2) if s2 == _FREE else 0.0
+    law1, law2 = _axis_laws(P, 0, k), _axis_laws(P, 1, k)
+    td1 = _drive(law1, w1) if _driven(s1) else 0.0
+    td2 = _drive(law2, w2) if _driven(s2) else 0.0
+    tj1 = _joint_loss(law1, w1) if s1 == _FREE else 0.0
+    tj2 = _joint_loss(law2, w2) if s2 == _FREE else 0.0
     a1, a2, R1, R2 = _accelerations(M11, M12, M22, td1 + tj1 + q1 - b1, td2 + tj2 + q2 - b2,
                                     s1 == _FREE, s2 == _FREE)
     return a1, a2, td1, td2, tj1, tj2, R1, R2
