@@ -120,6 +120,8 @@ BAD_PEER = textwrap.dedent('''
                 time.sleep(3)
             if n == 3 and mode == "error":
                 out = '{"type":"error","message":"mesh quality too low"}'
+            if n == 3 and mode == "ansi":   # terminal escapes in the message
+                out = '{"type":"error","message":"\\\\u001b[31mmesh\\\\u001b[0m bad"}'
             if n == 3 and mode == "nomoment":
                 out = '{"type":"loads","moment":"big"}'
             if n == 3 and mode == "hang":   # computing for ever: tell the test who we are
@@ -140,6 +142,7 @@ BAD_PEER = textwrap.dedent('''
     ("late", "no answer from the peer to 'advance' within 0.5 s"),
     ("error", "the peer reported an error on 'advance': mesh quality too low"),
     ("nomoment", "the peer's loads have no moment [Q1, Q2] of two numbers: 'big'"),
+    ("ansi", "the peer reported an error on 'advance': \\x1b[31mmesh\\x1b[0m bad"),
 ])
 def test_a_bad_answer_gives_a_one_line_reason(case, tmp_path, mode, reason):
     peer = tmp_path / "peer.py"
