@@ -40,7 +40,7 @@ import numpy as np
 
 from . import lane_kernels
 from .backends import Backend
-from .history import ROW_INDEX
+from .history import ROW_GROUPS
 from .integrator import ChainIntegrator, ChainState
 from .lane_backends import bytes_per_lane, lane_backend
 from .lanes import LaneIntegrator, object_array
@@ -72,10 +72,6 @@ MIN_LANES_SURROGATE = 2
 #: per-lane bytes besides the aero kernel and the history: integrator objects, event log,
 #: state and RK4 arrays (checked by the tests with tracemalloc)
 LANE_BYTES = 12_000
-#: where ``lane_kernels.record`` writes the groups of a row (``loop.history_row``'s order)
-_ROW_LAYOUT = np.array([ROW_INDEX[name] for name in (
-    "t", "theta_1", "joint_status_1", "hinge_moment_aero_1", "alpha_1", "energy",
-    "coupling_iterations", "coupling_residual")])
 
 
 @dataclass(frozen=True)
@@ -300,7 +296,7 @@ class _Batch:
         that deployed or that reached their last step (``loop.run``'s order)."""
         Y, ids, Q = self.Y, self.ids, self.Q
         if self.record:
-            lane_kernels.record(*self.integ.kernel_args(), Y, self.S, Q, t, _ROW_LAYOUT,
+            lane_kernels.record(*self.integ.kernel_args(), Y, self.S, Q, t, ROW_GROUPS,
                                 self.out.history, self.where, ids, self.rows)
         code = np.empty(len(ids), dtype=np.int8)
         lane_kernels.settle(Y, Q, self.arr, ids, self.n_steps, n_step, check_divergence,

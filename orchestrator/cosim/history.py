@@ -82,6 +82,12 @@ ROW: tuple[str, ...] = (
     "coupling_iterations", "coupling_residual")
 ROW_INDEX: dict[str, int] = {name: k for k, name in enumerate(ROW)}
 ROW_WIDTH = len(ROW)
+#: where each argument group of :func:`history_row` starts in a row (t, y, status, Q, loads,
+#: energy and gravity, iterations, residual; each group contiguous): the batch lanes' compiled
+#: recorder writes rows by these
+ROW_GROUPS = np.array([ROW_INDEX[name] for name in (
+    "t", "theta_1", "joint_status_1", "hinge_moment_aero_1", "alpha_1", "energy",
+    "coupling_iterations", "coupling_residual")])
 _STATE = 10   # entries of the chain state y
 
 

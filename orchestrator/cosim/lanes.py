@@ -83,25 +83,14 @@ def stage_table(sequence: Sequence_) -> np.ndarray:
     return out
 
 
-def _take_dynamics(model, keep: np.ndarray):
-    """The lanes ``keep`` of a stacked dynamics (:func:`stack_dynamics`)."""
-    def take(v):
-        if isinstance(v, tuple):
-            return tuple(take(x) for x in v)
-        return v[keep] if isinstance(v, np.ndarray) else v
-
-    return dataclasses.replace(model, **{f.name: take(getattr(model, f.name))
-                                         for f in dataclasses.fields(model)})
-
-
 class LaneIntegrator:
     """The vectorised twin of n ``ChainIntegrator`` objects (see the module docstring)."""
 
     def __init__(self, integrators: Sequence[ChainIntegrator]):
         self.integrators = object_array(integrators)
-        self.dynamics = stack_dynamics([ig.dynamics for ig in self.integrators])
-        self._stacked = self.dynamics is not self.integrators[0].dynamics
-        self.model, self._coef = lane_kernels.coefficients(self.dynamics)
+        # one row of coefficients shared by the lanes, or one row per lane
+        self.model, self._coef = lane_kernels.coefficients(
+            stack_dynamics([ig.dynamics for ig in self.integrators]))
 
         def per_axis(get):
             return [[get(ig, i) for ig in self.integrators] for i in (0, 1)]
@@ -133,13 +122,8 @@ class LaneIntegrator:
         """The lanes ``keep`` (indices into the current lanes), in that order."""
         out = object.__new__(LaneIntegrator)
         out.integrators = self.integrators[keep]
-        out._stacked = self._stacked
         out.model = self.model
-        if self._stacked:
-            out.dynamics = _take_dynamics(self.dynamics, keep)
-            out._coef = np.ascontiguousarray(self._coef[keep])
-        else:
-            out.dynamics, out._coef = self.dynamics, self._coef
+        out._coef = np.ascontiguousarray(self._coef[keep]) if len(self._coef) > 1 else self._coef
         out._params = np.ascontiguousarray(self._params[:, :, keep])
         out._stages = np.ascontiguousarray(self._stages[:, :, keep])
         out._flags()
