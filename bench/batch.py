@@ -21,6 +21,7 @@ spin against the other processes and slow the panel kernel ~5x.
     python bench/batch.py            # panel, then surrogate (a small grid is built first, ~1 s)
     python bench/batch.py S.h5       # surrogate from an existing file of the paper wing
     python bench/batch.py --panel    # panel only
+    python bench/batch.py --surrogate S.h5    # surrogate only
     BENCH_SIZES=256,1024 python bench/batch.py    # other lane counts
 """
 
@@ -138,7 +139,8 @@ def main() -> None:
           "T1 ~ U(5, 30), T2 ~ U(0, 10) N*m, t_end = t_max = 1 s; best of "
           f"{REPEATS} runs; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     spec = load_case(PAPER / "synchronous_40.yaml")
-    report("panel", spec)
+    if "--surrogate" not in args:
+        report("panel", spec)
     if "--panel" in args:
         return
     files = [a for a in args if not a.startswith("--")]

@@ -93,7 +93,7 @@ def assert_same_run(ref: RunResult, got: RunResult, exact: bool = False) -> None
     assert set(got.arrays) == set(ref.arrays) == {"t", *CHANNELS}
     for name, x in ref.arrays.items():
         y = got.arrays[name]
-        assert y.shape == x.shape and y.dtype == x.dtype, name
+        assert y.shape == x.shape and y.dtype == x.dtype and y.flags.c_contiguous, name
         if exact:
             assert np.array_equal(x, y, equal_nan=True), name
         elif name == "theta":
@@ -425,8 +425,10 @@ def test_chunks_are_sized_from_the_memory_limit_and_do_not_change_the_results():
     rows = round(lanes[0].time.t_end / lanes[0].time.dt) + 1
     one = lanes_per_chunk(lanes[0], 1)
     assert one == 1 and lanes_per_chunk(lanes[0], 10 ** 12) == 4096
-    per_lane = LANE_BYTES + 2000 + rows * 28 * 8   # lane objects, vacuum, history
-    assert lanes_per_chunk(lanes[0], 2 * 10 ** 6) == 2 * 10 ** 6 // per_lane == 15
+    # lane objects, vacuum, history: per row the 14 floats of the state, the joint states and
+    # the hinge moments (the rest of a row is computed when the results are taken)
+    per_lane = LANE_BYTES + 2000 + rows * 14 * 8
+    assert lanes_per_chunk(lanes[0], 2 * 10 ** 6) == 2 * 10 ** 6 // per_lane == 28
     assert lanes_per_chunk(lanes[0], 2 * 10 ** 6, record=False) == 142  # no history buffer
     panel = lanes_of([fw.load_case(PAPER_CASES[0])])[0]   # 40 strips: the kernel's 16 kB
     assert lanes_per_chunk(panel, 2 * 10 ** 6) == 2 * 10 ** 6 // (per_lane + 16_000)

@@ -40,19 +40,17 @@ import numpy as np
 
 from . import lane_kernels
 from .backends import Backend
-from .history import ROW_GROUPS
 from .integrator import ChainIntegrator, ChainState
 from .lane_backends import bytes_per_lane, lane_backend
+from .lane_history import ROW_BYTES, LaneHistory
 from .lanes import LaneIntegrator, object_array
 from .lifecycle import is_stateless
 from .loop import (
     MAX_HINGE_MOMENT,
-    ROW_WIDTH,
     CouplingSettings,
     RunResult,
     TimeSettings,
     diverged_message,
-    history_arrays,
     nonfinite_message,
     raised_message,
     run,
@@ -125,7 +123,7 @@ def lanes_per_chunk(lane: Lane, memory_limit: int = MEMORY_LIMIT, record: bool =
     ``memory_limit`` [bytes] (at least one lane, at most :data:`MAX_CHUNK`)."""
     per_lane = LANE_BYTES + bytes_per_lane(lane.backend)
     if record:
-        per_lane += (_n_steps(lane.time) + 1) * ROW_WIDTH * 8
+        per_lane += (_n_steps(lane.time) + 1) * ROW_BYTES
     return int(max(1, min(MAX_CHUNK, memory_limit // per_lane)))
 
 
@@ -176,8 +174,7 @@ class _Chunk:
     arrival: np.ndarray                 # (2, n) s
     furthest: np.ndarray                # (2, n) rad
     events: list[list]
-    history: np.ndarray | None = None   # (n, rows, ROW_WIDTH): a lane's rows contiguous
-    rows: np.ndarray | None = None      # (n,) recorded rows per lane
+    history: LaneHistory | None = None
     scalar: dict[int, RunResult] = field(default_factory=dict)
 
     def results(self) -> Iterator[RunResult]:
@@ -185,7 +182,7 @@ class _Chunk:
             if k in self.scalar:
                 yield self.scalar[k]
                 continue
-            yield RunResult(arrays=history_arrays(self.history[k, :self.rows[k]]),
+            yield RunResult(arrays=self.history.arrays(k),
                             events=list(self.events[k]), outcome=self.outcome[k],
                             arrival=(float(self.arrival[0, k]), float(self.arrival[1, k])))
 
@@ -250,10 +247,8 @@ class _Batch:
         for k, e in zip(where, self.events):
             out.events[k] = e
         if self.record:
-            # rows [0, rows[k]) of lane k are written before they are read; np.empty leaves the
-            # pages of rows a lane never reaches (it ended early) untouched
-            out.history = np.empty((len(out.lanes), int(self.n_steps.max()) + 1, ROW_WIDTH))
-            out.rows = np.zeros(len(out.lanes), dtype=np.int64)
+            out.history = LaneHistory.empty(len(out.lanes), int(self.n_steps.max()) + 1,
+                                            self.integ.kernel_args(), where)
         self.furthest = np.full((2, n), -math.inf)
         self.rows = np.zeros(n, dtype=np.int64)
 
@@ -296,8 +291,8 @@ class _Batch:
         that deployed or that reached their last step (``loop.run``'s order)."""
         Y, ids, Q = self.Y, self.ids, self.Q
         if self.record:
-            lane_kernels.record(*self.integ.kernel_args(), Y, self.S, Q, t, ROW_GROUPS,
-                                self.out.history, self.where, ids, self.rows)
+            H = self.out.history
+            lane_kernels.record(Y, self.S, Q, t, H.raw, H.t, self.where, ids, self.rows)
         code = np.empty(len(ids), dtype=np.int8)
         lane_kernels.settle(Y, Q, self.arr, ids, self.n_steps, n_step, check_divergence,
                             MAX_HINGE_MOMENT, self.furthest, self.rows, code)
@@ -333,7 +328,7 @@ class _Batch:
             rows = self.rows[lane]
             out.furthest[:, k] = self.furthest[:, lane] if rows else math.nan
             if self.record:
-                out.rows[k] = rows
+                out.history.rows[k] = rows
         leave = np.zeros(len(self.ids), dtype=bool)
         leave[np.fromiter(reasons, dtype=np.int64)] = True
         keep = np.flatnonzero(~leave)

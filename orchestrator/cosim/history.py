@@ -82,12 +82,6 @@ ROW: tuple[str, ...] = (
     "coupling_iterations", "coupling_residual")
 ROW_INDEX: dict[str, int] = {name: k for k, name in enumerate(ROW)}
 ROW_WIDTH = len(ROW)
-#: where each argument group of :func:`history_row` starts in a row (t, y, status, Q, loads,
-#: energy and gravity, iterations, residual; each group contiguous): the batch lanes' compiled
-#: recorder writes rows by these
-ROW_GROUPS = np.array([ROW_INDEX[name] for name in (
-    "t", "theta_1", "joint_status_1", "hinge_moment_aero_1", "alpha_1", "energy",
-    "coupling_iterations", "coupling_residual")])
 _STATE = 10   # entries of the chain state y
 
 
@@ -99,7 +93,8 @@ def history_row(t, y, status, Q, loads, energy_and_gravity, iters, resid) -> tup
     [N*m], ``loads`` :meth:`~orchestrator.cosim.integrator.ChainIntegrator.loads` at
     (y, status, Q) (a1, a2, td1, td2, tj1, tj2, R1, R2) and ``energy_and_gravity`` the
     dynamics' (E [J], G1, G2 [N*m]) at y (the lanes of a batch write the same row in a
-    compiled kernel, ``lane_kernels.record``).
+    compiled kernel, ``lane_kernels.record``, channel by channel:
+    :mod:`~orchestrator.cosim.lane_history`).
     """
     return (t, *y[:_STATE], *status, *Q, *loads, *energy_and_gravity, iters, resid)
 

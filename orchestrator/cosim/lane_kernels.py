@@ -117,9 +117,9 @@ def _terms_cs(model, C, k, c1, s1, c2, s2, w1, w2):
 
 
 @_jit
-def _energy_and_gravity(model, C, k, th1, th2, w1, w2):
-    """``energy_and_gravity`` of the lane's dynamics: (T + V [J], G1, G2 [N*m])."""
-    c1, s1, c2, s2 = math.cos(th1), math.sin(th1), math.cos(th2), math.sin(th2)
+def _energy_and_gravity(model, C, k, c1, s1, c2, s2, w1, w2):
+    """``energy_and_gravity`` of the lane's dynamics at c_i = cos(theta_i), s_i = sin(theta_i):
+    (T + V [J], G1, G2 [N*m])."""
     M11, M12, M22, G1, G2 = _terms_cs(model, C, k, c1, s1, c2, s2, 0.0, 0.0)
     energy = _kinetic(M11, M12, M22, w1, w2)
     if model == FULL:   # the paper's printed equations have no potential
@@ -196,8 +196,15 @@ def _driven(s):
 @_jit
 def _loads(model, C, P, k, y, s1, s2, q1, q2):
     """``ChainIntegrator.loads`` of lane k: (a1, a2, td1, td2, tj1, tj2, R1, R2)."""
-    th1, th2, w1, w2 = y[0], y[1], y[2], y[3]
-    M11, M12, M22, b1, b2 = _terms(model, C, k, th1, th2, w1, w2)
+    return _loads_cs(model, C, P, k, y, math.cos(y[0]), math.sin(y[0]), math.cos(y[1]),
+                     math.sin(y[1]), s1, s2, q1, q2)
+
+
+@_jit
+def _loads_cs(model, C, P, k, y, cos1, sin1, cos2, sin2, s1, s2, q1, q2):
+    """:func:`_loads` from cos_i = cos(theta_i), sin_i = sin(theta_i)."""
+    w1, w2 = y[2], y[3]
+    M11, M12, M22, b1, b2 = _terms_cs(model, C, k, cos1, sin1, cos2, sin2, w1, w2)
     law1, law2 = _axis_laws(P, 0, k), _axis_laws(P, 1, k)
     td1 = _drive(law1, w1) if _driven(s1) else 0.0
     td2 = _drive(law2, w2) if _driven(s2) else 0.0
@@ -485,31 +492,58 @@ def settle(Y, Q, arrival, ids, n_steps, n_step, check_divergence, max_moment, fu
 
 
 @_jit
-def record(model, C, P, Y, S, Q, t, layout, history, where, ids, rows):
-    """The recorded row of time ``t`` [s] of every column c (batch lane ``ids[c]``) into
-    ``history[where[lane], rows[lane]]``: ``loop.history_row`` of the state, statuses, moments,
-    ``ChainIntegrator.loads`` and the dynamics' ``energy_and_gravity``, one explicit coupling
-    query. ``layout``: the row positions of t, theta_1, joint_status_1, hinge_moment_aero_1,
-    alpha_1, energy, coupling_iterations and coupling_residual (each group contiguous, in
-    ``history_row``'s order)."""
-    y = np.empty(10)
-    H = history
+def record(Y, S, Q, t, raw, times, where, ids, rows):
+    """The raw row of time ``t`` [s] of every column c (batch lane ``ids[c]``): the state y
+    (10 floats), the joint states and the hinge moments into ``raw[where[lane], rows[lane]]``
+    (:data:`~orchestrator.cosim.lane_history.RAW`), and ``times[rows[lane]] = t``. What follows
+    from them (the loads, the energy, work_gravity) is computed once the lane is over, by
+    :func:`channels`: a row is then 14 stores, cheap while the lanes step together, and the
+    arithmetic runs lane by lane over contiguous rows."""
     for c in range(Y.shape[1]):
         lane = ids[c]
         w, n = where[lane], rows[lane]
-        _get(Y, c, y)
-        s1, s2, q1, q2 = S[0, c], S[1, c], Q[0, c], Q[1, c]
-        H[w, n, layout[0]] = t
+        times[n] = t
         for r in range(10):
-            H[w, n, layout[1] + r] = y[r]
-        H[w, n, layout[2]], H[w, n, layout[2] + 1] = s1, s2
-        H[w, n, layout[3]], H[w, n, layout[3] + 1] = q1, q2
-        L = _loads(model, C, P, c, y, s1, s2, q1, q2)
-        for j in range(8):
-            H[w, n, layout[4] + j] = L[j]
-        E, G1, G2 = _energy_and_gravity(model, C, c, y[0], y[1], y[2], y[3])
-        H[w, n, layout[5]], H[w, n, layout[5] + 1], H[w, n, layout[5] + 2] = E, G1, G2
-        H[w, n, layout[6]], H[w, n, layout[7]] = 1.0, 0.0
+            raw[w, n, r] = Y[r, c]
+        raw[w, n, 10], raw[w, n, 11] = S[0, c], S[1, c]
+        raw[w, n, 12], raw[w, n, 13] = Q[0, c], Q[1, c]
+
+
+@_jit
+def channels(model, C, P, k, raw, times, pairs, energy, status):
+    """The recorded channels of batch lane k from its raw rows ``raw`` (n, 14) at ``times``
+    (n,) [s]: the values of ``loop.history_row`` at each row (the state, the hinge moments,
+    the joint states, ``ChainIntegrator.loads`` and the dynamics' ``energy_and_gravity``) into
+    ``pairs`` (len(PAIRS), n, 2) (:data:`~orchestrator.cosim.lane_history.PAIRS` order),
+    ``energy`` (n,) and ``status`` (n, 2), and work_gravity integrated as ``history_arrays``
+    does it (trapezoids of -G_i omega_i, summed in row order: the same numbers)."""
+    y = np.empty(10)
+    p1 = p2 = 0.0
+    for n in range(raw.shape[0]):
+        for r in range(10):
+            y[r] = raw[n, r]
+        s1, s2 = np.int8(raw[n, 10]), np.int8(raw[n, 11])
+        q1, q2 = raw[n, 12], raw[n, 13]
+        for j in range(5):   # theta, omega and the works: the pairs of y
+            pairs[j, n, 0], pairs[j, n, 1] = y[2 * j], y[2 * j + 1]
+        pairs[5, n, 0], pairs[5, n, 1] = q1, q2
+        cos1, sin1, cos2, sin2 = math.cos(y[0]), math.sin(y[0]), math.cos(y[1]), math.sin(y[1])
+        L = _loads_cs(model, C, P, k, y, cos1, sin1, cos2, sin2, s1, s2, q1, q2)
+        for j in range(4):
+            pairs[6 + j, n, 0], pairs[6 + j, n, 1] = L[2 * j], L[2 * j + 1]
+        E, G1, G2 = _energy_and_gravity(model, C, k, cos1, sin1, cos2, sin2, y[2], y[3])
+        energy[n] = E
+        status[n, 0], status[n, 1] = s1, s2
+        last1, last2 = p1, p2
+        p1, p2 = -G1 * y[2], -G2 * y[3]
+        if n == 0:
+            pairs[10, n, 0], pairs[10, n, 1] = 0.0, 0.0
+            continue
+        dt = times[n] - times[n - 1]
+        d1, d2 = 0.5 * (p1 + last1) * dt, 0.5 * (p2 + last2) * dt
+        if n > 1:   # numpy's cumsum starts from the first term, not from 0 + it
+            d1, d2 = pairs[10, n - 1, 0] + d1, pairs[10, n - 1, 1] + d2
+        pairs[10, n, 0], pairs[10, n, 1] = d1, d2
 
 
 refresh_cache(__name__, (dynamics, joints, _integrator))
