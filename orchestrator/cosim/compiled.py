@@ -43,6 +43,12 @@ def cached_njit(**options):
 #: the decorator of the lane kernels: cached, and IEEE results for a zero divisor (inf, nan)
 #: rather than an exception, as numpy's arithmetic gives
 jit = cached_njit(error_model="numpy")
+#: the same for the small functions of a kernel's inner loop (the dynamics terms, the drive and
+#: loss laws, the accelerations): inlined where they are called (numba's own inlining, of its
+#: typed code). Numba compiles every function on its own and LLVM leaves most calls between
+#: them in place; inlining them took the lanes' RK4 step from ~0.35 to ~0.24 us per lane
+#: without lengthening the first compilation.
+inline = cached_njit(error_model="numpy", inline="always")
 
 
 def source_fingerprint(modules: Sequence[ModuleType]) -> str:

@@ -42,6 +42,7 @@ from ..physics.dynamics import (
 )
 from . import integrator as _integrator
 from . import joints
+from .compiled import inline as _inline
 from .compiled import jit as _jit
 from .compiled import refresh_cache
 from .joints import JointStatus, loss_torque, motor_torque
@@ -64,14 +65,14 @@ _EVENT_TOL = _integrator._EVENT_TOL
 _NEWTON = 30   # iterations at most (ChainIntegrator._locate)
 _STEP_REST = 1e-15   # a step is over when less than this remains of it [s] (advance)
 
-_full = _jit(full_terms)
-_paper = _jit(paper_terms)
-_potential = _jit(full_potential)
-_kinetic = _jit(kinetic_energy)
-_motor = _jit(motor_torque)
-_loss = _jit(loss_torque)
+_full = _inline(full_terms)
+_paper = _inline(paper_terms)
+_potential = _inline(full_potential)
+_kinetic = _inline(kinetic_energy)
+_motor = _inline(motor_torque)
+_loss = _inline(loss_torque)
 _hermite_root = _jit(_integrator._hermite_root)
-_accelerations = _jit(_integrator.joint_accelerations)
+_accelerations = _inline(_integrator.joint_accelerations)
 
 
 def coefficients(model) -> tuple[int, np.ndarray]:
@@ -91,20 +92,20 @@ def coefficients(model) -> tuple[int, np.ndarray]:
         np.column_stack([np.broadcast_to(np.asarray(c, dtype=float), (n,)) for c in cols]))
 
 
-@_jit
+@_inline
 def _full_v(C, r):
     """FullDynamics.v of row r of C."""
     return ((C[r, 9], C[r, 10], C[r, 11]), (C[r, 12], C[r, 13], C[r, 14]),
             (C[r, 15], C[r, 16], C[r, 17]))
 
 
-@_jit
+@_inline
 def _terms(model, C, k, th1, th2, w1, w2):
     return _terms_cs(model, C, k, math.cos(th1), math.sin(th1), math.cos(th2), math.sin(th2),
                      w1, w2)
 
 
-@_jit
+@_inline
 def _terms_cs(model, C, k, c1, s1, c2, s2, w1, w2):
     """The dynamics terms of lane k from c_i = cos(theta_i), s_i = sin(theta_i)."""
     r = k if C.shape[0] > 1 else 0
@@ -116,7 +117,7 @@ def _terms_cs(model, C, k, c1, s1, c2, s2, w1, w2):
                   model == PAPER_SYNCHRONOUS, c1, s1, c2, s2, w1, w2)
 
 
-@_jit
+@_inline
 def _energy_and_gravity(model, C, k, c1, s1, c2, s2, w1, w2):
     """``energy_and_gravity`` of the lane's dynamics at c_i = cos(theta_i), s_i = sin(theta_i):
     (T + V [J], G1, G2 [N*m])."""
@@ -127,7 +128,7 @@ def _energy_and_gravity(model, C, k, c1, s1, c2, s2, w1, w2):
     return energy, G1, G2
 
 
-@_jit
+@_inline
 def _axis_laws(P, i, k):
     """The drive and loss parameters of axis i of lane k, read once for all stages:
     (motor, torque, stall_torque, free_speed, damping, friction, friction_speed)."""
@@ -135,7 +136,7 @@ def _axis_laws(P, i, k):
             P[DAMPING, i, k], P[FRICTION, i, k], P[FRICTION_SPEED, i, k])
 
 
-@_jit
+@_inline
 def _drive(law, w):
     """``DriveLaw.__call__`` of an axis (``law``: :func:`_axis_laws`)."""
     if law[0] != 0.0:
@@ -143,7 +144,7 @@ def _drive(law, w):
     return law[1]
 
 
-@_jit
+@_inline
 def _joint_loss(law, w):
     """``Joint.loss_torque`` of an axis (``law``: :func:`_axis_laws`)."""
     if law[4] != 0.0 or law[5] != 0.0:
