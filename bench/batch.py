@@ -10,7 +10,10 @@ at t_max = 1 s or on deployment). For N = 1, 16, 256 and 1024 lanes the batch is
 and the scalar loop (``orchestrator.cosim.loop.run``) is timed on 32 of the same lanes. Reported:
 the cost per lane-step (time / lane-steps simulated) and the time per deployment, with the
 speed-up over the scalar loop (ratios of the figures measured here; times are CPU times of this
-process, each the best of ``BENCH_REPEATS`` runs, default 3). Targets: >= 10x per deployment at
+process, each the best of ``BENCH_REPEATS`` runs, default 3). The scalar loop is timed again
+before every batch run and each row's speed-up is against the best scalar run of that row: a
+shared machine's speed drifts by tens of percent over a minute, and a reference measured once at
+the start would carry that drift into the ratios. Targets: >= 10x per deployment at
 N >= 256 with the panel backend, >= 30x with the surrogate.
 
 Small batches (fewer than ``orchestrator.cosim.batch.min_lanes`` lanes) normally run in the
@@ -64,11 +67,6 @@ def clock() -> float:
     return time.process_time()
 
 
-def best_of(measure, *args) -> tuple[float, float]:
-    """``measure(*args)`` (a pair of times) run REPEATS times; the fastest run."""
-    return min((measure(*args) for _ in range(REPEATS)), key=lambda r: r[0])
-
-
 def torque_pairs(n: int, seed: int = 1) -> np.ndarray:
     rng = np.random.default_rng(seed)
     return np.column_stack((rng.uniform(5.0, 30.0, n), rng.uniform(0.0, 10.0, n)))
@@ -115,14 +113,17 @@ def report(label: str, spec: CaseSpec) -> None:
     pairs = torque_pairs(max(SIZES))
     setup_of(spec)  # build (and cache) the backend's model outside the timings
     scalar(spec, pairs[:2])
-    per_dep, per_step = best_of(scalar, spec, pairs[:N_SCALAR])
-    print(f"\n{label}: scalar loop {per_dep * 1e3:.2f} ms per deployment, "
-          f"{per_step * 1e6:.1f} us per step ({N_SCALAR} lanes)")
-    print(f"{'N':>6} {'mode':>8} {'us/lane-step':>13} {'ms/deployment':>14} {'speed-up':>9}")
+    print(f"\n{label}: the scalar loop over {N_SCALAR} lanes, timed before each batch run")
+    print(f"{'N':>6} {'mode':>8} {'us/lane-step':>13} {'ms/deployment':>14} "
+          f"{'scalar us/step':>15} {'scalar ms/dep':>14} {'speed-up':>9}")
     for n in SIZES:
         for mode in ("record", "outcome"):
-            d, s = best_of(batch, spec, pairs[:n], mode)
-            print(f"{n:>6} {mode:>8} {s * 1e6:>13.2f} {d * 1e3:>14.3f} {per_dep / d:>8.1f}x")
+            runs = [(scalar(spec, pairs[:N_SCALAR]), batch(spec, pairs[:n], mode))
+                    for _ in range(REPEATS)]
+            per_dep, per_step = min((r[0] for r in runs), key=lambda r: r[0])
+            d, s = min((r[1] for r in runs), key=lambda r: r[0])
+            print(f"{n:>6} {mode:>8} {s * 1e6:>13.2f} {d * 1e3:>14.3f} {per_step * 1e6:>15.1f} "
+                  f"{per_dep * 1e3:>14.2f} {per_dep / d:>8.1f}x")
 
 
 def surrogate_spec(spec: CaseSpec, path: Path) -> CaseSpec:
