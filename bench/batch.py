@@ -10,11 +10,12 @@ at t_max = 1 s or on deployment). For N = 1, 16, 256 and 1024 lanes the batch is
 and the scalar loop (``orchestrator.cosim.loop.run``) is timed on 32 of the same lanes. Reported:
 the cost per lane-step (time / lane-steps simulated) and the time per deployment, with the
 speed-up over the scalar loop (ratios of the figures measured here; times are CPU times of this
-process, each the best of ``BENCH_REPEATS`` runs, default 3). The scalar loop is timed again
-before every batch run and each row's speed-up is against the best scalar run of that row: a
-shared machine's speed drifts by tens of percent over a minute, and a reference measured once at
-the start would carry that drift into the ratios. Targets: >= 10x per deployment at
-N >= 256 with the panel backend, >= 30x with the surrogate.
+process, each the best of ``BENCH_REPEATS`` runs, default 5). The scalar loop is timed again
+right before every batch run, and a row's speed-up is the median over its repeats of the ratio
+of the two runs of a repeat: a shared machine's speed drifts by tens of percent over seconds to
+minutes, so a reference measured once at the start, or the best of each side taken apart, would
+carry that drift into the ratios; the two runs of a repeat share the machine's state. Targets:
+>= 10x per deployment at N >= 256 with the panel backend, >= 30x with the surrogate.
 
 Small batches (fewer than ``orchestrator.cosim.batch.min_lanes`` lanes) normally run in the
 scalar loop; here every N takes the batch path, to show where it pays. BLAS threads are pinned
@@ -55,9 +56,9 @@ ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "cases" / "paper"
 SIZES = tuple(int(x) for x in os.environ.get("BENCH_SIZES", "1,16,256,1024").split(","))
 N_SCALAR = 32
-#: every figure is the best of this many runs (the machine is shared: the other processes only
-#: ever add time)
-REPEATS = int(os.environ.get("BENCH_REPEATS", "3"))
+#: every time is the best of this many runs (the machine is shared: the other processes only
+#: ever add time), every speed-up the median of as many paired ratios
+REPEATS = int(os.environ.get("BENCH_REPEATS", "5"))
 
 
 def clock() -> float:
@@ -122,8 +123,9 @@ def report(label: str, spec: CaseSpec) -> None:
                     for _ in range(REPEATS)]
             per_dep, per_step = min((r[0] for r in runs), key=lambda r: r[0])
             d, s = min((r[1] for r in runs), key=lambda r: r[0])
+            ratio = float(np.median([sc[0] / ba[0] for sc, ba in runs]))
             print(f"{n:>6} {mode:>8} {s * 1e6:>13.2f} {d * 1e3:>14.3f} {per_step * 1e6:>15.1f} "
-                  f"{per_dep * 1e3:>14.2f} {per_dep / d:>8.1f}x")
+                  f"{per_dep * 1e3:>14.2f} {ratio:>8.1f}x")
 
 
 def surrogate_spec(spec: CaseSpec, path: Path) -> CaseSpec:
@@ -137,8 +139,9 @@ def main() -> None:
     # time the batch path at every N (small batches default to the scalar loop)
     batch_module.MIN_LANES = batch_module.MIN_LANES_SURROGATE = 1
     print(f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; lanes: synchronous 40 m/s, "
-          "T1 ~ U(5, 30), T2 ~ U(0, 10) N*m, t_end = t_max = 1 s; best of "
-          f"{REPEATS} runs; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+          "T1 ~ U(5, 30), T2 ~ U(0, 10) N*m, t_end = t_max = 1 s; times: best of "
+          f"{REPEATS} runs, speed-ups: median of {REPEATS} paired ratios; load average "
+          f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     spec = load_case(PAPER / "synchronous_40.yaml")
     if "--surrogate" not in args:
         report("panel", spec)
