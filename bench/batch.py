@@ -12,9 +12,10 @@ the cost per lane-step (time / lane-steps simulated) and the time per deployment
 speed-up over the scalar loop (ratios of the figures measured here; times are CPU times of this
 process, each the best of ``BENCH_REPEATS`` runs, default 5). The scalar loop is timed again
 right before every batch run, and a row's speed-up is the median over its repeats of the ratio
-of the two runs of a repeat: a shared machine's speed drifts by tens of percent over seconds to
-minutes, so a reference measured once at the start, or the best of each side taken apart, would
-carry that drift into the ratios; the two runs of a repeat share the machine's state. Targets:
+of the two runs of a repeat. The repeats are rounds over all rows, so that each row is sampled
+across the whole run: a shared machine's speed drifts by tens of percent in phases of seconds
+to a minute, and a row timed within one phase, a reference measured once at the start, or the
+best of each side taken apart would carry that drift into the ratios. Targets:
 >= 10x per deployment at N >= 256 with the panel backend, >= 30x with the surrogate.
 
 Small batches (fewer than ``orchestrator.cosim.batch.min_lanes`` lanes) normally run in the
@@ -114,18 +115,23 @@ def report(label: str, spec: CaseSpec) -> None:
     pairs = torque_pairs(max(SIZES))
     setup_of(spec)  # build (and cache) the backend's model outside the timings
     scalar(spec, pairs[:2])
-    print(f"\n{label}: the scalar loop over {N_SCALAR} lanes, timed before each batch run")
+    for mode in ("record", "outcome"):   # load (or compile) the kernels outside the timings
+        batch(spec, pairs[:2], mode)
+    print(f"\n{label}: the scalar loop over {N_SCALAR} lanes, timed before each batch run; "
+          f"{REPEATS} rounds over all rows", flush=True)
+    rows = [(n, mode) for n in SIZES for mode in ("record", "outcome")]
+    runs: dict[tuple[int, str], list] = {row: [] for row in rows}
+    for _ in range(REPEATS):   # rounds: a row's repeats are spread over the whole run
+        for n, mode in rows:
+            runs[n, mode].append((scalar(spec, pairs[:N_SCALAR]), batch(spec, pairs[:n], mode)))
     print(f"{'N':>6} {'mode':>8} {'us/lane-step':>13} {'ms/deployment':>14} "
           f"{'scalar us/step':>15} {'scalar ms/dep':>14} {'speed-up':>9}")
-    for n in SIZES:
-        for mode in ("record", "outcome"):
-            runs = [(scalar(spec, pairs[:N_SCALAR]), batch(spec, pairs[:n], mode))
-                    for _ in range(REPEATS)]
-            per_dep, per_step = min((r[0] for r in runs), key=lambda r: r[0])
-            d, s = min((r[1] for r in runs), key=lambda r: r[0])
-            ratio = float(np.median([sc[0] / ba[0] for sc, ba in runs]))
-            print(f"{n:>6} {mode:>8} {s * 1e6:>13.2f} {d * 1e3:>14.3f} {per_step * 1e6:>15.1f} "
-                  f"{per_dep * 1e3:>14.2f} {ratio:>8.1f}x")
+    for (n, mode), pairs_run in runs.items():
+        per_dep, per_step = min((r[0] for r in pairs_run), key=lambda r: r[0])
+        d, s = min((r[1] for r in pairs_run), key=lambda r: r[0])
+        ratio = float(np.median([sc[0] / ba[0] for sc, ba in pairs_run]))
+        print(f"{n:>6} {mode:>8} {s * 1e6:>13.2f} {d * 1e3:>14.3f} {per_step * 1e6:>15.1f} "
+              f"{per_dep * 1e3:>14.2f} {ratio:>8.1f}x")
 
 
 def surrogate_spec(spec: CaseSpec, path: Path) -> CaseSpec:
