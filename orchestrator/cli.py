@@ -2,7 +2,8 @@
 
 Exit codes: 0 success, 1 a run or a file failed, 2 bad input (one line per problem on stderr,
 naming the field and the allowed range; no traceback; nothing written), 75 the results file is
-being written by another process (the line names it; retry, or pass ``--wait``), 130 Ctrl-C.
+being written by another process (the line names it; retry, or pass ``--wait``), 130 Ctrl-C
+(after the command ended: its own code, :func:`console`).
 The command's output goes to stdout; diagnostics (``debug:``/``warning:``/``error:`` lines) to
 stderr through :mod:`logging`, their level set by ``-v``/``-q`` (:mod:`orchestrator.logs`).
 """
@@ -684,8 +685,48 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, previous)
 
 
+#: the exit code of the command that ended in this process (None while it runs, or if it was
+#: interrupted)
+_finished: int | None = None
+
+
+def console() -> None:
+    """The ``foldwing`` program: :func:`main`, then exit with its code.
+
+    A Ctrl-C after the command ended (its results written and closed, its summary printed)
+    interrupts only the process's teardown: it exits at once with the command's own code and a
+    one-line notice, never with a traceback or as killed by SIGINT.
+    """
+    global _finished
+    _finished = None
+    try:
+        code = main()
+    except KeyboardInterrupt:   # it landed between the command's end and main's return
+        _after_the_end(_finished)
+    # the interpreter's own teardown (thread joins, exit handlers) still follows
+    signal.signal(signal.SIGINT, lambda signum, frame: _after_the_end(_finished))
+    sys.exit(code)
+
+
+def _after_the_end(code: int | None) -> None:
+    """Exit now: with ``code`` if the command had ended, else as interrupted (130)."""
+    with contextlib.suppress(OSError, ValueError):   # stdout or stderr may be a closed pipe
+        sys.stdout.flush()
+        os.write(2, b"interrupted after the command ended; its results are complete\n"
+                 if code is not None else b"interrupted: finished results are kept\n")
+    os._exit(130 if code is None else code)
+
+
 def _dispatch(args) -> int:
     """Run the command; map its errors to one line and an exit code."""
+    global _finished
+    code = _command(args)
+    if code not in (130, 143):
+        _finished = code
+    return code
+
+
+def _command(args) -> int:
     try:
         return args.func(args)
     except SpecError as exc:
@@ -717,4 +758,4 @@ def _leave_after_interrupt(code: int = 130) -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

@@ -178,3 +178,22 @@ def test_two_ingests_on_one_file(tmp_path):
     assert again.wait(timeout=60) == 1
     with h5py.File(out, "r") as f:
         assert len(f["cases"]) == 6
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_ctrl_c_after_the_end_exits_with_the_commands_code(workers, tmp_path):
+    """Ctrl-C the moment the summary is printed lands in the process's teardown: the command's
+    own exit code (0) and one line, not a traceback or death by SIGINT (which it was, rc -2),
+    and the results file is whole."""
+    out = tmp_path / "m.h5"
+    proc = _start("mintorque", REPO / "cases" / "paper" / "synchronous_40.yaml", "--backend",
+                  "vacuum", "--grid", "5", "--out", out, "--workers", workers, "--no-progress")
+    for line in proc.stdout:
+        if line.startswith("written to"):
+            proc.send_signal(signal.SIGINT)
+            break
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 0, stderr
+    assert "Traceback" not in stderr
+    with h5py.File(out, "r") as f:   # whole: it opens and holds its search
+        assert len(f["mintorque"]) == 1
