@@ -198,3 +198,24 @@ def test_a_sweep_over_modes_can_include_staggered(tmp_path):
     (tmp_path / "bad.yaml").write_text(body)
     with pytest.raises(SpecError, match="stagger_fraction: only for mode staggered"):
         load_case(tmp_path / "bad.yaml")
+
+
+@pytest.mark.parametrize("mode, fraction, shown", [
+    ("staggered", 0.35, "(staggered, stagger_fraction 0.35, "),
+    ("synchronous", None, "(synchronous, "),
+])
+def test_the_run_summary_names_the_mode_with_its_parameters(tmp_path, cli, mode, fraction,
+                                                             shown):
+    """``foldwing run`` names the mode with its sequence parameters (two staggered runs that
+    differ only in the fraction must not read alike), and a mode without any alone."""
+    import yaml
+
+    spec = tmp_path / "s.yaml"
+    data = paper_data(mode=mode, stagger_fraction=fraction, backend={"kind": "vacuum"},
+                      drive={"axis1": {"law": "constant", "torque": 10.0},
+                             "axis2": {"law": "constant", "torque": 5.0}})
+    spec.write_text(yaml.safe_dump({k: v for k, v in data.items() if v is not None}))
+    code, out, err = cli("run", spec, "--out", tmp_path / "r.h5")
+    assert code == 0, err
+    assert shown in out, out
+    assert ("stagger_fraction" in out) == (fraction is not None)

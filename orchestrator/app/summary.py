@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from ..cosim.loop import RunResult
+from ..cosim.sequences import SEQUENCES
 from ..io.hdf5 import latch_summary
 
 
@@ -37,8 +38,14 @@ def figures(result: RunResult) -> dict[str, float | tuple[float, float]]:
     return out
 
 
+def mode_text(spec) -> str:
+    """The case's mode with its sequence parameters, e.g. 'staggered, stagger_fraction 0.5'."""
+    return ", ".join([str(spec.mode), *(f"{p.name} {getattr(spec, p.name):g}"
+                                        for p in SEQUENCES[spec.mode].params)])
+
+
 def summary_text(spec, result: RunResult, backend: str, out: str) -> str:
-    head = (f"{spec.name} ({spec.mode}, {spec.airspeed:g} m/s, {backend} backend, "
+    head = (f"{spec.name} ({mode_text(spec)}, {spec.airspeed:g} m/s, {backend} backend, "
             f"{spec.coupling.scheme} coupling, {spec.dynamics} dynamics): {result.outcome}")
     if not len(result.arrays["t"]):   # the backend failed before the first load
         return f"{head}. Nothing was computed. Written to {out}."
