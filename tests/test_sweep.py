@@ -151,3 +151,22 @@ def test_sweep_into_a_foreign_file_is_refused(tmp_path, cli):
     code, _, err = cli("sweep", spec, "--out", out, "--quiet")
     assert code == 2 and "is never overwritten" in err
     assert out.read_text() == "my notes, not HDF5" and not parts_dir(out).exists()
+
+
+@pytest.mark.parametrize("backend, outcome, kept", [
+    ("vacuum", "failed: diverged", True),     # a failed run is the case's answer
+    ("panel", "deployed", True),
+    ("external", "failed: the peer exited", False),   # the peer's fault, maybe: run again
+    ("external", "not deployed by t_end", True),
+    ("made-elsewhere", "failed: x", True),
+])
+def test_a_resumed_sweep_reruns_only_the_failures_its_backend_kind_retries(tmp_path, backend,
+                                                                           outcome, kept):
+    from orchestrator.app.sweep import _finished
+
+    with h5py.File(tmp_path / "r.h5", "w") as f:
+        g = f.create_group("c")
+        g.attrs.update({"status": "complete", "backend": backend, "outcome": outcome})
+        assert _finished(g) is kept
+        g.attrs["status"] = "incomplete"
+        assert _finished(g) is False

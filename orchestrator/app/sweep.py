@@ -28,6 +28,7 @@ import numpy as np
 from ..cosim import batch as batch_engine
 from ..cosim.loop import RunResult
 from ..cosim.outcome import Outcome
+from ..io.backend_registry import retries_failed_runs
 from ..io.hdf5 import atomic_h5, copy_case, write_attrs, write_case, write_summary
 from ..io.spec import CaseSpec
 from .batch import batch_key, run_batch
@@ -81,11 +82,12 @@ def parts_dir(out: Path) -> Path:
 
 
 def _finished(g: h5py.Group) -> bool:
-    """A stored case a resumed sweep keeps: complete, unless it is a failed run of an external
-    solver (the peer's port, start-up or crash may fail where the case would not: retried)."""
+    """A stored case a resumed sweep keeps: complete, unless it is a failed run of a backend
+    kind whose failures are retried (``retries_failed_runs``: an external solver's port,
+    start-up or crash may fail where the case would not)."""
     if g.attrs.get("status") != "complete":
         return False
-    if str(g.attrs.get("backend", "")) != "external":
+    if not retries_failed_runs(str(g.attrs.get("backend", ""))):
         return True
     return not Outcome.parse(str(g.attrs.get("outcome", ""))).failed
 

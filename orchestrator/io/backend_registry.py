@@ -46,6 +46,14 @@ def register_backend(kind: str, spec_model: type, factory: Factory) -> None:
     BACKENDS[kind] = (spec_model, factory)
 
 
+def retries_failed_runs(kind: str) -> bool:
+    """Whether a resumed sweep runs the failed cases of backend ``kind`` again: its spec
+    model's ``RETRY_FAILED_RUNS`` (default False: a failed run is the case's answer; unknown
+    kinds, e.g. of a file made elsewhere, too)."""
+    model = BACKENDS.get(kind, (None,))[0]
+    return bool(getattr(model, "RETRY_FAILED_RUNS", False))
+
+
 def _vacuum(spec, chain):
     from ..cosim.backends import VacuumBackend
 

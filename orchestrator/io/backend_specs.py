@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Annotated, Literal
+from typing import Annotated, ClassVar, Literal
 
 from pydantic import Field, field_validator, model_validator
 
@@ -86,6 +86,10 @@ class ExternalBackendSpec(_Strict):
     --allow-peer-command`` sets it): reading or validating a spec never starts a program, and
     building its backend without the permission is a spec error
     (:func:`check_peer_command_allowed`)."""
+
+    #: a failed run may be the peer's fault (its port, start-up or a crash), not the case's: a
+    #: resumed sweep runs it again (``backend_registry.retries_failed_runs``)
+    RETRY_FAILED_RUNS: ClassVar[bool] = True
 
     kind: Literal["external"]
     command: Annotated[tuple[PathText, ...], Field(max_length=256)] = ()
