@@ -123,7 +123,7 @@ def cmd_sweep(args) -> int:
     cases = [c.with_backend(args.backend)
              for c in load_cases(args.spec, max_cases=args.max_cases)]
     out = Path(args.out)
-    with results_writer_of(args), executor(args.workers, args.scheduler) as pool:
+    with results_writer_of(args), executor(args.workers, args.scheduler, cases) as pool:
         stats = run_sweep(cases, out, pool, progress=args.progress, replace=args.force)
     print(f"{out}: {stats.total} cases, {stats.computed} computed, {stats.skipped} already "
           f"complete, {stats.failed} failed, {stats.seconds:.1f} s")
@@ -154,7 +154,7 @@ def cmd_mintorque(args) -> int:
         raise SpecError(f"--surface: must be 0 (none) or 2..50 grid points, got {args.surface}")
     with results_writer_of(args) as update:
         try:
-            with executor(args.workers, args.scheduler) as pool:
+            with executor(args.workers, args.scheduler, cases) as pool:
                 studies = run_study(cases, pool, cap=args.cap, tol=args.tol,
                                     map_grid=args.grid, topology=args.topology,
                                     grid=args.surface, progress=args.progress,

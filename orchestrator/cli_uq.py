@@ -54,7 +54,7 @@ def cmd_uncertainty(args) -> int:
         if not args.force:
             _check_metric_of_file(out, {c.case_id for c in design.all_cases}, metric,
                                   args.cap, args.tol)
-        with executor(args.workers, args.scheduler) as pool:
+        with executor(args.workers, args.scheduler, design.all_cases) as pool:
             stats = run_design(design, out, pool, progress=not args.quiet,
                                replace=args.force, metric=metric, cap=args.cap, tol=args.tol)
         outputs = read_outputs(design, out)
@@ -141,7 +141,7 @@ def cmd_design(args) -> int:
     done = []
     with results_writer_of(args) as update:
         try:
-            with executor(args.workers, args.scheduler) as pool, interruptible():
+            with executor(args.workers, args.scheduler, cases) as pool, interruptible():
                 futs = [pool.submit(design_task, c.canonical_json(), limits.model_dump_json(),
                                     args.cap, args.grid, args.damper, args.c_max, args.device)
                         for c in cases]

@@ -414,3 +414,30 @@ def test_a_resumed_sweep_retries_the_external_runs_that_failed(case, tmp_path):
             outcomes.append(str(g.attrs["outcome"]))
     assert outcomes[0].startswith("failed:") and "exit" in outcomes[0], outcomes
     assert outcomes[1] == "deployed", outcomes
+
+
+def test_a_fixed_socket_port_is_refused_for_runs_in_parallel(case, tmp_path):
+    """Two workers would both listen on one fixed port, and the second run would fail on a
+    port in use: a sweep with --workers 2 is refused up front (one line, exit 2, nothing
+    written); port 0 and --workers 1 are accepted."""
+    from orchestrator.app.execution import executor
+
+    fixed = with_backend(case, {"kind": "external", "transport": "socket",
+                                "address": "127.0.0.1:47123",
+                                "command": [*PANEL_PEER, "--connect", "{address}"]})
+    data = fixed.data()
+    data["sweep"] = {"airspeed": [30.0, 40.0]}
+    spec_file, out = tmp_path / "sweep.yaml", tmp_path / "sweep.h5"
+    spec_file.write_text(yaml.safe_dump(data))
+    p = subprocess.run([sys.executable, "-m", "orchestrator", "sweep", str(spec_file), "--out",
+                        str(out), "--workers", "2"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
+    (line,) = p.stderr.strip().splitlines()
+    assert "backend.address: the fixed port of 127.0.0.1:47123 serves one run at a time" in line
+    assert "--workers 2" in line and sorted(x.name for x in tmp_path.iterdir()) == ["sweep.yaml"]
+    free = with_backend(case, {"kind": "external", "transport": "socket",
+                               "command": [*PANEL_PEER, "--connect", "{address}"]})
+    with executor(2, None, [free, free]):
+        pass
+    with executor(1, None, [fixed, fixed]):
+        pass

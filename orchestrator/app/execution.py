@@ -149,8 +149,19 @@ def abandon(pool: Executor, futures: Iterable[Future] = ()) -> None:
 
 
 @contextlib.contextmanager
-def executor(workers: int = 1, scheduler: str | None = None) -> Iterator[Executor]:
-    """The executor for ``--workers N`` / ``--scheduler ADDRESS``."""
+def executor(workers: int = 1, scheduler: str | None = None,
+             cases: Iterable = ()) -> Iterator[Executor]:
+    """The executor for ``--workers N`` / ``--scheduler ADDRESS``; with runs in parallel, a
+    spec error for any of ``cases`` whose backend can serve only one run at a time (its
+    ``one_run_at_a_time``: an external solver on a fixed socket port)."""
+    if scheduler or workers > 1:
+        for c in cases:
+            if getattr(c.backend, "one_run_at_a_time", False):
+                how = "--scheduler" if scheduler else f"--workers {workers}"
+                raise SpecError(f"{c.name}: backend.address: the fixed port of "
+                                f"{c.backend.address} serves one run at a time, not runs in "
+                                f"parallel ({how}); use port 0 (a free port per run, given to "
+                                "the peer as {address}) or --workers 1")
     if scheduler:
         try:
             from dask.distributed import Client

@@ -104,6 +104,11 @@ class ExternalBackendSpec(_Strict):
         split_address(v)
         return v
 
+    @property
+    def one_run_at_a_time(self) -> bool:
+        """A fixed socket port: one peer, one run at a time (not two runs in parallel)."""
+        return self.transport == "socket" and split_address(self.address)[1] != 0
+
     @model_validator(mode="after")
     def _reachable(self) -> ExternalBackendSpec:
         if self.transport == "pipe" and not self.command:
