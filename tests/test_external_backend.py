@@ -441,3 +441,25 @@ def test_a_fixed_socket_port_is_refused_for_runs_in_parallel(case, tmp_path):
         pass
     with executor(1, None, [fixed, fixed]):
         pass
+
+
+def test_the_peers_stderr_is_logged_at_debug_level_when_it_is_finalized(case, tmp_path,
+                                                                         caplog):
+    """What a solver writes to its stderr (its log) is shown with ``foldwing -v``: the last
+    lines, control characters escaped, once the peer is finalized, also after a good run."""
+    import logging
+
+    peer = tmp_path / "peer.py"
+    peer.write_text("import sys\n"
+                    "for k in range(30):\n"
+                    "    print(f'solver log line {k}', file=sys.stderr)\n"
+                    "print('\\x1b[31mred\\x1b[0m', file=sys.stderr, flush=True)\n"
+                    + BAD_PEER.replace("mode, n = sys.argv[1], 0", "mode, n = 'ok', 0"))
+    spec = with_backend(case, {"kind": "external", "command": (sys.executable, str(peer))})
+    with caplog.at_level(logging.DEBUG, logger="orchestrator.cosim.external"):
+        r = run_case(spec)
+    assert r.outcome == "deployed"   # zero moments (vacuum), the paper's torques
+    said = [rec.getMessage() for rec in caplog.records
+            if rec.getMessage().startswith("external peer stderr: ")]
+    assert said == [f"external peer stderr: solver log line {k}" for k in range(11, 30)] + [
+        "external peer stderr: \\x1b[31mred\\x1b[0m"]

@@ -35,6 +35,7 @@ from .lifecycle import BackendSetup, LoadState
 
 log = logging.getLogger(__name__)
 FINALIZE_WAIT = 5.0        # [s] for the peer's bye and its exit after finalize
+STDERR_LINES = 20          # of the peer's stderr, logged at debug level when it is finalized
 
 
 class ExternalBackend:
@@ -130,7 +131,9 @@ class ExternalBackend:
             if self.process is not None and self.process.poll() is None:
                 self.process.kill()
                 self.process.wait()
-            if self._stderr is not None:
+            if self._stderr is not None:   # what the peer said, for ``foldwing -v``
+                for line in self._stderr_lines(STDERR_LINES):
+                    log.debug("external peer stderr: %s", one_line(line, 300))
                 self._stderr.close()
                 self._stderr = None
 
@@ -213,9 +216,14 @@ class ExternalBackend:
         return f" (peer {how}{self._stderr_tail()})"
 
     def _stderr_tail(self) -> str:
+        lines = self._stderr_lines(1)
+        return f": {one_line(lines[-1], 160)}" if lines else ""
+
+    def _stderr_lines(self, n: int) -> list[str]:
+        """The last ``n`` non-blank lines the peer wrote to its stderr (from its last 16 kB)."""
         if self._stderr is None:
-            return ""
-        self._stderr.seek(max(0, os.fstat(self._stderr.fileno()).st_size - 2000))
+            return []
+        self._stderr.seek(max(0, os.fstat(self._stderr.fileno()).st_size - 16384))
         lines = [ln for ln in self._stderr.read().decode("utf-8", "replace").splitlines()
                  if ln.strip()]
-        return f": {one_line(lines[-1], 160)}" if lines else ""
+        return lines[-n:]
