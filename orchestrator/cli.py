@@ -11,6 +11,7 @@ stderr through :mod:`logging`, their level set by ``-v``/``-q`` (:mod:`orchestra
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
 import functools
 import logging
@@ -699,12 +700,16 @@ def console() -> None:
     """
     global _finished
     _finished = None
+    # the last exit handler (atexit runs them last registered first): Ctrl-C is ignored from
+    # there on, as Python's own finalization resets a Python-level handler to the default
+    # (death by SIGINT) before the process ends
+    atexit.register(signal.signal, signal.SIGINT, signal.SIG_IGN)
     try:
         code = main()
-    except KeyboardInterrupt:   # it landed between the command's end and main's return
+        # the interpreter's own teardown (thread joins, exit handlers) still follows
+        signal.signal(signal.SIGINT, lambda signum, frame: _after_the_end(_finished))
+    except KeyboardInterrupt:   # it landed between the command's end and the line above
         _after_the_end(_finished)
-    # the interpreter's own teardown (thread joins, exit handlers) still follows
-    signal.signal(signal.SIGINT, lambda signum, frame: _after_the_end(_finished))
     sys.exit(code)
 
 

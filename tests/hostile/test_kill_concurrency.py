@@ -182,9 +182,11 @@ def test_two_ingests_on_one_file(tmp_path):
 
 @pytest.mark.parametrize("workers", [1, 2])
 def test_ctrl_c_after_the_end_exits_with_the_commands_code(workers, tmp_path):
-    """Ctrl-C the moment the summary is printed lands in the process's teardown: the command's
-    own exit code (0) and one line, not a traceback or death by SIGINT (which it was, rc -2),
-    and the results file is whole."""
+    """Ctrl-C the moment the summary is printed: in the process's teardown it exits with the
+    command's own code (0) and one line, not a traceback or death by SIGINT (which it was, rc
+    -2); if it lands before the command has returned (between its last print and its return),
+    as an interrupt (130, 'finished results are kept'). Either way the results file is
+    whole."""
     out = tmp_path / "m.h5"
     proc = _start("mintorque", REPO / "cases" / "paper" / "synchronous_40.yaml", "--backend",
                   "vacuum", "--grid", "5", "--out", out, "--workers", workers, "--no-progress")
@@ -193,7 +195,10 @@ def test_ctrl_c_after_the_end_exits_with_the_commands_code(workers, tmp_path):
             proc.send_signal(signal.SIGINT)
             break
     stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 0, stderr
     assert "Traceback" not in stderr
+    assert (proc.returncode, stderr.strip().splitlines()) in (
+        (0, ["interrupted after the command ended; its results are complete"]),
+        (0, []),   # it had exited before the signal came
+        (130, ["warning: interrupted: finished results are kept"])), (proc.returncode, stderr)
     with h5py.File(out, "r") as f:   # whole: it opens and holds its search
         assert len(f["mintorque"]) == 1
