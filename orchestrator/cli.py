@@ -686,8 +686,7 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, previous)
 
 
-#: the exit code of the command that ended in this process (None while it runs, or if it was
-#: interrupted)
+#: the exit code of the command that ended in this process (None while it runs)
 _finished: int | None = None
 
 
@@ -705,30 +704,32 @@ def console() -> None:
     # (death by SIGINT) before the process ends
     atexit.register(signal.signal, signal.SIGINT, signal.SIG_IGN)
     try:
-        code = main()
-        # the interpreter's own teardown (thread joins, exit handlers) still follows
+        code = _finished = main()
+        # the interpreter's own teardown (thread joins, exit handlers) follows
         signal.signal(signal.SIGINT, lambda signum, frame: _after_the_end(_finished))
-    except KeyboardInterrupt:   # it landed between the command's end and the line above
+        sys.stdout.flush()   # the summary reaches a pipe now, not in that teardown
+    except KeyboardInterrupt:   # it landed between the command's end and the lines above
         _after_the_end(_finished)
     sys.exit(code)
 
 
 def _after_the_end(code: int | None) -> None:
     """Exit now: with ``code`` if the command had ended, else as interrupted (130)."""
-    with contextlib.suppress(OSError, ValueError):   # stdout or stderr may be a closed pipe
+    # stdout may be a closed pipe, or in the middle of the flush this signal interrupted
+    # (RuntimeError: reentrant call)
+    with contextlib.suppress(OSError, ValueError, RuntimeError):
         sys.stdout.flush()
-        os.write(2, b"interrupted after the command ended; its results are complete\n"
-                 if code is not None else b"interrupted: finished results are kept\n")
+    with contextlib.suppress(OSError):
+        os.write(2, b"interrupted: finished results are kept\n" if code is None else
+                 f"interrupted after the command ended (exit code {code})\n".encode())
     os._exit(130 if code is None else code)
 
 
 def _dispatch(args) -> int:
     """Run the command; map its errors to one line and an exit code."""
     global _finished
-    code = _command(args)
-    if code not in (130, 143):
-        _finished = code
-    return code
+    _finished = _command(args)
+    return _finished
 
 
 def _command(args) -> int:

@@ -463,3 +463,20 @@ def test_the_peers_stderr_is_logged_at_debug_level_when_it_is_finalized(case, tm
             if rec.getMessage().startswith("external peer stderr: ")]
     assert said == [f"external peer stderr: solver log line {k}" for k in range(11, 30)] + [
         "external peer stderr: \\x1b[31mred\\x1b[0m"]
+
+
+def test_reproduce_refuses_a_fixed_socket_port_with_its_two_workers(tmp_path):
+    """``reproduce`` runs its searches on two workers by default: a study whose backend is an
+    external solver on a fixed port is refused before anything is written."""
+    from orchestrator.app.reproduce import reproduce
+
+    cases = tmp_path / "cases"
+    shutil.copytree(REPO / "cases" / "paper", cases)
+    study = yaml.safe_load((cases / "study.yaml").read_text())
+    study["backend"] = {"kind": "external", "transport": "socket", "address": "127.0.0.1:47124",
+                        "command": [*PANEL_PEER, "--connect", "{address}"]}
+    (cases / "study.yaml").write_text(yaml.safe_dump(study))
+    with pytest.raises(SpecError, match="serves one run at a time, not runs in parallel "
+                                        r"\(--workers 2\)"):
+        reproduce(tmp_path / "out", workers=2, cases_dir=str(cases), progress=False)
+    assert not (tmp_path / "out").exists()

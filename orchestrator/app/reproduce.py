@@ -62,18 +62,18 @@ def reproduce(out: Path, *, workers: int = 2, scheduler: str | None = None,
     d = paper_dir(cases_dir)
     specs = load_cases(d / "study.yaml")
     single = [load_case(p) for p in sorted(d.glob("*_[0-9]*.yaml"))]
-    out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     results = out / "results.h5"
 
     def save(studies) -> None:
+        out.mkdir(parents=True, exist_ok=True)
         with atomic_h5(results) as f:
             f.attrs["reference_yaml"] = (d / "reference.yaml").read_text()
             f.attrs["study"] = "Wang et al. 2023, Aerospace 10(1) 26: 3 modes x 5 airspeeds"
             write_study(f, studies)
 
     try:
-        with executor(workers, scheduler) as pool:
+        with executor(workers, scheduler, specs) as pool:
             studies = run_study(specs, pool, cap=cap, tol=tol, grid=grid, progress=progress,
                                 desc="reproduce", groups=None if scheduler else workers)
     except BaseException as exc:  # Ctrl-C or a failure: keep the finished searches

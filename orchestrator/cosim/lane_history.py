@@ -33,14 +33,19 @@ from .history import BY_NAME, CHANNEL_LIST, ROW
 
 #: one raw row: the chain state y, the joint states, the hinge moments (``lane_kernels.record``)
 RAW: tuple[str, ...] = ROW[1:ROW.index("hinge_moment_aero_2") + 1]
-#: the two-axis float channels in the order ``lane_kernels.channels`` writes them: the pairs of
-#: the chain state y (theta, omega, work_drive, work_aero, work_joint), the hinge moments, the
-#: loads' pairs (alpha, torque_drive, torque_joint, reaction_torque), all as in :data:`ROW`;
-#: then work_gravity, which it integrates
-PAIRS: tuple[str, ...] = (*(
-    name[:-2] for name in ROW
-    if name.endswith("_1") and name[:-2] in BY_NAME
-    and BY_NAME[name[:-2]].columns == 2 and BY_NAME[name[:-2]].dtype == "f8"), "work_gravity")
+#: the two-axis float channels in the order ``lane_kernels.channels`` writes them (its slots
+#: are fixed there, and numba checks no bounds): the pairs of the chain state y (theta, omega,
+#: work_drive, work_aero, work_joint), the hinge moments, the loads' pairs (alpha,
+#: torque_drive, torque_joint, reaction_torque), all as in :data:`ROW`; then work_gravity,
+#: which it integrates
+PAIRS: tuple[str, ...] = ("theta", "omega", "work_drive", "work_aero", "work_joint",
+                          "hinge_moment_aero", "alpha", "torque_drive", "torque_joint",
+                          "reaction_torque", "work_gravity")
+_IN_ROW = tuple(name[:-2] for name in ROW if name.endswith("_1") and name[:-2] in BY_NAME
+                and BY_NAME[name[:-2]].columns == 2 and BY_NAME[name[:-2]].dtype == "f8")
+if PAIRS != (*_IN_ROW, "work_gravity") or len(RAW) != 14:   # a changed ROW: change the kernels
+    raise RuntimeError(f"lane_kernels.record/channels write {PAIRS} from 14 raw values; the "
+                       f"row has {_IN_ROW} + work_gravity from {len(RAW)}")
 SLOT: dict[str, int] = {name: k for k, name in enumerate(PAIRS)}
 #: channels that are constant in an explicit batch (one backend query per step, no residual)
 _EXPLICIT = {"coupling_iterations": 1, "coupling_residual": 0}
@@ -74,7 +79,8 @@ class LaneHistory:
     def arrays(self, k: int) -> dict[str, np.ndarray]:
         """Chunk lane k's ``RunResult.arrays``: those of :func:`history_arrays` (``t`` and every
         channel of :data:`CHANNEL_LIST`, in its dtype, each C-contiguous). The two-axis float
-        channels are views of one (len(PAIRS), n, 2) block of the lane's own."""
+        channels are views of one (len(PAIRS), n, 2) block of the lane's own (keeping one of
+        them keeps that block, not the chunk's)."""
         n = int(self.rows[k])
         pairs = np.empty((len(PAIRS), n, 2))
         blocks = {"energy": np.empty(n), "joint_status": np.empty((n, 2), np.int8)}

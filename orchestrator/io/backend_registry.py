@@ -49,7 +49,9 @@ def register_backend(kind: str, spec_model: type, factory: Factory) -> None:
 def retries_failed_runs(kind: str) -> bool:
     """Whether a resumed sweep runs the failed cases of backend ``kind`` again: its spec
     model's ``RETRY_FAILED_RUNS`` (default False: a failed run is the case's answer; unknown
-    kinds, e.g. of a file made elsewhere, too)."""
+    kinds, e.g. of a file made elsewhere, too). A stored case names its backend by
+    ``Backend.name``, which for every kind registered here is the kind itself: a plugin's
+    backend must keep the two equal for its ``RETRY_FAILED_RUNS`` to apply."""
     model = BACKENDS.get(kind, (None,))[0]
     return bool(getattr(model, "RETRY_FAILED_RUNS", False))
 

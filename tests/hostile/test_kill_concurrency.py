@@ -180,16 +180,23 @@ def test_two_ingests_on_one_file(tmp_path):
         assert len(f["cases"]) == 6
 
 
+@pytest.mark.parametrize("unbuffered", [False, True])
 @pytest.mark.parametrize("workers", [1, 2])
-def test_ctrl_c_after_the_end_exits_with_the_commands_code(workers, tmp_path):
+def test_ctrl_c_after_the_end_exits_with_the_commands_code(workers, unbuffered, tmp_path):
     """Ctrl-C the moment the summary is printed: in the process's teardown it exits with the
     command's own code (0) and one line, not a traceback or death by SIGINT (which it was, rc
     -2); if it lands before the command has returned (between its last print and its return),
     as an interrupt (130, 'finished results are kept'). Either way the results file is
     whole."""
     out = tmp_path / "m.h5"
-    proc = _start("mintorque", REPO / "cases" / "paper" / "synchronous_40.yaml", "--backend",
-                  "vacuum", "--grid", "5", "--out", out, "--workers", workers, "--no-progress")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    if unbuffered:   # the summary line arrives as it is printed, not at the final flush
+        env["PYTHONUNBUFFERED"] = "1"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "orchestrator", "mintorque",
+         str(REPO / "cases" / "paper" / "synchronous_40.yaml"), "--backend", "vacuum", "--grid",
+         "5", "--out", str(out), "--workers", str(workers), "--no-progress"],
+        cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     for line in proc.stdout:
         if line.startswith("written to"):
             proc.send_signal(signal.SIGINT)
@@ -197,7 +204,7 @@ def test_ctrl_c_after_the_end_exits_with_the_commands_code(workers, tmp_path):
     stdout, stderr = proc.communicate(timeout=60)
     assert "Traceback" not in stderr
     assert (proc.returncode, stderr.strip().splitlines()) in (
-        (0, ["interrupted after the command ended; its results are complete"]),
+        (0, ["interrupted after the command ended (exit code 0)"]),
         (0, []),   # it had exited before the signal came
         (130, ["warning: interrupted: finished results are kept"])), (proc.returncode, stderr)
     with h5py.File(out, "r") as f:   # whole: it opens and holds its search
