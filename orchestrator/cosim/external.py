@@ -131,8 +131,10 @@ class ExternalBackend:
             if self.process is not None and self.process.poll() is None:
                 self.process.kill()
                 self.process.wait()
-            if self._stderr is not None:   # what the peer said, for ``foldwing -v``
-                for line in self._stderr_lines(STDERR_LINES):
+            if self._stderr is not None:
+                # what the peer said, for ``foldwing -v`` (read only then)
+                tail = self._stderr_lines(STDERR_LINES) if log.isEnabledFor(logging.DEBUG) else []
+                for line in tail:
                     log.debug("external peer stderr: %s", one_line(line, 300))
                 self._stderr.close()
                 self._stderr = None
