@@ -34,6 +34,7 @@ from .cli_options import (
     results_writer_of,
 )
 from .errors import BusyError, SpecError
+from .io.openfoam_mesh import LEVELS as MESH_LEVELS
 from .logs import configure, level_of
 
 log = logging.getLogger(__name__)
@@ -677,7 +678,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--benchmarks", action="store_true",
                    help="the flat-plate benchmarks against published data instead of the "
                    "wing study")
-    p.add_argument("--level", choices=("tiny", "coarse", "medium", "fine"), default="coarse",
+    p.add_argument("--level", choices=tuple(MESH_LEVELS), default="coarse",
                    help="mesh level of the benchmarks")
     p.add_argument("--table", metavar="CSV",
                    help="only print the tables of a study's poses.csv or a benchmarks.csv")

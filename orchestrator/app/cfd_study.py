@@ -8,8 +8,11 @@ with residualControl when attached, pimpleFoam averaged over shedding periods wh
 
 * two poses again at 40 m/s, where the hinge moments should scale with V^2 (Reynolds effects
   aside);
-* two poses on the medium and fine meshes (one refinement ratio for the whole mesh): the grid
-  convergence index (Roache; :mod:`orchestrator.uq.gci`) of C_N and Q1;
+* two poses on four more mesh levels, two below the study's coarse mesh and two above (one
+  refinement ratio for the whole mesh): the grid convergence index (Roache;
+  :mod:`orchestrator.uq.gci`) of C_N and Q1 for each three-level set of :data:`TRIPLETS` --
+  the coarse mesh as the finest of xxcoarse / xcoarse / coarse (the uncertainty of the
+  numbers in the pose table), and fine of coarse / medium / fine;
 * the fixed-first path's in-plane poses, where the load is skin friction, against flat-plate
   friction (laminar Blasius and turbulent power law).
 
@@ -54,7 +57,11 @@ SCALING_POSES = ((80.0, 80.0), (45.0, 0.0))
 SCALING_AIRSPEED = 40.0
 #: poses of the grid convergence index (20 m/s): attached, and the recommended mode's path
 CONVERGENCE_POSES = ((80.0, 80.0), (45.0, 0.0))
-LEVELS = ("coarse", "medium", "fine")
+#: the study's mesh levels: every pose on STUDY_LEVEL, the convergence poses on the others
+STUDY_LEVEL = "coarse"
+LEVELS = ("coarse", "xcoarse", "xxcoarse", "medium", "fine")
+#: three-level sets of one ratio (finest first) for the grid convergence index
+TRIPLETS = (("coarse", "xcoarse", "xxcoarse"), ("fine", "medium", "coarse"))
 #: the fixed-first path's in-plane poses (zero incidence): skin friction only
 FRICTION_POSES = ((0.0, 60.0), (60.0, 90.0))
 MAX_ITERATIONS = 3000
@@ -74,7 +81,8 @@ def path_of(t1: float, t2: float) -> str:
 
 def study_specs(ranks: int):
     """The study's cases: ``paper_coarse`` (every pose at 20 m/s, the scaling poses at
-    40 m/s: one case, so one mesh designed at 20 m/s), ``paper_medium``, ``paper_fine``."""
+    40 m/s: one case, so one mesh designed at 20 m/s), then ``paper_<level>`` with the
+    convergence poses for the other :data:`LEVELS` (cheapest first)."""
     from ..io.spec import load_case
     from .reproduce import default_paper_dir
 
@@ -87,8 +95,8 @@ def study_specs(ranks: int):
         key=lambda pose: order.get(pose, len(order)))]
     poses += [{"theta1_deg": t1, "theta2_deg": t2, "airspeed": SCALING_AIRSPEED}
               for t1, t2 in SCALING_POSES]
-    specs = [base.replace(name="paper_coarse", openfoam={"mesh": "coarse", "poses": poses,
-                                                         **common})]
+    specs = [base.replace(name=f"paper_{STUDY_LEVEL}",
+                          openfoam={"mesh": STUDY_LEVEL, "poses": poses, **common})]
     conv = [{"theta1_deg": t1, "theta2_deg": t2} for t1, t2 in CONVERGENCE_POSES]
     for level in LEVELS[1:]:
         specs.append(base.replace(name=f"paper_{level}",
@@ -234,7 +242,7 @@ def study_table(csv_path: Path) -> str:
            "Q1 CFD +- se / panel [N*m] | Q2 CFD +- se / panel [N*m] | C_N CFD / panel | "
            "y+ min-max (mean) | wall [s] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        if r["mesh"] != "coarse":
+        if r["mesh"] != STUDY_LEVEL:
             continue
         se1 = f" +- {r['Q1 se [N*m]']}" if r["Q1 se [N*m]"] else ""
         se2 = f" +- {r['Q2 se [N*m]']}" if r["Q2 se [N*m]"] else ""
@@ -250,7 +258,7 @@ def study_table(csv_path: Path) -> str:
     out += ["", "| pose [deg] | Q1 at 40 / 20 m/s (V^2: 4) | C_N at 40 / 20 m/s (1) |",
             "|---|---|---|"]
     for t1, t2 in SCALING_POSES:
-        sel = {r["airspeed [m/s]"]: r for r in done if r["mesh"] == "coarse"
+        sel = {r["airspeed [m/s]"]: r for r in done if r["mesh"] == STUDY_LEVEL
                and (float(r["theta1 [deg]"]), float(r["theta2 [deg]"])) == (t1, t2)}
         if {"20", "40"} <= set(sel) and float(sel["20"]["Q1 cfd [N*m]"]) != 0 \
                 and float(sel["20"]["CN cfd [-]"]) != 0:
@@ -259,32 +267,33 @@ def study_table(csv_path: Path) -> str:
             out.append(f"| {t1:g}, {t2:g} | {q:.3f} | {c:.3f} |")
         else:
             out.append(f"| {t1:g}, {t2:g} | not run | not run |")
-    out += ["", "| pose [deg] | quantity | coarse / medium / fine | cells | order | "
-            "extrapolated | GCI fine |", "|---|---|---|---|---|---|---|"]
+    out += ["", "| pose [deg] | quantity | levels (finest first) | values | cells | order | "
+            "extrapolated | GCI of the finest |", "|---|---|---|---|---|---|---|---|"]
     for t1, t2 in CONVERGENCE_POSES:
         sel = {r["mesh"]: r for r in done if r["airspeed [m/s]"] == "20"
                and (float(r["theta1 [deg]"]), float(r["theta2 [deg]"])) == (t1, t2)}
-        for quantity in ("CN cfd [-]", "Q1 cfd [N*m]"):
-            vals = " / ".join(sel[lv][quantity] if lv in sel else "-" for lv in LEVELS)
-            cells = " / ".join(sel[lv]["cells [-]"] if lv in sel else "-" for lv in LEVELS)
-            note = "| - | - | needs all three levels |"
-            if all(lv in sel for lv in LEVELS):
-                f = [float(sel[lv][quantity]) for lv in LEVELS]
-                n = [float(sel[lv]["cells [-]"]) for lv in LEVELS]
-                g = grid_convergence(f[2], f[1], f[0], effective_ratio(n[2], n[1]),
-                                     effective_ratio(n[1], n[0]))
-                note = (f"| {g.p:.2f} | {g.extrapolated:.4g} | {100 * g.gci_fine:.1f} % |"
-                        if g.kind == "monotone" else f"| - | - | {g.kind} |")
-            out.append(f"| {t1:g}, {t2:g} | {quantity.split(' ')[0]} | {vals} | {cells} "
-                       f"{note}")
+        for levels in TRIPLETS:
+            for quantity in ("CN cfd [-]", "Q1 cfd [N*m]"):
+                vals = " / ".join(sel[lv][quantity] if lv in sel else "-" for lv in levels)
+                cells = " / ".join(sel[lv]["cells [-]"] if lv in sel else "-" for lv in levels)
+                note = "| - | - | needs all three levels |"
+                if all(lv in sel for lv in levels):
+                    f = [float(sel[lv][quantity]) for lv in levels]
+                    n = [float(sel[lv]["cells [-]"]) for lv in levels]
+                    g = grid_convergence(f[0], f[1], f[2], effective_ratio(n[0], n[1]),
+                                         effective_ratio(n[1], n[2]))
+                    note = (f"| {g.p:.2f} | {g.extrapolated:.4g} | {100 * g.gci_fine:.1f} % |"
+                            if g.kind == "monotone" else f"| - | - | {g.kind} |")
+                out.append(f"| {t1:g}, {t2:g} | {quantity.split(' ')[0]} | "
+                           f"{' / '.join(levels)} | {vals} | {cells} {note}")
     out += ["", "| pose [deg] | friction CFD [N] | laminar (Blasius) [N] | turbulent [N] | "
             "CFD / laminar | CFD / turbulent |", "|---|---|---|---|---|---|"]
     specs = {s.openfoam.mesh: s for s in study_specs(1)}
     for t1, t2 in FRICTION_POSES:
-        r = next((r for r in done if r["mesh"] == "coarse" and r["airspeed [m/s]"] == "20"
+        r = next((r for r in done if r["mesh"] == STUDY_LEVEL and r["airspeed [m/s]"] == "20"
                   and (float(r["theta1 [deg]"]), float(r["theta2 [deg]"])) == (t1, t2)), None)
-        flow = pose_flow(specs["coarse"], t1, t2, AIRSPEED)
-        lam, turb = friction_estimate(specs["coarse"], flow)
+        flow = pose_flow(specs[STUDY_LEVEL], t1, t2, AIRSPEED)
+        lam, turb = friction_estimate(specs[STUDY_LEVEL], flow)
         if r and r["friction [N]"]:
             f = float(r["friction [N]"])
             out.append(f"| {t1:g}, {t2:g} | {f:.4g} | {lam:.4g} | {turb:.4g} | "

@@ -29,15 +29,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from scipy.optimize import brentq
-
 from ..errors import SpecError
 
 #: one refinement ratio, applied to every section of the mesh per level (Celik et al. 2008
 #: recommend > 1.3 for a grid convergence index)
 REFINEMENT_RATIO = 1.3
-#: mesh levels as powers of REFINEMENT_RATIO from fine (tiny: smoke tests only)
-LEVELS = {"tiny": -5, "coarse": -2, "medium": -1, "fine": 0}
+#: mesh levels as powers of REFINEMENT_RATIO from fine, coarsest first (tiny: smoke tests
+#: only; xxcoarse and xcoarse: the two levels below coarse of its grid convergence index)
+LEVELS = {"tiny": -5, "xxcoarse": -4, "xcoarse": -3, "coarse": -2, "medium": -1, "fine": 0}
 EDGE_CELLS_PER_CHORD = 24.0
 MID_CHORD_CELLS = 8.0
 MID_SPAN_CHORDS = 0.5
@@ -118,6 +117,8 @@ def _exact(length: float, first: float, cells: int) -> Section:
     lo, hi = (1.0 + 1e-12, 2.0) if cells * first < length else (1e-3, 1.0 - 1e-12)
     while f(hi) * f(lo) > 0 and hi < 1e3:
         hi *= 2.0
+    from scipy.optimize import brentq  # here: the CLI reads LEVELS at start-up
+
     g = brentq(f, lo, hi, xtol=1e-14, rtol=1e-14)
     return Section(length, cells, g ** (cells - 1))
 

@@ -7,6 +7,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, field_validator, model_validator
 
+from .openfoam_mesh import LEVELS as MESH_LEVELS
 from .spec_base import Name, _Strict
 
 # Words of the Fluent TUI: at a prompt they act as commands, so they never name a zone.
@@ -111,11 +112,12 @@ class OpenFoamMotion(_Strict):
 class OpenFoamSpec(_Strict):
     """Settings of generated OpenFOAM cases (``foldwing generate --solver openfoam``).
 
-    ``mesh``: block-structured box around the plate (a zero-thickness baffle), cells per chord
-    tiny 4 (smoke tests only), coarse 8, medium 12, fine 18; ``iterations`` of steady
-    simpleFoam, forces averaged over the last ``average_last`` of them; ``ranks`` MPI
-    processes; ``time_limit_minutes`` per run (the run is stopped and reported after it);
-    ``motion``: also a prescribed-motion run (:class:`OpenFoamMotion`).
+    ``mesh``: block-structured box around the plate (a zero-thickness baffle), one of
+    :data:`~orchestrator.io.openfoam_mesh.LEVELS` (tiny: smoke tests only; every level
+    refines the next coarser one by one ratio, :mod:`orchestrator.io.openfoam_mesh`);
+    ``iterations`` of steady simpleFoam, forces averaged over the last ``average_last`` of
+    them; ``ranks`` MPI processes; ``time_limit_minutes`` per run (the run is stopped and
+    reported after it); ``motion``: also a prescribed-motion run (:class:`OpenFoamMotion`).
 
     ``regime``: the solver of each static pose: ``auto`` steady simpleFoam (with
     residualControl) up to 12 deg incidence, transient pimpleFoam above
@@ -124,7 +126,7 @@ class OpenFoamSpec(_Strict):
     of the air over the plate and averages over ``average_periods`` estimated shedding periods.
     """
 
-    mesh: Literal["tiny", "coarse", "medium", "fine"] = "coarse"
+    mesh: Literal[tuple(MESH_LEVELS)] = "coarse"  # type: ignore[valid-type]
     poses: Annotated[tuple[StaticPose, ...], Field(max_length=64)] = (
         StaticPose(theta1_deg=0.0, theta2_deg=0.0),)
     iterations: Annotated[int, Field(ge=1, le=100000)] = 500

@@ -19,12 +19,14 @@ from orchestrator.app.cfd_study import (
     LEVELS,
     PATH_POSES,
     SCALING_POSES,
+    TRIPLETS,
     friction_estimate,
     study_specs,
     study_table,
 )
 from orchestrator.errors import SpecError
 from orchestrator.io.openfoam import design_airspeed, mesh_of, pose_flow
+from orchestrator.io.openfoam_mesh import LEVELS as MESH_LEVELS
 from orchestrator.io.openfoam_regime import incidence_deg
 
 
@@ -90,23 +92,27 @@ def _write(path, rows, columns=COLUMNS):
 
 
 def test_study_table_gci_of_a_power_law_series_and_the_v2_ratio(tmp_path):
-    """f(h) = f0 + C h^2 on cell counts 1000 / 2197 / 4826.809 (ratio 1.3 in h): the table's
-    order is 2.00 and its extrapolation f0; GCI = 1.25 |f1 - f2| / f1 / (r^p - 1)."""
+    """f(h) = f0 + C h^2 with h = r^-power (r = 1.3) on every study level, cell counts
+    scaled by r^3 per level: each three-level set's order is 2.00, its extrapolation f0, and
+    GCI = 1.25 |f1 - f2| / f1 / (r^p - 1) for its finest level f1."""
     f0, C, r = 0.62, 0.3, 1.3
-    cells = [1000.0, 1000.0 * r ** 3, 1000.0 * r ** 6]
-    h = [1.0, 1 / r, 1 / r ** 2]
-    f = [f0 + C * x ** 2 for x in h]
-    rows = [_row(mesh=lv, **{"cells [-]": f"{n:.10g}", "CN cfd [-]": f"{v:.12g}",
-                             "Q1 cfd [N*m]": f"{10 * v:.12g}"})
-            for lv, n, v in zip(LEVELS, cells, f)]
+    power = {lv: MESH_LEVELS[lv] for lv in LEVELS}
+    f = {lv: f0 + C * r ** (-2 * k) for lv, k in power.items()}
+    cells = {lv: 1000.0 * r ** (3 * (k + 4)) for lv, k in power.items()}
+    rows = [_row(mesh=lv, **{"cells [-]": f"{cells[lv]:.10g}", "CN cfd [-]": f"{f[lv]:.12g}",
+                             "Q1 cfd [N*m]": f"{10 * f[lv]:.12g}"}) for lv in LEVELS]
     rows.append(_row(**{"airspeed [m/s]": "40", "Q1 cfd [N*m]": "4.1", "CN cfd [-]": "1.02"}))
     text = study_table(_write(tmp_path / "poses.csv", rows))
-    gci = 1.25 * abs(f[2] - f[1]) / f[2] / (r ** 2 - 1)
-    assert f"| 80, 80 | CN | {f[0]:.12g} / {f[1]:.12g} / {f[2]:.12g} |" in text
-    line = next(x for x in text.splitlines() if x.startswith("| 80, 80 | CN |"))
-    assert line.endswith(f"| 2.00 | {f0:.4g} | {100 * gci:.1f} % |")
-    assert f"| 80, 80 | {4.1 / (10 * f[0]):.3f} | {1.02 / f[0]:.3f} |" in text
-    assert "| 45, 0 | CN | - / - / - |" in text and "needs all three levels" in text
+    assert len(TRIPLETS) == 2 and {lv for t in TRIPLETS for lv in t} == set(LEVELS)
+    for levels in TRIPLETS:
+        a, b, c = (f[lv] for lv in levels)
+        gci = 1.25 * abs(b - a) / a / (r ** 2 - 1)
+        head = f"| 80, 80 | CN | {' / '.join(levels)} | {a:.12g} / {b:.12g} / {c:.12g} |"
+        line = next(x for x in text.splitlines() if x.startswith(head))
+        assert line.endswith(f"| 2.00 | {f0:.4g} | {100 * gci:.1f} % |")
+    assert f"| 80, 80 | {4.1 / (10 * f['coarse']):.3f} | {1.02 / f['coarse']:.3f} |" in text
+    assert "| 45, 0 | CN | coarse / xcoarse / xxcoarse | - / - / - |" in text
+    assert "needs all three levels" in text
 
 
 def test_study_table_refuses_a_foreign_csv(tmp_path):

@@ -89,7 +89,7 @@ def test_mesh_levels_and_stated_cell_counts():
         counts[level] = m.cells
         # the plate's edges are block boundaries: the plate's faces are mesh faces
         assert np.allclose([m.x[1], m.x[2], m.z[1], m.z[2]], [-0.1875, 0.0625, 0.03, 1.453])
-    assert counts["tiny"] < counts["coarse"] < counts["medium"] < counts["fine"]
+    assert [counts[lv] for lv in LEVELS] == sorted(counts.values())    # coarsest first
 
 
 @pytest.mark.parametrize("changes, message", [

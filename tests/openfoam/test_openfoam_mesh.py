@@ -76,19 +76,23 @@ def test_wall_cells_meet_the_y_plus_target_at_the_design_airspeed():
     assert wall_y_plus(m, 20.0, 0.25, NU) == pytest.approx(WALL_Y_PLUS, rel=1e-9)
 
 
-@pytest.mark.parametrize("level", ["coarse", "medium", "fine"])
-@pytest.mark.parametrize("airspeed", [20.0, 40.0])
+@pytest.mark.parametrize("level, airspeed", [
+    *[(lv, v) for lv in ("coarse", "medium", "fine") for v in (20.0, 40.0)],
+    ("xcoarse", 20.0), ("xxcoarse", 20.0)])
 def test_study_levels_stay_in_the_wall_function_band(level, airspeed):
-    """The study's meshes (designed at 20 m/s) keep y+ in the log layer, 30-100, at 20 and
-    40 m/s on every study level."""
+    """The study's meshes (designed at 20 m/s) keep y+ in the log layer, 30-100, on every
+    level at the airspeeds it runs: 20 and 40 m/s from coarse up, 20 m/s below (the grid
+    convergence levels)."""
     m = mesh_of(_paper(20.0), level)
     assert 30.0 <= wall_y_plus(m, airspeed, 0.25, NU) <= 100.0
 
 
 def test_one_refinement_ratio_for_the_whole_mesh():
     spec = _paper(20.0)
-    meshes = {lvl: mesh_of(spec, lvl) for lvl in ("coarse", "medium", "fine")}
-    for a, b in (("coarse", "medium"), ("medium", "fine")):
+    order = ("xxcoarse", "xcoarse", "coarse", "medium", "fine")
+    assert [LEVELS[lv] for lv in order] == list(range(-4, 1))
+    meshes = {lvl: mesh_of(spec, lvl) for lvl in order}
+    for a, b in zip(order, order[1:]):
         ma, mb = meshes[a], meshes[b]
         # every segment of every direction, growth blocks included, refined by the ratio
         for sa, sb in zip((*ma.sx, *ma.sy, *ma.sz), (*mb.sx, *mb.sy, *mb.sz)):
