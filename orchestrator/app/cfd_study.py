@@ -13,6 +13,9 @@ with residualControl when attached, pimpleFoam averaged over shedding periods wh
   :mod:`orchestrator.uq.gci`) of C_N and Q1 for each three-level set of :data:`TRIPLETS` --
   the coarse mesh as the finest of xxcoarse / xcoarse / coarse (the uncertainty of the
   numbers in the pose table), and fine of coarse / medium / fine;
+* two poses with the wing as a slab of the planform's thickness (20 % of the chord, square
+  edges) instead of the zero-thickness baffle, on the study mesh: what the idealisation of
+  both models costs;
 * the fixed-first path's in-plane poses, where the load is skin friction, against flat-plate
   friction (laminar Blasius and turbulent power law).
 
@@ -62,12 +65,15 @@ STUDY_LEVEL = "coarse"
 LEVELS = ("coarse", "xcoarse", "xxcoarse", "medium", "fine")
 #: three-level sets of one ratio (finest first) for the grid convergence index
 TRIPLETS = (("coarse", "xcoarse", "xxcoarse"), ("fine", "medium", "coarse"))
+#: poses run again with the wing as a slab (study mesh, 20 m/s)
+SLAB_POSES = ((80.0, 80.0), (45.0, 0.0))
+PLATES = ("baffle", "slab")
 #: the fixed-first path's in-plane poses (zero incidence): skin friction only
 FRICTION_POSES = ((0.0, 60.0), (60.0, 90.0))
 MAX_ITERATIONS = 3000
 AVERAGE_LAST = 100
 TIME_LIMIT_MINUTES = 240.0
-COLUMNS = ("mesh", "cells [-]", "airspeed [m/s]", "path", "theta1 [deg]", "theta2 [deg]",
+COLUMNS = ("mesh", "plate", "cells [-]", "airspeed [m/s]", "path", "theta1 [deg]", "theta2 [deg]",
            "incidence [deg]", "class", "solver", "status", "steps [-]", "window [s]",
            "frequency [Hz]", "Q1 cfd [N*m]", "Q1 se [N*m]", "Q1 panel [N*m]", "Q2 cfd [N*m]",
            "Q2 se [N*m]", "Q2 panel [N*m]", "CN cfd [-]", "CN se [-]", "CN panel [-]",
@@ -101,6 +107,9 @@ def study_specs(ranks: int):
     for level in LEVELS[1:]:
         specs.append(base.replace(name=f"paper_{level}",
                                   openfoam={"mesh": level, "poses": conv, **common}))
+    slab = [{"theta1_deg": t1, "theta2_deg": t2} for t1, t2 in SLAB_POSES]
+    specs.insert(3, base.replace(name=f"paper_{STUDY_LEVEL}_slab", openfoam={
+        "mesh": STUDY_LEVEL, "plate": "slab", "poses": slab, **common}))
     return specs
 
 
@@ -144,8 +153,8 @@ def run_study(out: Path, ranks: int = 2,
         build = m.group(1).strip() if m else ""
     meta = {"openfoam_build": build, "turbulence_model": "k-omega SST, wall functions",
             "ranks": ranks, "refinement_ratio": REFINEMENT_RATIO,
-            "cells": {s.openfoam.mesh: mesh_of(s).cells for s in specs},
-            "first_cell_m": {s.openfoam.mesh: mesh_of(s).first_cell for s in specs},
+            "cells": {s.name: mesh_of(s).cells for s in specs},
+            "first_cell_m": {s.name: mesh_of(s).first_cell for s in specs},
             "status": status}
     (out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
     return out / "poses.csv"
@@ -170,7 +179,8 @@ def _rows(spec, g) -> list[dict[str, str]]:
             return f"{x:{fmt}}" if finished and math.isfinite(x) else ""
 
         rows.append({
-            "mesh": spec.openfoam.mesh, "cells [-]": str(mesh_of(spec).cells),
+            "mesh": spec.openfoam.mesh, "plate": spec.openfoam.plate,
+            "cells [-]": str(mesh_of(spec).cells),
             "airspeed [m/s]": f"{flow.airspeed:g}",
             "path": path_of(pose.theta1_deg, pose.theta2_deg),
             "theta1 [deg]": f"{pose.theta1_deg:g}", "theta2 [deg]": f"{pose.theta2_deg:g}",
@@ -202,11 +212,12 @@ def read_rows(csv_path: Path) -> list[dict[str, str]]:
     if not rows or tuple(rows[0]) != COLUMNS:
         raise SpecError(f"{csv_path}: not a validate-aero poses.csv (columns differ)")
     for line, r in enumerate(rows, start=2):
-        if r["mesh"] not in LEVELS:
-            raise SpecError(f"{csv_path} line {line}: mesh must be one of "
-                            f"{', '.join(LEVELS)}, got {str(r['mesh'])[:40]!r}")
+        for c, allowed in (("mesh", LEVELS), ("plate", PLATES)):
+            if r[c] not in allowed:
+                raise SpecError(f"{csv_path} line {line}: {c} must be one of "
+                                f"{', '.join(allowed)}, got {str(r[c])[:40]!r}")
         for c in COLUMNS:
-            if c in ("mesh", "path", "class", "solver", "status", "window [s]"):
+            if c in ("mesh", "plate", "path", "class", "solver", "status", "window [s]"):
                 continue
             try:
                 float(r[c]) if r[c] else None
@@ -234,7 +245,8 @@ def friction_estimate(spec, flow) -> tuple[float, float]:
 def study_table(csv_path: Path) -> str:
     """Markdown tables of a study ``poses.csv``: panel vs CFD per pose (coarse), the V^2
     check, the grid convergence index, the friction check."""
-    rows = read_rows(csv_path)
+    every = read_rows(csv_path)
+    rows = [r for r in every if r["plate"] == "baffle"]
     # finished runs with loads (a finished run whose loads are not finite has blank cells)
     done = [r for r in rows if r["status"] == "finished" and r["CN cfd [-]"]
             and r["Q1 cfd [N*m]"]]
@@ -286,14 +298,28 @@ def study_table(csv_path: Path) -> str:
                             if g.kind == "monotone" else f"| - | - | {g.kind} |")
                 out.append(f"| {t1:g}, {t2:g} | {quantity.split(' ')[0]} | "
                            f"{' / '.join(levels)} | {vals} | {cells} {note}")
+    study = study_specs(1)[0]
+    t_c = study.wing.planform.thickness / study.wing.planform.root_chord
+    out += ["", f"| pose [deg] | quantity | baffle | slab (t/c {t_c:.2g}) | slab / baffle |",
+            "|---|---|---|---|---|"]
+    for t1, t2 in SLAB_POSES:
+        sel = {r["plate"]: r for r in every if r["mesh"] == STUDY_LEVEL
+               and r["airspeed [m/s]"] == "20" and r["status"] == "finished"
+               and (float(r["theta1 [deg]"]), float(r["theta2 [deg]"])) == (t1, t2)}
+        for quantity in ("CN cfd [-]", "Q1 cfd [N*m]", "Q2 cfd [N*m]"):
+            vals = [sel[pl][quantity] if pl in sel and sel[pl][quantity] else ""
+                    for pl in PLATES]
+            ratio = (f"{float(vals[1]) / float(vals[0]):.3f}"
+                     if all(vals) and float(vals[0]) != 0 else "-")
+            out.append(f"| {t1:g}, {t2:g} | {quantity.split(' ')[0]} | {vals[0] or 'not run'} "
+                       f"| {vals[1] or 'not run'} | {ratio} |")
     out += ["", "| pose [deg] | friction CFD [N] | laminar (Blasius) [N] | turbulent [N] | "
             "CFD / laminar | CFD / turbulent |", "|---|---|---|---|---|---|"]
-    specs = {s.openfoam.mesh: s for s in study_specs(1)}
     for t1, t2 in FRICTION_POSES:
         r = next((r for r in done if r["mesh"] == STUDY_LEVEL and r["airspeed [m/s]"] == "20"
                   and (float(r["theta1 [deg]"]), float(r["theta2 [deg]"])) == (t1, t2)), None)
-        flow = pose_flow(specs[STUDY_LEVEL], t1, t2, AIRSPEED)
-        lam, turb = friction_estimate(specs[STUDY_LEVEL], flow)
+        flow = pose_flow(study, t1, t2, AIRSPEED)
+        lam, turb = friction_estimate(study, flow)
         if r and r["friction [N]"]:
             f = float(r["friction [N]"])
             out.append(f"| {t1:g}, {t2:g} | {f:.4g} | {lam:.4g} | {turb:.4g} | "

@@ -5,8 +5,10 @@
 
 * ``system/``: ``blockMeshDict`` (a box of 18 hex blocks around the plate,
   :mod:`.openfoam_mesh`), ``topoSetDict`` + ``createBafflesDict`` (the plate's faces become the
-  walls ``wing_master``/``wing_slave``), ``controlDict`` (steady simpleFoam and the ``forces``
-  function object about P1, W axes, every iteration), ``fvSchemes``, ``fvSolution``,
+  walls ``wing_master``/``wing_slave``; with ``openfoam.plate: slab`` the wing is instead the
+  wall ``wing``, the faces of a hole the plate's thickness deep in a box of 26 blocks),
+  ``controlDict`` (steady simpleFoam and the ``forces`` function object about P1, W axes,
+  every iteration), ``fvSchemes``, ``fvSolution``,
   ``decomposeParDict``;
 * ``constant/``: ``transportProperties`` (nu from the spec's air), ``turbulenceProperties``;
 * ``0.orig/``: U, p (and k, omega, nut with k-omega SST): freestream on every outer face;
@@ -112,7 +114,8 @@ def mesh_of(spec: CaseSpec, level: str | None = None) -> BlockLayout:
     wall = first_cell_height(WALL_Y_PLUS, speed, p.root_chord,
                              spec.air.viscosity / spec.air.density)
     return block_layout(x_le - p.root_chord, x_le, z_root, z_root + p.span,
-                        first_cell=wall, power=LEVELS[level or of.mesh])
+                        first_cell=wall, power=LEVELS[level or of.mesh],
+                        thickness=p.thickness if of.plate == "slab" else 0.0)
 
 
 def design_airspeed(spec: CaseSpec) -> float:
@@ -229,6 +232,8 @@ def _render_run(env, spec: CaseSpec, version: str, run_name: str, U: np.ndarray,
                  [_grading(g, "mesh.grading") for g in gr]) for h, n, gr in mesh.blocks()],
         plate_x=_vec(mesh.x[1:3], "plate.x"),
         plate_z=_vec(mesh.z[1:3], "plate.z"),
+        slab_faces=[list(map(str, f)) for f in mesh.slab_faces()],
+        slab_y=_vec(mesh.y[1:3], "slab.y") if mesh.slab else [],
         plate_min=_vec(mesh.plate_min, "plate"),
         plate_max=_vec(mesh.plate_max, "plate"),
         upper_min=_vec((mesh.x[0] - 1.0, mesh.y[1], mesh.z[0] - 1.0), "box"),
@@ -253,8 +258,8 @@ def _render_run(env, spec: CaseSpec, version: str, run_name: str, U: np.ndarray,
         stowed_rotation=stowed,
     )
     files: dict[str, str] = {}
-    names = [("system", "blockMeshDict"), ("system", "topoSetDict"),
-             ("system", "createBafflesDict"), ("system", "controlDict"),
+    baffle = [] if mesh.slab else [("system", "topoSetDict"), ("system", "createBafflesDict")]
+    names = [("system", "blockMeshDict"), *baffle, ("system", "controlDict"),
              ("system", "fvSchemes"), ("system", "fvSolution"),
              ("system", "decomposeParDict"), ("constant", "transportProperties"),
              ("constant", "turbulenceProperties")]

@@ -156,33 +156,46 @@ class Segment:
 
 @dataclass(frozen=True)
 class BlockLayout:
-    """Breakpoints [m] and segments along x, y, z (W axes) of the 18-block mesh."""
+    """Breakpoints [m] and segments along x, y, z (W axes) of the block mesh: 3 x 2 x 3
+    blocks around a zero-thickness plate (``y`` has 3 breakpoints), or 3 x 3 x 3 less the
+    slab's own block for a plate of thickness ``y[2] - y[1]`` (``y`` has 4)."""
 
     x: tuple[float, float, float, float]
-    y: tuple[float, float, float]
+    y: tuple[float, ...]
     z: tuple[float, float, float, float]
     sx: tuple[Segment, Segment, Segment]
-    sy: tuple[Segment, Segment]
+    sy: tuple[Segment, ...]
     sz: tuple[Segment, Segment, Segment]
     plate_min: tuple[float, float, float]
     plate_max: tuple[float, float, float]
     ratio: float = 1.0
 
     @property
+    def slab(self) -> bool:
+        """True for a plate of finite thickness (the hole of the middle block is the wing)."""
+        return len(self.y) == 4
+
+    @property
     def cells(self) -> int:
         """Total cell count of the mesh."""
-        return (sum(s.cells for s in self.sx) * sum(s.cells for s in self.sy)
-                * sum(s.cells for s in self.sz))
+        total = (sum(s.cells for s in self.sx) * sum(s.cells for s in self.sy)
+                 * sum(s.cells for s in self.sz))
+        return total - (self.sx[1].cells * self.sy[1].cells * self.sz[1].cells if self.slab
+                        else 0)
 
     @property
     def plate_faces(self) -> int:
-        """Cell faces on the plate (one side)."""
-        return self.sx[1].cells * self.sz[1].cells
+        """Cell faces on the wing: one side of the baffle, or every face of the slab."""
+        nx, nz = self.sx[1].cells, self.sz[1].cells
+        if not self.slab:
+            return nx * nz
+        ny = self.sy[1].cells
+        return 2 * (nx * nz + ny * nz + nx * ny)
 
     @property
     def first_cell(self) -> float:
-        """Height [m] of the cells on the plate, normal to it."""
-        return self.sy[1].sections[0].first
+        """Height [m] of the cells on the plate's faces, normal to them."""
+        return self.sy[-1].sections[0].first
 
     @property
     def edge_cell(self) -> float:
@@ -194,7 +207,7 @@ class BlockLayout:
         return [(x, y, z) for z in self.z for y in self.y for x in self.x]
 
     def vertex_index(self, i: int, j: int, k: int) -> int:
-        return i + 4 * j + 12 * k
+        return i + 4 * j + 4 * len(self.y) * k
 
     def blocks(self) -> list[tuple[tuple[int, ...], tuple[int, int, int],
                                    tuple[Segment, Segment, Segment]]]:
@@ -202,13 +215,38 @@ class BlockLayout:
         out = []
         v = self.vertex_index
         for k in range(3):
-            for j in range(2):
+            for j in range(len(self.sy)):
                 for i in range(3):
+                    if self.slab and (i, j, k) == (1, 1, 1):
+                        continue
                     hexa = (v(i, j, k), v(i + 1, j, k), v(i + 1, j + 1, k), v(i, j + 1, k),
                             v(i, j, k + 1), v(i + 1, j, k + 1), v(i + 1, j + 1, k + 1),
                             v(i, j + 1, k + 1))
                     seg = (self.sx[i], self.sy[j], self.sz[k])
                     out.append((hexa, tuple(s.cells for s in seg), seg))
+        return out
+
+
+    def slab_faces(self) -> list[tuple[int, int, int, int]]:
+        """The 6 faces of the slab's hole (vertex indices, each normal pointing into the
+        slab, out of the air); empty for a zero-thickness plate."""
+        if not self.slab:
+            return []
+        v = self.vertex_index
+        out = []
+        for axis in range(3):
+            # the face's other two axes in cyclic order, so (a x b) is +axis
+            a, b = (axis + 1) % 3, (axis + 2) % 3
+            for side, sign in ((1, 1), (2, -1)):
+                corners = [(1, 1), (2, 1), (2, 2), (1, 2)]
+                if sign < 0:
+                    corners.reverse()
+                face = []
+                for ca, cb in corners:
+                    ijk = [0, 0, 0]
+                    ijk[axis], ijk[a], ijk[b] = side, ca, cb
+                    face.append(v(*ijk))
+                out.append(tuple(face))
         return out
 
 
@@ -219,9 +257,10 @@ def _plate_segment(length: float, edge: float, middle: float) -> Segment:
 
 
 def block_layout(x_te: float, x_le: float, z_root: float, z_tip: float, *,
-                 first_cell: float, power: int = 0) -> BlockLayout:
-    """The mesh blocks around the plate [x_te, x_le] x {0} x [z_root, z_tip] (W axes, m) with
-    wall cells ``first_cell`` [m] high at the fine level, at level ``power`` (cells x
+                 first_cell: float, power: int = 0, thickness: float = 0.0) -> BlockLayout:
+    """The mesh blocks around the plate [x_te, x_le] x [-t/2, t/2] x [z_root, z_tip] (W axes,
+    m; ``thickness`` t = 0: a zero-thickness baffle at y = 0, else a slab with square edges)
+    with wall cells ``first_cell`` [m] high at the fine level, at level ``power`` (cells x
     ``REFINEMENT_RATIO ** power`` per direction)."""
     chord = x_le - x_te
     span = z_tip - z_root
@@ -238,21 +277,32 @@ def block_layout(x_te: float, x_le: float, z_root: float, z_tip: float, *,
         raise SpecError(f"openfoam mesh: the wall cell ({first_cell:.3g} m) must be thinner "
                         f"than the wall layer ({layer:.3g} m); lower the y+ target or the "
                         "viscosity")
+    if not (math.isfinite(thickness) and 0.0 <= thickness <= 0.5 * chord):
+        raise SpecError(f"wing.planform.thickness: a slab (openfoam.plate: slab) must be at "
+                        f"most half the chord ({0.5 * chord:.3g} m) thick, got {thickness!r} m")
+    h = 0.5 * thickness
     outward = Segment((growing(far, edge, GROWTH),))
     inner = growing(layer, first_cell, LAYER_GROWTH)
-    normal = Segment((inner, growing(far - layer, inner.last * LAYER_GROWTH, GROWTH)))
+    normal = Segment((inner, growing(far - layer - h, inner.last * LAYER_GROWTH, GROWTH)))
     factor = REFINEMENT_RATIO ** power
 
     def r(s: Segment) -> Segment:
         return s.refined(factor)
 
+    if thickness > 0.0:
+        # across the edge faces: from wall cells at both corners toward mid-thickness
+        across = growing(h, first_cell, LAYER_GROWTH)
+        y = (-far, -h, h, far)
+        sy = (r(normal.reversed()), r(Segment((across, across.reversed()))), r(normal))
+    else:
+        y, sy = (-far, 0.0, far), (r(normal.reversed()), r(normal))
     return BlockLayout(
         x=(x_te - far, x_te, x_le, x_le + far),
-        y=(-far, 0.0, far),
+        y=y,
         z=(z_root - far, z_root, z_tip, z_tip + far),
         sx=(r(outward.reversed()), r(_plate_segment(chord, edge, chord / MID_CHORD_CELLS)),
             r(outward)),
-        sy=(r(normal.reversed()), r(normal)),
+        sy=sy,
         sz=(r(outward.reversed()),
             r(_plate_segment(span, edge, min(MID_SPAN_CHORDS * chord, 0.25 * span))),
             r(outward)),

@@ -112,9 +112,11 @@ class OpenFoamMotion(_Strict):
 class OpenFoamSpec(_Strict):
     """Settings of generated OpenFOAM cases (``foldwing generate --solver openfoam``).
 
-    ``mesh``: block-structured box around the plate (a zero-thickness baffle), one of
+    ``mesh``: block-structured box around the plate, one of
     :data:`~orchestrator.io.openfoam_mesh.LEVELS` (tiny: smoke tests only; every level
     refines the next coarser one by one ratio, :mod:`orchestrator.io.openfoam_mesh`);
+    ``plate``: ``baffle`` a zero-thickness plate (two wall patches on internal faces), or
+    ``slab`` a block of the planform's ``thickness`` with square edges;
     ``iterations`` of steady simpleFoam, forces averaged over the last ``average_last`` of
     them; ``ranks`` MPI processes; ``time_limit_minutes`` per run (the run is stopped and
     reported after it); ``motion``: also a prescribed-motion run (:class:`OpenFoamMotion`).
@@ -127,6 +129,7 @@ class OpenFoamSpec(_Strict):
     """
 
     mesh: Literal[tuple(MESH_LEVELS)] = "coarse"  # type: ignore[valid-type]
+    plate: Literal["baffle", "slab"] = "baffle"
     poses: Annotated[tuple[StaticPose, ...], Field(max_length=64)] = (
         StaticPose(theta1_deg=0.0, theta2_deg=0.0),)
     iterations: Annotated[int, Field(ge=1, le=100000)] = 500

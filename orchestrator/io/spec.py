@@ -129,6 +129,7 @@ LATER_DEFAULTS: tuple[tuple[tuple[str, ...], object], ...] = (
     (("openfoam", "courant"), 3.0),
     (("openfoam", "settle_transits"), 10.0),
     (("openfoam", "average_periods"), 10.0),
+    (("openfoam", "plate"), "baffle"),
 )
 
 

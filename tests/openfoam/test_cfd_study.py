@@ -19,6 +19,7 @@ from orchestrator.app.cfd_study import (
     LEVELS,
     PATH_POSES,
     SCALING_POSES,
+    SLAB_POSES,
     TRIPLETS,
     friction_estimate,
     study_specs,
@@ -40,11 +41,19 @@ def test_study_runs_the_issue_poses_on_one_mesh_per_case():
     assert {(t1, t2) for t1, t2, v in poses if v == 40.0} == set(SCALING_POSES)
     # one case, one mesh: the wall cells sized at the lowest airspeed, 20 m/s
     assert coarse.airspeed == 20.0 and design_airspeed(coarse) == 20.0
-    assert [s.openfoam.mesh for s in specs] == list(LEVELS)
+    levels = [s.openfoam.mesh for s in specs if s.openfoam.plate == "baffle"]
+    assert levels == list(LEVELS)
+    # cheapest first: the levels below the study mesh run before the slab and the finer ones
+    assert [s.openfoam.mesh for s in specs[1:3]] == ["xcoarse", "xxcoarse"]
     for s in specs[1:]:
-        assert [(p.theta1_deg, p.theta2_deg) for p in s.openfoam.poses] == \
-            list(CONVERGENCE_POSES)
+        poses = [(p.theta1_deg, p.theta2_deg) for p in s.openfoam.poses]
+        if s.openfoam.plate == "slab":
+            assert s.openfoam.mesh == "coarse" and poses == list(SLAB_POSES)
+        else:
+            assert poses == list(CONVERGENCE_POSES)
         assert design_airspeed(s) == 20.0
+    assert sum(s.openfoam.plate == "slab" for s in specs) == 1
+    assert len({s.name for s in specs}) == len(specs)
     for t1, t2 in FRICTION_POSES:
         assert incidence_deg(pose_flow(coarse, t1, t2).U_w) == pytest.approx(0.0, abs=1e-9)
     for mode, path in PATH_POSES.items():
@@ -73,7 +82,7 @@ def test_friction_estimate_is_blasius_and_the_power_law_on_the_run_length():
 
 def _row(**kw):
     r = {c: "" for c in COLUMNS}
-    r.update({"mesh": "coarse", "cells [-]": "1000", "airspeed [m/s]": "20",
+    r.update({"mesh": "coarse", "plate": "baffle", "cells [-]": "1000", "airspeed [m/s]": "20",
               "path": "synchronous", "theta1 [deg]": "80", "theta2 [deg]": "80",
               "incidence [deg]": "9.8", "solver": "simpleFoam", "status": "finished",
               "steps [-]": "100", "Q1 cfd [N*m]": "1", "Q1 panel [N*m]": "1",
@@ -113,6 +122,25 @@ def test_study_table_gci_of_a_power_law_series_and_the_v2_ratio(tmp_path):
     assert f"| 80, 80 | {4.1 / (10 * f['coarse']):.3f} | {1.02 / f['coarse']:.3f} |" in text
     assert "| 45, 0 | CN | coarse / xcoarse / xxcoarse | - / - / - |" in text
     assert "needs all three levels" in text
+
+
+def test_study_table_sets_the_slab_beside_the_baffle(tmp_path):
+    """The slab rows stay out of the baffle's tables and appear, with their ratio to the
+    baffle, in their own; a pose without a finished slab run says not run."""
+    rows = [_row(), _row(plate="slab", **{"CN cfd [-]": "1.25", "Q1 cfd [N*m]": "0.8",
+                                          "Q2 cfd [N*m]": "0.5"}),
+            _row(plate="slab", status="failed", **{"theta1 [deg]": "45", "theta2 [deg]": "0"})]
+    text = study_table(_write(tmp_path / "poses.csv", rows))
+    assert "| 80, 80 | CN | 1 | 1.25 | 1.250 |" in text
+    assert "| 80, 80 | Q1 | 1 | 0.8 | 0.800 |" in text
+    assert "| 80, 80 | Q2 | 0 | 0.5 | - |" in text               # no ratio to a zero
+    assert "| 45, 0 | CN | not run | not run | - |" in text
+    # the pose table holds the baffle row only
+    pose_rows = [x for x in text.splitlines() if x.startswith("| synchronous | 80, 80 |")]
+    assert len(pose_rows) == 1 and "| 1 / 1 |" in pose_rows[0]
+    bad = _write(tmp_path / "bad.csv", [_row(plate="thick")])
+    with pytest.raises(SpecError, match=r"line 2: plate must be one of baffle, slab"):
+        study_table(bad)
 
 
 def test_study_table_refuses_a_foreign_csv(tmp_path):

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from orchestrator.errors import SpecError
 from orchestrator.io.openfoam import design_airspeed, mesh_of
 from orchestrator.io.openfoam_mesh import (
     EDGE_CELLS_PER_CHORD,
@@ -144,3 +145,62 @@ def test_manifest_states_the_wall_cells(tmp_path):
     assert y20 == pytest.approx(WALL_Y_PLUS * REFINEMENT_RATIO, rel=0.06)
     assert y40 / y20 == pytest.approx(2.0 ** 0.9, rel=1e-3)    # u_tau ~ V Re^-0.1
     assert float(rows[0]["y+ max [-]"]) / y20 == pytest.approx(10 ** 0.1, rel=1e-3)
+
+
+def _slab(level="coarse"):
+    spec = _paper(20.0)
+    return spec, mesh_of(spec.replace(openfoam={"mesh": level, "plate": "slab"}))
+
+
+def test_slab_is_a_hole_of_the_planform_thickness_with_closed_inward_faces():
+    """The slab: the middle block removed, its six faces wall faces whose normals (right-hand
+    rule on the vertex order) point into the hole; the faces close (their area vectors sum
+    to zero) and their areas are the box's: 2 (c b + c t + b t)."""
+    spec, m = _slab()
+    p = spec.wing.planform
+    t, c, b = p.thickness, p.root_chord, p.span
+    assert m.slab and m.y[2] - m.y[1] == pytest.approx(t, rel=1e-12)
+    assert m.y[1] == pytest.approx(-m.y[2], rel=1e-12)
+    assert len(m.blocks()) == 26
+    nx, ny, nz = m.sx[1].cells, m.sy[1].cells, m.sz[1].cells
+    full = sum(s.cells for s in m.sx) * sum(s.cells for s in m.sy) * sum(s.cells for s in m.sz)
+    assert m.cells == full - nx * ny * nz == sum(np.prod(n) for _, n, _ in m.blocks())
+    assert m.plate_faces == 2 * (nx * nz + ny * nz + nx * ny)
+    pts = np.array(m.vertices())
+    centre = np.array([(m.x[1] + m.x[2]) / 2, 0.0, (m.z[1] + m.z[2]) / 2])
+    total, area = np.zeros(3), 0.0
+    for face in m.slab_faces():
+        a, bb, cc, d = pts[list(face)]
+        normal = 0.5 * np.cross(cc - a, d - bb)          # area vector of a planar quad
+        assert normal @ (centre - a) > 0                 # into the slab
+        total += normal
+        area += np.linalg.norm(normal)
+    assert np.allclose(total, 0.0, atol=1e-12)
+    assert area == pytest.approx(2 * (c * b + c * t + b * t), rel=1e-12)
+    # the wall cells on every slab face are the baffle's; the grading across the edge faces
+    # starts from the same wall cell at both corners
+    _, baffle = spec, mesh_of(spec)
+    assert m.first_cell == pytest.approx(baffle.first_cell, rel=1e-12)
+    across = m.sy[1].sections
+    assert across[0].first == pytest.approx(m.first_cell, rel=1e-9)
+    assert across[-1].last == pytest.approx(m.first_cell, rel=1e-9)
+    # the far field stays where it was
+    assert m.y[3] == pytest.approx(baffle.y[2], rel=1e-12)
+
+
+def test_baffle_mesh_unchanged_by_the_slab_option():
+    spec = _paper(20.0)
+    m = mesh_of(spec)
+    assert not m.slab and m.slab_faces() == [] and len(m.blocks()) == 18
+    assert m.cells == 69552                     # the committed study's coarse mesh
+
+
+def test_a_slab_thicker_than_half_the_chord_is_refused():
+    spec = _paper(20.0)
+    data = spec.data()
+    data["wing"]["planform"]["thickness"] = 0.2
+    data["openfoam"] = {"plate": "slab"}
+    from orchestrator.io.spec import validate_case
+    with pytest.raises(SpecError, match=r"wing.planform.thickness: a slab .* at most half the "
+                       r"chord \(0.125 m\) thick, got 0.2 m"):
+        mesh_of(validate_case(data, "t"))

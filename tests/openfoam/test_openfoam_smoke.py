@@ -66,3 +66,42 @@ def test_generate_run_ingest(tmp_path):
     # axis-1 hinge moment (the normal force's moment about the root) too
     assert np.sign(F[1]) == np.sign(F_panel[1]) and abs(F[1] / F_panel[1] - 1) < 0.25
     assert np.sign(Q[0]) == np.sign(Q_panel[0]) and abs(Q[0] / Q_panel[0] - 1) < 0.25
+
+
+def test_slab_generate_run_ingest(tmp_path):
+    """The wing as a slab of the planform's thickness: blockMesh makes the stated cells and
+    wall faces (no baffles), its points put the slab's faces at y = +-t/2 with the stated
+    wall cell beyond them, and the solver's loads have the panel model's sign and size."""
+    import yaml
+
+    data = yaml.safe_load((TREE / "of_smoke" / "case.yaml").read_text())
+    data["openfoam"]["plate"] = "slab"
+    (tmp_path / "slab.yaml").write_text(yaml.safe_dump(data))
+    r = _foldwing("generate", "--solver", "openfoam", "slab.yaml", "--out", "cases",
+                  cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    pose = tmp_path / "cases" / "of_smoke" / "pose00"
+    assert not (pose / "system" / "createBafflesDict").exists()
+    r = _foldwing("cfd", "run", "cases", "--no-progress", cwd=tmp_path)
+    assert r.returncode == 0, (r.stdout, r.stderr, (pose / "status.txt").read_text())
+    mesh = mesh_of(smoke_spec(openfoam={**data["openfoam"]}))
+    assert mesh.slab
+    assert f"nCells: {mesh.cells}\n" in (pose / "log.blockMesh").read_text()
+    boundary = (pose / "constant/polyMesh/boundary").read_text()
+    assert re.search(r"wing\s*\{\s*type\s+wall;[^}]*nFaces\s+" + str(mesh.plate_faces) + ";",
+                     boundary)
+    assert "wing_master" not in boundary
+    text = (pose / "constant/polyMesh/points").read_text()
+    body = text[text.index("(", text.index("\n", text.index("FoamFile"))) + 1:]
+    y = np.abs(np.array(re.findall(r"\(\S+ (\S+) \S+\)", body), dtype=float))
+    half = 0.5 * data["wing"]["planform"]["thickness"]
+    assert np.min(np.abs(y - half)) < 1e-12
+    assert np.min(y[y > half + 1e-12]) - half == pytest.approx(mesh.first_cell, rel=1e-6)
+    r = _foldwing("ingest", "cases", "--out", "of.h5", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    with h5py.File(tmp_path / "of.h5") as f:
+        g = f["openfoam/of_smoke"]
+        Q, Q_panel = g["Q"][0], g["Q_panel"][0]
+        F, F_panel = g["F_w"][0], g["F_panel_w"][0]
+    assert np.sign(F[1]) == np.sign(F_panel[1]) and abs(F[1] / F_panel[1] - 1) < 0.25
+    assert np.sign(Q[0]) == np.sign(Q_panel[0]) and abs(Q[0] / Q_panel[0] - 1) < 0.25
