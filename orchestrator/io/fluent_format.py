@@ -79,6 +79,12 @@ def number(value, field: str) -> str:
     return repr(_finite(value, field))
 
 
+def shown(value, field: str, digits: int = 6) -> str:
+    """A finite number for a reader (a comment, a status line): ``digits`` significant
+    digits, not the exact round trip of :func:`number`."""
+    return f"{_finite(value, field):.{digits}g}"
+
+
 def c_double(value, field: str) -> str:
     """A C double literal that parses back to exactly ``value`` (repr: shortest round trip)."""
     text = repr(_finite(value, field))

@@ -40,7 +40,7 @@ import numpy as np
 from .. import __version__
 from ..errors import SpecError
 from .build import chain_of
-from .fluent_format import integer, number, safe_version
+from .fluent_format import integer, number, safe_version, shown
 from .generated import check_cases, check_out_dir, template_environment, write_tree
 from .openfoam_mesh import (
     LEVELS,
@@ -212,8 +212,9 @@ def _render_run(env, spec: CaseSpec, version: str, run_name: str, U: np.ndarray,
         end_time, delta_t = number(w.end_time, "end time"), number(w.delta_t, "delta t")
         max_delta_t = number(w.max_delta_t, "max delta t")
         write_every = str(max(1, steps // 10))
-        progress_text = (f"{end_time} s of flow time (Courant {number(of.courant, 'courant')},"
-                         f" the first {number(w.settle, 'settle')} s discarded)")
+        progress_text = (f"{shown(w.end_time, 'end time')} s of flow time (Courant "
+                         f"{shown(of.courant, 'courant')}, the first "
+                         f"{shown(w.settle, 'settle')} s discarded)")
         step = number(w.end_time / steps, "step")
     else:
         end_time = integer(of.iterations, "openfoam.iterations", 1, 100000)
@@ -273,7 +274,7 @@ def _render_run(env, spec: CaseSpec, version: str, run_name: str, U: np.ndarray,
             **common, foam_class=field["cls"], foam_object=name, field=field)
     files["Allrun"] = env.get_template("openfoam/Allrun.j2").render(
         **context, plate_faces=str(mesh.plate_faces), what=what,
-        airspeed=number(float(np.linalg.norm(U)), "airspeed"),
+        airspeed=shown(float(np.linalg.norm(U)), "airspeed"),
         limit_seconds=integer(int(math.ceil(of.time_limit_minutes * 60)),
                               "openfoam.time_limit_minutes * 60", 1, 10080 * 60),
         limit_minutes=number(of.time_limit_minutes, "openfoam.time_limit_minutes"))
