@@ -3,6 +3,9 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 OUT ?= reproduce-out
+# pytest workers (pytest-xdist): one per core of the 2-core machines it is sized for
+TEST_WORKERS ?= 2
+PYTEST := $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadgroup
 
 .PHONY: test test-fast reproduce lint bench clean openfoam validate-cfd
 
@@ -16,11 +19,11 @@ $(VENV)/.installed: $(BIN)/activate pyproject.toml
 
 test: $(VENV)/.installed
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q
+	$(PYTEST)
 
 test-fast: $(VENV)/.installed
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(PYTEST) -m "not slow"
 
 reproduce: $(VENV)/.installed
 	$(BIN)/foldwing reproduce --out $(OUT)

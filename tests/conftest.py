@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import signal
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,24 @@ from orchestrator.io.spec import CaseSpec, _merge, _read_with_base, validate_cas
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER_DIR = REPO / "cases" / "paper"
+
+
+def pytest_configure(config):
+    """Under pytest-xdist the workers ignore SIGINT, and a child inherits an ignored signal:
+    the Ctrl-C tests' processes would never see theirs. A handler (reset to the default in a
+    child) restores what a terminal gives them."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Workers (``make test``: pytest-xdist, ``--dist loadgroup``) take whole files, so a
+    module's fixtures are built once; the surrogate tests share one session fixture (the
+    default grid, about a minute to build) and go to one worker together."""
+    for item in items:
+        path = item.nodeid.split("::", 1)[0]
+        group = "surrogate" if path.startswith("tests/surrogate/") else path
+        item.add_marker(pytest.mark.xdist_group(group))
 
 
 def paper_data(**over) -> dict:
