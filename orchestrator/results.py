@@ -71,6 +71,35 @@ class CaseInfo:
         return tuple(out)
 
 
+@dataclass(frozen=True)
+class OpenFoamPoses:
+    """One ``/openfoam/<case>`` group (``foldwing ingest`` of an OpenFOAM tree): the static
+    poses of one case, CFD beside the panel model at the same pose.
+
+    ``theta`` (n, 2) [rad]; ``airspeed`` (n,) [m/s]; ``Q``, ``Q_se``, ``Q_panel`` (n, 2)
+    [N*m] hinge moments about axes 1 and 2 (positive drives theta positive), the CFD's mean,
+    its standard error (0 for a steady run) and the panel model's; ``F_w``, ``F_panel_w``
+    (n, 3) [N] force in wing axes W (y normal to the plate); ``status``, ``solver``,
+    ``pose_class`` one text per pose; ``converged`` (n,) bool.
+    """
+
+    name: str
+    case_id: str
+    mesh: str
+    cells: int
+    theta: np.ndarray
+    airspeed: np.ndarray
+    Q: np.ndarray
+    Q_se: np.ndarray
+    Q_panel: np.ndarray
+    F_w: np.ndarray
+    F_panel_w: np.ndarray
+    status: tuple[str, ...]
+    solver: tuple[str, ...]
+    pose_class: tuple[str, ...]
+    converged: np.ndarray
+
+
 _TEXTS = tuple(CASE.attr(k) for k in ("name", "mode", "source", "status", "outcome"))
 # what reports read of a /mintorque/<case> group (kinds and lengths from the schema)
 _MINTORQUE_READ = tuple(MINTORQUE.attr(k) for k in (
@@ -203,6 +232,45 @@ class Results:
                 self._check_surface(m)
         return g
 
+    def openfoam(self) -> list[OpenFoamPoses]:
+        """Every ``/openfoam/<case>`` group (empty when the file has none), checked: shapes
+        agree with the pose count, texts are ``str``."""
+        if "openfoam" not in self.f:
+            return []
+        c = self.c
+        out = []
+        for name, g in c.members(c.member(self.f, "openfoam")):
+            theta = c.dataset(g, "theta", ndim=2, cols=2)
+            n = len(theta)
+
+            def rows(key, cols, g=g, n=n):
+                a = c.dataset(g, key, ndim=2, cols=cols)
+                if len(a) != n:
+                    raise c.fail(f"{g.name}/{key}", f"{len(a)} rows for {n} poses")
+                return np.asarray(a, dtype=float)
+
+            def texts(key, g=g, n=n):
+                a = c.dataset(g, key, ndim=1, numeric=False)
+                if len(a) != n:
+                    raise c.fail(f"{g.name}/{key}", f"{len(a)} entries for {n} poses")
+                return tuple((x.decode("utf-8", "replace") if isinstance(x, bytes)
+                              else str(x))[:MAX_TEXT] for x in a)
+
+            airspeed = c.dataset(g, "airspeed", ndim=1)
+            converged = c.dataset(g, "converged", ndim=1)
+            for key, a in (("airspeed", airspeed), ("converged", converged)):
+                if len(a) != n:
+                    raise c.fail(f"{g.name}/{key}", f"{len(a)} entries for {n} poses")
+            out.append(OpenFoamPoses(
+                name=name, case_id=c.text(g, "case_id", "", 64), mesh=c.text(g, "mesh", "", 32),
+                cells=int(c.number(g, "cells", 0)), theta=np.asarray(theta, dtype=float),
+                airspeed=np.asarray(airspeed, dtype=float), Q=rows("Q", 2),
+                Q_se=rows("Q_se", 2), Q_panel=rows("Q_panel", 2), F_w=rows("F_w", 3),
+                F_panel_w=rows("F_panel_w", 3), status=texts("status"),
+                solver=texts("solver"), pose_class=texts("pose_class"),
+                converged=np.asarray(converged) != 0))
+        return out
+
     def check_all(self) -> int:
         """Check everything a report reads (every case, the arrays of complete cases, the
         mintorque, surfaces and feasibility groups, the uncertainty and design studies)
@@ -221,6 +289,7 @@ class Results:
         for name, _ in self.c.members(maps) if maps is not None else []:
             read_map(maps, name)
         check_studies(self.c, self.f)
+        self.openfoam()
         return len(cases)
 
     def _check_mintorque(self, m: h5py.Group) -> None:

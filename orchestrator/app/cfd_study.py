@@ -12,7 +12,7 @@ with residualControl when attached, pimpleFoam averaged over shedding periods wh
   refinement ratio for the whole mesh): the grid convergence index (Roache;
   :mod:`orchestrator.uq.gci`) of C_N and Q1 for each three-level set of :data:`TRIPLETS` --
   the coarse mesh as the finest of xxcoarse / xcoarse / coarse (the uncertainty of the
-  numbers in the pose table), and fine of coarse / medium / fine;
+  numbers in the pose table), then xcoarse / coarse / medium and coarse / medium / fine;
 * two poses with the wing as a slab of the planform's thickness (20 % of the chord, square
   edges) instead of the zero-thickness baffle, on the study mesh: what the idealisation of
   both models costs;
@@ -63,8 +63,10 @@ CONVERGENCE_POSES = ((80.0, 80.0), (45.0, 0.0))
 #: the study's mesh levels: every pose on STUDY_LEVEL, the convergence poses on the others
 STUDY_LEVEL = "coarse"
 LEVELS = ("coarse", "xcoarse", "xxcoarse", "medium", "fine")
-#: three-level sets of one ratio (finest first) for the grid convergence index
-TRIPLETS = (("coarse", "xcoarse", "xxcoarse"), ("fine", "medium", "coarse"))
+#: three-level sets of one ratio (finest first) for the grid convergence index: the study
+#: mesh as the finest of three, and the two sets above it
+TRIPLETS = (("coarse", "xcoarse", "xxcoarse"), ("medium", "coarse", "xcoarse"),
+            ("fine", "medium", "coarse"))
 #: poses run again with the wing as a slab (study mesh, 20 m/s)
 SLAB_POSES = ((80.0, 80.0), (45.0, 0.0))
 PLATES = ("baffle", "slab")

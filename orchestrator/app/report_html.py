@@ -14,6 +14,7 @@ import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from .. import __version__
@@ -168,6 +169,36 @@ def figure_for(path: Path, rows: list[dict], cases: dict[str, object]) -> Figure
     return Figure(name, "other", stem, stem)
 
 
+#: columns of the OpenFOAM section: (label, unit, cell of one pose)
+def openfoam_rows(poses) -> Table:
+    """The report's table of ingested OpenFOAM static poses (:meth:`Results.openfoam`): per
+    pose the CFD's hinge moments (+- standard error when averaged over time) beside the
+    panel model's at the same pose, and the relative difference."""
+    rows = []
+    for case in poses:
+        for k in range(len(case.theta)):
+            t1, t2 = np.degrees(case.theta[k])
+            row = {"case": case.name, "pose": f"{t1:.4g}, {t2:.4g}",
+                   "V": f"{case.airspeed[k]:.4g}", "cls": case.pose_class[k],
+                   "solver": case.solver[k], "mesh": f"{case.mesh} ({case.cells})",
+                   "status": case.status[k].split(":", 1)[0] + (
+                       "" if case.converged[k] else ", not converged")}
+            for i in (0, 1):
+                cfd, se, panel = case.Q[k, i], case.Q_se[k, i], case.Q_panel[k, i]
+                row[f"Q{i + 1}"] = _num(cfd, 4) + (f" +- {se:.2g}" if se > 0 else "")
+                row[f"P{i + 1}"] = _num(panel, 4)
+                row[f"E{i + 1}"] = (f"{100 * (panel / cfd - 1):+.1f} %"
+                                    if np.isfinite(cfd) and abs(cfd) > 1e-6 else "-")
+            rows.append(row)
+    columns = [("case", "", "case"), ("theta1, theta2", "deg", "pose"), ("V", "m/s", "V"),
+               ("class", "", "cls"), ("solver", "", "solver"), ("mesh (cells)", "", "mesh"),
+               ("Q1 CFD", "N*m", "Q1"), ("Q1 panel", "N*m", "P1"), ("panel - CFD", "", "E1"),
+               ("Q2 CFD", "N*m", "Q2"), ("Q2 panel", "N*m", "P2"), ("panel - CFD", "", "E2"),
+               ("status", "", "status")]
+    return Table([(label, unit) for label, unit, _ in columns],
+                 [[r[key] for _, _, key in columns] for r in rows])
+
+
 def _link(target: Path, out: Path) -> str:
     return Path(os.path.relpath(target.resolve(), out.resolve())).as_posix()
 
@@ -189,6 +220,7 @@ def render_index(out: Path, files: list[Path], results, *, rows: list[dict],
                              autoescape=True, undefined=jinja2.StrictUndefined,
                              trim_blocks=True, lstrip_blocks=True)
     cases = results.cases()
+    poses = results.openfoam()
     by_name = {c.name: c for c in cases}
     studies = {p.name: Figure(p.name, "uncertainty", title, caption)
                for p, title, caption in extra}
@@ -230,8 +262,10 @@ def render_index(out: Path, files: list[Path], results, *, rows: list[dict],
         notes=[(r["mode"], r["airspeed"], r["paper_note"]) for r in rows if r["paper_note"]],
         compare=build_table(COMPARE_HTML_COLUMNS, compare) if compare is not None else None,
         compare_names=compare_names, fig_sections=fig_sections, data=data, fluent=fluent,
-        laws=laws, num=_num, answer=answer([c.spec for c in cases], {c.source for c in cases}, rows,
-                                optimal))
+        laws=laws, num=_num, openfoam=openfoam_rows(poses) if poses else None,
+        answer=answer([c.spec for c in cases],
+                      {c.source for c in cases} | ({"openfoam"} if poses else set()),
+                      rows, optimal))
     path = out / "index.html"
     with replaced_atomically(path) as tmp:
         tmp.write_text(page, encoding="utf-8")

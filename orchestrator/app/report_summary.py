@@ -69,6 +69,8 @@ def model_text(specs: list[dict], sources: set[str]) -> str:
             names.append(text)
     if "fluent" in sources:
         names.append("Fluent histories (ingested)")
+    if "openfoam" in sources:
+        names.append("OpenFOAM static poses (ingested), beside the built-in panel model")
     return "; ".join(names) if names else "no stored case"
 
 

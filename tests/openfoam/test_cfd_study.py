@@ -112,7 +112,10 @@ def test_study_table_gci_of_a_power_law_series_and_the_v2_ratio(tmp_path):
                              "Q1 cfd [N*m]": f"{10 * f[lv]:.12g}"}) for lv in LEVELS]
     rows.append(_row(**{"airspeed [m/s]": "40", "Q1 cfd [N*m]": "4.1", "CN cfd [-]": "1.02"}))
     text = study_table(_write(tmp_path / "poses.csv", rows))
-    assert len(TRIPLETS) == 2 and {lv for t in TRIPLETS for lv in t} == set(LEVELS)
+    assert {lv for t in TRIPLETS for lv in t} == set(LEVELS)
+    for levels in TRIPLETS:      # one ratio per set: consecutive levels, finest first
+        assert [power[lv] for lv in levels] == list(range(power[levels[0]],
+                                                          power[levels[0]] - 3, -1))
     for levels in TRIPLETS:
         a, b, c = (f[lv] for lv in levels)
         gci = 1.25 * abs(b - a) / a / (r ** 2 - 1)
