@@ -110,8 +110,11 @@ def study_specs(ranks: int):
         specs.append(base.replace(name=f"paper_{level}",
                                   openfoam={"mesh": level, "poses": conv, **common}))
     slab = [{"theta1_deg": t1, "theta2_deg": t2} for t1, t2 in SLAB_POSES]
+    # transient at every pose: the slab's blunt edges shed even where the plate's flow is
+    # attached (simpleFoam at (80, 80) deg stalled at residuals of 1e-3 after 1000 iterations)
     specs.insert(3, base.replace(name=f"paper_{STUDY_LEVEL}_slab", openfoam={
-        "mesh": STUDY_LEVEL, "plate": "slab", "poses": slab, **common}))
+        "mesh": STUDY_LEVEL, "plate": "slab", "regime": "transient", "poses": slab,
+        **common}))
     return specs
 
 

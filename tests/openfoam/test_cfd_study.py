@@ -49,6 +49,7 @@ def test_study_runs_the_issue_poses_on_one_mesh_per_case():
         poses = [(p.theta1_deg, p.theta2_deg) for p in s.openfoam.poses]
         if s.openfoam.plate == "slab":
             assert s.openfoam.mesh == "coarse" and poses == list(SLAB_POSES)
+            assert s.openfoam.regime == "transient"      # blunt edges shed at every pose
         else:
             assert poses == list(CONVERGENCE_POSES)
         assert design_airspeed(s) == 20.0
