@@ -3,6 +3,7 @@ air, time and coupling settings (SI units, angles in degrees in ``*_deg`` fields
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Annotated, Literal
 
@@ -57,12 +58,12 @@ class Inertia(_Strict):
         if biggest > MAX_INERTIA_SI * per_si:
             raise ValueError(f"entries must be <= {MAX_INERTIA_SI * per_si:g} {self.unit} in "
                              f"magnitude (a UAV wing or plate), got {biggest:.4g}")
-        lam = np.linalg.eigvalsh(self.tensor_in_unit())
+        lam = _principal_moments(tuple(map(tuple, self.tensor_in_unit().tolist())))
         if lam[0] <= 0:
-            raise ValueError(f"must be positive definite, got principal moments {lam.tolist()}")
+            raise ValueError(f"must be positive definite, got principal moments {lam}")
         if lam[0] + lam[1] < lam[2] * (1 - 1e-9):
             raise ValueError("principal moments violate the triangle inequality "
-                             f"(I1 + I2 >= I3), got {lam.tolist()}")
+                             f"(I1 + I2 >= I3), got {lam}")
         return self
 
     def tensor_in_unit(self) -> np.ndarray:
@@ -75,6 +76,13 @@ class Inertia(_Strict):
         """The tensor in kg*m^2."""
         scale = 1e-6 if self.unit == "kg*mm^2" else 1.0
         return self.tensor_in_unit() * scale
+
+
+@functools.lru_cache(maxsize=256)
+def _principal_moments(tensor: tuple[tuple[float, ...], ...]) -> list[float]:
+    """Eigenvalues, ascending, of a symmetric 3 x 3 tensor (cached: a sweep validates the
+    same inertia for every case)."""
+    return np.linalg.eigvalsh(np.array(tensor)).tolist()
 
 
 class Planform(_Strict):

@@ -285,11 +285,13 @@ class CaseSpec(_Strict):
 _FILE_KEYS = {"base", "sweep"}
 
 
-def validate_case(data: dict, source: str = "spec") -> CaseSpec:
+def validate_case(data: dict, source: str = "spec", *, plain: bool = False) -> CaseSpec:
     """Validate one case mapping (strictly: no bool or string as a number); raises SpecError
-    listing every problem (one per line)."""
+    listing every problem (one per line). ``plain``: the caller has checked already that
+    ``data`` is plain JSON-able data (:func:`_plain`)."""
     try:
-        _plain(data)
+        if not plain:
+            _plain(data)
         return CaseSpec.model_validate_json(_as_json(data), strict=True)
     except SpecError as exc:
         raise SpecError(f"{source}: {exc}") from None
@@ -500,15 +502,24 @@ def _probe(data: dict, axes: list[tuple[str, list]], source: str, folder: Path) 
     probes += [(_fit_mode_params(_set_path(first, key, v), axes),
                 f"{source} [sweep.{key} = {_fmt_value(v)}]")
                for key, values in axes for v in values[1:]]
-    _validate_all([(_resolve_backend_file(case, folder), src) for case, src in probes])
+    # plain data: the first case once and every value once, not every probe's whole mapping
+    try:
+        _plain(probes[0][0])
+        for key, values in axes:
+            for v in values:
+                _plain(v, f"sweep.{key}")
+    except SpecError as exc:
+        raise SpecError(f"{source}: {exc}") from None
+    _validate_all([(_resolve_backend_file(case, folder), src) for case, src in probes],
+                  plain=True)
 
 
-def _validate_all(cases: list[tuple[dict, str]]) -> list[CaseSpec]:
+def _validate_all(cases: list[tuple[dict, str]], plain: bool = False) -> list[CaseSpec]:
     """Validate (case, source) pairs; raises SpecError with the first five problems."""
     out, errors = [], []
     for case, src in cases:
         try:
-            out.append(validate_case(case, src))
+            out.append(validate_case(case, src, plain=plain))
         except SpecError as exc:
             errors.append(str(exc))
             if len(errors) >= 5:
