@@ -140,8 +140,10 @@ def low_ar_normal_comparisons(law: str) -> list[Comparison]:
 
 
 def pose_comparisons(law: str, mesh: str = "coarse") -> list[Comparison]:
-    """C_N, Q1 and Q2 of the paper's wing at every finished pose of ``poses.csv`` on ``mesh``,
-    model (``backend.separated: law``) against the CFD; ``case`` is "class path (t1, t2) V"."""
+    """C_N, Q1 and Q2 of the paper's wing at every finished pose of ``poses.csv`` on ``mesh``
+    with the wing as a zero-thickness plate, as in the panel model (the slab's rows are the
+    thickness check, not compared), model (``backend.separated: law``) against the CFD;
+    ``case`` is "class path (t1, t2) V"."""
     from ..cosim.panel_backend import PanelBackend
     from ..io.build import chain_of
     from ..io.openfoam import pose_flow
@@ -155,7 +157,7 @@ def pose_comparisons(law: str, mesh: str = "coarse") -> list[Comparison]:
     area = p.span * p.root_chord
     out = []
     for r in read_csv(POSES):
-        if r["mesh"] != mesh or r["status"] != "finished":
+        if r["mesh"] != mesh or r["plate"] != "baffle" or r["status"] != "finished":
             continue
         t1, t2, v = (float(r[k]) for k in ("theta1 [deg]", "theta2 [deg]", "airspeed [m/s]"))
         flow = pose_flow(spec, t1, t2, v)

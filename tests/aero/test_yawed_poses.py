@@ -39,8 +39,12 @@ def _at(comparisons, law: str, kind: str, pose: str, speed: str = "20"):
 def test_the_study_panel_column_is_the_default_law(comparisons):
     # the comparison evaluates the same model at the same poses as the study's collection did
     default = _spec(None).backend.separated
-    rows = [r for r in read_csv(POSES) if r["mesh"] == "coarse" and r["status"] == "finished"]
+    rows = [r for r in read_csv(POSES) if r["mesh"] == "coarse" and r["status"] == "finished"
+            and r["plate"] == "baffle"]
     assert len(rows) >= 6
+    # the slab's rows (a thickness check) are not the plate the models are: never compared
+    for law in comparisons:
+        assert len(comparisons[law]) == 3 * len(rows)
     for r in rows:
         pose = f"{r['path']} ({r['theta1 [deg]']}, {r['theta2 [deg]']})"
         for kind, col in (("CN", "CN panel [-]"), ("Q1", "Q1 panel [N*m]")):
@@ -89,7 +93,8 @@ def test_cfd_hinge_moments_scale_with_the_dynamic_pressure():
     # sharp-edged plates: separation fixed at the edges, so Q1 ~ V^2 and C_N independent of the
     # Reynolds number (2x airspeed: 4x Q1), at the attached and the yawed reference pose
     rows = {(r["theta1 [deg]"], r["theta2 [deg]"], r["airspeed [m/s]"]): r
-            for r in read_csv(POSES) if r["mesh"] == "coarse" and r["status"] == "finished"}
+            for r in read_csv(POSES) if r["mesh"] == "coarse" and r["status"] == "finished"
+            and r["plate"] == "baffle"}
     pairs = [k[:2] for k in rows if k[2] == "40"]
     assert len(pairs) == 2
     for pose in pairs:
