@@ -831,11 +831,14 @@ def main(argv: list[str] | None = None) -> int:
 def _dispatch_and_report(args) -> int:
     """:func:`_dispatch`, then the duration of the kernels' first compilation if this command
     compiled them (``compiled the batch kernels in N s``, stderr)."""
+    import time
+
+    began = time.perf_counter()
     try:
         return _dispatch(args)
     finally:
         if "orchestrator.cosim.compiled" in sys.modules:
-            sys.modules["orchestrator.cosim.compiled"].report_compilation()
+            sys.modules["orchestrator.cosim.compiled"].report_compilation(since=began)
 
 
 #: the exit code of the command that ended in this process (None while it runs)

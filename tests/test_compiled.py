@@ -91,3 +91,40 @@ def test_a_real_compilation_is_announced_with_its_duration_and_a_cache_load_is_s
     (tmp_path / "pkg" / "law.py").write_text("def drive(x):\n    return 5.0 * x\n")
     stdout, stderr = _run_logged(tmp_path)
     assert stdout == "11.0\n" and stderr.startswith("compiling the batch kernels"), stderr
+
+
+def test_a_command_reports_only_the_compilation_it_started(caplog):
+    """One process, an API call that compiled first, then a CLI command: the command's
+    summary does not claim the earlier compilation (it is said at exit); a compilation the
+    command started is reported when it ends."""
+    import logging
+    import time
+    from types import SimpleNamespace
+
+    from orchestrator.cosim import compiled
+
+    def kernel():
+        pass
+
+    compiled._KERNELS.add(kernel)
+    ev = SimpleNamespace(data={"dispatcher": SimpleNamespace(py_func=kernel)})
+    try:
+        notice = compiled._CompileNotice()
+        caplog.set_level(logging.INFO, logger=compiled.log.name)
+        notice.on_start(ev)
+        notice.on_end(ev)                       # an API call compiled
+        command_began = time.perf_counter()
+        caplog.clear()
+        notice.report(since=command_began)      # the command ends: not its compilation
+        assert "compiled the batch kernels" not in caplog.text
+        notice.report()                         # at exit: said once
+        assert caplog.text.count("compiled the batch kernels in") == 1
+        later = compiled._CompileNotice()
+        command_began = time.perf_counter()
+        later.on_start(ev)
+        later.on_end(ev)                        # the command compiled
+        caplog.clear()
+        later.report(since=command_began)
+        assert caplog.text.count("compiled the batch kernels in") == 1
+    finally:
+        compiled._KERNELS.discard(kernel)

@@ -57,6 +57,7 @@ class _CompileNotice(event.Listener):
         self.started = 0.0
         self.seconds = 0.0          # summed wall time of the finished outermost compilations
         self.state = "idle"         # idle -> compiling -> reported
+        self.first = None           # perf_counter() when the first compilation began
         self.timer: threading.Timer | None = None
 
     def on_start(self, ev) -> None:
@@ -72,6 +73,7 @@ class _CompileNotice(event.Listener):
             self.started = time.perf_counter()
             if self.state == "idle":
                 self.state = "compiling"
+                self.first = self.started
                 log.info("compiling the batch kernels with numba (once: they are cached for "
                          "the next runs) ...")
 
@@ -91,10 +93,13 @@ class _CompileNotice(event.Listener):
             else:
                 log.debug("numba compiled more kernels: %.1f s in all", self.seconds)
 
-    def report(self) -> None:
-        """Log the duration of the first compilation, once (the timer, or at exit)."""
+    def report(self, since: float | None = None) -> None:
+        """Log the duration of the first compilation, once (the timer, or at exit); with
+        ``since`` (a ``perf_counter()``) only if that compilation began after it."""
         with self.lock:
             if self.state != "compiling" or self.depth > 0:
+                return
+            if since is not None and (self.first is None or self.first < since):
                 return
             self.state = "reported"
             if self.timer is not None:
@@ -108,10 +113,11 @@ event.register("numba:compile", _NOTICE)
 atexit.register(_NOTICE.report)
 
 
-def report_compilation() -> None:
+def report_compilation(since: float | None = None) -> None:
     """Log how long the kernels compiled in this process took, if they did and it was not
-    said yet (one line)."""
-    _NOTICE.report()
+    said yet (one line); with ``since`` (a ``time.perf_counter()``), only a compilation that
+    began after it (what one command compiled, not an earlier caller in the same process)."""
+    _NOTICE.report(since)
 
 
 def cached_njit(**options):
