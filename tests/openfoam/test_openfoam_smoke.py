@@ -29,6 +29,20 @@ def _foldwing(*args, cwd: Path, timeout: float = 600) -> subprocess.CompletedPro
                           capture_output=True, text=True, timeout=timeout)
 
 
+def _ingest_has_the_panel_models_sign_and_size(tmp_path: Path) -> None:
+    """Ingest ``cases``: 20 iterations on 4 cells per chord are far from converged; what a
+    broken setup would miss: the normal force has the panel model's sign and size (+-25 %),
+    and the axis-1 hinge moment (the normal force's moment about the root) too."""
+    r = _foldwing("ingest", "cases", "--out", "of.h5", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    with h5py.File(tmp_path / "of.h5") as f:
+        g = f["openfoam/of_smoke"]
+        Q, Q_panel = g["Q"][0], g["Q_panel"][0]
+        F, F_panel = g["F_w"][0], g["F_panel_w"][0]
+    assert np.sign(F[1]) == np.sign(F_panel[1]) and abs(F[1] / F_panel[1] - 1) < 0.25
+    assert np.sign(Q[0]) == np.sign(Q_panel[0]) and abs(Q[0] / Q_panel[0] - 1) < 0.25
+
+
 def test_generate_run_ingest(tmp_path):
     (tmp_path / "smoke.yaml").write_text((TREE / "of_smoke" / "case.yaml").read_text())
     r = _foldwing("generate", "--solver", "openfoam", "smoke.yaml", "--out", "cases",
@@ -55,17 +69,7 @@ def test_generate_run_ingest(tmp_path):
     # a rerun skips the finished pose
     r = _foldwing("cfd", "run", "cases", "--no-progress", cwd=tmp_path)
     assert r.returncode == 0 and "(already)" in r.stdout
-    r = _foldwing("ingest", "cases", "--out", "of.h5", cwd=tmp_path)
-    assert r.returncode == 0, r.stderr
-    with h5py.File(tmp_path / "of.h5") as f:
-        g = f["openfoam/of_smoke"]
-        Q, Q_panel = g["Q"][0], g["Q_panel"][0]
-        F, F_panel = g["F_w"][0], g["F_panel_w"][0]
-    # 20 iterations on 4 cells per chord are far from converged; what a broken setup would
-    # miss: the plate's normal force has the panel model's sign and size (+-25 %), and the
-    # axis-1 hinge moment (the normal force's moment about the root) too
-    assert np.sign(F[1]) == np.sign(F_panel[1]) and abs(F[1] / F_panel[1] - 1) < 0.25
-    assert np.sign(Q[0]) == np.sign(Q_panel[0]) and abs(Q[0] / Q_panel[0] - 1) < 0.25
+    _ingest_has_the_panel_models_sign_and_size(tmp_path)
 
 
 def test_slab_generate_run_ingest(tmp_path):
@@ -97,11 +101,4 @@ def test_slab_generate_run_ingest(tmp_path):
     half = 0.5 * data["wing"]["planform"]["thickness"]
     assert np.min(np.abs(y - half)) < 1e-12
     assert np.min(y[y > half + 1e-12]) - half == pytest.approx(mesh.first_cell, rel=1e-6)
-    r = _foldwing("ingest", "cases", "--out", "of.h5", cwd=tmp_path)
-    assert r.returncode == 0, r.stderr
-    with h5py.File(tmp_path / "of.h5") as f:
-        g = f["openfoam/of_smoke"]
-        Q, Q_panel = g["Q"][0], g["Q_panel"][0]
-        F, F_panel = g["F_w"][0], g["F_panel_w"][0]
-    assert np.sign(F[1]) == np.sign(F_panel[1]) and abs(F[1] / F_panel[1] - 1) < 0.25
-    assert np.sign(Q[0]) == np.sign(Q_panel[0]) and abs(Q[0] / Q_panel[0] - 1) < 0.25
+    _ingest_has_the_panel_models_sign_and_size(tmp_path)
