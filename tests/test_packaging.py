@@ -95,8 +95,8 @@ def tour_lines(readme: Path = REPO / "README.md") -> list[str]:
 
 
 #: tour lines that exit non-zero on a fresh machine, with the code the README gives them
-FRESH_MACHINE_CODES = {"foldwing ingest fluent-cases": 1, "foldwing report fluent.h5": 1,
-                       "foldwing calibrate fluent.h5": 2}
+#: (none: the Fluent and OpenFOAM lines read the shipped samples)
+FRESH_MACHINE_CODES: dict[str, int] = {}
 
 
 @pytest.mark.slow
@@ -104,7 +104,8 @@ def test_every_tour_command_runs_in_a_fresh_copy_of_the_repository(wheel_env, tm
     """The README's tour, line by line and in order, from the installed wheel in a copy of the
     repository's tracked files (the shipped samples included): each line exits 0 or with the
     code the README documents for it on a machine without Fluent results, and says why in one
-    line (no traceback). The tour's ``reproduce`` is the wheel's end-to-end check: Table 3 of
+    line (no traceback); the ``ingest`` lines read the shipped samples and store every case.
+    The tour's ``reproduce`` is the wheel's end-to-end check: Table 3 of
     15 certified rows, the figures, the Fluent folders (``check_study``)."""
     import shlex
 
@@ -132,6 +133,9 @@ def test_every_tour_command_runs_in_a_fresh_copy_of_the_repository(wheel_env, tm
         if want:
             assert proc.stderr.strip(), line   # says why
         outputs[line] = proc.stdout
+    for sample in ("fluent", "openfoam"):
+        ingest = next(line for line in lines if f"ingest cases/samples/{sample}" in line)
+        assert "incomplete" not in outputs[ingest] and "written to" in outputs[ingest], ingest
     from .test_reproduce import check_study
 
     reproduce = next(line for line in lines if line.startswith("foldwing reproduce"))

@@ -20,6 +20,8 @@
  *
  * The flow's loads come from an analytic spring-damper law
  *   Q_i = -k_i (theta_i - neutral_i) - c_i omega_i,
+ * or, with FW_LOADS_FDS set (serial only), from another process that is sent the same state
+ * (see external_moments: the shipped sample histories get the panel model's moments so);
  * theta from the harness's own mesh pose, omega the UDF state's rate: the wing carries one
  * force at a point of the wing, the plate one at a point of the plate, sized so that the
  * generalized moments about the mesh's current hinge lines are Q1 and Q2. A UDF using a wrong
@@ -48,6 +50,7 @@
  * report 1 (serial), Fluent's report file fw-loads.out: the same loads as report definitions
  * (force, moment about the journal's P1 and P2, per zone) every step.
  */
+#define _POSIX_C_SOURCE 200809L   /* fdopen, for FW_LOADS_FDS */
 #include "motion.c"
 
 #include <errno.h>
@@ -299,10 +302,47 @@ static void mesh_angles(double *th1, double *th2)
     *th1 = angle_about(B, h_a1p);
 }
 
+/* the loads from another process (serial harness, FW_LOADS_FDS = "read_fd,write_fd"): one
+ * line "theta1 theta2 omega1 omega2" (hex floats) out, one line "Q1 Q2" back; a state asked
+ * twice in a row is answered from the last reply */
+static FILE *h_loads_in = NULL, *h_loads_out = NULL;
+static double h_loads_key[4], h_loads_reply[2];
+static int h_loads_asked = 0;
+
+static void open_loads(void)
+{
+    const char *spec = getenv("FW_LOADS_FDS");
+    int rfd, wfd;
+    if (!spec) return;
+    if (RP_HOST || RP_NODE) die("FW_LOADS_FDS is for the serial harness");
+    if (sscanf(spec, "%d,%d", &rfd, &wfd) != 2) die("FW_LOADS_FDS must be read_fd,write_fd");
+    h_loads_in = fdopen(rfd, "r");
+    h_loads_out = fdopen(wfd, "w");
+    if (!h_loads_in || !h_loads_out) die("cannot open the FW_LOADS_FDS pipes");
+}
+
+static int external_moments(double th1, double th2, double *Q1, double *Q2)
+{
+    double key[4] = {th1, th2, fw_S.y[2], fw_S.y[3]};
+    if (!h_loads_out) return 0;
+    if (!h_loads_asked || memcmp(key, h_loads_key, sizeof(key))) {
+        fprintf(h_loads_out, "%a %a %a %a\n", key[0], key[1], key[2], key[3]);
+        fflush(h_loads_out);
+        if (fscanf(h_loads_in, "%lf %lf", &h_loads_reply[0], &h_loads_reply[1]) != 2)
+            die("no loads from the FW_LOADS_FDS process");
+        memcpy(h_loads_key, key, sizeof(key));
+        h_loads_asked = 1;
+    }
+    *Q1 = h_loads_reply[0];
+    *Q2 = h_loads_reply[1];
+    return 1;
+}
+
 static void analytic_moments(double *Q1, double *Q2)
 {
     double th1, th2;
     mesh_angles(&th1, &th2);
+    if (external_moments(th1, th2, Q1, Q2)) return;
     *Q1 = -h_k[0] * (th1 - h_neutral[0]) - h_c[0] * fw_S.y[2];
     *Q2 = -h_k[1] * (th2 - h_neutral[1]) - h_c[1] * fw_S.y[3];
 }
@@ -744,6 +784,7 @@ int main(int argc, char **argv)
     setup_pipes();
 #endif
     read_config(argv[1], &steps, &calls, &dup_every, &restart_step, &restart_read, cgw, cgp);
+    open_loads();
     {
         char name[64];
         snprintf(name, sizeof(name), "collectives-%s%d.txt", FW_HARNESS_ROLE,
