@@ -42,12 +42,26 @@ def test_readme_docs_and_code_cite_only_what_the_repository_holds():
     assert not hits, "\n".join(hits)
 
 
-def test_readme_links_resolve():
-    text = (REPO / "README.md").read_text()
-    targets = re.findall(r"\]\(([^)#]+)\)", text)
-    assert targets
-    missing = [t for t in targets if not t.startswith("http") and not (REPO / t).exists()]
-    assert not missing, missing
+def _anchors(md: Path) -> set[str]:
+    return {_slug(h) for h in re.findall(r"^#+ (.+)$", md.read_text(), flags=re.M)}
+
+
+def test_links_of_the_readme_and_docs_resolve():
+    """Every relative link of README.md and docs/*.md names a file that exists and, with an
+    ``#anchor``, a heading of that Markdown file."""
+    broken, n = [], 0
+    for md in [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]:
+        for target in re.findall(r"\]\(([^)\s]+)\)", md.read_text()):
+            if target.startswith(("http://", "https://", "mailto:")):
+                continue
+            n += 1
+            path, _, anchor = target.partition("#")
+            dest = (md.parent / path).resolve() if path else md
+            if not dest.exists():
+                broken.append(f"{md.name}: {target}")
+            elif anchor and dest.suffix == ".md" and anchor not in _anchors(dest):
+                broken.append(f"{md.name}: {target} (no such heading)")
+    assert n >= 20 and not broken, broken
 
 
 def test_gitignore_covers_every_output_of_the_readme_tour():
@@ -72,14 +86,6 @@ def _slug(heading: str) -> str:
     """GitHub's anchor of a Markdown heading."""
     text = re.sub(r"[^\w\- ]", "", heading.strip().lower())
     return text.replace(" ", "-")
-
-
-def test_readme_anchor_links_resolve():
-    text = (REPO / "README.md").read_text()
-    anchors = {_slug(h) for h in re.findall(r"^#+ (.+)$", text, flags=re.M)}
-    links = re.findall(r"\]\(#([^)]+)\)", text)
-    assert len(links) >= 4
-    assert not [a for a in links if a not in anchors], anchors
 
 
 def _table_after(text: str, header_start: str) -> list[list[str]]:
@@ -112,20 +118,60 @@ def test_readme_start_here_answer_agrees_with_the_measured_table():
         assert paper == f"{choice}, {theirs[choice]:g}"
 
 
+def _setup_bench():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_setup", REPO / "bench" / "setup.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_readme_setup_figures_are_the_recorded_ones():
+    """The README's set-up paragraph (times, test counts) is the one ``bench/setup.py``
+    renders from its committed record, and the record is a whole measurement."""
+    bench = _setup_bench()
+    record = bench.read_record()
+    assert set(record["steps"]) >= {"install", "reproduce", "test_fast"}
+    assert all(step["wall_s"] > 0 for step in record["steps"].values())
+    assert bench.readme_block(record) in (REPO / "README.md").read_text()
+
+
+#: speed and test-count phrases; the README has them only in the generated set-up block
+SPEED_FIGURE = re.compile(
+    r"(?x)\b\d[\d.,]*\s?(?:s|min|minutes?|hours?|ms|us)\s+(?:wall|of\s+CPU|CPU)\b"
+    r"|\bCPU[- ](?:s|seconds|minutes|min)\b"
+    r"|\b\d[\d.]*x\s+(?:faster|slower|the\s+samples)"
+    r"|\b(?:us|ms)\s+per\s+(?:call|step|lane-step|state|deployment|run)\b"
+    r"|\b\d[\d,]*\s+tests\b|\bsamples\s+per\s+second\b|\bspeed-up\b")
+
+
+def test_readme_quotes_speed_only_from_the_record():
+    """Outside the generated set-up block the README quotes no speed figure or test count
+    (they live in docs/performance.md, with the bench that measured each); the pattern does
+    find the ones the README used to carry."""
+    bench = _setup_bench()
+    text = (REPO / "README.md").read_text()
+    start, stop = text.index(bench.BEGIN), text.index(bench.END)
+    found = SPEED_FIGURE.findall(text[:start] + text[stop:])
+    assert found == [], found
+    assert len(SPEED_FIGURE.findall(bench.setup_paragraph(bench.read_record()))) >= 2
+    for old in ("measured 74 s wall", "ran the 1008 sample cases in 513 s wall",
+                "15.8x faster per call", "1.2 us per lane-step", "924 tests", "68 CPU-s"):
+        assert SPEED_FIGURE.search(old), old
+
+
 @pytest.mark.slow
-def test_readme_fast_tier_test_count_is_the_collected_one():
-    """The test count the README quotes for `make test-fast` is within 10 % of what pytest
-    collects for that tier now."""
-    import subprocess
+def test_recorded_test_counts_are_the_collected_ones():
+    """The test counts of the set-up record (fast tier and whole suite) are within 10 % of
+    what pytest collects now."""
     import sys
 
-    text = " ".join((REPO / "README.md").read_text().split())
-    quoted = int(re.search(r"`make test-fast`: (\d[\d,]*) tests", text).group(1).replace(",", ""))
-    proc = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-m",
-                           "not slow", "-p", "no:cacheprovider"], cwd=REPO,
-                          capture_output=True, text=True, timeout=300)
-    n = int(re.search(r"(\d+)/\d+ tests collected", proc.stdout).group(1))
-    assert abs(quoted - n) <= 0.1 * n, (quoted, n)
+    bench = _setup_bench()
+    counts = bench.read_record()["tests"]
+    for tier, marker in (("fast", "not slow"), ("all", None)):
+        n = bench.collected(REPO, sys.executable, marker)
+        assert abs(counts[tier] - n) <= 0.1 * n, (tier, counts[tier], n)
 
 
 def test_screenshot_script_writes_beside_the_report_unless_told(tmp_path):

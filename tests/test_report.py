@@ -364,7 +364,8 @@ def test_figures_are_numbered_in_page_order_with_the_modes_chart_first(tmp_path)
 
 def test_a_panel_report_states_the_laws_errors_from_the_committed_data(tmp_path):
     """A report of panel-model runs carries the separated-flow laws' error tables, cell for cell
-    those of the README (one function over validation/); a vacuum-only report does not."""
+    those of docs/aero-validation.md (one function over validation/); a vacuum-only report
+    does not."""
     from orchestrator.app.separated_laws import error_tables
     from orchestrator.cli import main
 

@@ -3,9 +3,9 @@
 and the batch paths, continuity across every yaw and incidence, the centre of pressure moving
 with the flow in both in-plane axes.
 
-Tolerances (also in the README): C_N90 face-on +-15 % for every row (AR 0.4-9 and 2-D); the
-potential-lift slope K_p of low-AR plates (AR 0.5-1) +-15 %; C_N of low-AR plates past their
-stall +-15 %.
+Tolerances (also in docs/aero-validation.md): C_N90 face-on +-15 % for every row (AR 0.4-9
+and 2-D); the potential-lift slope K_p of low-AR plates (AR 0.5-1) +-15 %; C_N of low-AR
+plates past their stall +-15 %.
 """
 
 from __future__ import annotations

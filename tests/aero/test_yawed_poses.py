@@ -158,9 +158,9 @@ def test_batched_twin_equals_the_scalar_backend_with_the_planform_law():
         assert batch[k] == pytest.approx([h.moment1, h.moment2], rel=1e-9, abs=1e-9)
 
 
-def test_readme_holds_the_error_table():
+def test_the_validation_page_holds_the_error_table():
     from pathlib import Path
 
     from orchestrator.app.separated_laws import ROOT, error_table
 
-    assert error_table() in Path(ROOT / "README.md").read_text()
+    assert error_table() in Path(ROOT / "docs" / "aero-validation.md").read_text()

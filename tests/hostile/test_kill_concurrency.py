@@ -123,27 +123,45 @@ def test_second_ctrl_c_exits_at_once(tmp_path):
     assert proc.wait(timeout=5) == 130, proc.stderr.read()
 
 
+def _holds_lock(out: Path, pid: int) -> bool:
+    from orchestrator.io.lock import lock_path
+
+    try:
+        return f'"pid": {pid},' in lock_path(out).read_text()
+    except OSError:
+        return False
+
+
 @pytest.mark.parametrize("disjoint", [False, True])
 def test_two_sweeps_on_one_file(disjoint, tmp_path):
-    # t_end = 60 s of simulated time: ~7 s of work, so that the first sweep is certainly still
-    # writing when the other two arrive (at t_end = 20 s it took 2.9 s, too close to the ~3 s
-    # the checks below need)
-    a = _spec(tmp_path, [1.0, 2.0, 3.0], t_end=60.0, name="a")
-    b = _spec(tmp_path, [4.0, 5.0, 6.0] if disjoint else [1.0, 2.0, 3.0], t_end=60.0,
+    """While one sweep writes a file, a second is refused (exit 75, the holder named in one
+    line) and a third with --wait waits, then adds its cases. The first is held still
+    (SIGSTOP once it holds the lock) while the others arrive, so the test does not depend on
+    how fast the machine computes."""
+    a = _spec(tmp_path, [1.0, 2.0, 3.0], name="a")
+    b = _spec(tmp_path, [4.0, 5.0, 6.0] if disjoint else [1.0, 2.0, 3.0],
               name="b" if disjoint else "a2")
     if not disjoint:
         b.write_text(a.read_text())
     out = tmp_path / "r.h5"
     first = _start("sweep", a, "--out", out, "--quiet")
-    time.sleep(1.2)
-    refused = _start("sweep", b, "--out", out, "--quiet")
-    assert refused.wait(timeout=60) == 75
-    err = refused.stderr.read()
-    assert "being written by pid" in err and f"pid {first.pid} on host" in err \
-        and "sweep" in err and len(err.strip().splitlines()) == 1
-    waiting = _start("sweep", b, "--out", out, "--wait")   # -q would hide the notice
-    time.sleep(0.8)
-    assert first.poll() is None, "the first sweep must still be running"
+    try:
+        deadline = time.time() + 60
+        while not _holds_lock(out, first.pid) and first.poll() is None:
+            assert time.time() < deadline, "the first sweep never took the lock"
+            time.sleep(0.005)
+        os.kill(first.pid, signal.SIGSTOP)
+        assert first.poll() is None, "the first sweep ended before it could be held"
+        refused = _start("sweep", b, "--out", out, "--quiet")
+        assert refused.wait(timeout=60) == 75
+        err = refused.stderr.read()
+        assert "being written by pid" in err and f"pid {first.pid} on host" in err \
+            and "sweep" in err and len(err.strip().splitlines()) == 1
+        waiting = _start("sweep", b, "--out", out, "--wait")   # -q would hide the notice
+        time.sleep(1.0)
+        assert waiting.poll() is None, "the waiting sweep must wait for the first"
+    finally:
+        os.kill(first.pid, signal.SIGCONT)
     assert first.wait(timeout=120) == 0 and waiting.wait(timeout=120) == 0
     assert "waiting for" in waiting.stderr.read()
     with h5py.File(out, "r") as f:

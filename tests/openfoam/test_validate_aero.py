@@ -45,15 +45,17 @@ def test_error_table_reports_convergence(tmp_path):
 def test_the_first_study_stays_printable_and_is_no_longer_in_the_readme():
     table = error_table(COMMITTED)
     assert "| nonfixed-first | 45, 0 | 45.0 | 20 |" in table
-    assert table.splitlines()[2] not in (ROOT / "README.md").read_text()
+    for doc in ("README.md", "docs/aero-validation.md"):
+        assert table.splitlines()[2] not in (ROOT / doc).read_text()
 
 
 def test_readme_tables_are_generated_from_the_committed_qualified_results():
-    """The README's benchmark and wing tables are those the committed CSVs print."""
+    """The benchmark and wing tables of docs/aero-validation.md are those the committed
+    CSVs print."""
     from orchestrator.app.benchmarks import benchmark_table
     from orchestrator.app.cfd_study import study_table
 
-    readme = (ROOT / "README.md").read_text()
+    readme = (ROOT / "docs" / "aero-validation.md").read_text()
     assert benchmark_table(ROOT / "validation/openfoam/benchmarks/benchmarks.csv") in readme
     assert study_table(ROOT / "validation/openfoam/qualified/poses.csv") in readme
 

@@ -193,7 +193,7 @@ def test_uncertainty_help_states_the_code_s_rays_and_the_measured_slowdown(cli):
     text = " ".join(out.split())
     assert code == 0 and f"rays ({len(RAYS)} torque directions, batched)" in text
     assert f"~{SEARCH_SLOWDOWN:g}x slower" in text and "--samples N" in text
-    readme = " ".join((REPO / "README.md").read_text().split())
+    readme = " ".join((REPO / "docs" / "performance.md").read_text().split())
     assert f"ray metric at {SEARCH_SLOWDOWN:g}x the samples per second" in readme
 
 
