@@ -74,12 +74,13 @@ def measure(full: bool) -> dict:
             t0 = time.perf_counter()
             proc = subprocess.run(cmd, cwd=clone, capture_output=True, text=True)
             wall = time.perf_counter() - t0
-            if proc.returncode != 0:
-                raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n"
-                                   f"{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")
+            if proc.returncode != 0:   # measured all the same; the record says so
+                print(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n"
+                      f"{proc.stderr[-2000:]}", file=sys.stderr)
             record["steps"][name] = {"wall_s": round(wall, 1), "load_before": before,
-                                     "load_after": _load()}
-            print(f"{name}: {wall:.1f} s (load {before} -> {_load()})", file=sys.stderr)
+                                     "load_after": _load(), "exit_code": proc.returncode}
+            print(f"{name}: {wall:.1f} s (load {before} -> {_load()}), exit {proc.returncode}",
+                  file=sys.stderr)
         python = str(clone / ".venv" / "bin" / "python")
         record["tests"] = {"fast": collected(clone, python, "not slow"),
                            "all": collected(clone, python, None)}
@@ -93,19 +94,27 @@ def _load_range(steps: dict, names) -> str:
     return f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g}"
 
 
+def _failed(step: dict) -> str:
+    code = step.get("exit_code", 0)
+    return f" (it failed: exit {code})" if code else ""
+
+
 def setup_paragraph(record: dict) -> str:
-    """The README's set-up figures, from a record of :func:`measure`."""
+    """The README's set-up figures, from a record of :func:`measure` (a step that failed
+    says so)."""
     st, n = record["steps"], record["tests"]
     text = (f"Measured by `python bench/setup.py` in a fresh clone ({record['date']}, commit "
             f"{record['commit']}, {record['cpus']} CPUs, load "
             f"{_load_range(st, st)}): the install {st['install']['wall_s']:.0f} s (from a "
-            f"local package index); the first `make reproduce` "
-            f"{st['reproduce']['wall_s']:.0f} s, the first compilation of the batch kernels "
-            "included (announced on stderr: `compiling the batch kernels with numba ...`, "
-            "then `compiled the batch kernels in N s`; cached for every later run); "
-            f"`make test-fast` {n['fast']:,} tests in {st['test_fast']['wall_s']:.0f} s; ")
+            f"local package index){_failed(st['install'])}; the first `make reproduce` "
+            f"{st['reproduce']['wall_s']:.0f} s{_failed(st['reproduce'])}, the first "
+            "compilation of the batch kernels included (announced on stderr: `compiling the "
+            "batch kernels with numba ...`, then `compiled the batch kernels in N s`; cached "
+            f"for every later run); `make test-fast` {n['fast']:,} tests in "
+            f"{st['test_fast']['wall_s']:.0f} s{_failed(st['test_fast'])}; ")
     if "test" in st:
-        text += f"`make test` {n['all']:,} tests in {st['test']['wall_s'] / 60:.1f} min."
+        text += (f"`make test` {n['all']:,} tests in {st['test']['wall_s'] / 60:.1f} min"
+                 f"{_failed(st['test'])}.")
     else:
         text += f"`make test` {n['all']:,} tests (not timed in this record)."
     return text

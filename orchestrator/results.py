@@ -100,6 +100,82 @@ class OpenFoamPoses:
     converged: np.ndarray
 
 
+@dataclass(frozen=True)
+class ModeChoice:
+    """Per airspeed, which mode needs the least torque over the samples of a study.
+
+    ``airspeeds`` (a,) [m/s]; ``modes`` the m mode names; ``probability`` (a, m) the share of
+    samples in which each mode is the least (ties excluded); ``tie`` and ``none`` (a,) the
+    shares of samples with a tie (modes within ``resolution`` [N*m]) and with no mode that
+    deploys; ``metric`` the output compared (``min_torque``, or the deployment time)."""
+
+    metric: str
+    resolution: float
+    airspeeds: np.ndarray
+    modes: tuple[str, ...]
+    probability: np.ndarray
+    tie: np.ndarray
+    none: np.ndarray
+
+
+@dataclass(frozen=True)
+class UncertaintyStudy:
+    """The ``/uncertainty`` group (``foldwing uncertainty``): m samples of d inputs, B base
+    cases (mode x airspeed).
+
+    ``unit``, ``values`` (m, d): the sample points in the unit hypercube and their SI values
+    (the dotted spec fields ``paths``); ``bases`` (name, mode, airspeed [m/s]) per base case;
+    ``outputs[name]`` (B, m) with its ``units`` (``deploy_time`` [s], ``latch_energy_1/2``
+    [J], ``lock_torque_1/2``, ``drive_torque``, ``min_torque`` [N*m]; nan: not reached);
+    ``sobol[name][key]`` (B, d) for key S1, ST, S1_conf, ST_conf (method sobol only, else
+    empty)."""
+
+    method: str
+    samples: int
+    seed: int
+    metric: str
+    paths: tuple[str, ...]
+    inputs: dict
+    unit: np.ndarray
+    values: np.ndarray
+    bases: tuple[tuple[str, str, float], ...]
+    outputs: dict[str, UnitArray]
+    mode_choice: ModeChoice
+    sobol: dict[str, dict[str, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class DesignRecord:
+    """One ``/design/<case>`` group (``foldwing design``): p candidate torque pairs.
+
+    ``pairs`` (p, 2) [N*m]; ``costs`` (p, 4) in the columns ``cost_names`` (drive_torque
+    [N*m], latch_energy [J], lock_torque [N*m], deploy_time [s]); ``peak_omega`` (p, 2)
+    [rad/s]; ``pareto``, ``admissible`` (p,) bool; ``recommended`` the row of the
+    recommendation or None; ``margins`` its margin to each limit; ``limits`` the spec's
+    ``limits:``; ``note`` why nothing is admissible (if so); ``damper`` the sized damper's
+    attributes (empty without one)."""
+
+    name: str
+    mode: str
+    airspeed: float
+    note: str
+    cost_names: str
+    limits: dict
+    recommended: int | None
+    pairs: np.ndarray
+    costs: np.ndarray
+    peak_omega: np.ndarray
+    pareto: np.ndarray
+    admissible: np.ndarray
+    margins: dict[str, float]
+    damper: dict
+
+
+def _str(x) -> str:
+    """A stored text (bytes or str) as ``str``, cut to MAX_TEXT."""
+    return (x.decode("utf-8", "replace") if isinstance(x, bytes) else str(x))[:MAX_TEXT]
+
+
 _TEXTS = tuple(CASE.attr(k) for k in ("name", "mode", "source", "status", "outcome"))
 # what reports read of a /mintorque/<case> group (kinds and lengths from the schema)
 _MINTORQUE_READ = tuple(MINTORQUE.attr(k) for k in (
@@ -270,6 +346,116 @@ class Results:
                 solver=texts("solver"), pose_class=texts("pose_class"),
                 converged=np.asarray(converged) != 0))
         return out
+
+    def uncertainty(self) -> UncertaintyStudy | None:
+        """The ``/uncertainty`` group (None when the file has none), checked: shapes agree
+        with the sample, input and base counts, texts are ``str``."""
+        if "uncertainty" not in self.f:
+            return None
+        c = self.c
+        g = c.member(self.f, "uncertainty")
+        unit = np.asarray(c.dataset(g, "unit", ndim=2), dtype=float)
+        values = np.asarray(c.dataset(g, "values", ndim=2), dtype=float)
+        if values.shape != unit.shape:
+            raise c.fail(f"{g.name}/values", f"shape {values.shape}, the sample is {unit.shape}")
+        m, d = unit.shape
+        paths = self._json(g, "paths", list)
+        if len(paths) != d or not all(isinstance(x, str) for x in paths):
+            raise c.fail(f"{g.name} attribute 'paths'", f"must be {d} texts")
+        raw = c.dataset(g, "bases", ndim=1, numeric=False)
+        if raw.dtype.names is None or not {"name", "mode", "airspeed"} <= set(raw.dtype.names):
+            raise c.fail(f"{g.name}/bases", "must be a table of name, mode, airspeed")
+        bases = tuple((_str(r["name"]), _str(r["mode"]), float(r["airspeed"])) for r in raw)
+        outputs = {}
+        for name, d_ in c.members(c.member(g, "outputs"), h5py.Dataset):
+            a = c.dataset(d_.parent, name, ndim=2)
+            if a.shape != (len(bases), m):
+                raise c.fail(d_.name, f"shape {a.shape}, expected {(len(bases), m)}")
+            out = np.asarray(a, dtype=float).view(UnitArray)
+            out.units = c.text(d_, "units", "", 32)
+            outputs[name] = out
+        mc = c.member(g, "mode_choice")
+        airspeeds = np.asarray(c.dataset(mc, "airspeeds", ndim=1), dtype=float)
+        modes = tuple(_str(x) for x in c.dataset(mc, "modes", ndim=1, numeric=False))
+        probability = np.asarray(c.dataset(mc, "probability", ndim=2), dtype=float)
+        if probability.shape != (len(airspeeds), len(modes)):
+            raise c.fail(f"{mc.name}/probability", f"shape {probability.shape}, expected "
+                         f"{(len(airspeeds), len(modes))}")
+        shares = {}
+        for key in ("tie", "none"):
+            shares[key] = np.asarray(c.dataset(mc, key, ndim=1), dtype=float)
+            if len(shares[key]) != len(airspeeds):
+                raise c.fail(f"{mc.name}/{key}", f"{len(shares[key])} entries for "
+                             f"{len(airspeeds)} airspeeds")
+        choice = ModeChoice(metric=c.text(mc, "metric", "", 64),
+                            resolution=c.number(mc, "resolution", math.nan),
+                            airspeeds=airspeeds, modes=modes, probability=probability,
+                            **shares)
+        sobol: dict[str, dict[str, np.ndarray]] = {}
+        if "sobol" in g:
+            for name, h in c.members(c.member(g, "sobol")):
+                sobol[name] = {}
+                for key in ("S1", "ST", "S1_conf", "ST_conf"):
+                    a = np.asarray(c.dataset(h, key, ndim=2), dtype=float)
+                    if a.shape != (len(bases), d):
+                        raise c.fail(f"{h.name}/{key}", f"shape {a.shape}, expected "
+                                     f"{(len(bases), d)}")
+                    sobol[name][key] = a
+        return UncertaintyStudy(
+            method=c.text(g, "method", "", 16), samples=int(c.number(g, "samples")),
+            seed=int(c.number(g, "seed")), metric=c.text(g, "metric", "", 64),
+            paths=tuple(paths), inputs=self._json(g, "inputs", dict), unit=unit,
+            values=values, bases=bases, outputs=outputs, mode_choice=choice, sobol=sobol)
+
+    def designs(self) -> list[DesignRecord]:
+        """Every ``/design/<case>`` group (empty when the file has none), checked: every
+        dataset has one row per candidate pair, texts are ``str``."""
+        if "design" not in self.f:
+            return []
+        c = self.c
+        out = []
+        for name, g in c.members(c.member(self.f, "design")):
+            pairs = np.asarray(c.dataset(g, "pairs", ndim=2, cols=2), dtype=float)
+            n = len(pairs)
+            arrays = {}
+            for key, ndim, cols in (("costs", 2, 4), ("peak_omega", 2, 2), ("pareto", 1, None),
+                                    ("admissible", 1, None)):
+                a = c.dataset(g, key, ndim=ndim, cols=cols)
+                if len(a) != n:
+                    raise c.fail(f"{g.name}/{key}", f"{len(a)} rows for {n} pairs")
+                arrays[key] = np.asarray(a, dtype=bool if ndim == 1 else float)
+            row = int(c.number(g, "recommended", -1))
+            if not -1 <= row < n:
+                raise c.fail(f"{g.name} attribute 'recommended'", f"must be -1 ... {n - 1}")
+            margins = {k[len("margin_"):]: c.number(g, k) for k in g.attrs
+                       if k.startswith("margin_")}
+            damper = {}
+            for key in ("damper_axis", "damper_c", "damper_energy", "damper_deploy_time"):
+                if key in g.attrs:
+                    damper[key[len("damper_"):]] = c.number(g, key)
+            for key in ("damper_status", "damper_device"):
+                if key in g.attrs:
+                    damper[key[len("damper_"):]] = c.text(g, key, "", MAX_TEXT)
+            out.append(DesignRecord(
+                name=name, mode=c.text(g, "mode", "", 32),
+                airspeed=c.number(g, "airspeed", math.nan), note=c.text(g, "note", "", MAX_TEXT),
+                cost_names=c.text(g, "costs", "", MAX_TEXT), limits=self._json(g, "limits", dict),
+                recommended=None if row < 0 else row, pairs=pairs, margins=margins,
+                damper=damper, **arrays))
+        return out
+
+    def _json(self, g: h5py.Group, key: str, kind: type):
+        """A JSON attribute that must decode to ``kind``."""
+        import json
+
+        text = self.c.text(g, key)
+        try:
+            value = json.loads(text)
+        except ValueError:
+            raise self.c.fail(f"{g.name} attribute {key!r}", "must be JSON") from None
+        if not isinstance(value, kind):
+            raise self.c.fail(f"{g.name} attribute {key!r}", f"must be a JSON {kind.__name__}")
+        return value
 
     def check_all(self) -> int:
         """Check everything a report reads (every case, the arrays of complete cases, the
