@@ -22,10 +22,27 @@ def pytest_configure(config):
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
+#: the files that take longest (measured, ``--durations``), handed out first: the workers take
+#: whole files in collection order, so a long file collected last would run alone at the end
+HEAVY_FIRST = ("tests/test_packaging.py", "tests/test_order_latches.py",
+               "tests/test_feasibility.py", "tests/surrogate/", "tests/test_batch.py",
+               "tests/openfoam/test_openfoam_coupled_kill.py", "tests/test_table3_laws.py",
+               "tests/hostile/test_kill_concurrency.py", "tests/test_shared_batches.py",
+               "tests/openfoam/test_openfoam_windowing.py", "tests/aero/test_plate_data.py",
+               "tests/test_sweep.py", "tests/uq/test_uncertainty_cli.py")
+
+
+def _heaviness(item) -> int:
+    path = item.nodeid.split("::", 1)[0]
+    return next((k for k, p in enumerate(HEAVY_FIRST) if path.startswith(p)), len(HEAVY_FIRST))
+
+
 def pytest_collection_modifyitems(config, items):
     """Workers (``make test``: pytest-xdist, ``--dist loadgroup``) take whole files, so a
     module's fixtures are built once; the surrogate tests share one session fixture (the
-    default grid, about a minute to build) and go to one worker together."""
+    default grid, about a minute to build) and go to one worker together. The heaviest files
+    go first (a stable sort: the order within a file is kept)."""
+    items.sort(key=_heaviness)
     for item in items:
         path = item.nodeid.split("::", 1)[0]
         group = "surrogate" if path.startswith("tests/surrogate/") else path
