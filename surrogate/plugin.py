@@ -5,7 +5,7 @@ when a case is built, not when specs are parsed."""
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 from orchestrator.io.spec_base import PathText, _Strict
 
@@ -16,6 +16,9 @@ class SurrogateBackendSpec(_Strict):
     file is loaded) or absolute; checked when the backend is built (exists, schema, wing hash).
     ``out_of_range``: a state outside the sampled range fails the run (``refuse``) or is
     clamped to it and counted (``clamp``). ``added_mass``: as for ``panel``."""
+
+    DESCRIPTION: ClassVar[str] = "a surrogate table of the panel model"
+    PATH_FIELDS: ClassVar[tuple[str, ...]] = ("file",)
 
     kind: Literal["surrogate"]
     file: PathText

@@ -96,3 +96,43 @@ def test_registration_refuses_a_mismatched_or_taken_kind():
         register_backend("vacuum", VacuumBackendSpec, lambda spec, chain: None)
     with pytest.raises(ValidationError):
         CaseSpec.model_validate({**paper_spec().data(), "backend": {"kind": "vacuum", "x": 1}})
+
+
+def test_kind_traits_come_from_the_spec_models():
+    """What reports, spec loading and batching need of a kind is read from its spec model
+    (one entry in one place): a kind without traits gets the defaults."""
+    from orchestrator.io.backend_registry import description, lane_fields, path_fields
+
+    for kind, (model, _) in BACKENDS.items():
+        assert description(kind) == getattr(model, "DESCRIPTION", f"the {kind} backend")
+    assert description("panel").startswith("the built-in quasi-steady panel model")
+    assert description("nonesuch") == "the nonesuch backend"
+    assert path_fields("surrogate") == ("file",) and path_fields("panel") == ()
+    assert lane_fields("analytic") == ("stiffness", "damping", "neutral_deg")
+    assert lane_fields("panel") == lane_fields("nonesuch") == ()
+
+
+def test_a_new_kinds_path_fields_are_resolved_and_its_lane_fields_batch(monkeypatch, tmp_path):
+    """A kind registered with PATH_FIELDS gets its relative paths made absolute against the
+    spec's folder, with no name of it anywhere else; LANE_FIELDS decide what may differ within
+    a batch (analytic constants: yes; a panel's cd90: no)."""
+    from typing import ClassVar, Literal
+
+    from orchestrator.app.batch import batch_key
+    from orchestrator.io.spec import _resolve_backend_file
+    from orchestrator.io.spec_base import _Strict
+
+    class ToySpec(_Strict):
+        PATH_FIELDS: ClassVar[tuple[str, ...]] = ("table", "mesh")
+        kind: Literal["toy"]
+
+    monkeypatch.setitem(BACKENDS, "toy", (ToySpec, lambda spec, chain: None))
+    case = {"backend": {"kind": "toy", "table": "t.h5", "mesh": "/abs/m.msh", "other": "x.h5"}}
+    out = _resolve_backend_file(case, tmp_path)["backend"]
+    assert out == {"kind": "toy", "table": str(tmp_path / "t.h5"), "mesh": "/abs/m.msh",
+                   "other": "x.h5"}
+    a = paper_spec(backend={"kind": "analytic", "stiffness": [1.0, 2.0]})
+    b = paper_spec(backend={"kind": "analytic", "stiffness": [3.0, 4.0], "damping": [0.1, 0]})
+    assert batch_key(a) == batch_key(b)
+    assert batch_key(paper_spec(backend={"kind": "panel", "cd90": 1.1})) != \
+        batch_key(paper_spec(backend={"kind": "panel", "cd90": 1.2}))

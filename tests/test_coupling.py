@@ -252,3 +252,11 @@ def test_coupling_order_holds_through_latch_impacts(latch_ref, scheme, ratio, to
     assert errs.min() > 1e-9  # well above the reference's and the integrator's own error
     ratios = errs[:-1] / errs[1:]
     assert np.all(np.abs(ratios - ratio) <= tol), ratios
+
+
+def test_coupling_settings_refuse_an_unknown_scheme_or_relaxation():
+    with pytest.raises(ValueError, match="explicit, implicit, got 'semi'"):
+        CouplingSettings(scheme="semi")
+    with pytest.raises(ValueError, match="aitken, constant, got 'fast'"):
+        CouplingSettings(relaxation="fast")
+    assert CouplingSettings(scheme="implicit").implicit and not CouplingSettings().implicit

@@ -15,20 +15,20 @@ from pathlib import Path
 
 from ..cosim.batch import MEMORY_LIMIT, Lane, run_lanes
 from ..cosim.loop import RunResult
+from ..io.backend_registry import lane_fields
 from ..io.build import setup_of
 from ..io.spec import CaseSpec, load_case
 
 
 def batch_key(spec: CaseSpec) -> str:
     """Cases with the same key run in one batch: same backend (its lattice, cd90, added mass,
-    surrogate file; analytic constants may differ), wing planform and stowed attitude, joint axes
-    and points, dt, sub-steps, dynamics model (and mode, for the paper's equations) and coupling
-    scheme. Drives, joint stops and losses, mode, airspeed, air, gravity, masses and times may
-    differ between the lanes."""
+    surrogate file; the kind's ``lane_fields``, e.g. analytic constants, may differ), wing
+    planform and stowed attitude, joint axes and points, dt, sub-steps, dynamics model (and
+    mode, for the paper's equations) and coupling scheme. Drives, joint stops and losses,
+    mode, airspeed, air, gravity, masses and times may differ between the lanes."""
     d = spec.model_dump(mode="json")
-    backend = d["backend"]
-    if backend["kind"] == "analytic":
-        backend = {"kind": "analytic"}
+    backend = {k: v for k, v in d["backend"].items()
+               if k not in lane_fields(d["backend"]["kind"])}
     shared = {
         "backend": backend,
         "planform": d["wing"]["planform"],

@@ -506,7 +506,8 @@ def _candidates(fmap: FeasibilityMap, best, key, k: int) -> list[tuple[int, int]
 def _certificate(fmap: FeasibilityMap, level: float) -> Certificate:
     T1, T2, ok, _ = fmap.samples()
     below = np.maximum(T1, T2) < level - 1e-9 * max(1.0, level)
-    assert not np.any(ok & below), "a sample below the minimum deploys"
+    if np.any(ok & below):   # the minimum is read from these samples: this is a bug
+        raise RuntimeError(f"a sample below the minimum {level:g} deploys: no certificate")
     return Certificate(level=level, samples_below=int(below.sum()),
                        spacing=max(fmap.cell_size_below(level), fmap.unit))
 

@@ -7,21 +7,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from ..io.backend_registry import description
+
 #: a minimum whose torque may rise by no more than this many resolution steps (the other
 #: held) before the deployment fails is flagged as a knife edge
 KNIFE_EDGE_STEPS = 3
 
-_PANEL = ("the built-in quasi-steady panel model (vortex lattice blended with post-stall "
-          "flat-plate strips; no wake memory, no dynamic stall)")
-_MODELS = {
-    "vacuum": "no aerodynamic loads (vacuum backend: verification only)",
-    "analytic": "an analytic spring-damper hinge moment (verification only)",
-    "surrogate": "a surrogate table of the panel model",
-    "external": "an external flow solver coupled over the JSON-lines protocol",
-}
-#: what is known of the panel model's accuracy (measured: README, validation/openfoam/)
 #: how far to trust the panel model, per separated-flow law (measured: the repository's
-#: validation/plates and validation/openfoam data, README "The panel model against OpenFOAM")
+#: validation/plates and validation/openfoam data, docs/aero-validation.md)
 PANEL_TRUST = {
     "planform": (
         "Where the air runs along the span (the start of nonfixed-first) the panel model's "
@@ -62,9 +55,9 @@ def model_text(specs: list[dict], sources: set[str]) -> str:
         kind = b.get("kind", "panel") if isinstance(b, dict) else "panel"
         law = _law(spec)
         if law is not None:
-            text = f"{_PANEL}, separated-flow law {law}"
+            text = f"{description('panel')}, separated-flow law {law}"
         else:
-            text = _MODELS.get(str(kind), f"the {kind} backend")
+            text = description(str(kind))
         if text not in names:
             names.append(text)
     if "fluent" in sources:

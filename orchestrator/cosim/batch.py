@@ -131,7 +131,7 @@ def lanes_per_chunk(lane: Lane, memory_limit: int = MEMORY_LIMIT, record: bool =
     ``memory_limit`` [bytes] (at least one lane, at most :data:`MAX_CHUNK`)."""
     per_lane = LANE_BYTES + bytes_per_lane(lane.backend)
     if record:
-        per_lane += (_n_steps(lane.time) + 1) * ROW_BYTES
+        per_lane += (lane.time.n_steps + 1) * ROW_BYTES
     return int(max(1, min(MAX_CHUNK, memory_limit // per_lane)))
 
 
@@ -158,10 +158,6 @@ def lane_outcomes(lanes: Iterable[Lane], *, memory_limit: int = MEMORY_LIMIT) ->
                     deployed=np.array([Outcome.parse(o).deployed for o in outcome], dtype=bool),
                     deploy_time=np.where(both, arr.max(axis=1, initial=-math.inf), math.nan),
                     arrival=arr, furthest_deg=np.degrees(np.concatenate(furthest, axis=1).T))
-
-
-def _n_steps(time: TimeSettings) -> int:
-    return int(round(time.t_end / time.dt))
 
 
 def _chunks(lanes: Iterable[Lane], memory_limit: int, record: bool) -> Iterator[list[Lane]]:
@@ -214,7 +210,7 @@ def _run_chunk_here(lanes: list[Lane], record: bool) -> _Chunk:
     out = _Chunk(lanes=lanes, outcome=[""] * n, arrival=np.full((2, n), math.nan),
                  furthest=np.full((2, n), math.nan), events=[[] for _ in range(n)])
     batched = [k for k, lane in enumerate(lanes)
-               if lane.coupling.scheme != "implicit" and is_stateless(lane.backend)]
+               if not lane.coupling.implicit and is_stateless(lane.backend)]
     if batched and len(batched) < min_lanes(lanes[batched[0]].backend.name):
         batched = []
     for k in sorted(set(range(n)) - set(batched)):
@@ -247,7 +243,7 @@ class _Batch:
             raise ValueError("lanes of one batch need the same dt and substeps")
         self.lanes = lanes
         self.dt, self.substeps = t0.dt, t0.substeps
-        self.n_steps = np.array([_n_steps(la.time) for la in lanes])
+        self.n_steps = np.array([la.time.n_steps for la in lanes])
         self.record = record
         self.integ = LaneIntegrator([la.integrator for la in lanes])
         self.backend = lane_backend([la.backend for la in lanes])

@@ -56,22 +56,52 @@ class BackendError(RuntimeError):
 
 @dataclass(frozen=True)
 class TimeSettings:
-    """dt [s] coupling step, t_max [s] deployment time limit, t_end [s] end of the run."""
+    """dt [s] coupling step, t_max [s] deployment time limit, t_end [s] end of the run,
+    substeps: dynamics steps per coupling step."""
 
     dt: float = 0.002
     t_max: float = 1.0
     t_end: float = 1.0
     substeps: int = 1
 
+    @property
+    def n_steps(self) -> int:
+        """The coupling steps of a run to ``t_end`` (the nearest whole number)."""
+        return int(round(self.t_end / self.dt))
+
+
+SCHEMES = ("explicit", "implicit")
+RELAXATIONS = ("aitken", "constant")
+
 
 @dataclass(frozen=True)
 class CouplingSettings:
-    scheme: str = "explicit"            # 'explicit' | 'implicit'
-    relaxation: str = "aitken"          # 'aitken' | 'constant'
-    omega: float = 0.5                  # constant factor, or Aitken's first factor
+    """How the dynamics and the aero backend exchange loads at each coupling step.
+
+    ``scheme``: ``explicit`` (one backend query per step with the loads held from its start:
+    the Fluent UDF's one-step lag, first order in dt) or ``implicit`` (fixed-point iterations
+    on the step's loads until they change by less than ``rtol`` relative and ``atol`` [N*m],
+    at most ``max_iterations``; second order). ``relaxation`` of the iterations: ``aitken``
+    (dynamic, starting at ``omega``) or ``constant`` (``omega`` throughout)."""
+
+    scheme: str = "explicit"
+    relaxation: str = "aitken"
+    omega: float = 0.5
     rtol: float = 1e-8
-    atol: float = 1e-10                 # N*m
+    atol: float = 1e-10
     max_iterations: int = 50
+
+    def __post_init__(self) -> None:
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"coupling scheme must be one of {', '.join(SCHEMES)}, got "
+                             f"{self.scheme!r}")
+        if self.relaxation not in RELAXATIONS:
+            raise ValueError(f"coupling relaxation must be one of {', '.join(RELAXATIONS)}, "
+                             f"got {self.relaxation!r}")
+
+    @property
+    def implicit(self) -> bool:
+        return self.scheme == "implicit"
 
 
 @dataclass
@@ -247,10 +277,10 @@ def run(integrator: ChainIntegrator, backend: Backend | CoupledBackend, time: Ti
     ``exc.run_result`` (outcome ``failed: interrupted after t=... s``, ``meta['interrupted']``
     True)."""
     dt, m = time.dt, time.substeps
-    n_steps = int(round(time.t_end / dt))
+    n_steps = time.n_steps
     st = initial if initial is not None else integrator.initial_state()
     rec = _Recorder()
-    implicit = coupling.scheme == "implicit"
+    implicit = coupling.implicit
     failure, nonconv = None, 0
     link = _Link(coupled(backend))
     setup = BackendSetup(dt=dt, t_end=time.t_end, scheme=coupling.scheme,

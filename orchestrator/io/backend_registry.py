@@ -7,6 +7,11 @@ a pure function of the state (``hinge_moments``) or a lifecycle backend
 (:mod:`orchestrator.cosim.lifecycle`). The spec's backend union, the ``--backend`` choices of
 the command line and the spec reference's backend row are all derived from it.
 
+A spec model may carry traits the rest of the tool reads through this module, so that a
+kind costs one entry in one place: ``RETRY_FAILED_RUNS`` (a resumed sweep reruns its failed
+cases), ``DESCRIPTION`` (what it computes, for reports), ``PATH_FIELDS`` (file paths relative
+to the spec's folder) and ``LANE_FIELDS`` (fields that may differ between the lanes of a batch).
+
 The built-in kinds register here; other packages register theirs through the entry point
 group ``foldwing.backends`` (name: the kind; value: a callable returning ``(SpecModel,
 factory)``), loaded once when this module is first imported, before the spec union is built.
@@ -55,6 +60,25 @@ def retries_failed_runs(kind: str) -> bool:
     backend must keep the two equal for its ``RETRY_FAILED_RUNS`` to apply."""
     model = BACKENDS.get(kind, (None,))[0]
     return bool(getattr(model, "RETRY_FAILED_RUNS", False))
+
+
+def description(kind: str) -> str:
+    """What the backend ``kind`` computes, for reports: its spec model's ``DESCRIPTION``
+    (``the <kind> backend`` for a kind without one or not registered here)."""
+    model = BACKENDS.get(kind, (None,))[0]
+    return getattr(model, "DESCRIPTION", None) or f"the {kind} backend"
+
+
+def path_fields(kind: str) -> tuple[str, ...]:
+    """The fields of ``backend:`` that are file paths, relative to the spec's folder (its spec
+    model's ``PATH_FIELDS``; none by default)."""
+    return tuple(getattr(BACKENDS.get(kind, (None,))[0], "PATH_FIELDS", ()))
+
+
+def lane_fields(kind: str) -> tuple[str, ...]:
+    """The fields of ``backend:`` that may differ between the lanes of one batch (its spec
+    model's ``LANE_FIELDS``; none by default: the lanes of a batch share one backend)."""
+    return tuple(getattr(BACKENDS.get(kind, (None,))[0], "LANE_FIELDS", ()))
 
 
 def _vacuum(spec, chain):

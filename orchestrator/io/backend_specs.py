@@ -23,11 +23,16 @@ Wait = Annotated[float, Field(gt=0, le=86400)]   # [s] a timeout
 
 
 class VacuumBackendSpec(_Strict):
+    DESCRIPTION: ClassVar[str] = "no aerodynamic loads (vacuum backend: verification only)"
+
     kind: Literal["vacuum"]
 
 
 class AnalyticBackendSpec(_Strict):
     """Linear spring [N*m/rad] and damper [N*m*s/rad] per hinge about neutral angles [deg]."""
+
+    DESCRIPTION: ClassVar[str] = "an analytic spring-damper hinge moment (verification only)"
+    LANE_FIELDS: ClassVar[tuple[str, ...]] = ("stiffness", "damping", "neutral_deg")
 
     kind: Literal["analytic"]
     stiffness: tuple[Annotated[float, Field(ge=0, le=1e6)],
@@ -43,6 +48,10 @@ class PanelBackendSpec(_Strict):
     ``added_mass``: the wing's added fluid inertia in the dynamics (5 % of its own about axis 1);
     ``separated``: the separated-flow law, ``planform`` (the default: the whole velocity and the
     planform as the flow sees it) or ``independence`` (the chordwise velocity only)."""
+
+    DESCRIPTION: ClassVar[str] = (
+        "the built-in quasi-steady panel model (vortex lattice blended with post-stall "
+        "flat-plate strips; no wake memory, no dynamic stall)")
 
     kind: Literal["panel"] = "panel"
     n_chord: Annotated[int, Field(ge=0, le=64)] = 0
@@ -122,6 +131,7 @@ class ExternalBackendSpec(_Strict):
     #: a failed run may be the peer's fault (its port, start-up or a crash), not the case's: a
     #: resumed sweep runs it again (``backend_registry.retries_failed_runs``)
     RETRY_FAILED_RUNS: ClassVar[bool] = True
+    DESCRIPTION: ClassVar[str] = "an external flow solver coupled over the JSON-lines protocol"
 
     kind: Literal["external"]
     command: Annotated[tuple[PathText, ...], Field(max_length=256)] = ()
@@ -170,6 +180,7 @@ class OpenFoamBackendSpec(_Strict):
 
     #: a failed run may be the solver's fault (a timeout on a busy machine), not the case's
     RETRY_FAILED_RUNS: ClassVar[bool] = True
+    DESCRIPTION: ClassVar[str] = "OpenFOAM (pimpleFoam) coupled on the moving mesh"
 
     kind: Literal["openfoam"]
     substeps: Annotated[int, Field(ge=1, le=100)] = 1

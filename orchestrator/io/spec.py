@@ -530,15 +530,20 @@ def _validate_all(cases: list[tuple[dict, str]], plain: bool = False) -> list[Ca
 
 
 def _resolve_backend_file(case: dict, folder: Path) -> dict:
-    """A relative ``backend.file`` (surrogate) is relative to the spec's folder: make it
-    absolute, so the case runs the same from any working directory or worker process."""
+    """A relative path in ``backend:`` (the kind's ``path_fields``, e.g. a surrogate's
+    ``file``) is relative to the spec's folder: make it absolute, so the case runs the same
+    from any working directory or worker process."""
+    from .backend_registry import path_fields
+
     b = case.get("backend")
-    if isinstance(b, dict) and b.get("kind") == "surrogate" and isinstance(b.get("file"), str) \
-            and b["file"] and "\x00" not in b["file"]:
-        f = Path(b["file"]).expanduser()
-        case = {**case, "backend": {**b, "file": str(f if f.is_absolute()
-                                                      else (folder / f).absolute())}}
-    return case
+    if not isinstance(b, dict):
+        return case
+    for key in path_fields(str(b.get("kind"))):
+        value = b.get(key)
+        if isinstance(value, str) and value and "\x00" not in value:
+            f = Path(value).expanduser()
+            b = {**b, key: str(f if f.is_absolute() else (folder / f).absolute())}
+    return {**case, "backend": b}
 
 
 def load_cases(path: str | Path, max_cases: int = DEFAULT_MAX_CASES) -> list[CaseSpec]:
