@@ -25,10 +25,12 @@ from pathlib import Path
 from . import __version__
 from .cli_options import (
     add_backend_option,
+    add_cap_option,
     add_max_cases,
     add_out_options,
     add_pool_options,
     add_progress_options,
+    check_cap,
     out_dir,
     out_file,
     results_writer_of,
@@ -195,8 +197,7 @@ def cmd_mintorque(args) -> int:
     cases = [c.with_backend(args.backend)
              for c in load_cases(args.spec, max_cases=args.max_cases)]
     out = Path(args.out)
-    if not (0 < args.cap <= 1000):
-        raise SpecError(f"--cap: must be in (0, 1000] N*m, got {args.cap}")
+    check_cap(args)
     if not (3 <= args.grid <= 201):
         raise SpecError(f"--grid: must be 3..201 coarse samples per axis, got {args.grid}")
     coarse = args.cap / (args.grid - 1)
@@ -632,7 +633,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "within t_max (per case of the spec)")
     p.add_argument("spec", help="case or sweep spec (.yaml)")
     p.add_argument("--out", required=True, help="results file (.h5)")
-    p.add_argument("--cap", type=float, default=100.0, help="torque cap, N*m")
+    add_cap_option(p, 100.0, "torque cap")
     p.add_argument("--tol", type=float, default=0.1,
                    help="resolution of the boundary and the minima, N*m")
     p.add_argument("--grid", type=int, default=11,

@@ -7,6 +7,22 @@ from pathlib import Path
 
 from .errors import SpecError
 
+#: the largest torque cap a search or design accepts [N*m]
+MAX_CAP = 1000.0
+
+
+def add_cap_option(p: argparse.ArgumentParser, default: float, help: str) -> None:
+    """``--cap`` [N*m], checked by :func:`check_cap` when the command runs."""
+    p.add_argument("--cap", type=float, default=default,
+                   help=f"{help}, N*m, in (0, {MAX_CAP:g}]")
+
+
+def check_cap(args) -> float:
+    """``args.cap`` if it is in (0, MAX_CAP], else the one-line error."""
+    if not (0 < args.cap <= MAX_CAP):
+        raise SpecError(f"--cap: must be in (0, {MAX_CAP:g}] N*m, got {args.cap}")
+    return args.cap
+
 
 def out_file(args, kind: str) -> Path:
     """``--out`` of a command that replaces its output: refused unless absent or (with

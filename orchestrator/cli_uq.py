@@ -11,7 +11,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .cli_options import results_writer_of
+from .cli_options import add_cap_option, check_cap, results_writer_of
 from .errors import SpecError
 
 log = logging.getLogger(__name__)
@@ -54,8 +54,7 @@ def cmd_uncertainty(args) -> int:
     from .uq.design import load_design
 
     metric = None if args.metric == "none" else args.metric
-    if not (0 < args.cap <= 1000):
-        raise SpecError(f"--cap: must be in (0, 1000] N*m, got {args.cap}")
+    check_cap(args)
     if not (0 < args.tol <= args.cap / 16):
         raise SpecError(f"--tol: must be in (0, --cap / 16 = {args.cap / 16:g}] N*m, "
                         f"got {args.tol}")
@@ -146,7 +145,7 @@ def register(sub, add_out_options, add_max_cases, add_pool_options) -> None:
                    help="base samples N instead of the spec's uncertain.samples (sobol: a "
                    "power of 2, N (d + 2) cases per case; lhs: N); the first samples of a "
                    "larger N are those of a smaller one, so a larger study resumes a smaller")
-    p.add_argument("--cap", type=float, default=100.0, help="torque cap of the search, N*m")
+    add_cap_option(p, 100.0, "torque cap of the search")
     p.add_argument("--tol", type=float, default=0.2, help="resolution of the minimum, N*m")
     add_out_options(p)
     add_max_cases(p)
@@ -160,8 +159,7 @@ def cmd_design(args) -> int:
     from .app.execution import completed, executor, interruptible
     from .io.hdf5 import atomic_h5
 
-    if not (0 < args.cap <= 1000):
-        raise SpecError(f"--cap: must be in (0, 1000] N*m, got {args.cap}")
+    check_cap(args)
     if not (3 <= args.grid <= 41):
         raise SpecError(f"--grid: must be 3..41 torques per axis, got {args.grid}")
     if not (0 < args.c_max <= 1e4):
@@ -193,7 +191,7 @@ def register_design(sub, add_out_options, add_max_cases, add_pool_options) -> No
                        "torque, deploy time) per case and a recommendation under limits:")
     p.add_argument("spec", help="spec with a limits: section (and optionally a sweep)")
     p.add_argument("--out", required=True, help="results file (.h5): /design/<case>")
-    p.add_argument("--cap", type=float, default=60.0, help="largest candidate torque, N*m")
+    add_cap_option(p, 60.0, "largest candidate torque")
     p.add_argument("--grid", type=int, default=13, help="candidate torques per axis")
     p.add_argument("--damper", action=argparse.BooleanOptionalAction, default=True,
                    help="size a damper when only the latch-energy limit excludes designs")
