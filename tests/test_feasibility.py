@@ -135,7 +135,9 @@ def synchronous_maps():
 @pytest.mark.parametrize("airspeed", [10, 20, 30, 40, 50])
 def test_synchronous_minimum_no_worse_than_brute_force(synchronous_maps, airspeed):
     """The reported min max(T1, T2) against a brute-force scan of the same case on a 2.5 N*m
-    grid over [0, 25]^2 (independent runs, no cache shared with the search)."""
+    grid over [0, 25]^2 (independent scalar runs, no cache shared with the search). The grid
+    is scanned shell by shell in increasing max(T1, T2), all pairs of a shell, up to the first
+    shell with a pair that deploys: the grid's minimum, without the runs above it."""
     from orchestrator.app.mintorque import _Evaluator
     from orchestrator.io.spec import load_case
 
@@ -145,7 +147,12 @@ def test_synchronous_minimum_no_worse_than_brute_force(synchronous_maps, airspee
     res = synchronous_maps[airspeed]
     ev = _Evaluator(spec)
     grid = np.arange(0.0, 25.0 + 1e-9, 2.5)
-    brute = min((max(a, b) for a in grid for b in grid if ev.ok(a, b)), default=math.inf)
+    brute = math.inf
+    for level in grid:
+        shell = [(a, b) for a in grid for b in grid if max(a, b) == level]
+        if any([ev.ok(a, b) for a, b in shell]):   # every pair of the shell is run
+            brute = level
+            break
     assert res.found and res.T_minmax <= brute + 1e-9, (res.T_minmax, brute)
     again = _Evaluator(spec)
     assert again.ok(*res.pair)

@@ -110,8 +110,12 @@ class LaneIntegrator:
             per_axis(lambda ig, i: ig.joints[i].latch),
             per_axis(lambda ig, i: ig.drives[i].kind != "constant")],
             dtype=float).reshape(lane_kernels.N_PARAMS, 2, -1))
+        tables: dict[int, np.ndarray] = {}   # lanes share their sequence objects: one table each
+        for ig in self.integrators:
+            if id(ig.sequence) not in tables:
+                tables[id(ig.sequence)] = stage_table(ig.sequence)
         self._stages = np.ascontiguousarray(np.stack(
-            [stage_table(ig.sequence) for ig in self.integrators], axis=-1))
+            [tables[id(ig.sequence)] for ig in self.integrators], axis=-1))
         self._flags()
 
     def _flags(self) -> None:
