@@ -457,12 +457,15 @@ def test_chunks_are_sized_from_the_memory_limit_and_do_not_change_the_results():
 
 
 @pytest.mark.slow
-def test_a_100000_lane_request_stays_within_the_memory_limit():
-    """deploy_outcomes of 100,000 torque pairs (vacuum, 5 steps) with a 16 MB working-memory
-    limit: the peak traced allocation stays below the limit plus the outputs (~100 B/lane)."""
-    n, limit = 100_000, 16 * 2 ** 20
+def test_a_25000_lane_request_stays_within_the_memory_limit():
+    """deploy_outcomes of 25,000 torque pairs (vacuum, 5 steps) with a 1 MB working-memory
+    limit: the peak traced allocation stays below the limit plus the outputs (~100 B/lane).
+    Measured after a first small call: the first call in a process loads the kernels and the
+    modules it needs (~15 MB, kept, once), which is no part of a chunk's working memory."""
+    n, limit = 25_000, 2 ** 20
     spec = vacuum_case("synchronous", 10.0, 5.0)
     pairs = np.column_stack((np.linspace(0.0, 40.0, n), np.full(n, 5.0)))
+    fw.deploy_outcomes(spec, pairs[:50], t_end=0.01, memory_limit=limit)
     tracemalloc.start()
     try:
         o = fw.deploy_outcomes(spec, pairs, t_end=0.01, memory_limit=limit)
