@@ -363,8 +363,9 @@ class Results:
         if len(paths) != d or not all(isinstance(x, str) for x in paths):
             raise c.fail(f"{g.name} attribute 'paths'", f"must be {d} texts")
         raw = c.dataset(g, "bases", ndim=1, numeric=False)
-        if raw.dtype.names is None or not {"name", "mode", "airspeed"} <= set(raw.dtype.names):
-            raise c.fail(f"{g.name}/bases", "must be a table of name, mode, airspeed")
+        if raw.dtype.names is None or not {"name", "mode", "airspeed"} <= set(raw.dtype.names) \
+                or raw.dtype["airspeed"].kind not in "fiu":
+            raise c.fail(f"{g.name}/bases", "must be a table of name, mode, airspeed [m/s]")
         bases = tuple((_str(r["name"]), _str(r["mode"]), float(r["airspeed"])) for r in raw)
         outputs = {}
         for name, d_ in c.members(c.member(g, "outputs"), h5py.Dataset):
@@ -402,8 +403,8 @@ class Results:
                                      f"{(len(bases), d)}")
                     sobol[name][key] = a
         return UncertaintyStudy(
-            method=c.text(g, "method", "", 16), samples=int(c.number(g, "samples")),
-            seed=int(c.number(g, "seed")), metric=c.text(g, "metric", "", 64),
+            method=c.text(g, "method", "", 16), samples=self._integer(g, "samples"),
+            seed=self._integer(g, "seed"), metric=c.text(g, "metric", "", 64),
             paths=tuple(paths), inputs=self._json(g, "inputs", dict), unit=unit,
             values=values, bases=bases, outputs=outputs, mode_choice=choice, sobol=sobol)
 
@@ -424,7 +425,7 @@ class Results:
                 if len(a) != n:
                     raise c.fail(f"{g.name}/{key}", f"{len(a)} rows for {n} pairs")
                 arrays[key] = np.asarray(a, dtype=bool if ndim == 1 else float)
-            row = int(c.number(g, "recommended", -1))
+            row = self._integer(g, "recommended", -1)
             if not -1 <= row < n:
                 raise c.fail(f"{g.name} attribute 'recommended'", f"must be -1 ... {n - 1}")
             margins = {k[len("margin_"):]: c.number(g, k) for k in g.attrs
@@ -443,6 +444,13 @@ class Results:
                 recommended=None if row < 0 else row, pairs=pairs, margins=margins,
                 damper=damper, **arrays))
         return out
+
+    def _integer(self, g: h5py.Group, key: str, default=None) -> int:
+        """A whole-number attribute (a finite integral number)."""
+        x = self.c.number(g, key) if default is None else self.c.number(g, key, default)
+        if not (math.isfinite(x) and x == int(x)):
+            raise self.c.fail(f"{g.name} attribute {key!r}", f"must be a whole number, got {x}")
+        return int(x)
 
     def _json(self, g: h5py.Group, key: str, kind: type):
         """A JSON attribute that must decode to ``kind``."""

@@ -91,6 +91,12 @@ def test_files_without_the_groups_give_none_and_empty(tmp_path):
     (lambda f: f["uncertainty"].attrs.modify("paths", "not json"), "paths"),
     (lambda f: f["design"][next(iter(f["design"]))].attrs.modify("recommended", 999),
      "recommended"),
+    (lambda f: f["design"][next(iter(f["design"]))].attrs.create("recommended", np.nan),
+     "recommended"),
+    (lambda f: f["uncertainty"].attrs.create("samples", np.inf), "samples"),
+    (lambda f: (f["uncertainty"].pop("bases"), f["uncertainty"].create_dataset(
+        "bases", data=np.array([(b"a", b"b", b"fast")], dtype=[("name", "S4"), ("mode", "S4"),
+                                                               ("airspeed", "S4")]))), "bases"),
     (lambda f: (f["design"][next(iter(f["design"]))].pop("pareto"),
                 f["design"][next(iter(f["design"]))].create_dataset("pareto", data=[True])),
      "pareto"),
