@@ -166,7 +166,7 @@ def test_compiled_blend_equals_the_numpy_reference(law, options):
     s = np.hstack((v, w))
     ns = model.n_span
     ss = (s[:, :, None] * s[:, None, :]).reshape(len(s), 36)
-    att = (ss @ model._qt).reshape(len(s), ns, 12)
+    att = (ss @ model._q.T).reshape(len(s), ns, 12)   # the full 36-product forms
     u = (s @ model._umid_t).reshape(len(s), ns, 3)
     f_ref, m_ref, w_ref = strip_loads(att, u, w[:, 2], RHO, MU, model.geometry, model.params)
     st = model.evaluate_batch_strips(v, w, RHO, MU)

@@ -134,6 +134,22 @@ class WingLoads:
         )
 
 
+
+#: the products s_i s_j (i <= j) of the state s = (v, omega) that the batch path multiplies
+_ROWS, _COLS = np.triu_indices(6)
+_N_PRODUCTS = len(_ROWS)
+
+
+def _upper_triangle(q: np.ndarray) -> np.ndarray:
+    """(rows, 36) forms on kron(s, s) -> (rows, 21) forms on s_i s_j, i <= j: the same
+    values for every s (the off-diagonal pair's coefficients added)."""
+    q = q.reshape(len(q), 6, 6)
+    out = q[:, _ROWS, _COLS].copy()
+    off = _ROWS != _COLS
+    out[:, off] += q[:, _COLS[off], _ROWS[off]]
+    return np.ascontiguousarray(out)
+
+
 class PanelModel:
     """Precomputed quasi-steady panel model of one rigid planform (see the module docstring).
 
@@ -192,10 +208,12 @@ class PanelModel:
         q_rev = strip_quadratic_forms(self.lattice_reverse)
         ns = self.n_span
         self._q = np.ascontiguousarray(np.concatenate((q_fwd, q_rev), axis=1).reshape(ns * 12, 36))
-        self._qt = np.ascontiguousarray(self._q.T)
+        # the batch path: the forms are symmetric in s, so s_i s_j and s_j s_i share one column
+        # (21 products instead of 36; Q_ij + Q_ji folded into the upper triangle)
+        self._qt = _upper_triangle(self._q).T.copy()
         # the forward lattice's columns alone (the batch path when no strip sees TE flow)
         self._qt_fwd = np.ascontiguousarray(
-            self._qt.reshape(36, self.n_span, 12)[:, :, :6].reshape(36, -1))
+            self._qt.reshape(_N_PRODUCTS, self.n_span, 12)[:, :, :6].reshape(_N_PRODUCTS, -1))
         self._umid = np.ascontiguousarray(
             rigid_velocity_map(self.geometry.mid_points).reshape(ns * 3, 6))
         self._umid_t = np.ascontiguousarray(self._umid.T)
@@ -300,7 +318,7 @@ class PanelModel:
         v, w = np.broadcast_arrays(v, w)
         s = np.concatenate((v, w), axis=1)
         n = s.shape[0]
-        ss = (s[:, :, None] * s[:, None, :]).reshape(n, 36)
+        ss = s[:, _ROWS] * s[:, _COLS]
         u = (s @ self._umid_t).reshape(n, self.n_span, 3)
         if (u[..., 0] <= 0.0).all():  # every strip sees flow from the LE (no nan)
             att = (ss @ self._qt_fwd).reshape(n, self.n_span, 6)
