@@ -79,6 +79,10 @@ def measure(full: bool) -> dict:
                       f"{proc.stderr[-2000:]}", file=sys.stderr)
             record["steps"][name] = {"wall_s": round(wall, 1), "load_before": before,
                                      "load_after": _load(), "exit_code": proc.returncode}
+            summary = re.findall(r"^[= ]*(\d+ (?:passed|failed|errors?)\b[^\n]*?) in [\d.]+s",
+                                 proc.stdout, flags=re.M)
+            if summary:   # pytest's last line: "N passed, M skipped"
+                record["steps"][name]["pytest"] = summary[-1].strip()
             print(f"{name}: {wall:.1f} s (load {before} -> {_load()}), exit {proc.returncode}",
                   file=sys.stderr)
         python = str(clone / ".venv" / "bin" / "python")
@@ -95,8 +99,11 @@ def _load_range(steps: dict, names) -> str:
 
 
 def _failed(step: dict) -> str:
-    code = step.get("exit_code", 0)
-    return f" (it failed: exit {code})" if code else ""
+    """What the step's outcome adds: pytest's summary, and an exit code other than 0."""
+    parts = [step["pytest"]] if step.get("pytest") else []
+    if step.get("exit_code", 0):
+        parts.append(f"it failed: exit {step['exit_code']}")
+    return f" ({'; '.join(parts)})" if parts else ""
 
 
 def setup_paragraph(record: dict) -> str:

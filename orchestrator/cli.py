@@ -307,7 +307,9 @@ def cmd_generate(args) -> int:
     manifest = generate(cases, Path(args.out), cores=args.cores,
                         licenses=args.licenses, throttle=args.throttle)
     print(f"Fluent cases written; manifest: {manifest}")
-    for line in fluent_lag_lines(cases):
+    from .app.summary import fluent_lag_lines
+
+    for line in fluent_lag_lines(cases, max_reason=MAX_LINE):
         print(line)
     return 0
 
@@ -412,50 +414,6 @@ def cmd_validate_aero(args) -> int:
             print(study_table(csv_path), end="")
     print(f"written: {csv_path} (the table: foldwing validate-aero --table {csv_path})")
     return 0
-
-
-def fluent_lag_lines(cases) -> list[str]:
-    """What the Fluent UDF's one-step lag costs, per case: the explicit coupling-error estimate
-    at the Fluent dt (the spec's time.dt), from built-in co-simulations with the spec's backend
-    at dt and dt/2, with its order check from dt/4: a quantity not in the asymptotic range at
-    this dt gets no number but the verdict 'not asymptotic at this dt' and its observed and
-    expected order (:func:`~orchestrator.cosim.error_estimate.richardson`)."""
-    from dataclasses import replace as with_fields
-
-    from .app.summary import not_deployed_text
-    from .cosim.error_estimate import estimate_coupling_error
-    from .cosim.loop import run
-    from .io.build import setup_of
-
-    lines = []
-    counts = {"deployed": 0, "not deployed": 0, "failed or not estimated": 0}
-    for spec in cases:
-        try:
-            setup = setup_of(spec)
-            explicit = with_fields(setup.coupling, scheme="explicit")
-            result = run(setup.integrator(), setup.backend, setup.time, explicit)
-            est = estimate_coupling_error(setup.integrator, setup.backend, setup.time,
-                                          explicit, result)
-        except Exception as exc:  # the Fluent cases are written; the estimate is a bonus
-            reason = " ".join(str(exc).split())[:MAX_LINE]
-            lines.append(f"{spec.name}: no coupling-error estimate ({reason})")
-            counts["failed or not estimated"] += 1
-            continue
-        line = (f"{spec.name} (explicit coupling as in the UDF, {setup.backend.name} "
-                f"backend): {est.text()}")
-        if not result.deployed:   # why the deploy time has no estimate
-            why = (str(result.outcome) if result.outcome.failed else
-                   not_deployed_text(spec, result.arrays["theta"], result.arrival))
-            line = f"{line[:-1]}; at the spec's torques the run at dt is {why}."
-        elif math.isnan(est.deploy_time) and "deploy time" not in {c.what for c in est.checks}:
-            line = f"{line[:-1]}; the run at dt/2 or dt/4 did not deploy by t_end."
-        counts["deployed" if result.deployed else "not deployed" if not result.outcome.failed
-               else "failed or not estimated"] += 1
-        lines.append(line)
-    if len(cases) > 1:
-        lines.append(f"{len(cases)} cases at the spec's torques in the built-in model: "
-                     + ", ".join(f"{n} {k}" for k, n in counts.items()))
-    return lines
 
 
 def cmd_polar(args) -> int:
