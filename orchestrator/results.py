@@ -24,7 +24,7 @@ import numpy as np
 
 from .cosim.outcome import Outcome
 from .errors import SpecError
-from .io.h5read import MAX_TEXT, Checked, open_h5
+from .io.h5read import MAX_TEXT, Checked, as_str, open_h5
 from .io.safe_yaml import load_yaml_text
 from .io.schema import (
     CASE,
@@ -169,11 +169,6 @@ class DesignRecord:
     admissible: np.ndarray
     margins: dict[str, float]
     damper: dict
-
-
-def _str(x) -> str:
-    """A stored text (bytes or str) as ``str``, cut to MAX_TEXT."""
-    return (x.decode("utf-8", "replace") if isinstance(x, bytes) else str(x))[:MAX_TEXT]
 
 
 _TEXTS = tuple(CASE.attr(k) for k in ("name", "mode", "source", "status", "outcome"))
@@ -329,8 +324,7 @@ class Results:
                 a = c.dataset(g, key, ndim=1, numeric=False)
                 if len(a) != n:
                     raise c.fail(f"{g.name}/{key}", f"{len(a)} entries for {n} poses")
-                return tuple((x.decode("utf-8", "replace") if isinstance(x, bytes)
-                              else str(x))[:MAX_TEXT] for x in a)
+                return tuple(as_str(x) for x in a)
 
             airspeed = c.dataset(g, "airspeed", ndim=1)
             converged = c.dataset(g, "converged", ndim=1)
@@ -354,40 +348,30 @@ class Results:
             return None
         c = self.c
         g = c.member(self.f, "uncertainty")
-        unit = np.asarray(c.dataset(g, "unit", ndim=2), dtype=float)
-        values = np.asarray(c.dataset(g, "values", ndim=2), dtype=float)
-        if values.shape != unit.shape:
-            raise c.fail(f"{g.name}/values", f"shape {values.shape}, the sample is {unit.shape}")
+        unit = np.asarray(c.array(g, "unit", (None, None)), dtype=float)
         m, d = unit.shape
-        paths = self._json(g, "paths", list)
+        values = np.asarray(c.array(g, "values", (m, d)), dtype=float)
+        paths = c.json(g, "paths", list)
         if len(paths) != d or not all(isinstance(x, str) for x in paths):
             raise c.fail(f"{g.name} attribute 'paths'", f"must be {d} texts")
         raw = c.dataset(g, "bases", ndim=1, numeric=False)
         if raw.dtype.names is None or not {"name", "mode", "airspeed"} <= set(raw.dtype.names) \
                 or raw.dtype["airspeed"].kind not in "fiu":
             raise c.fail(f"{g.name}/bases", "must be a table of name, mode, airspeed [m/s]")
-        bases = tuple((_str(r["name"]), _str(r["mode"]), float(r["airspeed"])) for r in raw)
+        bases = tuple((as_str(r["name"]), as_str(r["mode"]), float(r["airspeed"])) for r in raw)
         outputs = {}
-        for name, d_ in c.members(c.member(g, "outputs"), h5py.Dataset):
-            a = c.dataset(d_.parent, name, ndim=2)
-            if a.shape != (len(bases), m):
-                raise c.fail(d_.name, f"shape {a.shape}, expected {(len(bases), m)}")
-            out = np.asarray(a, dtype=float).view(UnitArray)
+        og = c.member(g, "outputs")
+        for name, d_ in c.members(og, h5py.Dataset):
+            out = np.asarray(c.array(og, name, (len(bases), m)), dtype=float).view(UnitArray)
             out.units = c.text(d_, "units", "", 32)
             outputs[name] = out
         mc = c.member(g, "mode_choice")
-        airspeeds = np.asarray(c.dataset(mc, "airspeeds", ndim=1), dtype=float)
-        modes = tuple(_str(x) for x in c.dataset(mc, "modes", ndim=1, numeric=False))
-        probability = np.asarray(c.dataset(mc, "probability", ndim=2), dtype=float)
-        if probability.shape != (len(airspeeds), len(modes)):
-            raise c.fail(f"{mc.name}/probability", f"shape {probability.shape}, expected "
-                         f"{(len(airspeeds), len(modes))}")
-        shares = {}
-        for key in ("tie", "none"):
-            shares[key] = np.asarray(c.dataset(mc, key, ndim=1), dtype=float)
-            if len(shares[key]) != len(airspeeds):
-                raise c.fail(f"{mc.name}/{key}", f"{len(shares[key])} entries for "
-                             f"{len(airspeeds)} airspeeds")
+        airspeeds = np.asarray(c.array(mc, "airspeeds", (None,)), dtype=float)
+        modes = tuple(as_str(x) for x in c.dataset(mc, "modes", ndim=1, numeric=False))
+        probability = np.asarray(c.array(mc, "probability", (len(airspeeds), len(modes))),
+                                 dtype=float)
+        shares = {key: np.asarray(c.array(mc, key, (len(airspeeds),)), dtype=float)
+                  for key in ("tie", "none")}
         choice = ModeChoice(metric=c.text(mc, "metric", "", 64),
                             resolution=c.number(mc, "resolution", math.nan),
                             airspeeds=airspeeds, modes=modes, probability=probability,
@@ -397,15 +381,11 @@ class Results:
             for name, h in c.members(c.member(g, "sobol")):
                 sobol[name] = {}
                 for key in ("S1", "ST", "S1_conf", "ST_conf"):
-                    a = np.asarray(c.dataset(h, key, ndim=2), dtype=float)
-                    if a.shape != (len(bases), d):
-                        raise c.fail(f"{h.name}/{key}", f"shape {a.shape}, expected "
-                                     f"{(len(bases), d)}")
-                    sobol[name][key] = a
+                    sobol[name][key] = np.asarray(c.array(h, key, (len(bases), d)), dtype=float)
         return UncertaintyStudy(
-            method=c.text(g, "method", "", 16), samples=self._integer(g, "samples"),
-            seed=self._integer(g, "seed"), metric=c.text(g, "metric", "", 64),
-            paths=tuple(paths), inputs=self._json(g, "inputs", dict), unit=unit,
+            method=c.text(g, "method", "", 16), samples=c.whole(g, "samples"),
+            seed=c.whole(g, "seed"), metric=c.text(g, "metric", "", 64),
+            paths=tuple(paths), inputs=c.json(g, "inputs", dict), unit=unit,
             values=values, bases=bases, outputs=outputs, mode_choice=choice, sobol=sobol)
 
     def designs(self) -> list[DesignRecord]:
@@ -416,16 +396,13 @@ class Results:
         c = self.c
         out = []
         for name, g in c.members(c.member(self.f, "design")):
-            pairs = np.asarray(c.dataset(g, "pairs", ndim=2, cols=2), dtype=float)
+            pairs = np.asarray(c.array(g, "pairs", (None, 2)), dtype=float)
             n = len(pairs)
-            arrays = {}
-            for key, ndim, cols in (("costs", 2, 4), ("peak_omega", 2, 2), ("pareto", 1, None),
-                                    ("admissible", 1, None)):
-                a = c.dataset(g, key, ndim=ndim, cols=cols)
-                if len(a) != n:
-                    raise c.fail(f"{g.name}/{key}", f"{len(a)} rows for {n} pairs")
-                arrays[key] = np.asarray(a, dtype=bool if ndim == 1 else float)
-            row = self._integer(g, "recommended", -1)
+            arrays = {key: np.asarray(c.array(g, key, shape), dtype=bool if len(shape) == 1
+                                      else float)
+                      for key, shape in (("costs", (n, 4)), ("peak_omega", (n, 2)),
+                                         ("pareto", (n,)), ("admissible", (n,)))}
+            row = c.whole(g, "recommended", -1)
             if not -1 <= row < n:
                 raise c.fail(f"{g.name} attribute 'recommended'", f"must be -1 ... {n - 1}")
             margins = {k[len("margin_"):]: c.number(g, k) for k in g.attrs
@@ -440,30 +417,10 @@ class Results:
             out.append(DesignRecord(
                 name=name, mode=c.text(g, "mode", "", 32),
                 airspeed=c.number(g, "airspeed", math.nan), note=c.text(g, "note", "", MAX_TEXT),
-                cost_names=c.text(g, "costs", "", MAX_TEXT), limits=self._json(g, "limits", dict),
+                cost_names=c.text(g, "costs", "", MAX_TEXT), limits=c.json(g, "limits", dict),
                 recommended=None if row < 0 else row, pairs=pairs, margins=margins,
                 damper=damper, **arrays))
         return out
-
-    def _integer(self, g: h5py.Group, key: str, default=None) -> int:
-        """A whole-number attribute (a finite integral number)."""
-        x = self.c.number(g, key) if default is None else self.c.number(g, key, default)
-        if not (math.isfinite(x) and x == int(x)):
-            raise self.c.fail(f"{g.name} attribute {key!r}", f"must be a whole number, got {x}")
-        return int(x)
-
-    def _json(self, g: h5py.Group, key: str, kind: type):
-        """A JSON attribute that must decode to ``kind``."""
-        import json
-
-        text = self.c.text(g, key)
-        try:
-            value = json.loads(text)
-        except ValueError:
-            raise self.c.fail(f"{g.name} attribute {key!r}", "must be JSON") from None
-        if not isinstance(value, kind):
-            raise self.c.fail(f"{g.name} attribute {key!r}", f"must be a JSON {kind.__name__}")
-        return value
 
     def check_all(self) -> int:
         """Check everything a report reads (every case, the arrays of complete cases, the

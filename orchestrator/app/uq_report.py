@@ -13,7 +13,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..io.h5read import Checked
+from ..io.h5read import Checked, as_str
 from ..io.untrusted import output_file
 from .uncertainty_io import sobol_warning
 
@@ -28,8 +28,6 @@ LABELS = {"min_torque": "minimum torque max(T1, T2) [N*m]", "deploy_time": "depl
 
 
 STUDY_DPI = 110   # the study figures' resolution
-MAX_JSON = 64_000     # characters of a JSON attribute (paths, limits)
-MAX_JSON_DEPTH = 8    # nesting of a JSON attribute
 MAX_LABEL = 200       # characters of a label drawn in a figure (an input, a mode, a name)
 MAX_NOTE = 2_000      # characters of a design's note (in a caption)
 MAX_PATHS = 64        # uncertain inputs
@@ -195,36 +193,9 @@ def plot_pareto(h: h5py.Group, name: str, path: Path) -> tuple:
     return path, f"Design trade-off: {name}", caption
 
 
-def json_attr(c: Checked, obj, key: str, kind: type, max_len: int = MAX_JSON):
-    """The JSON attribute ``key`` of ``obj`` decoded, after bounds on its length and nesting
-    depth (so a hostile value cannot exhaust the stack or memory) and a check of its type."""
-    text = c.text(obj, key, max_len=max_len)
-    depth, deepest, quoted, escaped = 0, 0, False, False
-    for ch in text:
-        if quoted:
-            escaped, quoted = (False, True) if escaped else (ch == "\\", ch != '"')
-        elif ch == '"':
-            quoted = True
-        elif ch in "[{":
-            depth += 1
-            deepest = max(deepest, depth)
-        elif ch in "]}":
-            depth -= 1
-    where = f"{obj.name} attribute {key!r}"
-    if deepest > MAX_JSON_DEPTH:
-        raise c.fail(where, f"JSON nested deeper than {MAX_JSON_DEPTH} levels")
-    try:
-        value = json.loads(text)
-    except ValueError as exc:
-        raise c.fail(where, f"not JSON ({str(exc)[:80]})") from None
-    if not isinstance(value, kind):
-        raise c.fail(where, f"must be a JSON {kind.__name__}")
-    return value
-
-
 def _labels(c: Checked, where: str, labels, n: int | None = None) -> list[str]:
     """``labels`` (texts or bytes) as texts of at most MAX_LABEL characters, ``n`` of them."""
-    out = [x.decode("utf-8", "replace") if isinstance(x, bytes) else x for x in labels]
+    out = [as_str(x) if isinstance(x, bytes) else x for x in labels]
     if not all(isinstance(x, str) and len(x) <= MAX_LABEL for x in out):
         raise c.fail(where, f"must hold texts of at most {MAX_LABEL} characters")
     if n is not None and len(out) != n:
@@ -232,20 +203,12 @@ def _labels(c: Checked, where: str, labels, n: int | None = None) -> list[str]:
     return out
 
 
-def _array(c: Checked, parent, name: str, shape: tuple) -> np.ndarray:
-    """A numeric dataset of the given ``shape`` (None: any length on that axis)."""
-    a = c.dataset(parent, name, ndim=len(shape))
-    if any(want is not None and got != want for got, want in zip(a.shape, shape)):
-        raise c.fail(f"{parent.name}/{name}", f"must have shape {shape}, got {a.shape}")
-    return a
-
-
 def check_studies(c: Checked, f: h5py.File) -> None:
     """Check everything :func:`uq_figures` reads of ``/uncertainty`` and ``/design`` (links,
     types, shapes, sizes, JSON, label lengths); a one-line SpecError names the HDF5 path."""
     if "uncertainty" in f:
         g = c.member(f, "uncertainty")
-        paths = _labels(c, f"{g.name} attribute 'paths'", json_attr(c, g, "paths", list))
+        paths = _labels(c, f"{g.name} attribute 'paths'", c.json(g, "paths", list))
         if not 1 <= len(paths) <= MAX_PATHS:
             raise c.fail(f"{g.name} attribute 'paths'", f"must list 1 to {MAX_PATHS} inputs")
         for key in ("samples", "seed"):
@@ -263,35 +226,35 @@ def check_studies(c: Checked, f: h5py.File) -> None:
         c.text(mc, "metric", max_len=MAX_LABEL)
         modes = _labels(c, f"{mc.name}/modes", list(c.dataset(mc, "modes", ndim=1,
                                                                 numeric=False)))
-        speeds = _array(c, mc, "airspeeds", (None,))
-        _array(c, mc, "probability", (len(speeds), len(modes)))
+        speeds = c.array(mc, "airspeeds", (None,))
+        c.array(mc, "probability", (len(speeds), len(modes)))
         for key in ("tie", "none"):
-            _array(c, mc, key, (len(speeds),))
+            c.array(mc, key, (len(speeds),))
         outputs = c.member(g, "outputs")
         for name in TORNADO_OUTPUTS:
-            _array(c, outputs, name, (len(bases), None))
+            c.array(outputs, name, (len(bases), None))
         if "sobol" in g:
             sobol, conv = c.member(g, "sobol"), c.member(g, "convergence")
             for name in TORNADO_OUTPUTS:
                 h = c.member(sobol, name)
                 c.number(h, "level")
                 for key in ("S1", "ST", "ST_conf"):
-                    _array(c, h, key, (None, len(paths)))
+                    c.array(h, key, (None, len(paths)))
                 k = c.member(conv, name)
-                sizes = _array(c, k, "sizes", (None,))
-                _array(c, k, "ST", (len(sizes), None, len(paths)))
+                sizes = c.array(k, "sizes", (None,))
+                c.array(k, "ST", (len(sizes), None, len(paths)))
     if "design" in f:
         for name, h in c.members(c.member(f, "design")):
             _labels(c, f"/design/{name[:40]}", [name])
-            costs = _array(c, h, "costs", (None, 4))
-            pareto = _array(c, h, "pareto", (len(costs),))
+            costs = c.array(h, "costs", (None, 4))
+            pareto = c.array(h, "pareto", (len(costs),))
             if pareto.dtype.kind != "b":
                 raise c.fail(f"{h.name}/pareto", "must be a boolean mask")
-            json_attr(c, h, "limits", dict)
-            rec = c.number(h, "recommended")
-            if rec != int(rec) or not -1 <= rec < len(costs):
+            c.json(h, "limits", dict)
+            rec = c.whole(h, "recommended")
+            if not -1 <= rec < len(costs):
                 raise c.fail(f"{h.name} attribute 'recommended'", f"must be an index in "
-                             f"-1..{len(costs) - 1}, got {rec:g}")
+                             f"-1..{len(costs) - 1}, got {rec}")
             c.text(h, "mode", max_len=MAX_LABEL)
             c.number(h, "airspeed")
             c.text(h, "note", max_len=MAX_NOTE)

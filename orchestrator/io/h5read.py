@@ -7,6 +7,7 @@ one-line :class:`~orchestrator.errors.SpecError` naming the file and the HDF5 pa
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import stat
@@ -20,6 +21,8 @@ from ..errors import SpecError
 MAX_ATTR_BYTES = 1_000_000
 MAX_TEXT = 256_000            # characters of a text attribute (spec_yaml, reference_yaml)
 MAX_DATASET_ELEMENTS = 50_000_000
+MAX_JSON = 64_000     # characters of a JSON attribute (paths, limits)
+MAX_JSON_DEPTH = 8    # nesting of a JSON attribute
 _MISSING = object()
 
 
@@ -153,6 +156,46 @@ class Checked:
             raise ValueError(f"{item.name}: kind {item.kind} is not one of a checked attribute")
         return self.numbers(obj, item.name, dims[0], default)
 
+    def whole(self, obj, key: str, default=_MISSING) -> int:
+        """A whole-number attribute (finite and integral)."""
+        x = self.number(obj, key, default)
+        if not (math.isfinite(x) and x == int(x)):
+            raise self.fail(f"{obj.name} attribute {key!r}", f"must be a whole number, got {x}")
+        return int(x)
+
+    def json(self, obj, key: str, kind: type, max_len: int = MAX_JSON):
+        """The JSON attribute ``key`` of ``obj`` decoded, after bounds on its length and nesting
+        depth (so a hostile value cannot exhaust the stack or memory) and a check of its type."""
+        text = self.text(obj, key, max_len=max_len)
+        depth, deepest, quoted, escaped = 0, 0, False, False
+        for ch in text:
+            if quoted:
+                escaped, quoted = (False, True) if escaped else (ch == "\\", ch != '"')
+            elif ch == '"':
+                quoted = True
+            elif ch in "[{":
+                depth += 1
+                deepest = max(deepest, depth)
+            elif ch in "]}":
+                depth -= 1
+        where = f"{obj.name} attribute {key!r}"
+        if deepest > MAX_JSON_DEPTH:
+            raise self.fail(where, f"JSON nested deeper than {MAX_JSON_DEPTH} levels")
+        try:
+            value = json.loads(text)
+        except ValueError as exc:
+            raise self.fail(where, f"not JSON ({str(exc)[:80]})") from None
+        if not isinstance(value, kind):
+            raise self.fail(where, f"must be a JSON {kind.__name__}")
+        return value
+
+    def array(self, parent: h5py.Group, name: str, shape: tuple) -> np.ndarray:
+        """A numeric dataset of the given ``shape`` (None: any length on that axis)."""
+        a = self.dataset(parent, name, ndim=len(shape))
+        if any(want is not None and got != want for got, want in zip(a.shape, shape)):
+            raise self.fail(f"{parent.name}/{name}", f"must have shape {shape}, got {a.shape}")
+        return a
+
     def numbers(self, obj, key: str, n: int, default=_MISSING) -> tuple[float, ...]:
         v, where, absent = self._raw(obj, key, default)
         if absent:
@@ -161,6 +204,11 @@ class Checked:
         if a.shape != (n,) or a.dtype.kind not in "fiu":
             raise self.fail(where, f"must be {n} numbers, got {_kind(v)}")
         return tuple(float(x) for x in a)
+
+
+def as_str(x, max_len: int = MAX_TEXT) -> str:
+    """A stored text (bytes or str) as ``str``, cut to ``max_len``."""
+    return (x.decode("utf-8", "replace") if isinstance(x, bytes) else str(x))[:max_len]
 
 
 def _kind(v) -> str:

@@ -89,6 +89,7 @@ def test_files_without_the_groups_give_none_and_empty(tmp_path):
     (lambda f: (f["uncertainty"].pop("values"),
                 f["uncertainty"].create_dataset("values", data=np.zeros((5, 1)))), "values"),
     (lambda f: f["uncertainty"].attrs.modify("paths", "not json"), "paths"),
+    (lambda f: f["uncertainty"].attrs.modify("paths", "[" * 5000 + "]" * 5000), "paths"),
     (lambda f: f["design"][next(iter(f["design"]))].attrs.modify("recommended", 999),
      "recommended"),
     (lambda f: f["design"][next(iter(f["design"]))].attrs.create("recommended", np.nan),
