@@ -53,6 +53,22 @@ def collected(repo: Path, python: str, marker: str | None) -> int:
     return int(m.group(1))
 
 
+def _run_group(cmd: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    """``cmd`` in its own process group (make, pip, pytest and its workers), the whole group
+    killed if this process stops early (Ctrl-C, an error)."""
+    import signal
+
+    proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    try:
+        out, err = proc.communicate()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
+
 def _load() -> float:
     return round(os.getloadavg()[0], 1)
 
@@ -72,7 +88,7 @@ def measure(full: bool) -> dict:
                 continue
             before = _load()
             t0 = time.perf_counter()
-            proc = subprocess.run(cmd, cwd=clone, capture_output=True, text=True)
+            proc = _run_group(cmd, clone)
             wall = time.perf_counter() - t0
             if proc.returncode != 0:   # measured all the same; the record says so
                 print(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n"
@@ -83,17 +99,17 @@ def measure(full: bool) -> dict:
                                  proc.stdout, flags=re.M)
             if summary:   # pytest's last line: "N passed, M skipped"
                 record["steps"][name]["pytest"] = summary[-1].strip()
-            print(f"{name}: {wall:.1f} s (load {before} -> {_load()}), exit {proc.returncode}",
-                  file=sys.stderr)
+            step = record["steps"][name]
+            print(f"{name}: {wall:.1f} s (load {before} -> {step['load_after']}), exit "
+                  f"{proc.returncode}", file=sys.stderr)
         python = str(clone / ".venv" / "bin" / "python")
         record["tests"] = {"fast": collected(clone, python, "not slow"),
                            "all": collected(clone, python, None)}
     return record
 
 
-def _load_range(steps: dict, names) -> str:
-    loads = [v for n in names if n in steps for v in (steps[n]["load_before"],
-                                                       steps[n]["load_after"])]
+def _load_range(steps: dict) -> str:
+    loads = [v for step in steps.values() for v in (step["load_before"], step["load_after"])]
     lo, hi = min(loads), max(loads)
     return f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g}"
 
@@ -112,7 +128,7 @@ def setup_paragraph(record: dict) -> str:
     st, n = record["steps"], record["tests"]
     text = (f"Measured by `python bench/setup.py` in a fresh clone ({record['date']}, commit "
             f"{record['commit']}, {record['cpus']} CPUs, load "
-            f"{_load_range(st, st)}): the install {st['install']['wall_s']:.0f} s (from a "
+            f"{_load_range(st)}): the install {st['install']['wall_s']:.0f} s (from a "
             f"local package index){_failed(st['install'])}; the first `make reproduce` "
             f"{st['reproduce']['wall_s']:.0f} s{_failed(st['reproduce'])}, the first "
             "compilation of the batch kernels included (announced on stderr: `compiling the "

@@ -33,7 +33,7 @@ import numpy as np
 from .. import __version__
 from ..errors import SpecError
 from ..physics.dynamics import FullDynamics
-from .build import chain_of, dynamics_of, integrator_of, joints_of
+from .build import chain_of, dynamics_of, integrator_of, joints_of, time_of
 from .csv_columns import column
 from .fluent_format import (
     c_array,
@@ -118,7 +118,7 @@ def _c_constants(spec: CaseSpec) -> dict[str, str]:
     dyn = dynamics_of(spec, chain)
     integ = integrator_of(spec, dyn)
     j, d = integ.joints, integ.drives
-    n_steps = int(round(spec.time.end / spec.time.dt))
+    n_steps = time_of(spec).n_steps
     c = {
         "dt": c_double(spec.time.dt, "time.dt"),
         "n_steps": integer(n_steps, "time.t_end / time.dt", 1, 2_000_000),
@@ -210,8 +210,7 @@ def _journal_values(spec: CaseSpec, release: str) -> dict[str, str]:
     """Every placeholder of the prompt table, validated and formatted (fluent_format)."""
     f = spec.fluent
     ref = zone_reference_points(spec)
-    n_steps = integer(int(round(spec.time.end / spec.time.dt)), "time.t_end / time.dt", 1,
-                      2_000_000)
+    n_steps = integer(time_of(spec).n_steps, "time.t_end / time.dt", 1, 2_000_000)
     values = {
         "tui_version": RELEASES[release].tui,
         "case_file": f.case_file,

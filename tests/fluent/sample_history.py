@@ -83,8 +83,7 @@ def sample_cases() -> list[CaseSpec]:
     return [by_name[name] for name in CASES]
 
 
-def _serve_loads(proc: subprocess.Popen, reply_fd: int, query_fd: int,
-                 backend: PanelBackend) -> None:
+def _serve_loads(reply_fd: int, query_fd: int, backend: PanelBackend) -> None:
     """Answer the harness's load queries until it closes its end."""
     with os.fdopen(query_fd, "r") as queries, os.fdopen(reply_fd, "w") as replies:
         for line in queries:
@@ -108,7 +107,7 @@ def run_case(spec: CaseSpec, case_dir: Path, work: Path) -> None:
     os.close(to_harness[0])
     os.close(from_harness[1])
     try:
-        _serve_loads(proc, to_harness[1], from_harness[0], backend)
+        _serve_loads(to_harness[1], from_harness[0], backend)
         _, err = proc.communicate(timeout=600)
     finally:
         if proc.poll() is None:

@@ -145,6 +145,7 @@ def test_two_sweeps_on_one_file(disjoint, tmp_path):
         b.write_text(a.read_text())
     out = tmp_path / "r.h5"
     first = _start("sweep", a, "--out", out, "--quiet")
+    started = [first]
     try:
         deadline = time.time() + 60
         while not _holds_lock(out, first.pid) and first.poll() is None:
@@ -153,17 +154,24 @@ def test_two_sweeps_on_one_file(disjoint, tmp_path):
         os.kill(first.pid, signal.SIGSTOP)
         assert first.poll() is None, "the first sweep ended before it could be held"
         refused = _start("sweep", b, "--out", out, "--quiet")
+        started.append(refused)
         assert refused.wait(timeout=60) == 75
         err = refused.stderr.read()
         assert "being written by pid" in err and f"pid {first.pid} on host" in err \
             and "sweep" in err and len(err.strip().splitlines()) == 1
         waiting = _start("sweep", b, "--out", out, "--wait")   # -q would hide the notice
+        started.append(waiting)
         time.sleep(1.0)
         assert waiting.poll() is None, "the waiting sweep must wait for the first"
-    finally:
         os.kill(first.pid, signal.SIGCONT)
-    assert first.wait(timeout=120) == 0 and waiting.wait(timeout=120) == 0
-    assert "waiting for" in waiting.stderr.read()
+        assert first.wait(timeout=120) == 0 and waiting.wait(timeout=120) == 0
+        assert "waiting for" in waiting.stderr.read()
+    finally:   # a failed check leaves no sweep behind (a stopped one is resumed to die)
+        for proc in started:
+            if proc.poll() is None:
+                os.kill(proc.pid, signal.SIGCONT)
+                proc.kill()
+                proc.wait()
     with h5py.File(out, "r") as f:
         names = [f["cases"][c].attrs["name"] for c in f["cases"]]
         assert len(names) == len(set(names)) == (12 if disjoint else 6)
