@@ -134,7 +134,6 @@ class WingLoads:
         )
 
 
-
 #: the products s_i s_j (i <= j) of the state s = (v, omega) that the batch path multiplies
 _ROWS, _COLS = np.triu_indices(6)
 _N_PRODUCTS = len(_ROWS)
@@ -147,7 +146,7 @@ def _upper_triangle(q: np.ndarray) -> np.ndarray:
     out = q[:, _ROWS, _COLS].copy()
     off = _ROWS != _COLS
     out[:, off] += q[:, _COLS[off], _ROWS[off]]
-    return np.ascontiguousarray(out)
+    return out
 
 
 class PanelModel:
