@@ -72,7 +72,7 @@ class BatchHingeMoments:
                 st = self.model.evaluate_batch_strips(v_w, w_w, self.rho, self.mu)
                 F_w, M_w = st.force.sum(axis=-2), st.moment.sum(axis=-2)
                 M_cp = np.zeros_like(M_w)
-                M_cp[:, 2] = -(st.force[..., 1] @ chord)
+                M_cp[:, 2] = -np.einsum("nj,j->n", st.force[..., 1], chord)
                 cp[sl] = self._project(np.zeros_like(F_w), M_cp, R_W, a1_b, r_p1)
             else:
                 F_w, M_w = self.model.evaluate_batch(v_w, w_w, self.rho, self.mu)
@@ -84,5 +84,8 @@ class BatchHingeMoments:
         M_b = np.einsum("nij,nj->ni", R_W, M_w)
         out = np.empty((len(F_w), 2))
         out[:, 0] = np.einsum("ni,ni->n", M_b, a1_b)
-        out[:, 1] = (M_b + cross(r_p1, F_b)) @ self.chain.a2_b
+        # elementwise, not a matrix-vector product: BLAS would round a row by the batch's size
+        M_p2 = M_b + cross(r_p1, F_b)
+        a2 = self.chain.a2_b
+        out[:, 1] = M_p2[:, 0] * a2[0] + M_p2[:, 1] * a2[1] + M_p2[:, 2] * a2[2]
         return out

@@ -45,6 +45,27 @@ def test_batch_equals_single(paper_model):
     assert_batch_equals_single(paper_model, *random_states(200))
 
 
+def test_a_state_in_a_batch_does_not_see_its_neighbours(paper_model):
+    """A state's batch loads are bit-identical whatever else is in the batch: alone, in any
+    order, next to a not-a-number state or a state with flow from the TE (which once switched
+    the whole batch to both lattices' columns), and in batches of every size (BLAS rounds a
+    row by the product's shape; the batch path sums each state on its own)."""
+    v, w = random_states(37, seed=11)
+    v[5] = [np.nan, 0.0, 0.0]
+    fb, mb = paper_model.evaluate_batch(v, w, RHO, MU)
+    assert np.isnan(fb[5]).all() and np.isfinite(np.delete(fb, 5, axis=0)).all()
+    rng = np.random.default_rng(2)
+    for size in (1, 2, 3, 5, 8, 17, 36):
+        pick = rng.choice(len(v), size=size, replace=False)
+        f, m = paper_model.evaluate_batch(v[pick], w[pick], RHO, MU)
+        assert np.array_equal(f, fb[pick], equal_nan=True), size
+        assert np.array_equal(m, mb[pick], equal_nan=True), size
+    le_only = np.flatnonzero((v[:, 0] < -5.0) & (np.abs(w).max(axis=1) < 1.0))
+    assert len(le_only) >= 2   # states whose strips all see LE flow, in a batch of their own
+    f, m = paper_model.evaluate_batch(v[le_only], w[le_only], RHO, MU)
+    assert np.array_equal(f, fb[le_only]) and np.array_equal(m, mb[le_only])
+
+
 def test_strips_sum_to_total(paper_model):
     v, w = random_states(20, seed=5)
     for i in range(len(v)):

@@ -136,7 +136,15 @@ class WingLoads:
 
 #: the products s_i s_j (i <= j) of the state s = (v, omega) that the batch path multiplies
 _ROWS, _COLS = np.triu_indices(6)
-_N_PRODUCTS = len(_ROWS)
+
+
+def _form_kernel():
+    """The compiled batch forms, imported with the first batch (as ``strips`` imports its
+    kernel with the first model: a process that only reads the package's laws pays no numba
+    import)."""
+    from . import form_kernel
+
+    return form_kernel
 
 
 def _upper_triangle(q: np.ndarray) -> np.ndarray:
@@ -210,9 +218,9 @@ class PanelModel:
         # the batch path: the forms are symmetric in s, so s_i s_j and s_j s_i share one column
         # (21 products instead of 36; Q_ij + Q_ji folded into the upper triangle)
         self._qt = _upper_triangle(self._q).T.copy()
-        # the forward lattice's columns alone (the batch path when no strip sees TE flow)
+        # the forward lattice's columns alone (a state with no strip in TE flow)
         self._qt_fwd = np.ascontiguousarray(
-            self._qt.reshape(_N_PRODUCTS, self.n_span, 12)[:, :, :6].reshape(_N_PRODUCTS, -1))
+            self._qt.reshape(len(self._qt), self.n_span, 12)[:, :, :6].reshape(len(self._qt), -1))
         self._umid = np.ascontiguousarray(
             rigid_velocity_map(self.geometry.mid_points).reshape(ns * 3, 6))
         self._umid_t = np.ascontiguousarray(self._umid.T)
@@ -315,14 +323,12 @@ class PanelModel:
         v = np.atleast_2d(np.asarray(v_air_w, dtype=float))
         w = np.atleast_2d(np.asarray(omega_w, dtype=float))
         v, w = np.broadcast_arrays(v, w)
-        s = np.concatenate((v, w), axis=1)
+        s = np.ascontiguousarray(np.concatenate((v, w), axis=1))
         n = s.shape[0]
-        ss = s[:, _ROWS] * s[:, _COLS]
-        u = (s @ self._umid_t).reshape(n, self.n_span, 3)
-        if (u[..., 0] <= 0.0).all():  # every strip sees flow from the LE (no nan)
-            att = (ss @ self._qt_fwd).reshape(n, self.n_span, 6)
-        else:
-            att = (ss @ self._qt).reshape(n, self.n_span, 12)
+        u = np.empty((n, self.n_span, 3))
+        att = np.empty((n, self.n_span, 12))
+        _form_kernel().attached_inputs(s, _ROWS, _COLS, self._umid_t, self._qt, self._qt_fwd, u,
+                                       att)
         return self._blend(att, u, s[:, 5], rho, mu)
 
     def evaluate_direct(self, v_air_w: Any, omega_w: Any, rho: float, mu: float) -> WingLoads:
