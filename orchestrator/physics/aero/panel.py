@@ -289,7 +289,7 @@ class PanelModel:
             y_rev = (self._q49_rev @ ss).reshape(ns, 6)
             att = np.concatenate((y, y_rev), axis=1)[None]
         oz = float(s[5])
-        tot = self._blend(att, u3.T[None], np.array([oz]), rho, mu)[1][0]
+        tot = self._blend(att, u3.T[None], np.array([oz]), rho, mu, per_strip=False)[1][0]
         force, moment = tot[:3], tot[3:]
         fa = ma = self._zeros3
         if self.added_mass and (omega_dot_w is not None or a_origin_w is not None):
@@ -309,17 +309,17 @@ class PanelModel:
         self, v_air_w: Any, omega_w: Any, rho: float, mu: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """Quasi-steady loads for many states: (n,3) inputs -> force_w (n,3), moment_w (n,3)."""
-        tot = self._batch(v_air_w, omega_w, rho, mu)[1]
+        tot = self._batch(v_air_w, omega_w, rho, mu, per_strip=False)[1]
         return tot[:, :3], tot[:, 3:]
 
     def evaluate_batch_strips(
         self, v_air_w: Any, omega_w: Any, rho: float, mu: float
     ) -> StripState:
         """Like ``evaluate_batch`` but returns the per-strip state (arrays (n, n_span, ...))."""
-        return self._batch(v_air_w, omega_w, rho, mu)[0]
+        return self._batch(v_air_w, omega_w, rho, mu, per_strip=True)[0]
 
-    def _batch(self, v_air_w: Any, omega_w: Any, rho: float,
-               mu: float) -> tuple[StripState, np.ndarray]:
+    def _batch(self, v_air_w: Any, omega_w: Any, rho: float, mu: float,
+               per_strip: bool) -> tuple[StripState | None, np.ndarray]:
         v = np.atleast_2d(np.asarray(v_air_w, dtype=float))
         w = np.atleast_2d(np.asarray(omega_w, dtype=float))
         v, w = np.broadcast_arrays(v, w)
@@ -329,7 +329,7 @@ class PanelModel:
         att = np.empty((n, self.n_span, 12))
         _form_kernel().attached_inputs(s, _ROWS, _COLS, self._umid_t, self._qt, self._qt_fwd, u,
                                        att)
-        return self._blend(att, u, s[:, 5], rho, mu)
+        return self._blend(att, u, s[:, 5], rho, mu, per_strip)
 
     def evaluate_direct(self, v_air_w: Any, omega_w: Any, rho: float, mu: float) -> WingLoads:
         """Naive reference path: rebuild the lattice(s), the influence matrix and the midpoint

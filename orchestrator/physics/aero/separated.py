@@ -82,13 +82,14 @@ def table_interp(x: float, nodes: np.ndarray, values: np.ndarray) -> float:
         return values[0]
     if x >= nodes[last]:
         return values[last]
-    lo, hi = 0, last
-    while hi - lo > 1:   # bisection: nodes[lo] <= x < nodes[hi]
-        mid = (lo + hi) >> 1
-        if nodes[mid] <= x:
-            lo = mid
-        else:
-            hi = mid
+    # bisection for the last node at or below x, in a fixed number of halvings whose choice
+    # is a select, not a branch (a branch per halving mispredicts half the time)
+    lo, size = 0, last + 1
+    while size > 1:
+        half = size >> 1
+        lo = lo + half if nodes[lo + half] <= x else lo
+        size -= half
+    hi = lo + 1
     t = (x - nodes[lo]) / (nodes[hi] - nodes[lo])
     return values[lo] + t * (values[hi] - values[lo])
 

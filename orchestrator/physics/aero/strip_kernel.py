@@ -43,10 +43,13 @@ PLANFORM, POST_STALL, SKIN_FRICTION, ROTATIONAL_CIRCULATION = range(4)
 
 @jit
 def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nodes, lam_nodes,
-          slope_nodes, stall_ar, stall_alpha, force, moment, alpha, weight, q_in, totals):
+          slope_nodes, stall_ar, stall_alpha, per_strip, force, moment, alpha, weight, q_in,
+          totals):
     """Blend the attached and separated branches strip by strip (``strips.strip_loads``);
-    writes the outputs in place. A strip with flow from the TE needs the reverse lattice's
-    loads (``att`` with 12 columns): raises ValueError otherwise."""
+    writes the outputs in place: ``totals`` always, the per-strip arrays only if
+    ``per_strip`` (a co-simulation needs the totals alone; the incidence's atan2 is a fifth
+    of the blend). A strip with flow from the TE needs the reverse lattice's loads (``att``
+    with 12 columns): raises ValueError otherwise."""
     n, ns = u.shape[0], u.shape[1]
     rev = att.shape[2] == 12
     cd90, k_shape, sin_lo = prm[CD90], prm[K_SHAPE], prm[SIN_LO]
@@ -76,8 +79,6 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
                 raise ValueError("strip_loads: TE flow needs the reverse lattice's loads")
             o = 0 if fwd else 6
             q = 0.5 * rho * (uc * uc + un * un)
-            q_in[i, j] = q
-            alpha[i, j] = math.atan2(un, uc)
             a = c * dz
             w = 0.0
             wn = 0.0
@@ -124,13 +125,16 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
                 mx += y0 * sfz
                 my += z * sfx - geo[X_MID, j] * sfz
                 mz -= y0 * sfx
-            weight[i, j] = w
-            force[i, j, 0] = fx
-            force[i, j, 1] = fy
-            force[i, j, 2] = fz
-            moment[i, j, 0] = mx
-            moment[i, j, 1] = my
-            moment[i, j, 2] = mz
+            if per_strip:
+                q_in[i, j] = q
+                alpha[i, j] = math.atan2(un, uc)
+                weight[i, j] = w
+                force[i, j, 0] = fx
+                force[i, j, 1] = fy
+                force[i, j, 2] = fz
+                moment[i, j, 0] = mx
+                moment[i, j, 1] = my
+                moment[i, j, 2] = mz
             totals[i, 0] += fx
             totals[i, 1] += fy
             totals[i, 2] += fz

@@ -133,21 +133,25 @@ class StripBlend:
         self.tables = (*p.weight_table, *tables[1:])
 
     def __call__(self, att: np.ndarray, u: np.ndarray, omega_z: np.ndarray, rho: float,
-                 mu: float) -> tuple[StripState, np.ndarray]:
+                 mu: float, per_strip: bool = True) -> tuple[StripState | None, np.ndarray]:
         """(per-strip state, totals (n, 6): force and moment about the W origin) of ``att``
-        (n, ns, 6 or 12), ``u`` (n, ns, 3), ``omega_z`` (n,) as in :func:`strip_loads`."""
+        (n, ns, 6 or 12), ``u`` (n, ns, 3), ``omega_z`` (n,) as in :func:`strip_loads`; without
+        ``per_strip`` the totals alone (and None for the state)."""
         att = np.ascontiguousarray(att, dtype=float)
         u = np.ascontiguousarray(u, dtype=float)
         oz = np.ascontiguousarray(np.broadcast_to(np.asarray(omega_z, dtype=float),
                                                   u.shape[:1]))
         n, ns = u.shape[:2]
-        force = np.empty((n, ns, 3))
-        moment = np.empty((n, ns, 3))
-        alpha = np.empty((n, ns))
-        weight = np.empty((n, ns))
-        q_in = np.empty((n, ns))
+        m = n if per_strip else 0   # the per-strip outputs are not written without per_strip
+        force = np.empty((m, ns, 3))
+        moment = np.empty((m, ns, 3))
+        alpha = np.empty((m, ns))
+        weight = np.empty((m, ns))
+        q_in = np.empty((m, ns))
         totals = np.empty((n, 6))
         self._kernel(att, u, oz, float(rho), float(mu), self.geo, self.prm, self.flags,
-                     *self.tables, force, moment, alpha, weight, q_in, totals)
+                     *self.tables, per_strip, force, moment, alpha, weight, q_in, totals)
+        if not per_strip:
+            return None, totals
         return StripState(force=force, moment=moment, alpha=alpha, weight=weight,
                           q_in=q_in), totals
