@@ -27,7 +27,8 @@ from ...compiled import jit, refresh_cache
 
 @jit
 def attached_inputs(s, rows, cols, umid_t, qt, qt_fwd, u, att):
-    """Fill ``u`` (n, ns, 3) and ``att`` (n, ns, 12) for the states ``s`` (n, 6).
+    """Fill ``u`` (n, ns, 3) and ``att`` (n, 12 ns: the (n, ns, 12) loads' rows) for the
+    states ``s`` (n, 6).
 
     ``rows``, ``cols`` (21,): the factors of product p, s_rows[p] * s_cols[p]; ``umid_t``
     (6, 3 ns): the rigid-velocity map of the mid-chord points; ``qt`` (21, 12 ns): the folded
@@ -36,30 +37,47 @@ def attached_inputs(s, rows, cols, umid_t, qt, qt_fwd, u, att):
     n, ns = u.shape[0], u.shape[1]
     n_p = rows.shape[0]
     ss = np.empty(n_p)
-    acc = np.empty(12 * ns)
+    acc = np.empty(6 * ns)
     for i in range(n):
+        s0, s1, s2, s3, s4, s5 = s[i, 0], s[i, 1], s[i, 2], s[i, 3], s[i, 4], s[i, 5]
         te = False
         for j in range(ns):
             for c in range(3):
-                x = 0.0
-                for k in range(6):
-                    x += s[i, k] * umid_t[k, 3 * j + c]
-                u[i, j, c] = x
+                m = 3 * j + c   # the sum over the state's six entries, in order
+                u[i, j, c] = (((((0.0 + s0 * umid_t[0, m]) + s1 * umid_t[1, m])
+                                + s2 * umid_t[2, m]) + s3 * umid_t[3, m])
+                              + s4 * umid_t[4, m]) + s5 * umid_t[5, m]
             if not u[i, j, 0] <= 0.0:
                 te = True
         for p in range(n_p):
             ss[p] = s[i, rows[p]] * s[i, cols[p]]
-        forms, width = (qt, 12) if te else (qt_fwd, 6)
-        size = width * ns
+        if te:
+            _superpose(ss, qt, 12 * ns, att[i])
+        else:
+            _superpose(ss, qt_fwd, 6 * ns, acc)
+            for j in range(ns):
+                for c in range(6):
+                    att[i, 12 * j + c] = acc[6 * j + c]
+
+
+@jit
+def _superpose(ss, forms, size, acc):
+    """acc[m] = sum_p ss[p] forms[p, m] for m < size, each sum in the order of p: three terms
+    per pass over acc (a pass per term spent its time loading and storing acc)."""
+    n_p = ss.shape[0]
+    for m in range(size):
+        acc[m] = 0.0
+    p = 0
+    while p + 3 <= n_p:
+        f0, f1, f2 = ss[p], ss[p + 1], ss[p + 2]
         for m in range(size):
-            acc[m] = 0.0
-        for p in range(n_p):   # per entry the sum over p in order (vectorised over m)
-            f = ss[p]
-            for m in range(size):
-                acc[m] += f * forms[p, m]
-        for j in range(ns):
-            for c in range(width):
-                att[i, j, c] = acc[width * j + c]
+            acc[m] = ((acc[m] + f0 * forms[p, m]) + f1 * forms[p + 1, m]) + f2 * forms[p + 2, m]
+        p += 3
+    while p < n_p:
+        f0 = ss[p]
+        for m in range(size):
+            acc[m] += f0 * forms[p, m]
+        p += 1
 
 
 refresh_cache(__name__, [])
