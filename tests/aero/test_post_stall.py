@@ -152,3 +152,27 @@ def test_cp_ramp_has_no_corner():
         left = cp_from_windward(s, s0) - cp_from_windward(s - h, s0)
         right = cp_from_windward(s + h, s0) - cp_from_windward(s, s0)
         assert abs(left - right) / h < 1e-4, x
+
+
+@pytest.mark.parametrize("even", [False, True])
+def test_table_lookup_is_numpy_interp(even):
+    """``table_interp`` (every tabulated law's lookup, compiled into the strip kernel) against
+    ``np.interp`` on evenly spaced, squared (the separation weight's) and random nodes, at the
+    nodes, one ulp either side of them and outside: the guessed interval of an evenly spaced
+    table (``even``), and the bisection it falls back to on any other table, find np.interp's
+    interval (the value is then the same line through it, to round-off)."""
+    from orchestrator.physics.aero.separated import table_interp
+
+    rng = np.random.default_rng(4)
+    tables = [np.linspace(0.1, 2.0, 401), np.linspace(0.2, 0.9, 401) ** 2,
+              np.sort(rng.random(7)), np.array([0.5, 0.75, 1.0]), np.array([0.0, 1.0])]
+    for nodes in tables:
+        values = rng.normal(size=len(nodes))
+        xs = np.concatenate((rng.uniform(nodes[0] - 0.1, nodes[-1] + 0.1, 2000), nodes,
+                             np.nextafter(nodes, np.inf), np.nextafter(nodes, -np.inf)))
+        got = np.array([table_interp(x, nodes, values, even) for x in xs])
+        assert np.allclose(got, np.interp(xs, nodes, values), rtol=0, atol=1e-15 * 4)
+        inner = (xs > nodes[0]) & (xs < nodes[-1])
+        lo = np.searchsorted(nodes, xs[inner], side="right") - 1
+        t = (xs[inner] - nodes[lo]) / (nodes[lo + 1] - nodes[lo])
+        assert np.array_equal(got[inner], values[lo] + t * (values[lo + 1] - values[lo]))

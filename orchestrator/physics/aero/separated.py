@@ -72,23 +72,34 @@ def separation_weight_table(alpha_lo: float, alpha_hi: float) -> tuple[np.ndarra
     return s * s, smoothstep(s, s[0], s[-1])
 
 
-def table_interp(x: float, nodes: np.ndarray, values: np.ndarray) -> float:
+def table_interp(x: float, nodes: np.ndarray, values: np.ndarray, even: bool = False) -> float:
     """``np.interp`` of one float in a table with increasing ``nodes``: the lookup of every
     tabulated law (the separation weight of ``separation_weight_table``, and the ``yawed``
     tables), written out so that it compiles to a short loop; held at the end values outside
-    the nodes."""
+    the nodes. ``even``: the nodes are evenly spaced (a linspace), so x's interval is first
+    guessed from x and checked (the same interval, in a division instead of ~9 halvings)."""
     last = len(nodes) - 1
     if x <= nodes[0]:
         return values[0]
     if x >= nodes[last]:
         return values[last]
-    # bisection for the last node at or below x, in a fixed number of halvings whose choice
-    # is a select, not a branch (a branch per halving mispredicts half the time)
-    lo, size = 0, last + 1
-    while size > 1:
-        half = size >> 1
-        lo = lo + half if nodes[lo + half] <= x else lo
-        size -= half
+    lo = -1
+    if even:   # the guess is right, or one off by rounding
+        g = min(int((x - nodes[0]) / (nodes[last] - nodes[0]) * last), last - 1)
+        if nodes[g] <= x < nodes[g + 1]:
+            lo = g
+        elif g + 1 < last and nodes[g + 1] <= x < nodes[g + 2]:
+            lo = g + 1
+        elif g > 0 and nodes[g - 1] <= x < nodes[g]:
+            lo = g - 1
+    if lo < 0:
+        # bisection for the last node at or below x, in a fixed number of halvings whose
+        # choice is a select, not a branch (a branch per halving mispredicts half the time)
+        lo, size = 0, last + 1
+        while size > 1:
+            half = size >> 1
+            lo = lo + half if nodes[lo + half] <= x else lo
+            size -= half
     hi = lo + 1
     t = (x - nodes[lo]) / (nodes[hi] - nodes[lo])
     return values[lo] + t * (values[hi] - values[lo])

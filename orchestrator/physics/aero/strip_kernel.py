@@ -90,9 +90,9 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
                     nrm, sa, q2, c2, odd = _flow(ux, un, uz, cd90, k_shape)
                     if yaw <= 0.0 or uz * uz > yaw * (ux * ux):  # a seen AR below 2
                         seen = _seen(c2, aspect_ratio)
-                        nrm = _low_ar(nrm, sa, q2, un, _interp(seen, seen_nodes, lam_nodes),
+                        nrm = _low_ar(nrm, sa, q2, un, _interp(seen, seen_nodes, lam_nodes, True),
                                       _interp(seen, stall_ar, stall_alpha),
-                                      _interp(seen, seen_nodes, slope_nodes))
+                                      _interp(seen, seen_nodes, slope_nodes, True))
                     n_sep = (rho * a) * nrm
                 else:
                     sa = math.sin(math.atan2(abs(un), abs(uc)))   # of the folded incidence
