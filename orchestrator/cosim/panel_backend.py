@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..physics.aero import PanelModel, Planform, cached_panel_model
-from ..physics.kinematics import Chain, cross
+from ..physics.kinematics import Chain, joint_moments
 from .backends import HingeLoads
 
 
@@ -64,7 +64,6 @@ class PanelBackend:
         loads = self.model.evaluate(v_w, w_w, self.rho, self.mu)
         F_b = R_W @ loads.force_w
         M_b = R_W @ loads.moment_w
-        Q1 = float(M_b @ a1_b)
-        Q2 = float((M_b + cross(r_p1, F_b)) @ self.chain.a2_b)
-        return HingeLoads(Q1, Q2, {"force_b": F_b, "moment_p1_b": M_b})
+        Q1, Q2 = joint_moments(F_b, M_b, a1_b, r_p1, self.chain.a2_b)
+        return HingeLoads(float(Q1), float(Q2), {"force_b": F_b, "moment_p1_b": M_b})
 

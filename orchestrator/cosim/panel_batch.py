@@ -1,10 +1,11 @@
 """Hinge moments of the panel backend for many chain states at once.
 
 ``PanelBackend.hinge_moments`` handles one state per call (~0.1 ms). Sampling a surrogate needs
-10^5-10^6 states, so this module repeats the backend's kinematics (chain state -> air velocity
-relative to P1 and wing rate, W axes) and its projection on the joint axes with numpy over a
-batch, and calls ``PanelModel.evaluate_batch`` once per chunk. Same model, same numbers: the
-tests compare it with ``PanelBackend.hinge_moments`` state by state.
+10^5-10^6 states, so this module takes a batch through the backend's kinematics (the chain's
+``wing_motion``: chain state -> air velocity relative to P1 and wing rate, W axes), calls
+``PanelModel.evaluate_batch`` once per chunk and projects the loads on the joint axes
+(``kinematics.joint_moments``, the backend's projection). Same model, same numbers: the tests
+compare it with ``PanelBackend.hinge_moments`` state by state.
 
     Q1 = M_P1 . a1,   Q2 = (M_P1 + (P1 - P2) x F) . a2      (body axes)
 
@@ -16,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..physics.kinematics import cross
+from ..physics.kinematics import joint_moments
 from .panel_backend import PanelBackend
 
 CHUNK = 4096
@@ -82,10 +83,4 @@ class BatchHingeMoments:
     def _project(self, F_w, M_w, R_W, a1_b, r_p1) -> np.ndarray:
         F_b = np.einsum("nij,nj->ni", R_W, F_w)
         M_b = np.einsum("nij,nj->ni", R_W, M_w)
-        out = np.empty((len(F_w), 2))
-        out[:, 0] = np.einsum("ni,ni->n", M_b, a1_b)
-        # elementwise, not a matrix-vector product: BLAS would round a row by the batch's size
-        M_p2 = M_b + cross(r_p1, F_b)
-        a2 = self.chain.a2_b
-        out[:, 1] = M_p2[:, 0] * a2[0] + M_p2[:, 1] * a2[1] + M_p2[:, 2] * a2[2]
-        return out
+        return np.column_stack(joint_moments(F_b, M_b, a1_b, r_p1, self.chain.a2_b))

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SpecError
+from ..physics.kinematics import joint_moments
 from .fluent_format import number
 from .spec import CaseSpec, OpenFoamMotion
 
@@ -164,9 +165,9 @@ def body_hinge_moments(chain, q, F_b, M_b) -> tuple[float, float]:
     prescribed-motion or coupled case). ``Q1 = M . a1_b(q)`` about P1, ``Q2 = (M + (P1 - P2)
     x F) . a2_b`` about P2; positive drives theta positive."""
     pose = chain.pose(np.asarray(q, float))
-    F, M = np.asarray(F_b, float), np.asarray(M_b, float)
-    return (float(M @ pose.a1_b),
-            float((M + np.cross(pose.P1_b - chain.P2_b, F)) @ chain.a2_b))
+    Q1, Q2 = joint_moments(np.asarray(F_b, float), np.asarray(M_b, float), pose.a1_b,
+                           pose.P1_b - chain.P2_b, chain.a2_b)
+    return float(Q1), float(Q2)
 
 
 def rotation_of_table(rx: float, ry: float, rz: float) -> np.ndarray:

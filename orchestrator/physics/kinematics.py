@@ -46,6 +46,23 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def dot3(a: np.ndarray, b: np.ndarray):
+    """a . b of 3-vectors or of (..., 3) arrays, broadcast: a float, or an array of the
+    leading shape. Summed term by term in one order, not by BLAS (which rounds a row of a
+    batch by the batch's size, so that a state's last bits would depend on its neighbours)."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def joint_moments(force_b: np.ndarray, moment_p1_b: np.ndarray, a1_b: np.ndarray,
+                  r_p1: np.ndarray, a2_b: np.ndarray):
+    """(Q1, Q2) [N*m] of the wing's loads: ``force_b`` [N] and ``moment_p1_b`` [N*m] about P1,
+    body axes, (3,) or (n, 3). ``Q1 = M . a1_b`` about axis 1 (through P1), ``Q2 = (M + r_p1
+    x F) . a2_b`` about axis 2 (through P2; ``r_p1 = P1 - P2``); positive drives theta_i
+    positive. Floats for one state, (n,) arrays for n."""
+    return (dot3(moment_p1_b, a1_b),
+            dot3(moment_p1_b + cross(r_p1, force_b), a2_b))
+
+
 class AxisRotation:
     """Rotations about one fixed unit ``axis`` (Rodrigues, R(t) = I + sin t K + (1 - cos t) K^2
     with K the cross-product matrix of the axis, computed once)."""
