@@ -18,6 +18,17 @@ to a minute, and a row timed within one phase, a reference measured once at the 
 best of each side taken apart would carry that drift into the ratios. Targets:
 >= 10x per deployment at N >= 256 with the panel backend, >= 30x with the surrogate.
 
+Next to each row's per-lane-step time the bench prints a floor and the fraction of the
+lane-step it is (``floor``, ``of step``). The floor is what every lane-step has to compute,
+timed alone on N lanes in the states of a deployment (the rows of one scalar run of the
+first torque pair, tiled to N lanes, the first and last tenth left out so that no lane is at a
+stop): the backend's batch evaluation of the hinge moments
+(``orchestrator.cosim.lane_backends.lane_backend(...).moments``; the panel: kinematics, forms,
+strip blend, projection) plus the compiled chain step (``LaneIntegrator.advance``, RK4 of the
+dynamics), each the best of ``BENCH_REPEATS`` calls. What the lane-step costs beyond it is the
+engine around the kernels: the coupling loop's bookkeeping, contacts, recording, lanes
+leaving the batch. A fraction near 1 leaves only faster kernels as a way to speed up.
+
 Small batches (fewer than ``orchestrator.cosim.batch.min_lanes`` lanes) normally run in the
 scalar loop; here every N takes the batch path, to show where it pays. BLAS threads are pinned
 to one (``OPENBLAS_NUM_THREADS=1`` unless set): on a shared 2-core machine OpenBLAS's threads
@@ -37,6 +48,7 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import math  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -112,6 +124,35 @@ def batch(spec: CaseSpec, pairs: np.ndarray, mode: str) -> tuple[float, float]:
     return wall / len(pairs), wall / steps
 
 
+def floor(spec: CaseSpec, pairs: np.ndarray) -> float:
+    """The floor of a lane-step [s] on ``len(pairs)`` lanes (see the module docstring)."""
+    from orchestrator.cosim.lane_backends import lane_backend
+    from orchestrator.cosim.lanes import LaneIntegrator
+
+    first = lanes_of(spec, pairs[:1])[0]
+    rows = run(first.integrator, first.backend, first.time, first.coupling).arrays
+    keep = slice(len(rows["t"]) // 10, len(rows["t"]) - len(rows["t"]) // 10)
+    n = len(pairs)
+    pick = np.resize(np.arange(len(rows["t"]))[keep], n)
+    lanes = lanes_of(spec, pairs)
+    Y = np.zeros((10, n))
+    Y[:2], Y[2:4] = rows["theta"][pick].T, rows["omega"][pick].T
+    S = np.ones((2, n), dtype=np.int8)   # both axes free (JointStatus.FREE)
+    evaluator = lane_backend([la.backend for la in lanes])
+    integ = LaneIntegrator([la.integrator for la in lanes])
+    ids, dt = np.arange(n), spec.time.dt
+    best_q = best_step = math.inf
+    for _ in range(REPEATS):
+        t0 = clock()
+        Q = np.array(evaluator.moments(ids, 0.5, Y, None)[0], dtype=float)
+        t1 = clock()
+        integ.advance(Y.copy(), S.copy(), np.full((2, n), math.nan), [[] for _ in range(n)],
+                      0.5, dt, (0.5, dt), Q)
+        t2 = clock()
+        best_q, best_step = min(best_q, t1 - t0), min(best_step, t2 - t1)
+    return (best_q + best_step) / n
+
+
 def report(label: str, spec: CaseSpec) -> None:
     pairs = torque_pairs(max(SIZES))
     setup_of(spec)  # build (and cache) the backend's model outside the timings
@@ -125,13 +166,15 @@ def report(label: str, spec: CaseSpec) -> None:
     for _ in range(REPEATS):   # rounds: a row's repeats are spread over the whole run
         for n, mode in rows:
             runs[n, mode].append((scalar(spec, pairs[:N_SCALAR]), batch(spec, pairs[:n], mode)))
-    print(f"{'N':>6} {'mode':>8} {'us/lane-step':>13} {'ms/deployment':>14} "
-          f"{'scalar us/step':>15} {'scalar ms/dep':>14} {'speed-up':>9}")
+    floors = {n: floor(spec, pairs[:n]) for n in SIZES}
+    print(f"{'N':>6} {'mode':>8} {'us/lane-step':>13} {'floor us':>9} {'of step':>8} "
+          f"{'ms/deployment':>14} {'scalar us/step':>15} {'scalar ms/dep':>14} {'speed-up':>9}")
     for (n, mode), pairs_run in runs.items():
         per_dep, per_step = min((r[0] for r in pairs_run), key=lambda r: r[0])
         d, s = min((r[1] for r in pairs_run), key=lambda r: r[0])
         ratio = float(np.median([sc[0] / ba[0] for sc, ba in pairs_run]))
-        print(f"{n:>6} {mode:>8} {s * 1e6:>13.2f} {d * 1e3:>14.3f} {per_step * 1e6:>15.1f} "
+        print(f"{n:>6} {mode:>8} {s * 1e6:>13.2f} {floors[n] * 1e6:>9.2f} "
+              f"{floors[n] / s:>7.0%} {d * 1e3:>14.3f} {per_step * 1e6:>15.1f} "
               f"{per_dep * 1e3:>14.2f} {ratio:>8.1f}x")
 
 
