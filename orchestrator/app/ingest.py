@@ -41,6 +41,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from ..cosim.history import work_integral
 from ..cosim.outcome import Outcome, Verdict
 from ..errors import SpecError
 from ..io.build import chain_of, dynamics_of, joints_of
@@ -206,11 +207,7 @@ def _arrays(spec: CaseSpec, h: np.ndarray) -> tuple[dict[str, np.ndarray], list[
     energy = np.array([dyn.energy(*theta[i], *omega[i]) for i in range(n)])
 
     def work(torque):
-        p = torque * omega
-        w = np.zeros_like(p)
-        if n > 1:
-            w[1:] = np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t)[:, None], axis=0)
-        return w
+        return work_integral(torque * omega, t)
 
     gravity = np.array([dyn.gravity(*theta[i]) for i in range(n)]).reshape(n, 2)
     alpha = np.gradient(omega, t, axis=0) if n > 2 else np.zeros_like(omega)

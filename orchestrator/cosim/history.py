@@ -109,6 +109,18 @@ _PLAN: tuple[tuple[str, str, tuple[int, ...] | None, bool], ...] = tuple(
 _GRAVITY_POWER = tuple((ROW_INDEX[f"gravity_{i}"], ROW_INDEX[f"omega_{i}"]) for i in (1, 2))
 
 
+def work_integral(power: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Work [J] since t[0] of ``power`` [W] sampled at the times ``t`` (n,) [s], (n,) or
+    (n, k): the trapezoidal rule over the steps, accumulated in row order from 0 (the batch's
+    ``lane_kernels.channels`` sums the same terms in the same order)."""
+    power = np.asarray(power, dtype=float)
+    out = np.zeros_like(power)
+    if len(power) > 1:
+        dt = np.diff(t).reshape((-1,) + (1,) * (power.ndim - 1))
+        out[1:] = np.cumsum(0.5 * (power[1:] + power[:-1]) * dt, axis=0)
+    return out
+
+
 def history_arrays(table: np.ndarray) -> dict[str, np.ndarray]:
     """``RunResult.arrays`` (``t`` and every channel of :data:`CHANNEL_LIST`, in its dtype;
     each a C-contiguous array of its own) from the (n, ROW_WIDTH) table of :func:`history_row`
@@ -127,11 +139,8 @@ def history_arrays(table: np.ndarray) -> dict[str, np.ndarray]:
             continue
         if cols is None:
             arr = np.zeros((n, 2))
-            if n > 1:
-                dt = np.diff(out["t"])
-                for k, (g, w) in enumerate(_GRAVITY_POWER):
-                    power = -table[:, g] * table[:, w]
-                    arr[1:, k] = np.cumsum(0.5 * (power[1:] + power[:-1]) * dt)
+            for k, (g, w) in enumerate(_GRAVITY_POWER):
+                arr[:, k] = work_integral(-table[:, g] * table[:, w], out["t"])
         else:
             arr = np.empty((n, len(cols)), dtype)
             for k, c in enumerate(cols):
