@@ -135,13 +135,15 @@ def low_ar_normal(n_wing: float, sin_a: float, q2: float, un: float, lam: float,
     (:func:`planform_tables`) give ``lam`` (the low-AR plate's share), ``stall`` (its stall
     incidence alpha_m [rad]) and ``slope`` (Helmbold's K_p): the low-AR plate law blended in
     with ``lam (1 - s)`` (module docstring)."""
-    a = math.asin(min(sin_a, 1.0))
-    held = min(a, stall)   # the low-AR plate's law is held at its stall ...
-    t = (a - stall) / (0.5 * math.pi - stall)  # ... and passes to the wing's by face-on
-    t = max(t, 0.0)
-    lam *= 1.0 - t * t * (3.0 - 2.0 * t)   # times the low-AR plate's share
-    sh = math.sin(held)
-    low_ar = slope * math.cos(held) + VORTEX_LIFT * sh
+    sh = min(sin_a, 1.0)
+    a = math.asin(sh)
+    if a < stall:   # sin and cos of a itself (a < 35 deg: 1 - sh^2 keeps its digits)
+        ch = math.sqrt(1.0 - sh * sh)
+    else:   # the low-AR plate's law is held at its stall and passes to the wing's by face-on
+        t = (a - stall) / (0.5 * math.pi - stall)
+        lam *= 1.0 - t * t * (3.0 - 2.0 * t)   # times the low-AR plate's share
+        sh, ch = math.sin(stall), math.cos(stall)
+    low_ar = slope * ch + VORTEX_LIFT * sh
     sign = 1.0 if un > 0.0 else (-1.0 if un < 0.0 else 0.0)
     low_ar *= sh * (0.5 * sign) * q2   # 0.5 |u|^2 sign(u_n) C_N,lo
     return n_wing + lam * (low_ar - n_wing)
