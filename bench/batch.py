@@ -21,8 +21,8 @@ best of each side taken apart would carry that drift into the ratios. Targets:
 Next to each row's per-lane-step time the bench prints a floor and the fraction of the
 lane-step it is (``floor``, ``of step``). The floor is what every lane-step has to compute,
 timed alone on N lanes in the states of a deployment (the rows of one scalar run of the
-first torque pair, tiled to N lanes, the first and last tenth left out so that no lane is at a
-stop): the backend's batch evaluation of the hinge moments
+first torque pair with their joint states, tiled to N lanes, the first and last tenth left
+out): the backend's batch evaluation of the hinge moments
 (``orchestrator.cosim.lane_backends.lane_backend(...).moments``; the panel: kinematics, forms,
 strip blend, projection) plus the compiled chain step (``LaneIntegrator.advance``, RK4 of the
 dynamics), each the best of ``BENCH_REPEATS`` calls. What the lane-step costs beyond it is the
@@ -137,7 +137,7 @@ def floor(spec: CaseSpec, pairs: np.ndarray) -> float:
     lanes = lanes_of(spec, pairs)
     Y = np.zeros((10, n))
     Y[:2], Y[2:4] = rows["theta"][pick].T, rows["omega"][pick].T
-    S = np.ones((2, n), dtype=np.int8)   # both axes free (JointStatus.FREE)
+    S = np.ascontiguousarray(rows["joint_status"][pick].T, dtype=np.int8)
     evaluator = lane_backend([la.backend for la in lanes])
     integ = LaneIntegrator([la.integrator for la in lanes])
     ids, dt = np.arange(n), spec.time.dt
