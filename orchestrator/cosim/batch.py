@@ -258,6 +258,7 @@ class _Batch:
         self.events = object_array([st.events for st in states])
         self.active_events = self.events         # of the columns
         self.ids = np.arange(n)              # batch lane of each column
+        self.column = np.arange(n)           # column of each batch lane (-1: it left)
         self.out, self.where = out, where
         for k, e in zip(where, self.events):
             out.events[k] = e
@@ -314,11 +315,10 @@ class _Batch:
         lanes = set(crossed) | set(self.pending)
         if not lanes:
             return
-        where = {int(lane): c for c, lane in enumerate(self.ids)}
         for lane in lanes:
             pending = self.pending.pop(lane, None)
-            c = where.get(lane)
-            if c is None:
+            c = int(self.column[lane])
+            if c < 0:
                 continue
             q_end = (float(self.Q[0, c]), float(self.Q[1, c]))
             if c in self.errors or not plausible(*q_end):
@@ -381,7 +381,9 @@ class _Batch:
         leave = np.zeros(len(self.ids), dtype=bool)
         leave[np.fromiter(reasons, dtype=np.int64)] = True
         keep = np.flatnonzero(~leave)
+        self.column[self.ids[leave]] = -1
         self.ids = self.ids[keep]
+        self.column[self.ids] = np.arange(len(self.ids))
         self.Y, self.S, self.arr = self.Y[:, keep], self.S[:, keep], self.arr[:, keep]
         self.Q = self.Q[:, keep]
         self.integ = self.integ.take(keep)
