@@ -43,7 +43,6 @@ import numpy as np
 from . import lane_kernels
 from .backends import Backend
 from .integrator import ChainIntegrator, ChainState
-from .joints import JointStatus
 from .lane_backends import bytes_per_lane, lane_backend
 from .lane_history import ROW_BYTES, LaneHistory
 from .lanes import LaneIntegrator, object_array
@@ -62,8 +61,6 @@ from .loop import (
     run,
 )
 from .outcome import Outcome
-
-_STATUS = tuple(JointStatus)
 
 #: default working-memory bound of one chunk [bytes]
 MEMORY_LIMIT = 256 * 2 ** 20
@@ -315,6 +312,7 @@ class _Batch:
         lanes = set(crossed) | set(self.pending)
         if not lanes:
             return
+        cols, J = [], []
         for lane in lanes:
             pending = self.pending.pop(lane, None)
             c = int(self.column[lane])
@@ -324,15 +322,16 @@ class _Batch:
             if c in self.errors or not plausible(*q_end):
                 continue
             t_c = last_contact(self.active_events[c], crossed[lane]) if lane in crossed else None
-            J, pending = redrive_impulse(t1, t_c, (float(Q_held[0, c]), float(Q_held[1, c])),
+            j, pending = redrive_impulse(t1, t_c, (float(Q_held[0, c]), float(Q_held[1, c])),
                                          q_end, pending, self.dt)
             if pending is not None:
                 self.pending[lane] = pending
-            if J[0] or J[1]:
-                st = ChainState(y=tuple(self.Y[:, c].tolist()),
-                                status=[_STATUS[s] for s in self.S[:, c]])
-                self.integ.integrators[c].apply_impulse(st, *J)
-                self.Y[:, c] = st.y
+            if j[0] or j[1]:
+                cols.append(c)
+                J.append(j)
+        if cols:   # ChainIntegrator.apply_impulse, compiled over the columns
+            lane_kernels.apply_impulses(*self.integ.kernel_args()[:2], self.Y, self.S,
+                                        np.array(cols), np.array(J, dtype=float).T.copy())
 
     def _settle(self, n_step: int, t: float, check_divergence: bool) -> None:
         """Record the row of step ``n_step`` (time ``t`` [s]) of every active lane and let the

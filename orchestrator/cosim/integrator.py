@@ -223,10 +223,9 @@ class ChainIntegrator:
         M11, M12, M22, _, _ = self.dynamics.terms(y[0], y[1], 0.0, 0.0)
         dw1, dw2, _, _ = joint_accelerations(M11, M12, M22, j1, j2, st.status[0] == _FREE,
                                              st.status[1] == _FREE)
-        w1, w2 = y[2], y[3]
-        y[2], y[3] = w1 + dw1, w2 + dw2
-        y[6] += 0.5 * j1 * (w1 + y[2])
-        y[7] += 0.5 * j2 * (w2 + y[3])
+        y[2], y[3], dW1, dW2 = impulse_update(j1, j2, y[2], y[3], dw1, dw2)
+        y[6] += dW1
+        y[7] += dW2
         st.y = tuple(y)
 
     def _first_crossing(self, st: ChainState, y1: State, h: float):
@@ -347,6 +346,16 @@ def joint_accelerations(M11: float, M12: float, M22: float, f1: float, f2: float
     else:
         R1, R2 = -f1, -f2
     return a1, a2, R1, R2
+
+
+def impulse_update(j1: float, j2: float, w1: float, w2: float, dw1: float, dw2: float
+                   ) -> tuple[float, float, float, float]:
+    """The rates after an impulse (j1, j2) [N*m*s] that changes them by (dw1, dw2) [rad/s]
+    (:func:`joint_accelerations` with the impulse in place of the forces), and each axis's
+    aero work [J] of it: the impulse times the mean rate across the change. (The batch lanes
+    apply impulses with this function too.)"""
+    n1, n2 = w1 + dw1, w2 + dw2
+    return n1, n2, 0.5 * j1 * (w1 + n1), 0.5 * j2 * (w2 + n2)
 
 
 def rate_energy(M11: float, M12: float, M22: float, w1: float, w2: float) -> float:

@@ -73,6 +73,7 @@ _motor = _inline(motor_torque)
 _loss = _inline(loss_torque)
 _hermite_root = _jit(_integrator._hermite_root)
 _accelerations = _inline(_integrator.joint_accelerations)
+_impulse_update = _inline(_integrator.impulse_update)
 
 
 def coefficients(model) -> tuple[int, np.ndarray]:
@@ -239,6 +240,25 @@ def check_stops(model, C, P, Y, S, Q):
         st[0], st[1] = S[0, k], S[1, k]
         _check_stops(model, C, P, k, y, st, Q[0, k], Q[1, k])
         S[0, k], S[1, k] = st[0], st[1]
+
+
+@_jit
+def apply_impulses(model, C, Y, S, cols, J):
+    """``ChainIntegrator.apply_impulse`` of the columns ``cols`` (m,) with the impulses
+    ``J`` (2, m) [N*m*s], in place on Y (their rates and aero works)."""
+    for m in range(cols.shape[0]):
+        k = cols[m]
+        j1, j2 = J[0, m], J[1, m]
+        if j1 == 0.0 and j2 == 0.0:
+            continue
+        th1, th2 = Y[0, k], Y[1, k]
+        M11, M12, M22, b1, b2 = _terms_cs(model, C, k, math.cos(th1), math.sin(th1),
+                                          math.cos(th2), math.sin(th2), 0.0, 0.0)
+        dw1, dw2, R1, R2 = _accelerations(M11, M12, M22, j1, j2, S[0, k] == _FREE,
+                                          S[1, k] == _FREE)
+        Y[2, k], Y[3, k], dW1, dW2 = _impulse_update(j1, j2, Y[2, k], Y[3, k], dw1, dw2)
+        Y[6, k] += dW1
+        Y[7, k] += dW2
 
 
 @_jit
