@@ -220,7 +220,7 @@ def _run_chunk_here(lanes: list[Lane], record: bool) -> _Chunk:
         if len(r.arrays["t"]):
             out.furthest[:, k] = np.nanmax(r.arrays["theta"], axis=0)
     if batched:
-        _Batch([lanes[k] for k in batched], record).run(out, np.array(batched))
+        _Batch([lanes[k] for k in batched], record, out, np.array(batched)).run()
     return out
 
 
@@ -234,7 +234,9 @@ def _copy(st: ChainState | None) -> ChainState | None:
 class _Batch:
     """The explicit coupling loop of :func:`orchestrator.cosim.loop.run` over array lanes."""
 
-    def __init__(self, lanes: list[Lane], record: bool):
+    def __init__(self, lanes: list[Lane], record: bool, out: _Chunk, where: np.ndarray):
+        """The batch of ``lanes`` at their initial states; :meth:`run` writes the results into
+        ``out`` at chunk columns ``where`` (histories too if ``record``)."""
         t0 = lanes[0].time
         if any(la.time.dt != t0.dt or la.time.substeps != t0.substeps for la in lanes):
             raise ValueError("lanes of one batch need the same dt and substeps")
@@ -244,15 +246,15 @@ class _Batch:
         self.record = record
         self.integ = LaneIntegrator([la.integrator for la in lanes])
         self.backend = lane_backend([la.backend for la in lanes])
-
-    def run(self, out: _Chunk, where: np.ndarray) -> None:
-        """Run the lanes; results into ``out`` at chunk columns ``where``."""
-        n = len(self.lanes)
-        states = [_copy(la.initial) or la.integrator.initial_state() for la in self.lanes]
+        n = len(lanes)
+        states = [_copy(la.initial) or la.integrator.initial_state() for la in lanes]
+        # the columns: the active lanes' state y, joint states S and arrival times
         self.Y = np.array([st.y for st in states], dtype=float).T.copy()
         self.S = np.array([[int(s) for s in st.status] for st in states], dtype=np.int8).T.copy()
         self.arr = np.array([st.arrival for st in states], dtype=float).T.copy()
-        self.events = object_array([st.events for st in states])
+        self.Q = np.full((2, n), math.nan)   # their hinge moments (_query)
+        self.errors: dict[int, str] = {}     # column -> why its evaluation raised (_query)
+        self.events = object_array([st.events for st in states])   # of the batch lanes
         self.active_events = self.events         # of the columns
         self.ids = np.arange(n)              # batch lane of each column
         self.column = np.arange(n)           # column of each batch lane (-1: it left)
@@ -266,6 +268,8 @@ class _Batch:
         self.rows = np.zeros(n, dtype=np.int64)
         self.pending: dict[int, tuple] = {}   # batch lane -> its re-drive's second stage
 
+    def run(self) -> None:
+        """Run the lanes to their outcomes (``loop.run``'s order of queries and checks)."""
         self._query(0, 0.0, None)
         self.integ.check_stops(self.Y, self.S, self.Q)
         self._settle(0, 0.0, check_divergence=False)
