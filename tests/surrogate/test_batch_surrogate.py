@@ -51,7 +51,7 @@ def test_surrogate_lanes_have_their_own_floor_for_the_batch_path(small_surrogate
     _, path = small_surrogate
     specs = _specs(path)[:6]
     batches = []
-    monkeypatch.setattr(batch._Batch, "run", lambda self, out, where: batches.append(len(where)))
+    monkeypatch.setattr(batch._Batch, "run", lambda self: batches.append(len(self.where)))
     monkeypatch.setattr(batch, "MIN_LANES", 4)
     monkeypatch.setattr(batch, "MIN_LANES_SURROGATE", 7)
     for spec, g in zip(specs, fw.run_batch(specs)):
