@@ -448,6 +448,8 @@ def cmd_report(args) -> int:
     from .app.report import build_report, compare_rows
     from .results import Results
 
+    if args.workers < 1:
+        raise SpecError(f"--workers: must be >= 1, got {args.workers}")
     for path in (args.results, args.compare):  # refuse a bad file before writing anything
         if path is not None:
             with Results(path) as r:
@@ -457,7 +459,8 @@ def cmd_report(args) -> int:
         with Results(args.results) as a, Results(args.compare) as b:
             common = len(compare_rows(a, b))
     out = out_dir(args.out)
-    files = build_report(Path(args.results), out, compare=args.compare)
+    files = build_report(Path(args.results), out, compare=args.compare,
+                         workers=args.workers)
     print(f"{len(files)} files written to {out}/; open {out}/index.html")
     if not common:
         warn(f"--compare: no complete case of {args.results} has a complete case of the same "
@@ -670,6 +673,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("results", help="results file (.h5)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--compare", help="a second results file to overlay (same cases)")
+    p.add_argument("--workers", type=int, default=REPRODUCE_WORKERS,
+                   help="local processes drawing the figures")
     p.set_defaults(func=cmd_report)
     p = sub.add_parser("ingest", help="Fluent case folders (hinge_history.csv, *.out) or "
                        "OpenFOAM pose folders (postProcessing/forces) -> HDF5")

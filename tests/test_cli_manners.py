@@ -190,3 +190,10 @@ def test_python_warnings_become_one_warning_line(capsys):
         finally:
             logging.captureWarnings(False)
             configure(level_of(0, 0))
+
+
+def test_report_workers_below_one_is_refused_before_anything_is_read(tmp_path, cli):
+    code, out, err = cli("report", tmp_path / "missing.h5", "--out", tmp_path / "r",
+                         "--workers", "0")
+    assert code == 2 and err == "error: --workers: must be >= 1, got 0\n" and out == ""
+    assert not (tmp_path / "r").exists()

@@ -431,3 +431,27 @@ def test_report_table3_status_column_has_no_cell_over_80_characters(small_study,
         assert len(cells) == len(heads) and len(html.unescape(cells[-1])) <= 80, cells[-1]
     details = table[table.index('<details id="status-details">'):]
     assert details.count("<li>") == len(rows)
+
+
+@pytest.mark.slow
+def test_figures_drawn_in_worker_processes_equal_those_drawn_here(small_study, tmp_path):
+    serial = build_report(small_study, tmp_path / "one", workers=1)
+    parallel = build_report(small_study, tmp_path / "two", workers=2)
+    assert [f.name for f in serial] == [f.name for f in parallel]
+    assert sum(f.suffix == ".png" for f in serial) >= 4
+    for a, b in zip(serial, parallel):
+        assert a.read_bytes() == b.read_bytes(), a.name
+
+
+@pytest.mark.slow
+def test_a_figure_that_fails_in_a_worker_fails_the_report_and_writes_no_page(
+        small_study, tmp_path, monkeypatch):
+    from orchestrator.app import report
+
+    def broken(r, case_id, path):
+        raise SpecError(f"{case_id}: cannot be drawn (test)")
+
+    monkeypatch.setitem(report._FIGURES, "case", broken)   # forked workers inherit it
+    with pytest.raises(SpecError, match="cannot be drawn"):
+        build_report(small_study, tmp_path / "rep", workers=2)
+    assert not (tmp_path / "rep" / "index.html").exists()

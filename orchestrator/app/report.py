@@ -35,10 +35,13 @@ from .report_table3 import (  # noqa: F401  (re-exported: cli, reproduce, tests)
 )
 
 
-def build_report(results_path: Path, out: Path, compare: str | Path | None = None
-                 ) -> list[Path]:
+def build_report(results_path: Path, out: Path, compare: str | Path | None = None, *,
+                 workers: int = 1) -> list[Path]:
     """Write every table and figure of ``results_path`` into ``out``; returns the files.
-    With ``compare``, also overlay the cases of the same name from a second file."""
+    With ``compare``, also overlay the cases of the same name from a second file.
+
+    ``workers`` > 1 draws the figures in that many local processes (each opens the file
+    read-only; a figure is a second or so of matplotlib, and a paper study has 32)."""
     out.mkdir(parents=True, exist_ok=True)
     files: list[Path] = []
     with Results(results_path) as r:
@@ -50,30 +53,59 @@ def build_report(results_path: Path, out: Path, compare: str | Path | None = Non
         rows = mintorque_rows(r)
         if rows:
             files += write_table3(rows, out)
-            chart = plot_modes_vs_airspeed(rows, out / "modes_vs_airspeed.png")
-            if chart is not None:
-                files.append(chart)
-        maps = r.group("feasibility")
-        for name in sorted(maps or []):
-            files.append(_map_figure(r, name, out / f"map_{name}.png"))
-        surfaces = r.group("surfaces")
-        for name in sorted(surfaces or []):
-            files.append(plot_surface(r, name, output_file(out, "surface_", name, ".png")))
-        cases = r.cases(status="complete")
-        for c in cases if "uncertainty" not in r.f else ():  # a study: hundreds of samples
-            files.append(plot_case(r, c.case_id, output_file(out, "case_", c.name, ".png")))
-        by_mode = {}
-        for c in cases:
-            by_mode.setdefault(c.airspeed, {}).setdefault(c.mode, c.case_id)
-        if 40.0 in by_mode and {"synchronous", "nonfixed-first"} <= set(by_mode[40.0]):
-            ids = [by_mode[40.0]["synchronous"], by_mode[40.0]["nonfixed-first"]]
-            files.append(plot_two_modes(r, ids, out / "fig26_modes_40.png",
-                                        "Deployment angles at 40 m/s (cf. the paper's Fig. 26)"))
+        figures = _figure_tasks(r, rows, out)
+    files += [f for f in _draw(Path(results_path), figures, workers) if f is not None]
+    with Results(results_path) as r:
         extra = _uq_figures(r, out)
         files += [fig[0] for fig in extra]
         files.append(write_index(out, files, r, rows=rows, compare=crows,
                                  compare_names=cnames, extra=extra))
     return files
+
+
+def _figure_tasks(r: Results, rows: list[dict], out: Path) -> list[tuple[str, tuple]]:
+    """The figures of a report as (kind, arguments) of :data:`_FIGURES`, in the page's order."""
+    tasks: list[tuple[str, tuple]] = []
+    if rows:
+        tasks.append(("modes", (rows, out / "modes_vs_airspeed.png")))
+    for name in sorted(r.group("feasibility") or []):
+        tasks.append(("map", (name, out / f"map_{name}.png")))
+    for name in sorted(r.group("surfaces") or []):
+        tasks.append(("surface", (name, output_file(out, "surface_", name, ".png"))))
+    cases = r.cases(status="complete")
+    for c in cases if "uncertainty" not in r.f else ():  # a study: hundreds of samples
+        tasks.append(("case", (c.case_id, output_file(out, "case_", c.name, ".png"))))
+    by_mode: dict = {}
+    for c in cases:
+        by_mode.setdefault(c.airspeed, {}).setdefault(c.mode, c.case_id)
+    if 40.0 in by_mode and {"synchronous", "nonfixed-first"} <= set(by_mode[40.0]):
+        ids = [by_mode[40.0]["synchronous"], by_mode[40.0]["nonfixed-first"]]
+        tasks.append(("two_modes", (ids, out / "fig26_modes_40.png",
+                                    "Deployment angles at 40 m/s (cf. the paper's Fig. 26)")))
+    return tasks
+
+
+def _draw(results_path: Path, tasks: list[tuple[str, tuple]], workers: int) -> list:
+    """The figures' paths (None for a chart with nothing to draw), in the tasks' order."""
+    from .execution import completed, executor, interruptible
+
+    if workers <= 1 or len(tasks) < 2:
+        return [_figure(results_path, kind, args) for kind, args in tasks]
+    drawn: list = [None] * len(tasks)
+    with interruptible(), executor(min(workers, len(tasks))) as pool:
+        index = {pool.submit(_figure, results_path, kind, args): i
+                 for i, (kind, args) in enumerate(tasks)}
+        for fut in completed(dict(index)):
+            drawn[index[fut]] = fut.result()
+    return drawn
+
+
+def _figure(results_path: Path, kind: str, args: tuple):
+    """One figure (in a worker process, or here): opens the results file itself."""
+    if kind == "modes":
+        return plot_modes_vs_airspeed(*args)
+    with Results(results_path) as r:
+        return _FIGURES[kind](r, *args)
 
 
 def _map_figure(r: Results, name: str, path: Path) -> Path:
@@ -111,3 +143,8 @@ def write_index(out: Path, files: list[Path], r: Results, *, rows: list[dict] | 
     rows = mintorque_rows(r) if rows is None else rows
     return render_index(out, files, r, rows=rows, optimal=optimal_modes(rows), compare=compare,
                         compare_names=compare_names, extra=extra)
+
+
+#: the figures drawn from the results file: kind -> function(results, *arguments) -> path
+_FIGURES = {"map": _map_figure, "surface": plot_surface, "case": plot_case,
+            "two_modes": plot_two_modes}

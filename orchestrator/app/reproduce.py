@@ -84,7 +84,7 @@ def reproduce(out: Path, *, workers: int = 2, scheduler: str | None = None,
     save(studies)
     # before the report, which links to it
     fluent = _fluent_cases(fluent_specs(studies), out / "fluent")
-    files = build_report(results, out)
+    files = build_report(results, out, workers=workers)
     return {"results": results, "files": files, "fluent": fluent,
             "seconds": time.perf_counter() - t0, "studies": studies}
 
