@@ -61,3 +61,35 @@ def test_backend_and_batched_twin_share_the_transform():
         assert np.array_equal(R_W, one[0]) and np.array_equal(v_w, one[0].T @ one[3])
         assert np.allclose(batch[0][k], v_w, rtol=0, atol=1e-12)
         assert np.allclose(batch[1][k], w_w, rtol=0, atol=1e-12)
+
+
+def test_compiled_frames_and_projection_equal_the_numpy_chain_to_round_off():
+    """The compiled batch kinematics (``kinematics.wing_frame``) and projection
+    (``joint_moments_of``) against ``Chain.wing_motion`` and ``joint_moments`` on the same
+    states and loads, including a pose past 180 deg and reversed rates."""
+    from orchestrator.cosim import panel_kernel
+    from orchestrator.physics.kinematics import joint_moments
+
+    spec = paper_spec()
+    chain = chain_of(spec)
+    rng = np.random.default_rng(11)
+    n = 64
+    q, qd = rng.uniform(-4.0, 4.0, (n, 2)), rng.uniform(-9.0, 9.0, (n, 2))
+    V = rng.uniform(5.0, 60.0, n)
+    v_air = np.zeros((n, 3))
+    v_air[:, 0] = -V
+    R_W, a1_b, r_p1, v_rel, omega = chain.wing_motion(q, qd, v_air)
+    s, R, a1, rp = np.empty((n, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3))
+    panel_kernel.wing_states(q, qd, V, panel_kernel.chain_constants(chain), s, R, a1, rp)
+    assert np.allclose(R, R_W, rtol=0, atol=1e-15)
+    assert np.allclose(a1, a1_b, rtol=0, atol=1e-15) and np.allclose(rp, r_p1, rtol=0, atol=1e-16)
+    RT = np.transpose(R_W, (0, 2, 1))
+    assert np.allclose(s[:, :3], np.einsum("nij,nj->ni", RT, v_rel), rtol=0, atol=1e-13)
+    assert np.allclose(s[:, 3:], np.einsum("nij,nj->ni", RT, omega), rtol=0, atol=1e-14)
+    loads = rng.normal(0.0, 50.0, (n, 6))
+    out = np.empty((n, 2))
+    panel_kernel.project(loads, R, a1, rp, np.ascontiguousarray(chain.a2_b), out)
+    F_b = np.einsum("nij,nj->ni", R_W, loads[:, :3])
+    M_b = np.einsum("nij,nj->ni", R_W, loads[:, 3:])
+    ref = np.column_stack(joint_moments(F_b, M_b, a1_b, r_p1, chain.a2_b))
+    assert np.allclose(out, ref, rtol=0, atol=1e-12) and np.abs(ref).max() > 10.0

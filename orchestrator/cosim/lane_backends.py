@@ -78,21 +78,15 @@ def _isolated(evaluate: Callable, n: int) -> tuple[np.ndarray, dict[int, str]]:
     """``evaluate(cols) -> (len(cols), 2)`` for all n columns; if the batch raises, column by
     column, so that only the columns that raise fail."""
     try:
-        return _at_least_two(evaluate, np.arange(n)).T, {}
+        return evaluate(np.arange(n)).T, {}
     except Exception:  # find the lanes that raise
         Q, errors = np.full((2, n), math.nan), {}
         for c in range(n):
             try:
-                Q[:, c] = _at_least_two(evaluate, np.array([c]))[0]
+                Q[:, c] = evaluate(np.array([c]))[0]
             except Exception as exc:
                 errors[c] = str(exc)
         return Q, errors
-
-
-def _at_least_two(evaluate: Callable, cols: np.ndarray) -> np.ndarray:
-    if len(cols) == 1:  # two identical rows: the matrix-matrix path, like any batch
-        return evaluate(np.repeat(cols, 2))[:1]
-    return evaluate(cols)
 
 
 class _Panel:

@@ -63,6 +63,63 @@ def joint_moments(force_b: np.ndarray, moment_p1_b: np.ndarray, a1_b: np.ndarray
             dot3(moment_p1_b + cross(r_p1, force_b), a2_b))
 
 
+def wing_frame(th1: float, th2: float, w1: float, w2: float, airspeed: float, K1, K1sq, K2,
+               K2sq, R0, a1_p, a2_b, d_p, s, R_W, a1_b, r_p1) -> None:
+    """One state's wing attitude and flow, filled in place: the law of
+    :meth:`Chain.wing_motion` written out element by element for the compiled batch kernels
+    (``orchestrator.cosim.panel_kernel``; plain Python it runs too, slowly).
+
+    In: the joint angles [rad] and rates [rad/s]; the airspeed [m/s] (free stream along -x_b);
+    the cross-product matrices of axis 1 (plate axes) and axis 2 (body axes) and their squares
+    (``AxisRotation.K``, ``K2``), ``R0``, ``a1_p``, ``a2_b``, ``d_p`` of the :class:`Chain`.
+    Out: ``s`` (6,) = (v_rel_w, omega_w), the air velocity relative to the moving P1 and the
+    wing's angular velocity in W axes (what a wing-frame aero model takes); ``R_W`` (3, 3)
+    wing axes -> body axes; ``a1_b``, ``r_p1`` (3,) the axis-1 direction and P1 - P2 in body
+    axes."""
+    s2, c2 = math.sin(th2), 1.0 - math.cos(th2)
+    s1, c1 = math.sin(th1), 1.0 - math.cos(th1)
+    for i in range(3):   # R_W = R_P R1 R0 (R_P and R1 by Rodrigues), row by row
+        rp0 = (1.0 if i == 0 else 0.0) + s2 * K2[i, 0] + c2 * K2sq[i, 0]
+        rp1 = (1.0 if i == 1 else 0.0) + s2 * K2[i, 1] + c2 * K2sq[i, 1]
+        rp2 = (1.0 if i == 2 else 0.0) + s2 * K2[i, 2] + c2 * K2sq[i, 2]
+        a1_b[i] = rp0 * a1_p[0] + rp1 * a1_p[1] + rp2 * a1_p[2]
+        r_p1[i] = rp0 * d_p[0] + rp1 * d_p[1] + rp2 * d_p[2]
+        a0 = rp0 * (1.0 + s1 * K1[0, 0] + c1 * K1sq[0, 0]) + rp1 * (
+            s1 * K1[1, 0] + c1 * K1sq[1, 0]) + rp2 * (s1 * K1[2, 0] + c1 * K1sq[2, 0])
+        a1 = rp0 * (s1 * K1[0, 1] + c1 * K1sq[0, 1]) + rp1 * (
+            1.0 + s1 * K1[1, 1] + c1 * K1sq[1, 1]) + rp2 * (s1 * K1[2, 1] + c1 * K1sq[2, 1])
+        a2 = rp0 * (s1 * K1[0, 2] + c1 * K1sq[0, 2]) + rp1 * (
+            s1 * K1[1, 2] + c1 * K1sq[1, 2]) + rp2 * (1.0 + s1 * K1[2, 2] + c1 * K1sq[2, 2])
+        for j in range(3):
+            R_W[i, j] = a0 * R0[0, j] + a1 * R0[1, j] + a2 * R0[2, j]
+    # v_rel = v_air - w2 a2 x r_p1, omega = w1 a1 + w2 a2 (body axes)
+    vx = -airspeed - w2 * (a2_b[1] * r_p1[2] - a2_b[2] * r_p1[1])
+    vy = -w2 * (a2_b[2] * r_p1[0] - a2_b[0] * r_p1[2])
+    vz = -w2 * (a2_b[0] * r_p1[1] - a2_b[1] * r_p1[0])
+    ox = w1 * a1_b[0] + w2 * a2_b[0]
+    oy = w1 * a1_b[1] + w2 * a2_b[1]
+    oz = w1 * a1_b[2] + w2 * a2_b[2]
+    for j in range(3):   # R_W^T: body -> wing axes
+        s[j] = R_W[0, j] * vx + R_W[1, j] * vy + R_W[2, j] * vz
+        s[3 + j] = R_W[0, j] * ox + R_W[1, j] * oy + R_W[2, j] * oz
+
+
+def joint_moments_of(F_w, M_w, R_W, a1_b, r_p1, a2_b) -> tuple[float, float]:
+    """:func:`joint_moments` of one state's loads in W axes (``F_w`` [N], ``M_w`` [N*m] about
+    P1, (3,) each), element by element for the compiled kernels: (Q1, Q2) [N*m]."""
+    fx = R_W[0, 0] * F_w[0] + R_W[0, 1] * F_w[1] + R_W[0, 2] * F_w[2]
+    fy = R_W[1, 0] * F_w[0] + R_W[1, 1] * F_w[1] + R_W[1, 2] * F_w[2]
+    fz = R_W[2, 0] * F_w[0] + R_W[2, 1] * F_w[1] + R_W[2, 2] * F_w[2]
+    mx = R_W[0, 0] * M_w[0] + R_W[0, 1] * M_w[1] + R_W[0, 2] * M_w[2]
+    my = R_W[1, 0] * M_w[0] + R_W[1, 1] * M_w[1] + R_W[1, 2] * M_w[2]
+    mz = R_W[2, 0] * M_w[0] + R_W[2, 1] * M_w[1] + R_W[2, 2] * M_w[2]
+    q1 = mx * a1_b[0] + my * a1_b[1] + mz * a1_b[2]
+    q2 = ((mx + (r_p1[1] * fz - r_p1[2] * fy)) * a2_b[0]
+          + (my + (r_p1[2] * fx - r_p1[0] * fz)) * a2_b[1]
+          + (mz + (r_p1[0] * fy - r_p1[1] * fx)) * a2_b[2])
+    return q1, q2
+
+
 class AxisRotation:
     """Rotations about one fixed unit ``axis`` (Rodrigues, R(t) = I + sin t K + (1 - cos t) K^2
     with K the cross-product matrix of the axis, computed once)."""

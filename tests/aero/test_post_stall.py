@@ -154,13 +154,14 @@ def test_cp_ramp_has_no_corner():
         assert abs(left - right) / h < 1e-4, x
 
 
-@pytest.mark.parametrize("even", [False, True])
-def test_table_lookup_is_numpy_interp(even):
+@pytest.mark.parametrize("even, root", [(False, False), (True, False), (False, True)])
+def test_table_lookup_is_numpy_interp(even, root):
     """``table_interp`` (every tabulated law's lookup, compiled into the strip kernel) against
     ``np.interp`` on evenly spaced, squared (the separation weight's) and random nodes, at the
     nodes, one ulp either side of them and outside: the guessed interval of an evenly spaced
-    table (``even``), and the bisection it falls back to on any other table, find np.interp's
-    interval (the value is then the same line through it, to round-off)."""
+    table (``even``) or of squared evenly spaced nodes (``root``), and the bisection it falls
+    back to on any other table, find np.interp's interval (the value is then the same line
+    through it, to round-off)."""
     from orchestrator.physics.aero.separated import table_interp
 
     rng = np.random.default_rng(4)
@@ -170,7 +171,7 @@ def test_table_lookup_is_numpy_interp(even):
         values = rng.normal(size=len(nodes))
         xs = np.concatenate((rng.uniform(nodes[0] - 0.1, nodes[-1] + 0.1, 2000), nodes,
                              np.nextafter(nodes, np.inf), np.nextafter(nodes, -np.inf)))
-        got = np.array([table_interp(x, nodes, values, even) for x in xs])
+        got = np.array([table_interp(x, nodes, values, even, root) for x in xs])
         assert np.allclose(got, np.interp(xs, nodes, values), rtol=0, atol=1e-15 * 4)
         inner = (xs > nodes[0]) & (xs < nodes[-1])
         lo = np.searchsorted(nodes, xs[inner], side="right") - 1

@@ -72,20 +72,26 @@ def separation_weight_table(alpha_lo: float, alpha_hi: float) -> tuple[np.ndarra
     return s * s, smoothstep(s, s[0], s[-1])
 
 
-def table_interp(x: float, nodes: np.ndarray, values: np.ndarray, even: bool = False) -> float:
+def table_interp(x: float, nodes: np.ndarray, values: np.ndarray, even: bool = False,
+                 root: bool = False) -> float:
     """``np.interp`` of one float in a table with increasing ``nodes``: the lookup of every
     tabulated law (the separation weight of ``separation_weight_table``, and the ``yawed``
     tables), written out so that it compiles to a short loop; held at the end values outside
     the nodes. ``even``: the nodes are evenly spaced (a linspace), so x's interval is first
-    guessed from x and checked (the same interval, in a division instead of ~9 halvings)."""
+    guessed from x and checked (the same interval, in a division instead of ~9 halvings);
+    ``root``: the nodes are the squares of evenly spaced values >= 0 (the separation
+    weight's sin^2 nodes), so the guess is made from sqrt(x)."""
     last = len(nodes) - 1
     if x <= nodes[0]:
         return values[0]
     if x >= nodes[last]:
         return values[last]
     lo = -1
-    if even:   # the guess is right, or one off by rounding
-        g = min(int((x - nodes[0]) / (nodes[last] - nodes[0]) * last), last - 1)
+    if even or root:   # the guess is right, or one off by rounding
+        a, b, y = nodes[0], nodes[last], x
+        if root:
+            a, b, y = math.sqrt(a), math.sqrt(b), math.sqrt(x)
+        g = min(int((y - a) / (b - a) * last), last - 1)
         if nodes[g] <= x < nodes[g + 1]:
             lo = g
         elif g + 1 < last and nodes[g + 1] <= x < nodes[g + 2]:

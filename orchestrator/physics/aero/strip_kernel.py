@@ -85,7 +85,7 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
             m_cp = 0.0
             if post_stall:
                 pw = un * un + (oz * c) * (oz * c) / 12.0
-                w = _interp(pw / (pw + uc * uc + 1e-300), w_nodes, w_values)
+                w = _interp(pw / (pw + uc * uc + 1e-300), w_nodes, w_values, False, True)
                 if planform:
                     nrm, sa, q2, c2, odd = _flow(ux, un, uz, cd90, k_shape)
                     if yaw <= 0.0 or uz * uz > yaw * (ux * ux):  # a seen AR below 2
