@@ -312,7 +312,8 @@ def test_external_lanes_of_a_batch_run_one_by_one(case, c_peer):
     """A batch of explicit lanes whose backend has a flow state of its own goes through the
     scalar loop, lane by lane (each lane its own peer): every lane equals its analytic run."""
     lanes, refs = [], []
-    for i in range(MIN_LANES):
+    n = max(MIN_LANES, 4)
+    for i in range(n):
         k = (1.0 + i, 2.0)
         spec = with_backend(case, {"kind": "external", "command": (
             str(c_peer), repr(k[0]), repr(k[1]), "0.01", "0.01", "0.0", "0.0")},
@@ -323,7 +324,7 @@ def test_external_lanes_of_a_batch_run_one_by_one(case, c_peer):
                                                  "damping": (0.01, 0.01)},
                                           **{"time.t_end": 0.04})))
     results = list(run_lanes(lanes))
-    assert len(results) == MIN_LANES
+    assert len(results) == n
     for r, ref in zip(results, refs):
         assert r.outcome == ref.outcome and len(r.arrays["t"]) == 21
         assert max_difference(r, ref) <= 1e-12

@@ -11,7 +11,8 @@ batch (:func:`orchestrator.cosim.batch.lane_outcomes`) and hands each search its
 The searches' results are those of the searches run one by one: every lane of a batch gives the
 numbers it gives alone (``orchestrator.cosim.lane_backends``: a lane's moments do not depend on
 its neighbours), and each search sees only its own requests, in its own order. (A round small
-enough to take the scalar loop when run alone, ``orchestrator.cosim.batch.MIN_LANES``, differs
+enough to take the scalar loop when run alone, fewer lanes than
+``orchestrator.cosim.batch.min_lanes`` of its backend: a one-lane surrogate round, differs
 from its batched twin by the aero kernels' round-off, ~1e-16 s in a deployment time.)
 """
 

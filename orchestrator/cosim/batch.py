@@ -66,10 +66,11 @@ from .outcome import Outcome
 MEMORY_LIMIT = 256 * 2 ** 20
 #: largest chunk [lanes]: beyond this a step's fixed cost is already amortised
 MAX_CHUNK = 4096
-#: fewer explicit lanes than this in a chunk run one by one in the scalar loop: a batch step
-#: has a fixed cost (the panel kernel's set-up, a few compiled calls), so it pays from a few
-#: lanes (``bench/batch.py``, panel: 2 lanes 0.8-0.9x the scalar loop, 4 lanes 1.7x)
-MIN_LANES = 4
+#: fewer explicit lanes than this in a chunk run one by one in the scalar loop. Since the
+#: panel's batch moments are one compiled call, a batch of one already pays (CPU time of one
+#: deployment of synchronous_40: 1 lane 47 ms against 82 ms in the scalar loop, 4 lanes 45
+#: against 283 ms), so every panel chunk is a batch
+MIN_LANES = 1
 #: the same for surrogate lanes (2 lanes 3x the scalar loop; one lane stays a scalar run)
 MIN_LANES_SURROGATE = 2
 #: per-lane bytes besides the aero kernel and the history: integrator objects, event log,
