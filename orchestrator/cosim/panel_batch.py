@@ -41,7 +41,7 @@ class BatchHingeMoments:
         self.airspeed = float(-backend.v_air_b[0])
         self._kin = chain_constants(self.chain)
         m, b = self.model, self.model._blend
-        self._model_arrays = (_ROWS, _COLS, m._umid_t, m._qt, m._qt_fwd)
+        self._model_arrays = (_ROWS, _COLS, m._umid_t, m._qt, m._qt_fwd, b.chord, b.sep_floor)
         self._blend_arrays = (b.geo, b.prm, b.flags, *b.tables)
 
     def wing_flow(self, q: np.ndarray, qd: np.ndarray, airspeed: np.ndarray):

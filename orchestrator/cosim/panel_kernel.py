@@ -46,9 +46,9 @@ def project(totals, R_W, a1_b, r_p1, a2_b, out):
 
 
 @jit
-def hinge_moments(q, qd, airspeed, kin, rows, cols, umid_t, qt, qt_fwd, rho, mu, geo, prm,
-                  flags, w_nodes, w_values, seen_nodes, lam_nodes, slope_nodes, stall_ar,
-                  stall_alpha, out):
+def hinge_moments(q, qd, airspeed, kin, rows, cols, umid_t, qt, qt_fwd, chord, sep_floor, rho,
+                  mu, geo, prm, flags, w_nodes, w_values, seen_nodes, lam_nodes, slope_nodes,
+                  stall_ar, stall_alpha, out):
     """out (n, 2): the hinge moments [N*m] of the states ``q``, ``qd`` (n, 2) at ``airspeed``
     (n,); the model's arrays as ``form_kernel.attached_inputs`` and ``strip_kernel.blend``
     take them, ``kin`` as :func:`wing_states`."""
@@ -60,7 +60,8 @@ def hinge_moments(q, qd, airspeed, kin, rows, cols, umid_t, qt, qt_fwd, rho, mu,
     wing_states(q, qd, airspeed, kin, s, R_W, a1_b, r_p1)
     u = np.empty((n, ns, 3))
     att = np.empty((n, 12 * ns))
-    form_kernel.attached_inputs(s, rows, cols, umid_t, qt, qt_fwd, u, att)
+    form_kernel.attached_inputs(s, rows, cols, umid_t, qt, qt_fwd, chord, sep_floor, u,
+                                att)
     none2 = np.empty((0, ns))
     none3 = np.empty((0, ns, 3))
     totals = np.empty((n, 6))

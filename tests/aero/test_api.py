@@ -66,6 +66,34 @@ def test_a_state_in_a_batch_does_not_see_its_neighbours(paper_model):
     assert np.array_equal(f, fb[le_only]) and np.array_equal(m, mb[le_only])
 
 
+def test_fully_separated_states_need_no_attached_loads(paper_model):
+    """A state whose every strip is at or past the separation window (weight 1) is summed
+    without its attached loads (``form_kernel``'s ``sep_floor``): its ``att`` row is left as
+    it was, here poisoned with NaN, and the blend still gives the loads of the full sums, bit
+    for bit, on every state; the other states' rows are written."""
+    from orchestrator.physics.aero import form_kernel
+    from orchestrator.physics.aero.panel import _COLS, _ROWS
+
+    m, b = paper_model, paper_model._blend
+    v, w = random_states(300, seed=8)
+    v[10:40] = [0.0, -30.0, 0.0] + np.random.default_rng(1).normal(size=(30, 3))  # face-on
+    s = np.ascontiguousarray(np.concatenate((v, w), axis=1))
+    n, ns = len(s), m.n_span
+    rows = {}
+    for floor in (math.inf, b.sep_floor):
+        u, att = np.empty((n, ns, 3)), np.full((n, ns, 12), np.nan)
+        form_kernel.attached_inputs(s, _ROWS, _COLS, m._umid_t, m._qt, m._qt_fwd, b.chord,
+                                    floor, u, att.reshape(n, -1))
+        rows[floor] = (att, b(att, u, s[:, 5], RHO, MU, per_strip=False)[1])
+    full, skipped = rows[math.inf], rows[b.sep_floor]
+    untouched = np.isnan(skipped[0][:, :, :6]).all(axis=(1, 2))
+    st = m.evaluate_batch_strips(v, w, RHO, MU)
+    assert np.array_equal(untouched, (st.weight == 1.0).all(axis=1))
+    assert 30 <= untouched.sum() < n - 30   # both kinds of state are in the test
+    assert np.isfinite(full[1]).all() and np.array_equal(skipped[1], full[1])
+    assert np.array_equal(skipped[0][~untouched][..., :6], full[0][~untouched][..., :6])
+
+
 def test_strips_sum_to_total(paper_model):
     v, w = random_states(20, seed=5)
     for i in range(len(v)):

@@ -9,7 +9,11 @@ docstring). For a batch of states this kernel writes, per state i,
 
 (W axes), the reverse lattice's six columns only for a state with a strip that sees flow
 from the TE (u_x > 0, or not a number): the other states leave them unwritten, and
-``strip_kernel.blend`` reads them only for such a strip.
+``strip_kernel.blend`` reads them only for such a strip. A state whose every strip is fully
+separated (its ``separated.separation_measure`` at or above ``sep_floor``, the separation
+weight's last node: weight 1) leaves its ``att`` row unwritten: the blend weighs attached
+loads by 1 - weight and reads none of weight 0 (in a deployment at 40 m/s 80-97 % of the
+states, where these sums are a third of the hinge moments' cost).
 
 Why a loop and not one matrix product over the batch: BLAS chooses its micro-kernels (and so
 the rounding of a row's sums) by the shape of the whole product, and the path (forward
@@ -20,20 +24,27 @@ differ from the same lane without it. Here every sum runs in one fixed order per
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ...compiled import jit, refresh_cache
+from . import separated
+
+_measure = jit(separated.separation_measure)
 
 
 @jit
-def attached_inputs(s, rows, cols, umid_t, qt, qt_fwd, u, att):
+def attached_inputs(s, rows, cols, umid_t, qt, qt_fwd, chord, sep_floor, u, att):
     """Fill ``u`` (n, ns, 3) and ``att`` (n, 12 ns: the (n, ns, 12) loads' rows) for the
     states ``s`` (n, 6).
 
     ``rows``, ``cols`` (21,): the factors of product p, s_rows[p] * s_cols[p]; ``umid_t``
     (6, 3 ns): the rigid-velocity map of the mid-chord points; ``qt`` (21, 12 ns): the folded
     forms, per strip six forward then six reverse columns; ``qt_fwd`` (21, 6 ns): the forward
-    columns alone (the same numbers, contiguous)."""
+    columns alone (the same numbers, contiguous); ``chord`` (ns,) [m] and ``sep_floor``: the
+    strips' chords and the separation measure from which a strip is fully separated (inf:
+    every state's loads are written)."""
     n, ns = u.shape[0], u.shape[1]
     n_p = rows.shape[0]
     ss = np.empty(n_p)
@@ -49,6 +60,14 @@ def attached_inputs(s, rows, cols, umid_t, qt, qt_fwd, u, att):
                               + s4 * umid_t[4, m]) + s5 * umid_t[5, m]
             if not u[i, j, 0] <= 0.0:
                 te = True
+        if sep_floor < math.inf:
+            separated_all = True
+            for j in range(ns):
+                if not _measure(u[i, j, 1], -u[i, j, 0], s5, chord[j]) >= sep_floor:
+                    separated_all = False
+                    break
+            if separated_all:
+                continue
         for p in range(n_p):
             ss[p] = s[i, rows[p]] * s[i, cols[p]]
         if te:
@@ -80,4 +99,4 @@ def _superpose(ss, forms, size, acc):
         p += 1
 
 
-refresh_cache(__name__, [])
+refresh_cache(__name__, [separated])

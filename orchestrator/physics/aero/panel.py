@@ -327,8 +327,9 @@ class PanelModel:
         n = s.shape[0]
         u = np.empty((n, self.n_span, 3))
         att = np.empty((n, self.n_span, 12))
-        _form_kernel().attached_inputs(s, _ROWS, _COLS, self._umid_t, self._qt, self._qt_fwd, u,
-                                       att.reshape(n, -1))
+        b = self._blend
+        _form_kernel().attached_inputs(s, _ROWS, _COLS, self._umid_t, self._qt, self._qt_fwd,
+                                       b.chord, b.sep_floor, u, att.reshape(n, -1))
         return self._blend(att, u, s[:, 5], rho, mu, per_strip)
 
     def evaluate_direct(self, v_air_w: Any, omega_w: Any, rho: float, mu: float) -> WingLoads:

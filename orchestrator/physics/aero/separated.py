@@ -72,6 +72,16 @@ def separation_weight_table(alpha_lo: float, alpha_hi: float) -> tuple[np.ndarra
     return s * s, smoothstep(s, s[0], s[-1])
 
 
+def separation_measure(un: float, uc: float, omega_z: float, chord: float) -> float:
+    """What the separation weight of a strip is read at (:func:`separation_weight_table`):
+    sin^2 of its folded incidence, with the pitch rate's normal velocity averaged over the
+    chord, ``pw / (pw + uc^2)``, ``pw = un^2 + (omega_z c)^2 / 12`` (``un`` normal and ``uc``
+    chordwise air velocity [m/s], ``omega_z`` pitch rate [rad/s], ``chord`` [m]). At or above
+    the table's last node the weight is 1: the strip's attached loads weigh nothing."""
+    pw = un * un + (omega_z * chord) * (omega_z * chord) / 12.0
+    return pw / (pw + uc * uc + 1e-300)
+
+
 def table_interp(x: float, nodes: np.ndarray, values: np.ndarray, even: bool = False,
                  root: bool = False) -> float:
     """``np.interp`` of one float in a table with increasing ``nodes``: the lookup of every

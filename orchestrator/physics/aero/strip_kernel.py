@@ -28,6 +28,7 @@ from . import separated, yawed
 _normal = jit(separated.normal_coefficient)
 _cp = jit(separated.cp_from_windward)
 _interp = jit(separated.table_interp)
+_measure = jit(separated.separation_measure)
 _friction = jit(separated.friction_coefficient_scalar)
 _flow = jit(yawed.planform_flow)
 _seen = jit(yawed.seen_aspect_ratio)
@@ -84,8 +85,8 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
             wn = 0.0
             m_cp = 0.0
             if post_stall:
-                pw = un * un + (oz * c) * (oz * c) / 12.0
-                w = _interp(pw / (pw + uc * uc + 1e-300), w_nodes, w_values, False, True)
+                w = _interp(_measure(un, uc, oz, c), w_nodes, w_values, False, True)
+            if w != 0.0:   # the separated branch (a weight of 0 adds nothing to any load)
                 if planform:
                     nrm, sa, q2, c2, odd = _flow(ux, un, uz, cd90, k_shape)
                     if yaw <= 0.0 or uz * uz > yaw * (ux * ux):  # a seen AR below 2
@@ -109,12 +110,17 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
                 wn = w * n_sep
                 m_cp = x_cp * wn + w * m_rd
             v = 1.0 - w
-            fx = rho * att[i, j, o] * v
-            fy = rho * att[i, j, o + 1] * v + wn
-            fz = rho * att[i, j, o + 2] * v
-            mx = rho * att[i, j, o + 3] * v - z * wn
-            my = rho * att[i, j, o + 4] * v
-            mz = rho * att[i, j, o + 5] * v + m_cp
+            fx = fy = fz = mx = my = mz = 0.0
+            if v != 0.0:   # else the attached loads weigh nothing (and may not be written)
+                fx = rho * att[i, j, o] * v
+                fy = rho * att[i, j, o + 1] * v
+                fz = rho * att[i, j, o + 2] * v
+                mx = rho * att[i, j, o + 3] * v
+                my = rho * att[i, j, o + 4] * v
+                mz = rho * att[i, j, o + 5] * v
+            fy += wn
+            mx -= z * wn
+            mz += m_cp
             if flags[SKIN_FRICTION]:   # both faces, along the in-plane velocity
                 ut = math.sqrt(ux * ux + uz * uz)
                 f = (rho * prm[FORM_FACTOR]) * area * ut * cf

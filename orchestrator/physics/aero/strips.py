@@ -36,6 +36,7 @@ The loop over states and strips is compiled (``strip_kernel.blend``, from the la
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -131,6 +132,12 @@ class StripBlend:
         flags[_k.ROTATIONAL_CIRCULATION] = p.rotational_circulation
         self.flags = flags
         self.tables = (*p.weight_table, *tables[1:])
+        w_nodes, w_values = p.weight_table
+        #: the separation measure from which a strip is fully separated (weight 1): its
+        #: attached loads are not needed (``form_kernel``); inf without the separated branch
+        self.sep_floor = (float(w_nodes[-1]) if p.post_stall and w_values[-1] == 1.0
+                          else math.inf)
+        self.chord = np.ascontiguousarray(self.geo[_k.CHORD])
 
     def __call__(self, att: np.ndarray, u: np.ndarray, omega_z: np.ndarray, rho: float,
                  mu: float, per_strip: bool = True) -> tuple[StripState | None, np.ndarray]:
