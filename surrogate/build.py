@@ -27,10 +27,14 @@ inside (measured: omega1 <= 23 rad/s, omega2 <= 122 rad/s, rates >= 0; see tests
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
+import multiprocessing
+import os
 import time
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Iterator
+from concurrent.futures import Executor, ProcessPoolExecutor
 
 import numpy as np
 
@@ -42,7 +46,7 @@ from orchestrator.io.spec import CaseSpec
 from orchestrator.physics.aero import cached_panel_model
 from orchestrator.physics.aero.separated import friction_coefficient
 
-from .grid import Axis, Grid, interpolate
+from .grid import Axis, Grid, resample
 from .model import COLUMNS, Surrogate, dependencies, error_stats, wing_hash
 from .similarity import COORDS, from_similarity
 
@@ -122,23 +126,26 @@ def _task(spec_json: str, friction: bool, q, qd, V, params: tuple | None = None)
     return (on if friction else off)(q, qd, V)
 
 
-def evaluate_panel(spec: CaseSpec, q, qd, V, *, friction: bool = True, workers: int = 1,
-                   progress=None, calibration: dict | None = None) -> np.ndarray:
-    """Panel hinge moments (n,2) for many states, optionally on a process pool;
-    ``calibration``: parameters of ``surrogate.calibrate.CalibratedPanel`` (None: the plain
-    panel model of the spec)."""
+def evaluate_panel(spec: CaseSpec, q, qd, V, *, friction: bool = True,
+                   workers: int | Executor = 1, progress=None,
+                   calibration: dict | None = None) -> np.ndarray:
+    """Panel hinge moments (n,2) for many states, optionally on a process pool (``workers``
+    processes, or an executor of :func:`panel_pool`); ``calibration``: parameters of
+    ``surrogate.calibrate.CalibratedPanel`` (None: the plain panel model of the spec)."""
     sj = spec.canonical_json()
     params = tuple(sorted(calibration.items())) if calibration else None
     n = len(q)
     chunks = [slice(s, min(s + CHUNK, n)) for s in range(0, n, CHUNK)]
     out = np.empty((n, 2))
-    if workers <= 1 or len(chunks) == 1:
+    if isinstance(workers, int) and (workers <= 1 or len(chunks) == 1):
         for sl in chunks:
             out[sl] = _task(sj, friction, q[sl], qd[sl], V[sl], params)
             if progress:
                 progress(sl.stop - sl.start)
         return out
-    with ProcessPoolExecutor(workers) as pool:
+    with contextlib.ExitStack() as stack:
+        pool = workers if not isinstance(workers, int) else stack.enter_context(
+            panel_pool(spec, workers, calibration))
         futs = [(sl, pool.submit(_task, sj, friction, q[sl], qd[sl], V[sl], params))
                 for sl in chunks]
         for sl, fut in futs:
@@ -146,6 +153,29 @@ def evaluate_panel(spec: CaseSpec, q, qd, V, *, friction: bool = True, workers: 
             if progress:
                 progress(sl.stop - sl.start)
     return out
+
+
+@contextlib.contextmanager
+def panel_pool(spec: CaseSpec, workers: int, calibration: dict | None = None
+               ) -> Iterator[Executor]:
+    """A pool of ``workers`` processes for :func:`evaluate_panel` of ``spec``, forked (where
+    the platform can) after this process has built the spec's panel evaluators and loaded
+    their compiled kernels, so that no worker builds or loads them again (each did, ~1-2 s,
+    for every pool)."""
+    from orchestrator.app.execution import _worker_init
+
+    sj = spec.canonical_json()
+    params = tuple(sorted(calibration.items())) if calibration else None
+    for ev in _evaluators(sj, params):   # built and compiled here, inherited by the workers
+        ev(np.zeros((1, 2)), np.zeros((1, 2)), np.full(1, float(spec.airspeed)))
+    ctx = (multiprocessing.get_context("fork")
+           if "fork" in multiprocessing.get_all_start_methods() else None)
+    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
+                               initargs=(os.getpid(),))
+    try:
+        yield pool
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _check_specs(specs: list[CaseSpec]) -> CaseSpec:
@@ -199,77 +229,82 @@ def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
             and -0.5 * math.pi <= chi[0] and chi[1] <= 0.5 * math.pi):
         raise SpecError("phi and chi ranges must lie in [-pi/2, pi/2]")
 
-    bar = None
-    if progress:
-        from tqdm import tqdm
+    # one pool for every evaluation (its workers forked with the evaluators built), if the
+    # grid is more than one task's chunk
+    pool = (panel_pool(spec, workers, calibration) if workers > 1 and grid.size > CHUNK
+            else contextlib.nullcontext(1))
+    with pool as workers:
+        bar = None
+        if progress:
+            from tqdm import tqdm
 
-        check = 2 * min(CHECK_STATES, coarse.size)  # _check_decomposition: two speeds
-        bar = tqdm(total=grid.size + coarse.size + check, unit="state", desc="surrogate",
-                   dynamic_ncols=True)
-    tick = bar.update if bar is not None else None
+            check = 2 * min(CHECK_STATES, coarse.size)  # _check_decomposition: two speeds
+            bar = tqdm(total=grid.size + coarse.size + check, unit="state", desc="surrogate",
+                       dynamic_ncols=True)
+        tick = bar.update if bar is not None else None
 
-    # 1. pressure part on the full grid
-    X = grid.points()
-    q, qd, V = from_similarity(X, U_ref, L)
-    cal = dict(calibration) if calibration else None
-    A = evaluate_panel(spec, q, qd, V, friction=False, workers=workers, progress=tick,
-                       calibration=cal)
-    A /= rho * U_ref ** 2
-    # 2. friction part on the coarse grid
-    Xc = coarse.points()
-    qc, qdc, Vc = from_similarity(Xc, U_ref, L)
-    Q_on = evaluate_panel(spec, qc, qdc, Vc, friction=True, workers=workers, progress=tick,
-                          calibration=cal)
-    Ac = A.reshape(grid.shape + (2,))[tuple(slice(None, None, friction_stride)
-                                            for _ in range(4))].reshape(-1, 2)
-    v_w, w_w, *_ = BatchHingeMoments(on).wing_flow(qc, qdc, Vc)
-    G = friction_speed_ratio(model, v_w, w_w, np.full(len(Xc), U_ref))
-    cf = friction_coefficient(rho * U_ref * model.geometry.mean_chord * G / mu)
-    B = (Q_on / (rho * U_ref ** 2) - Ac) / cf[:, None]
-    _check_decomposition(spec, on, Xc, Ac, B, G, L, U_ref, seed, cal, tick)
-    if bar is not None:
-        bar.close()
-    if curvature_correction:
-        A = curvature_corrected(A.reshape(grid.shape + (2,)), exact_nodes(grid)).reshape(-1, 2)
-    coarse_table = np.concatenate((B, G[:, None]), axis=1).reshape(coarse.shape + (3,))
-    BG = interpolate(coarse, coarse_table, X)
-    table = np.concatenate((A, BG), axis=1).reshape(grid.shape + (len(COLUMNS),))
-    table = table.astype(np.float32).astype(float)  # what the file stores
-    seconds = time.perf_counter() - t_start
+        # 1. pressure part on the full grid
+        X = grid.points()
+        q, qd, V = from_similarity(X, U_ref, L)
+        cal = dict(calibration) if calibration else None
+        A = evaluate_panel(spec, q, qd, V, friction=False, workers=workers, progress=tick,
+                           calibration=cal)
+        A /= rho * U_ref ** 2
+        # 2. friction part on the coarse grid
+        Xc = coarse.points()
+        qc, qdc, Vc = from_similarity(Xc, U_ref, L)
+        Q_on = evaluate_panel(spec, qc, qdc, Vc, friction=True, workers=workers, progress=tick,
+                              calibration=cal)
+        Ac = A.reshape(grid.shape + (2,))[tuple(slice(None, None, friction_stride)
+                                                for _ in range(4))].reshape(-1, 2)
+        v_w, w_w, *_ = BatchHingeMoments(on).wing_flow(qc, qdc, Vc)
+        G = friction_speed_ratio(model, v_w, w_w, np.full(len(Xc), U_ref))
+        cf = friction_coefficient(rho * U_ref * model.geometry.mean_chord * G / mu)
+        B = (Q_on / (rho * U_ref ** 2) - Ac) / cf[:, None]
+        _check_decomposition(spec, on, Xc, Ac, B, G, L, U_ref, seed, cal, tick)
+        if bar is not None:
+            bar.close()
+        if curvature_correction:
+            A = curvature_corrected(A.reshape(grid.shape + (2,)), exact_nodes(grid)).reshape(-1, 2)
+        coarse_table = np.concatenate((B, G[:, None]), axis=1).reshape(coarse.shape + (3,))
+        BG = resample(coarse, coarse_table, grid).reshape(-1, 3)
+        table = np.concatenate((A, BG), axis=1).reshape(grid.shape + (len(COLUMNS),))
+        table = table.astype(np.float32).astype(float)  # what the file stores
+        seconds = time.perf_counter() - t_start
 
-    s = Surrogate(
-        grid=grid, table=table, reference_length=L, mean_chord=model.geometry.mean_chord,
-        added_mass_per_density=model.added_mass_matrix(1.0), wing_hash=wing_hash(spec),
-        dependencies=dependencies(spec), panel_options=panel_options(model),
-        source_spec_yaml=spec.to_yaml(),
-        sampling={"method": "tensor grid, uniform per axis, C order (last axis fastest)",
-                  "coordinates": list(COORDS), "counts": list(counts),
-                  "ranges": [[a.lo, a.hi] for a in grid.axes],
-                  "warp": [[a.warp, a.scale] for a in grid.axes],
-                  "friction_stride": friction_stride, "reference_speed": U_ref,
-                  "density": rho, "viscosity": mu, "airspeeds": airspeeds,
-                  "states": grid.size + coarse.size, "seconds": seconds,
-                  "source": "panel backend (orchestrator.cosim.panel_backend), batch"},
-        fit={"method": "multilinear (tensor-product linear) interpolation on the grid, "
-                       "hand-written fast path; equal to scipy RegularGridInterpolator "
-                       "(method='linear') on the stored node values",
-             "node_values": ("curvature-corrected A (f - sum_d delta_d^2 f / 12: no mean "
-                             "bias; exact along theta at the stops and along phi/chi at zero "
-                             "rate)") if curvature_correction else "sampled values",
-             "friction": f"B, G sampled every {friction_stride} nodes, multilinear onto the "
-                         "grid",
-             "dtype": "float32 in the file",
-             "range_handling": "a coordinate beyond the grid by > 1e-9 rad: "
-                               "refused (out_of_range: refuse) or clamped and counted "
-                               "(out_of_range: clamp); never extrapolated"},
-    )
-    if cal:
-        s.panel_options["calibration"] = cal
-        s.sampling["source"] = ("calibrated panel model (surrogate.calibrate.CalibratedPanel, "
-                                "parameters in panel_options.calibration), batch")
-    s.validation = validate(s, spec, airspeeds, n=n_validation, seed=seed, workers=workers,
-                            calibration=cal)
-    return s
+        s = Surrogate(
+            grid=grid, table=table, reference_length=L, mean_chord=model.geometry.mean_chord,
+            added_mass_per_density=model.added_mass_matrix(1.0), wing_hash=wing_hash(spec),
+            dependencies=dependencies(spec), panel_options=panel_options(model),
+            source_spec_yaml=spec.to_yaml(),
+            sampling={"method": "tensor grid, uniform per axis, C order (last axis fastest)",
+                      "coordinates": list(COORDS), "counts": list(counts),
+                      "ranges": [[a.lo, a.hi] for a in grid.axes],
+                      "warp": [[a.warp, a.scale] for a in grid.axes],
+                      "friction_stride": friction_stride, "reference_speed": U_ref,
+                      "density": rho, "viscosity": mu, "airspeeds": airspeeds,
+                      "states": grid.size + coarse.size, "seconds": seconds,
+                      "source": "panel backend (orchestrator.cosim.panel_backend), batch"},
+            fit={"method": "multilinear (tensor-product linear) interpolation on the grid, "
+                           "hand-written fast path; equal to scipy RegularGridInterpolator "
+                           "(method='linear') on the stored node values",
+                 "node_values": ("curvature-corrected A (f - sum_d delta_d^2 f / 12: no mean "
+                                 "bias; exact along theta at the stops and along phi/chi at zero "
+                                 "rate)") if curvature_correction else "sampled values",
+                 "friction": f"B, G sampled every {friction_stride} nodes, multilinear onto the "
+                             "grid",
+                 "dtype": "float32 in the file",
+                 "range_handling": "a coordinate beyond the grid by > 1e-9 rad: "
+                                   "refused (out_of_range: refuse) or clamped and counted "
+                                   "(out_of_range: clamp); never extrapolated"},
+        )
+        if cal:
+            s.panel_options["calibration"] = cal
+            s.sampling["source"] = ("calibrated panel model (surrogate.calibrate.CalibratedPanel, "
+                                    "parameters in panel_options.calibration), batch")
+        s.validation = validate(s, spec, airspeeds, n=n_validation, seed=seed, workers=workers,
+                                calibration=cal)
+        return s
 
 
 def rate_axis(name: str, window, n: int, scale: float = 0.0) -> Axis:
@@ -352,7 +387,7 @@ def _check_decomposition(spec, on, Xc, Ac, B, G, L, U_ref, seed, cal, tick) -> N
 
 
 def validate(s: Surrogate, spec: CaseSpec, airspeeds, *, n: int = 4000, seed: int = 0,
-             workers: int = 1, calibration: dict | None = None) -> dict:
+             workers: int | Executor = 1, calibration: dict | None = None) -> dict:
     """Held-out random states: the ``window`` and ``envelope`` sets (module docstring)."""
     rho, mu = spec.air.density, spec.air.viscosity
     rng = np.random.default_rng(seed)

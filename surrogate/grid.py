@@ -4,7 +4,8 @@ Two implementations of the same interpolant (tensor-product linear in the axis c
 s, i.e. what scipy's ``RegularGridInterpolator(method="linear")`` computes on the s nodes; the
 tests check both against it):
 
-* :func:`interpolate` - numpy, many points at once (sampling, validation, calibration);
+* :func:`interpolate` - numpy, many points at once (sampling, validation, calibration), and
+  :func:`resample`, its values at every node of another tensor grid, axis by axis;
 * :func:`scalar_interpolator` - one point per call with a handful of Python/numpy operations,
   for the co-simulation's one-state-per-step calls (~3 us; scipy's interpolator costs ~100 us
   per single-point call, more than the panel model itself).
@@ -135,6 +136,23 @@ def interpolate(grid: Grid, table: np.ndarray, X) -> np.ndarray:
         off = (off[:, None] + np.array([0, strides[d]])).reshape(-1)
     corners = np.take(flat, (i @ strides)[:, None] + off, axis=0)
     return np.einsum("nc,nck->nk", np.ascontiguousarray(w.T), corners)
+
+
+def resample(grid: Grid, table: np.ndarray, target: Grid) -> np.ndarray:
+    """``interpolate(grid, table, target.points())`` as an array of ``target.shape + (k,)``:
+    the multilinear interpolant of ``table`` (``grid.shape + (k,)``) at every node of the
+    tensor grid ``target``, computed axis by axis (on a tensor grid of points the multilinear
+    interpolant is the product of one-dimensional ones: the same values to round-off, in
+    ndim small matrix products instead of 2^ndim corner arrays of every point)."""
+    out = np.asarray(table, dtype=float)
+    for d, (a, b) in enumerate(zip(grid.axes, target.axes)):
+        i, f = _cells(Grid((a,)), b.nodes[:, None])
+        rows = np.arange(b.n)
+        W = np.zeros((b.n, a.n))
+        W[rows, i[:, 0]] += 1.0 - f[:, 0]
+        W[rows, i[:, 0] + 1] += f[:, 0]
+        out = np.moveaxis(np.tensordot(W, out, axes=([1], [d])), 0, d)
+    return np.ascontiguousarray(out)
 
 
 def locator(a: Axis):

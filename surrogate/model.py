@@ -148,8 +148,9 @@ class Surrogate:
                 d.attrs["units"] = unit
                 d.attrs["warp"] = ax.warp
                 d.attrs["scale"] = ax.scale
-            d = f.create_dataset("table", data=self.table.astype(np.float32),
-                                 chunks=True, compression="gzip", shuffle=True)
+            # uncompressed: gzip saved a fifth of the 30 MB of the default grid and cost 2 s
+            # to write and 0.4 s to read (0.06 s without)
+            d = f.create_dataset("table", data=self.table.astype(np.float32))
             d.attrs["columns"] = json.dumps(COLUMNS)
             d.attrs["units"] = "1 (A, B per rho U^2; G per U)"
             d = f.create_dataset("added_mass_per_density", data=self.added_mass_per_density)

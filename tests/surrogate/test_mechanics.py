@@ -16,7 +16,7 @@ from orchestrator.io.build import chain_of, setup_of
 from orchestrator.physics.aero import cached_panel_model
 from surrogate.backend import SurrogateBackend
 from surrogate.build import curvature_corrected, panel_backends
-from surrogate.grid import Axis, Grid, interpolate, scalar_interpolator
+from surrogate.grid import Axis, Grid, interpolate, resample, scalar_interpolator
 from surrogate.similarity import from_similarity, to_similarity
 
 from .conftest import paper, with_backend
@@ -45,6 +45,26 @@ def test_interpolation_equals_scipy_regular_grid_interpolator():
     f = scalar_interpolator(g, T)
     fast = np.array([f(*x) for x in X])
     assert np.abs(fast - ref).max() < 1e-12
+
+
+def test_resampling_onto_a_finer_grid_equals_interpolation_at_its_nodes():
+    """``resample`` (axis by axis) = ``interpolate`` at every node of the target grid: the
+    build's stride-2 sub-grid onto its grid (warped axes included), and a target grid that is
+    not a refinement (nodes inside cells); values of a multilinear function are reproduced."""
+    g = random_grid()
+    fine = Grid(tuple(Axis(a.name, a.lo, a.hi, 2 * a.n - 1, a.warp, a.scale) for a in g.axes))
+    other = Grid(tuple(Axis(a.name, a.lo, a.hi, a.n + 3, a.warp, a.scale) for a in g.axes))
+    T = RNG.normal(size=g.shape + (3,))
+    for target in (fine, other):
+        ref = interpolate(g, T, target.points()).reshape(target.shape + (3,))
+        got = resample(g, T, target)
+        assert got.shape == ref.shape and np.abs(got - ref).max() < 1e-13
+    assert np.allclose(resample(g, T, fine)[::2, ::2, ::2, ::2], T, rtol=0, atol=1e-15)
+    c = np.array([0.5, -2.0, 1.5, 0.25])
+    S = np.stack(np.meshgrid(*(a.to_s(a.nodes) for a in g.axes), indexing="ij"), -1)
+    S_other = np.stack(np.meshgrid(*(a.to_s(a.nodes) for a in other.axes), indexing="ij"), -1)
+    got = resample(g, (1.0 + S @ c)[..., None], other)   # linear in s: reproduced exactly
+    assert np.allclose(got[..., 0], 1.0 + S_other @ c, rtol=0, atol=1e-12)
 
 
 def test_curvature_correction_removes_the_mean_bias_of_linear_interpolation():
