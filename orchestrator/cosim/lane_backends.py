@@ -14,15 +14,16 @@ are nan and the other columns are unaffected.
 
 * ``vacuum``: zeros; ``analytic``: the spring-damper formula on arrays (per-lane constants);
 * ``panel``: :class:`~orchestrator.cosim.panel_batch.BatchHingeMoments` (the panel model's
-  batch kernel), lanes grouped by air (density, viscosity), airspeed per lane;
+  compiled batch kernel), lanes grouped by air (density, viscosity), airspeed per lane;
 * a backend class of its own (a plugin such as ``surrogate``) with a ``lane_evaluator(backends)``
   class method: what that returns (an object with ``name``, ``needs_acceleration`` and
   ``moments``);
 * anything else, or a mix of kinds: each lane's own ``hinge_moments`` (the scalar calls).
 
-Each lane's moments depend on that lane alone: the kernels are elementwise or matrix products
-with at least two rows (a one-row product would take BLAS's matrix-vector path, which sums in
-another order), so a lane's numbers do not depend on which other lanes share the call.
+Each lane's moments depend on that lane alone: the kernels are elementwise, and the panel's
+compiled kernel sums every state on its own in a fixed order (no BLAS product, whose rounding
+depends on the shape of the whole batch), so a lane's numbers do not depend on which other
+lanes share the call, nor on how many.
 """
 
 from __future__ import annotations
