@@ -45,14 +45,16 @@ class RayMinimum:
 
 
 def ray_minimum(spec: CaseSpec, cap: float = 100.0, tol: float = 0.2, lanes: int = 16,
-                rays=RAYS) -> RayMinimum:
+                rays=RAYS, outcomes=deploy_outcomes) -> RayMinimum:
     """The smallest max(T1, T2) [N*m] deploying ``spec`` by t_max along ``rays`` (see the
-    module docstring); each answer is within ``tol`` above the first crossing of its ray."""
+    module docstring); each answer is within ``tol`` above the first crossing of its ray.
+    ``outcomes``: what runs the rounds (the signature of ``deploy_outcomes``; the shared
+    batches of several samples, ``shared_batches.together``)."""
     d = np.asarray(rays, dtype=float)
 
     def ok(T: np.ndarray, rows: np.ndarray) -> np.ndarray:  # T (len(rows), k) on rays rows
         pairs = (T[:, :, None] * d[rows][:, None, :]).reshape(-1, 2)
-        o = deploy_outcomes(spec, pairs, t_end=spec.time.t_max)
+        o = outcomes(spec, pairs, t_end=spec.time.t_max)
         good = o.deployed & (o.deploy_time <= spec.time.t_max + 1e-12)
         return good.reshape(T.shape)
 

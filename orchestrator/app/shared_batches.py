@@ -107,8 +107,26 @@ def search_together(specs: list[CaseSpec], cap: float = 100.0, tol: float = 0.1,
     searches' rounds merged into shared batches; results in the order of ``specs``. An error
     of one search is raised (after the others finished), and so is an interruption; either
     carries the searches finished by then as ``finished_searches``, [(spec, result)]."""
-    from ..io.build import setup_of
     from .mintorque import search
+
+    try:
+        return [_detached(r) for r in together(
+            lambda spec, outcomes: search(spec, cap, tol, grid, topology, outcomes=outcomes),
+            specs)]
+    except BaseException as exc:
+        exc.finished_searches = [(sp, _detached(r))  # type: ignore[attr-defined]
+                                 for sp, r in getattr(exc, "finished", ())]
+        raise
+
+
+def together(work, specs: list[CaseSpec]) -> list:
+    """``work(spec, outcomes)`` of every spec (all of one batch key), one thread each, with
+    ``outcomes`` the :meth:`SharedBatches.deploy_outcomes` of them all (the signature of
+    :func:`orchestrator.app.outcomes.deploy_outcomes`): their rounds of runs merged into
+    shared batches; results in the order of ``specs``. An error of one is raised (after the
+    others finished), and so is an interruption; either carries what finished by then as
+    ``finished``, [(spec, result)]."""
+    from ..io.build import setup_of
 
     if not specs:
         return []
@@ -119,14 +137,13 @@ def search_together(specs: list[CaseSpec], cap: float = 100.0, tol: float = 0.1,
 
     def one(k: int) -> None:
         try:
-            results[k] = search(specs[k], cap, tol, grid, topology,
-                                outcomes=shared.deploy_outcomes)
+            results[k] = work(specs[k], shared.deploy_outcomes)
         except BaseException as exc:
             errors.append(exc)
         finally:
             shared.leave()
 
-    threads = [threading.Thread(target=one, args=(k,), daemon=True, name=f"search-{k}")
+    threads = [threading.Thread(target=one, args=(k,), daemon=True, name=f"together-{k}")
                for k in range(len(specs))]
     try:
         for th in threads:
@@ -136,10 +153,10 @@ def search_together(specs: list[CaseSpec], cap: float = 100.0, tol: float = 0.1,
         if errors:
             raise errors[0]
     except BaseException as exc:  # e.g. Ctrl-C of an in-process task: keep what is finished
-        exc.finished_searches = [(specs[k], _detached(r))  # type: ignore[attr-defined]
-                                 for k, r in enumerate(results) if r is not None]
+        exc.finished = [(specs[k], r)  # type: ignore[attr-defined]
+                        for k, r in enumerate(results) if r is not None]
         raise
-    return [_detached(r) for r in results]
+    return results
 
 
 def _detached(res):

@@ -160,12 +160,15 @@ class SweepStats:
 
 def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
               progress: bool = True, replace: bool = False,
-              batch_lanes: int | None = BATCH_LANES, task=simulate) -> SweepStats:
+              batch_lanes: int | None = BATCH_LANES, task=simulate,
+              group_task=None) -> SweepStats:
     """Run every case not yet complete in ``out``; keep each one as soon as it finishes.
     ``replace``: start afresh (the existing file is replaced once the sweep is merged).
     ``batch_lanes``: cases per batch task (:func:`sweep_tasks`; None or 0: case by case).
     ``task``: the worker function, ``task(spec_json) -> (case_id, RunResult, backend)``
-    (default :func:`simulate`, whose cases are batched; another task runs case by case); a
+    (default :func:`simulate`, whose cases are batched by :func:`simulate_batch`; another
+    task runs case by case unless ``group_task``, ``group_task(spec_jsons) -> [(case_id,
+    RunResult, backend)]``, runs its groups of ``batch_lanes`` cases); a
     task that ran a derived case (e.g. the spec at the torques it searched for) returns it as
     ``result.meta['run_spec']`` (canonical JSON): that case is stored, with the attribute
     ``request_id`` = the submitted case_id (so a rerun skips the task) and the attributes in
@@ -189,12 +192,14 @@ def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
     futures = []
     with interruptible():  # a second Ctrl-C, even during the merge, exits at once
         try:
-            lanes = batch_lanes if task is simulate else None
+            if task is simulate:
+                group_task = simulate_batch
+            lanes = batch_lanes if group_task is not None else None
             for group in sweep_tasks(list(todo.values()), lanes):
                 if len(group) == 1:
                     futures.append(pool.submit(task, group[0].canonical_json()))
                 else:
-                    futures.append(pool.submit(simulate_batch,
+                    futures.append(pool.submit(group_task,
                                                [s.canonical_json() for s in group]))
             for fut in completed(futures):
                 done = fut.result()

@@ -29,6 +29,9 @@ from .sweep import SweepStats, run_sweep
 
 #: metrics of the minimum torque per sample
 METRICS = ("rays", "search")
+#: samples per minimum-torque task (their searches share batches; a task's samples are kept
+#: when it finishes, so this is also the granularity of a resumed study)
+GROUP_SAMPLES = 8
 
 #: per-case outputs read from a results file: name -> (unit, description)
 OUTPUTS = {
@@ -48,28 +51,43 @@ def mintorque_task(spec_json: str, metric: str = "rays", cap: float = 100.0,
     """Worker task: the sample's minimum torque by ``metric`` ('rays' or 'search'), then the
     run at that pair (at (cap, cap) when nothing deploys, so its outcome says so); returns
     ``(case_id, result, backend)`` with the run's spec in ``result.meta['run_spec']``."""
+    return mintorque_group_task([spec_json], metric, cap, tol)[0]
+
+
+def mintorque_group_task(spec_jsons: list[str], metric: str = "rays", cap: float = 100.0,
+                         tol: float = 0.2) -> list[tuple]:
+    """:func:`mintorque_task` of several samples of one batch key at once: their searches'
+    rounds merged into shared batches (``shared_batches.together``) and the runs at their
+    minima as one batch (the same numbers as one by one: a lane does not depend on the others
+    of its batch)."""
+    from .batch import run_batch
     from .mintorque import search
     from .ray_minimum import ray_minimum
-    from .runner import run_case
+    from .shared_batches import together
     from .surfaces import with_torques
 
-    spec = CaseSpec.model_validate_json(spec_json)
-    if metric == "rays":
-        found = ray_minimum(spec, cap=cap, tol=tol)
-        T, pair, runs, status = found.T, found.pair, found.runs, "rays"
-    elif metric == "search":
-        found = search(spec, cap=cap, tol=tol)
-        T, pair, runs, status = found.T_minmax, found.pair, found.evaluations, found.status
-    else:
+    if metric not in METRICS:
         raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
-    ran = with_torques(spec, *(pair if np.isfinite(T) else (cap, cap)))
-    result = run_case(ran)
-    result.meta["run_spec"] = ran.canonical_json()
-    result.meta["case_attrs"] = {"min_torque": float(T), "min_pair": np.array(pair, dtype=float),
-                                 "metric": metric, "metric_status": status,
-                                 "metric_runs": int(runs), "metric_cap": float(cap),
-                                 "metric_tol": float(tol)}
-    return spec.case_id, result, result.meta["backend"]
+    specs = [CaseSpec.model_validate_json(j) for j in spec_jsons]
+    if metric == "rays":
+        found = [(f.T, f.pair, f.runs, "rays") for f in together(
+            lambda spec, outcomes: ray_minimum(spec, cap=cap, tol=tol, outcomes=outcomes),
+            specs)]
+    else:
+        found = [(f.T_minmax, f.pair, f.evaluations, f.status) for f in together(
+            lambda spec, outcomes: search(spec, cap=cap, tol=tol, outcomes=outcomes), specs)]
+    ran = [with_torques(spec, *(pair if np.isfinite(T) else (cap, cap)))
+           for spec, (T, pair, _, _) in zip(specs, found)]
+    out = []
+    for spec, run_spec, result, (T, pair, runs, status) in zip(specs, ran, run_batch(ran),
+                                                                found):
+        result.meta["run_spec"] = run_spec.canonical_json()
+        result.meta["case_attrs"] = {"min_torque": float(T),
+                                     "min_pair": np.array(pair, dtype=float), "metric": metric,
+                                     "metric_status": status, "metric_runs": int(runs),
+                                     "metric_cap": float(cap), "metric_tol": float(tol)}
+        out.append((spec.case_id, result, result.meta["backend"]))
+    return out
 
 
 def run_design(design: Design, out: Path, pool: Executor, *, progress: bool = True,
@@ -78,14 +96,17 @@ def run_design(design: Design, out: Path, pool: Executor, *, progress: bool = Tr
     """Run every case of ``design`` not yet complete in ``out`` (see ``run_sweep``: each
     finished case is kept at once, a rerun skips it): at its spec's drive laws
     (``metric=None``) or at its minimum torque (``metric`` 'rays' or 'search', resolution
-    ``tol`` N*m, torques up to ``cap`` N*m). Call with the writer lock of ``out`` held."""
-    task = None
-    if metric is not None:
-        if metric not in METRICS:
-            raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
-        task = partial(mintorque_task, metric=metric, cap=cap, tol=tol)
-    kw = {} if task is None else {"task": task}
-    return run_sweep(design.all_cases, out, pool, progress=progress, replace=replace, **kw)
+    ``tol`` N*m, torques up to ``cap`` N*m; the samples of one batch key in tasks of
+    :data:`GROUP_SAMPLES`, whose searches share their batches). Call with the writer lock of
+    ``out`` held."""
+    if metric is None:
+        return run_sweep(design.all_cases, out, pool, progress=progress, replace=replace)
+    if metric not in METRICS:
+        raise ValueError(f"metric must be one of {METRICS}, got {metric!r}")
+    return run_sweep(design.all_cases, out, pool, progress=progress, replace=replace,
+                     task=partial(mintorque_task, metric=metric, cap=cap, tol=tol),
+                     group_task=partial(mintorque_group_task, metric=metric, cap=cap,
+                                        tol=tol), batch_lanes=GROUP_SAMPLES)
 
 
 def case_outputs(g: h5py.Group) -> dict[str, float]:

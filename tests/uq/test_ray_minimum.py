@@ -63,3 +63,38 @@ def test_runs_counted(cap):
     res = ray_minimum(spec, cap=cap, tol=cap / 16 / 17 * 1.01)  # one refinement round
     open_rays = int(np.isfinite(res.per_ray).sum())
     assert res.runs == len(RAYS) * 17 + open_rays * 16
+
+
+def test_samples_searched_together_equal_the_samples_one_by_one(monkeypatch):
+    """``mintorque_group_task`` (the samples' ray rounds in shared batches, the runs at their
+    minima in one batch) against ``mintorque_task`` per sample: the same minima, pairs, run
+    counts and stored runs, bit for bit; the group ran as many batches as its longest search
+    has rounds, not their sum. The samples differ in the plate's mass (one batch key)."""
+    from orchestrator.app import shared_batches
+    from orchestrator.app.uncertainty import mintorque_group_task, mintorque_task
+
+    specs = [vacuum_case("nonfixed-first", 1.0, 1.0, gravity=0.0,
+                         plate={"mass": m}) for m in (0.3, 1.5, 4.0)]
+    jsons = [s.canonical_json() for s in specs]
+    calls = []
+    real = shared_batches.lane_outcomes
+    monkeypatch.setattr(shared_batches, "lane_outcomes",
+                        lambda lanes: calls.append(1) or real(lanes))
+    group = mintorque_group_task(jsons, "rays", cap=20.0, tol=0.3)
+    shared_calls = len(calls)
+    alone = [mintorque_task(j, "rays", cap=20.0, tol=0.3) for j in jsons]
+    rounds = [len(calls) - shared_calls]
+    assert shared_calls < rounds[0] and shared_calls >= rounds[0] / len(specs)
+    mins = set()
+    for (cid_g, res_g, be_g), (cid_a, res_a, be_a) in zip(group, alone):
+        assert cid_g == cid_a and be_g == be_a
+        assert res_g.meta["run_spec"] == res_a.meta["run_spec"]
+        for k in ("min_torque", "metric_runs"):
+            assert res_g.meta["case_attrs"][k] == res_a.meta["case_attrs"][k]
+        assert np.array_equal(res_g.meta["case_attrs"]["min_pair"],
+                              res_a.meta["case_attrs"]["min_pair"])
+        assert res_g.arrays.keys() == res_a.arrays.keys()
+        for name in res_g.arrays:
+            assert np.array_equal(res_g.arrays[name], res_a.arrays[name]), name
+        mins.add(res_g.meta["case_attrs"]["min_torque"])
+    assert len(mins) == 3   # the plate's mass moves the minimum

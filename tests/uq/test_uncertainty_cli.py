@@ -74,14 +74,21 @@ def test_uncertainty_cli_mode_choice_and_minima(tmp_path, cli):
 
 
 @pytest.mark.slow
-def test_interrupted_minimum_torque_study_resumes(tmp_path):
+def test_interrupted_minimum_torque_study_resumes(tmp_path, monkeypatch):
+    """The samples (one batch key) run in tasks of GROUP_SAMPLES, here 2: a Ctrl-C as the
+    fourth task starts keeps the three finished tasks' 6 samples; the rerun computes the
+    other 6 in 3 tasks."""
+    from orchestrator.app import uncertainty
+
+    monkeypatch.setattr(uncertainty, "GROUP_SAMPLES", 2)
     design = load_design(vacuum_study(tmp_path))
+    assert len(design.all_cases) == 12
     out = tmp_path / "r.h5"
     with pytest.raises(KeyboardInterrupt):
         run_design(design, out, _StopAfter(3), progress=False, metric="rays", cap=80, tol=2)
     again = _StopAfter()
     stats = run_design(design, out, again, progress=False, metric="rays", cap=80, tol=2)
-    assert (stats.skipped, stats.computed, again.started) == (3, 9, 9)
+    assert (stats.skipped, stats.computed, again.started) == (6, 6, 3)
     assert np.isfinite(read_outputs(design, out)["min_torque"]).all()
 
 
