@@ -162,7 +162,7 @@ def test_table_lookup_is_numpy_interp(even, root):
     table (``even``) or of squared evenly spaced nodes (``root``), and the bisection it falls
     back to on any other table, find np.interp's interval (the value is then the same line
     through it, to round-off)."""
-    from orchestrator.physics.aero.separated import table_interp
+    from orchestrator.physics.aero.separated import root_guess, table_interp
 
     rng = np.random.default_rng(4)
     tables = [np.linspace(0.1, 2.0, 401), np.linspace(0.2, 0.9, 401) ** 2,
@@ -171,9 +171,15 @@ def test_table_lookup_is_numpy_interp(even, root):
         values = rng.normal(size=len(nodes))
         xs = np.concatenate((rng.uniform(nodes[0] - 0.1, nodes[-1] + 0.1, 2000), nodes,
                              np.nextafter(nodes, np.inf), np.nextafter(nodes, -np.inf)))
-        got = np.array([table_interp(x, nodes, values, even, root) for x in xs])
+        r0 = math.sqrt(nodes[0])
+        scale = (len(nodes) - 1) / (math.sqrt(nodes[-1]) - r0)
+        got = np.array([table_interp(x, nodes, values, even,
+                                     root_guess(x, r0, scale) if root else -1) for x in xs])
         assert np.allclose(got, np.interp(xs, nodes, values), rtol=0, atol=1e-15 * 4)
         inner = (xs > nodes[0]) & (xs < nodes[-1])
         lo = np.searchsorted(nodes, xs[inner], side="right") - 1
         t = (xs[inner] - nodes[lo]) / (nodes[lo + 1] - nodes[lo])
         assert np.array_equal(got[inner], values[lo] + t * (values[lo + 1] - values[lo]))
+        if root and nodes is tables[1]:   # the squared table: the guess is within one interval
+            guesses = np.array([root_guess(x, r0, scale) for x in xs[inner]])
+            assert np.abs(guesses - lo).max() <= 1

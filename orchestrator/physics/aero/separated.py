@@ -83,25 +83,24 @@ def separation_measure(un: float, uc: float, omega_z: float, chord: float) -> fl
 
 
 def table_interp(x: float, nodes: np.ndarray, values: np.ndarray, even: bool = False,
-                 root: bool = False) -> float:
+                 guess: int = -1) -> float:
     """``np.interp`` of one float in a table with increasing ``nodes``: the lookup of every
     tabulated law (the separation weight of ``separation_weight_table``, and the ``yawed``
     tables), written out so that it compiles to a short loop; held at the end values outside
     the nodes. ``even``: the nodes are evenly spaced (a linspace), so x's interval is first
     guessed from x and checked (the same interval, in a division instead of ~9 halvings);
-    ``root``: the nodes are the squares of evenly spaced values >= 0 (the separation
-    weight's sin^2 nodes), so the guess is made from sqrt(x)."""
+    ``guess`` >= 0: the caller's guess of the interval, checked the same way (the separation
+    weight's sin^2 nodes: :func:`root_guess`)."""
     last = len(nodes) - 1
     if x <= nodes[0]:
         return values[0]
     if x >= nodes[last]:
         return values[last]
     lo = -1
-    if even or root:   # the guess is right, or one off by rounding
-        a, b, y = nodes[0], nodes[last], x
-        if root:
-            a, b, y = math.sqrt(a), math.sqrt(b), math.sqrt(x)
-        g = min(int((y - a) / (b - a) * last), last - 1)
+    if even:
+        guess = int((x - nodes[0]) / (nodes[last] - nodes[0]) * last)
+    if even or guess >= 0:   # the guess is right, or one off by rounding
+        g = min(guess, last - 1)
         if nodes[g] <= x < nodes[g + 1]:
             lo = g
         elif g + 1 < last and nodes[g + 1] <= x < nodes[g + 2]:
@@ -119,6 +118,14 @@ def table_interp(x: float, nodes: np.ndarray, values: np.ndarray, even: bool = F
     hi = lo + 1
     t = (x - nodes[lo]) / (nodes[hi] - nodes[lo])
     return values[lo] + t * (values[hi] - values[lo])
+
+
+def root_guess(x: float, root_lo: float, scale: float) -> int:
+    """The interval of ``x`` in a table whose nodes are the squares of evenly spaced values
+    from ``root_lo`` >= 0 (``scale``: intervals per unit of those values), as a guess for
+    :func:`table_interp` (which checks it): 0 for x below the first node or not a number."""
+    u = (math.sqrt(x) - root_lo) * scale if x > root_lo * root_lo else 0.0
+    return int(u) if u < 1e9 else 0
 
 
 #: half width of the quadratic rounding of the centre-of-pressure ramp's start (ramp units)

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ...compiled import jit, refresh_cache
 from . import separated, yawed
 
@@ -29,6 +31,7 @@ _normal = jit(separated.normal_coefficient)
 _cp = jit(separated.cp_from_windward)
 _interp = jit(separated.table_interp)
 _measure = jit(separated.separation_measure)
+_root_guess = jit(separated.root_guess)
 _friction = jit(separated.friction_coefficient_scalar)
 _flow = jit(yawed.planform_flow)
 _seen = jit(yawed.seen_aspect_ratio)
@@ -61,13 +64,17 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
     for j in range(ns):
         area_sum += geo[AREA, j]
     friction_scale = rho * prm[MEAN_CHORD] / (mu * area_sum)
+    w_root = math.sqrt(w_nodes[0])   # the weight's nodes are squares of evenly spaced sines
+    w_scale = (len(w_nodes) - 1) / (math.sqrt(w_nodes[len(w_nodes) - 1]) - w_root)
+    ut_strip = np.empty(ns)
     for i in range(n):
         oz = omega_z[i]
         cf = 0.0
         if flags[SKIN_FRICTION]:  # one C_f per state: the area-weighted mean in-plane speed
             s = 0.0
             for j in range(ns):
-                s += math.sqrt(u[i, j, 0] * u[i, j, 0] + u[i, j, 2] * u[i, j, 2]) * geo[AREA, j]
+                ut_strip[j] = math.sqrt(u[i, j, 0] * u[i, j, 0] + u[i, j, 2] * u[i, j, 2])
+                s += ut_strip[j] * geo[AREA, j]
             cf = _friction(s * friction_scale)
         for m in range(6):
             totals[i, m] = 0.0
@@ -85,7 +92,8 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
             wn = 0.0
             m_cp = 0.0
             if post_stall:
-                w = _interp(_measure(un, uc, oz, c), w_nodes, w_values, False, True)
+                x = _measure(un, uc, oz, c)
+                w = _interp(x, w_nodes, w_values, False, _root_guess(x, w_root, w_scale))
             if w != 0.0:   # the separated branch (a weight of 0 adds nothing to any load)
                 if planform:
                     nrm, sa, q2, c2, odd = _flow(ux, un, uz, cd90, k_shape)
@@ -122,8 +130,7 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
             mx -= z * wn
             mz += m_cp
             if flags[SKIN_FRICTION]:   # both faces, along the in-plane velocity
-                ut = math.sqrt(ux * ux + uz * uz)
-                f = (rho * prm[FORM_FACTOR]) * area * ut * cf
+                f = (rho * prm[FORM_FACTOR]) * area * ut_strip[j] * cf
                 sfx = f * ux
                 sfz = f * uz
                 fx += sfx
