@@ -696,7 +696,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--validation", type=int, default=4000, help="held-out states")
     q.add_argument("--seed", type=int, default=0, help="seed of the held-out states")
     q.add_argument("--workers", type=int, default=REPRODUCE_WORKERS,
-                   help="local worker processes (default 2)")
+                   help="local worker processes")
     add_progress_options(q)
     q.set_defaults(func=cmd_surrogate)
     q = ssub.add_parser("check", help="show a surrogate file and recheck it against the panel "
