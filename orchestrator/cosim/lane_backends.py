@@ -79,7 +79,9 @@ def _isolated(evaluate: Callable, n: int) -> tuple[np.ndarray, dict[int, str]]:
     """``evaluate(cols) -> (len(cols), 2)`` for all n columns; if the batch raises, column by
     column, so that only the columns that raise fail."""
     try:
-        return evaluate(np.arange(n)).T, {}
+        # C order, as every other evaluator returns it: an F-ordered (2, n) would make
+        # numba compile the lane kernels a second time
+        return np.ascontiguousarray(evaluate(np.arange(n)).T), {}
     except Exception:  # find the lanes that raise
         Q, errors = np.full((2, n), math.nan), {}
         for c in range(n):

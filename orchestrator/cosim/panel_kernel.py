@@ -23,6 +23,9 @@ from ..physics.aero import form_kernel, separated, strip_kernel, yawed
 
 _frame = jit(kinematics.wing_frame)
 _project = jit(kinematics.joint_moments_of)
+#: the blend's ``per_strip`` = False as a value, not a literal: numba would compile the blend
+#: a second time (~6 s at the first run) for a literal argument
+_NO_STRIPS = np.zeros(1, dtype=np.bool_)
 
 
 @jit
@@ -70,7 +73,7 @@ def hinge_moments(q, qd, airspeed, kin, rows, cols, umid_t, qt, qt_fwd, chord, s
         oz[i] = s[i, 5]
     strip_kernel.blend(att.reshape((n, ns, 12)), u, oz, rho, mu, geo, prm, flags, w_nodes,
                        w_values, seen_nodes, lam_nodes, slope_nodes, stall_ar, stall_alpha,
-                       False, none3, none3, none2, none2, none2, totals)
+                       _NO_STRIPS[0], none3, none3, none2, none2, none2, totals)
     project(totals, R_W, a1_b, r_p1, kin[5, 1], out)
 
 
