@@ -30,11 +30,9 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
-import multiprocessing
-import os
 import time
 from collections.abc import Iterator
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor
 
 import numpy as np
 
@@ -158,24 +156,18 @@ def evaluate_panel(spec: CaseSpec, q, qd, V, *, friction: bool = True,
 @contextlib.contextmanager
 def panel_pool(spec: CaseSpec, workers: int, calibration: dict | None = None
                ) -> Iterator[Executor]:
-    """A pool of ``workers`` processes for :func:`evaluate_panel` of ``spec``, forked (where
-    the platform can) after this process has built the spec's panel evaluators and loaded
-    their compiled kernels, so that no worker builds or loads them again (each did, ~1-2 s,
-    for every pool)."""
-    from orchestrator.app.execution import _worker_init
+    """A pool of ``workers`` processes (``orchestrator.app.execution.executor``) for
+    :func:`evaluate_panel` of ``spec``, started after this process has built the spec's panel
+    evaluators and loaded their compiled kernels: forked workers inherit them instead of
+    building and loading them again (~1-2 s each, for every pool)."""
+    from orchestrator.app.execution import executor
 
     sj = spec.canonical_json()
     params = tuple(sorted(calibration.items())) if calibration else None
     for ev in _evaluators(sj, params):   # built and compiled here, inherited by the workers
         ev(np.zeros((1, 2)), np.zeros((1, 2)), np.full(1, float(spec.airspeed)))
-    ctx = (multiprocessing.get_context("fork")
-           if "fork" in multiprocessing.get_all_start_methods() else None)
-    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
-                               initargs=(os.getpid(),))
-    try:
+    with executor(workers) as pool:
         yield pool
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _check_specs(specs: list[CaseSpec]) -> CaseSpec:

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..physics.aero.panel import _COLS, _ROWS
 from . import panel_kernel
 from .panel_backend import PanelBackend
 from .panel_kernel import chain_constants
@@ -40,9 +39,8 @@ class BatchHingeMoments:
         self.mu = backend.mu
         self.airspeed = float(-backend.v_air_b[0])
         self._kin = chain_constants(self.chain)
-        m, b = self.model, self.model._blend
-        self._model_arrays = (_ROWS, _COLS, m._umid_t, m._qt, m._qt_fwd, b.chord, b.sep_floor)
-        self._blend_arrays = (b.geo, b.prm, b.flags, *b.tables)
+        self._model_arrays = self.model.form_arrays
+        self._blend_arrays = self.model.blend_arrays
 
     def wing_flow(self, q: np.ndarray, qd: np.ndarray, airspeed: np.ndarray):
         """(v_air_w, omega_w, R_W, a1_b, r_p1) for (n,2) q, qd and (n,) airspeed (see

@@ -305,6 +305,19 @@ class PanelModel:
         inputs = _StripInputs(y, y_rev, u3.T, oz, rho, mu, self.geometry, self.params)
         return WingLoads(force, moment, fa, ma, inputs)
 
+    @property
+    def form_arrays(self) -> tuple:
+        """What ``form_kernel.attached_inputs`` takes of this model, between the states and
+        its outputs (the products' factors, the mid-chord map, the folded forms, the chords
+        and the full-separation floor); ``self.blend_arrays``: what the strip blend takes."""
+        b = self._blend
+        return (_ROWS, _COLS, self._umid_t, self._qt, self._qt_fwd, b.chord, b.sep_floor)
+
+    @property
+    def blend_arrays(self) -> tuple:
+        """The wing's arrays of ``strip_kernel.blend`` (``StripBlend.arrays``)."""
+        return self._blend.arrays
+
     def evaluate_batch(
         self, v_air_w: Any, omega_w: Any, rho: float, mu: float
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -327,9 +340,7 @@ class PanelModel:
         n = s.shape[0]
         u = np.empty((n, self.n_span, 3))
         att = np.empty((n, self.n_span, 12))
-        b = self._blend
-        _form_kernel().attached_inputs(s, _ROWS, _COLS, self._umid_t, self._qt, self._qt_fwd,
-                                       b.chord, b.sep_floor, u, att.reshape(n, -1))
+        _form_kernel().attached_inputs(s, *self.form_arrays, u, att.reshape(n, -1))
         return self._blend(att, u, s[:, 5], rho, mu, per_strip)
 
     def evaluate_direct(self, v_air_w: Any, omega_w: Any, rho: float, mu: float) -> WingLoads:

@@ -138,6 +138,8 @@ class StripBlend:
         self.sep_floor = (float(w_nodes[-1]) if p.post_stall and w_values[-1] == 1.0
                           else math.inf)
         self.chord = np.ascontiguousarray(self.geo[_k.CHORD])
+        #: the blend kernel's wing arrays, in its argument order (geo, prm, flags, tables)
+        self.arrays = (self.geo, self.prm, self.flags, *self.tables)
 
     def __call__(self, att: np.ndarray, u: np.ndarray, omega_z: np.ndarray, rho: float,
                  mu: float, per_strip: bool = True) -> tuple[StripState | None, np.ndarray]:
@@ -156,8 +158,8 @@ class StripBlend:
         weight = np.empty((m, ns))
         q_in = np.empty((m, ns))
         totals = np.empty((n, 6))
-        self._kernel(att, u, oz, float(rho), float(mu), self.geo, self.prm, self.flags,
-                     *self.tables, per_strip, force, moment, alpha, weight, q_in, totals)
+        self._kernel(att, u, oz, float(rho), float(mu), *self.arrays, per_strip, force,
+                     moment, alpha, weight, q_in, totals)
         if not per_strip:
             return None, totals
         return StripState(force=force, moment=moment, alpha=alpha, weight=weight,
