@@ -16,6 +16,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 from .watchdog import session_members
@@ -68,23 +69,55 @@ def program_pid(process: subprocess.Popen) -> int | None:
     return None
 
 
+def wait_owned(process: subprocess.Popen, timeout: float | None) -> int | None:
+    """The exit code of an owned program's keeper (negative: killed by that signal) once it
+    has ended, waiting up to ``timeout`` s (None: without limit); None while it still runs.
+
+    Use this, not ``Popen.wait``/``poll``: CPython's Popen takes its wait lock before the
+    ``try`` that releases it, so an interrupt landing just after that acquire (a Ctrl-C or
+    SIGTERM while foldwing polls its peer at every step) leaves the lock held for ever; from
+    then on ``poll`` reports the process running and ``wait`` blocks without limit. Here the
+    status is first read without reaping (``WNOWAIT``), kept in ``process.returncode``, and
+    only then reaped, so an interrupt at any point loses nothing (at worst an ended keeper
+    stays a zombie until foldwing exits)."""
+    deadline = None if timeout is None else time.monotonic() + timeout
+    delay = 0.001
+    while process.returncode is None:
+        try:
+            info = os.waitid(os.P_PID, process.pid, os.WEXITED | os.WNOHANG | os.WNOWAIT)
+        except ChildProcessError:   # reaped elsewhere (as Popen itself reports it: code 0)
+            info = None
+            if process.returncode is None:
+                process.returncode = 0
+            break
+        if info is not None:
+            process.returncode = (info.si_status if info.si_code == os.CLD_EXITED
+                                  else -info.si_status)
+            with contextlib.suppress(ChildProcessError):
+                os.waitpid(process.pid, 0)   # returns at once: the keeper has ended
+            break
+        if deadline is not None and time.monotonic() >= deadline:
+            return None
+        time.sleep(delay if deadline is None else min(delay, max(0.0, deadline - time.monotonic())))
+        delay = min(2 * delay, 0.05)
+    return process.returncode
+
+
 def stop(process: subprocess.Popen | None, wait: float = STOP_WAIT) -> None:
     """End an owned program and everything it started: SIGTERM to the keeper (which ends the
     tree: SIGTERM, then SIGKILL), SIGKILL to the keeper itself if it is still there after
     ``wait`` s, then SIGKILL to whatever is left in the keeper's session (all of it, when the
-    keeper was killed by someone else and could not end the tree itself). Reaps the keeper."""
+    keeper was killed by someone else and could not end the tree itself). Reaps the keeper.
+    Safe to call again after an interrupt stopped it half-way (:func:`wait_owned`)."""
     if process is None:
         return
-    if process.poll() is None:
-        try:
-            process.send_signal(signal.SIGTERM)
-            process.wait(wait)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait()
-        except ProcessLookupError:
-            pass
-    process.wait()
+    if wait_owned(process, 0) is None:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(process.pid, signal.SIGTERM)
+        if wait_owned(process, wait) is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(process.pid, signal.SIGKILL)
+            wait_owned(process, None)
     end_session(process)
 
 

@@ -26,7 +26,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..children import end_session, start_owned, stop
+from ..children import end_session, start_owned, stop, wait_owned
 from ..errors import SpecError
 from ..io.build import chain_of, setup_of
 from ..io.fluent_format import safe_name
@@ -156,7 +156,7 @@ def run_folder(out_dir: Path, ranks: int | None = None,
                            stderr=subprocess.DEVNULL,
                            status=(folder / "status.txt", interrupted))
         try:
-            while proc.poll() is None:
+            while wait_owned(proc, 0) is None:
                 if progress:
                     progress(done_before + _iterations_done(folder, r.step), total, r.folder)
                 time.sleep(0.2)

@@ -25,14 +25,8 @@ def run_case(case: CaseSpec | str | Path, backend: str | None = None,
     ``result.meta['backend_summary']``."""
     spec = case if isinstance(case, CaseSpec) else load_case(case)
     setup = setup_of(spec.with_backend(backend))
-    try:
-        result = run(setup.integrator(), setup.backend, setup.time, setup.coupling,
-                     progress=progress)
-    except KeyboardInterrupt as exc:   # the rows so far (cosim.loop.run), with its backend
-        if getattr(exc, "run_result", None) is not None:
-            exc.run_result.meta["backend"] = setup.backend.name
-        raise
-    result.meta["backend"] = setup.backend.name
+    result = run(setup.integrator(), setup.backend, setup.time, setup.coupling,
+                 progress=progress)   # an interrupt carries the rows so far (cosim.loop.run)
     if callable(getattr(setup.backend, "summary", None)):
         result.meta["backend_summary"] = setup.backend.summary()
     if error_estimate:

@@ -36,7 +36,7 @@ import tempfile
 import time
 
 from .. import __version__
-from ..children import start_owned, stop
+from ..children import start_owned, stop, wait_owned
 from ..peers.protocol import (
     MAX_AUTH_LINE,
     PROTOCOL_VERSION,
@@ -172,9 +172,7 @@ class ExternalBackend:
             if self.process is not None:
                 if self._broken:
                     stop(self.process)
-                try:
-                    self.process.wait(FINALIZE_WAIT)
-                except subprocess.TimeoutExpired:
+                if wait_owned(self.process, FINALIZE_WAIT) is None:
                     log.warning("external peer: still running %g s after bye; killed",
                                 FINALIZE_WAIT)
         finally:
@@ -304,7 +302,7 @@ class ExternalBackend:
                 for conn, (_, until, who) in list(pending.items()):
                     if now > until:
                         self._refuse(pending, conn, who, f"no token within {AUTH_WAIT:g} s")
-                if self.process is not None and self.process.poll() is not None:
+                if self.process is not None and wait_owned(self.process, 0) is not None:
                     raise PeerError(f"the peer exited before connecting to {where}"
                                     f"{self._exit_reason()}")
                 if now > deadline:
@@ -355,7 +353,7 @@ class ExternalBackend:
     def _keeper_gone(self) -> str:
         """Why the run must stop when the peer's keeper has exited (killed by someone else,
         or the program ended) while the channel is still open, else ''."""
-        if self.process is None or self.process.poll() is None:
+        if self.process is None or wait_owned(self.process, 0) is None:
             return ""
         return (f"the peer's keeper is gone{self._exit_reason()}: a peer that is no longer "
                 f"owned is not coupled (it is stopped)")
@@ -365,9 +363,8 @@ class ExternalBackend:
         p = self.process
         if p is None:
             return ""
-        try:
-            code = p.wait(1.0)
-        except subprocess.TimeoutExpired:
+        code = wait_owned(p, 1.0)
+        if code is None:
             return ""
         if code < 0:
             try:

@@ -275,13 +275,15 @@ def run(integrator: ChainIntegrator, backend: Backend | CoupledBackend, time: Ti
     ends the run as ``failed: reason`` with the history up to that step. An interrupt
     (KeyboardInterrupt, and so SIGTERM in the CLI) is raised on, carrying that history as
     ``exc.run_result`` (outcome ``failed: interrupted after t=... s``, ``meta['interrupted']``
-    True)."""
+    True), also when a second one lands while it is gathered. ``meta['backend']``: the
+    backend's name."""
     dt, m = time.dt, time.substeps
     n_steps = time.n_steps
     st = initial if initial is not None else integrator.initial_state()
     rec = _Recorder()
     implicit = coupling.implicit
     failure, nonconv = None, 0
+    name = backend.name
     link = _Link(coupled(backend))
     setup = BackendSetup(dt=dt, t_end=time.t_end, scheme=coupling.scheme,
                          q0=(float(st.y[0]), float(st.y[1])))
@@ -319,21 +321,31 @@ def run(integrator: ChainIntegrator, backend: Backend | CoupledBackend, time: Ti
     except (BackendError, ChatterError) as exc:
         failure = str(exc)
     except KeyboardInterrupt as exc:   # Ctrl-C, SIGTERM: the rows so far go with it
-        arrays = rec.arrays()
-        t_last = float(arrays["t"][-1]) if len(arrays["t"]) else 0.0
-        exc.run_result = RunResult(
-            arrays=arrays, events=list(st.events),
-            outcome=Outcome(Verdict.FAILED, f"interrupted after t={t_last:.6g} s"),
-            arrival=(st.arrival[0], st.arrival[1]), nonconverged_steps=nonconv,
-            meta={"interrupted": True})
-        raise
+        interrupt = exc
+        try:
+            kept = _interrupted(rec, st, nonconv, name)
+        except KeyboardInterrupt as again:   # a second Ctrl-C while the rows are gathered
+            interrupt, kept = again, _interrupted(rec, st, nonconv, name)
+        interrupt.run_result = kept
+        raise interrupt from None
     if failure is None and link.finalize_error is not None:
         failure = str(link.finalize_error)
     verdict = Verdict.FAILED if failure is not None else Verdict.NOT_DEPLOYED \
         if any(math.isnan(a) for a in st.arrival) else Verdict.DEPLOYED
     outcome = Outcome(verdict, failure or "", nonconv)
     return RunResult(arrays=rec.arrays(), events=list(st.events), outcome=outcome,
-                     arrival=(st.arrival[0], st.arrival[1]), nonconverged_steps=nonconv)
+                     arrival=(st.arrival[0], st.arrival[1]), nonconverged_steps=nonconv,
+                     meta={"backend": name})
+
+
+def _interrupted(rec: _Recorder, st: ChainState, nonconv: int, backend: str) -> RunResult:
+    """What an interrupted run keeps: its rows so far, outcome ``failed: interrupted``."""
+    arrays = rec.arrays()
+    t_last = float(arrays["t"][-1]) if len(arrays["t"]) else 0.0
+    return RunResult(arrays=arrays, events=list(st.events),
+                     outcome=Outcome(Verdict.FAILED, f"interrupted after t={t_last:.6g} s"),
+                     arrival=(st.arrival[0], st.arrival[1]), nonconverged_steps=nonconv,
+                     meta={"interrupted": True, "backend": backend})
 
 
 def redrive_impulse(t1: float, t_c: float | None, q_held, q_end, pending, dt: float):

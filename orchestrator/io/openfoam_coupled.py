@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..children import start_owned, stop
+from ..children import start_owned, stop, wait_owned
 from ..cosim.backends import HingeLoads
 from ..cosim.lifecycle import BackendSetup, LoadState
 from ..errors import SpecError
@@ -410,9 +410,9 @@ class OpenFoamBackend:
         interrupt stops it (and everything it started) before raising."""
         self.process = start_owned(argv, cwd=self.case, **popen)
         try:
-            code = self.process.wait(timeout)
-        except subprocess.TimeoutExpired:
-            raise RuntimeError(f"timeout: {argv[0]} ran over {timeout:g} s in {what}") from None
+            code = wait_owned(self.process, timeout)
+            if code is None:
+                raise RuntimeError(f"timeout: {argv[0]} ran over {timeout:g} s in {what}")
         finally:
             stop(self.process)
             self.process = None
