@@ -142,27 +142,31 @@ def cmd_run(args) -> int:
 
     spec = load_case(args.case).with_backend(args.backend)
     out = Path(args.out)
-    from .app.execution import kept_result, signals_held
+    from .app.execution import kept_result
+
+    def keep(kept) -> None:   # what an interrupted run did, written before it stops
+        write_run(out, spec, kept, backend=kept.meta["backend"], update=update)
+        log.warning("%s: %d rows to t=%.6g s written to %s (%s)", spec.name,
+                    len(kept.arrays["t"]), kept.arrays["t"][-1] if len(kept.arrays["t"]) else 0.0,
+                    out, "status incomplete" if kept.meta.get("interrupted") else
+                    "the run had finished" + ("" if "error_estimate" in kept.meta
+                                              else "; no error estimate"))
 
     with results_writer_of(args) as update:
+        result = None
         try:
             with _flow_time_bar(args, spec.time.end) as progress:
                 result = run_case(spec, error_estimate=args.error_estimate,
                                   progress=progress)
-        except KeyboardInterrupt as exc:   # keep what the run did (atomically), then stop
-            kept = kept_result(exc)   # also under a second interrupt that replaced the first
+            write_run(out, spec, result, backend=result.meta["backend"], update=update)
+        except KeyboardInterrupt as exc:   # a further one is only noted (_on_interrupt)
+            # the rows so far, or the finished run if the interrupt came after it (and
+            # perhaps stopped its write: atomic, so written again)
+            kept = result if result is not None else kept_result(exc)
             if kept is not None:
-                with signals_held():   # a further Ctrl-C waits for the write (under 1 s)
-                    write_run(out, spec, kept, backend=kept.meta["backend"], update=update)
-                log.warning("%s: %d rows to t=%.6g s written to %s (%s)", spec.name,
-                            len(kept.arrays["t"]),
-                            kept.arrays["t"][-1] if len(kept.arrays["t"]) else 0.0, out,
-                            "status incomplete" if kept.meta.get("interrupted")
-                            else "the run finished; no error estimate")
+                keep(kept)
             raise
-        backend = result.meta["backend"]
-        write_run(out, spec, result, backend=backend, update=update)
-    print(summary_text(spec, result, backend, str(out)))
+    print(summary_text(spec, result, result.meta["backend"], str(out)))
     return 1 if result.outcome.failed else 0
 
 
@@ -741,23 +745,41 @@ class Terminated(KeyboardInterrupt):
     closed, locks released and peer processes reaped."""
 
 
-def _on_sigterm(signum, frame, main_pid: int) -> None:
+#: the interrupts (SIGINT, SIGTERM) the running command has received, in order
+_received: list[int] = []
+
+
+def _on_interrupt(signum, frame, main_pid: int) -> None:
+    """Ctrl-C and SIGTERM: the first raises (KeyboardInterrupt, :class:`Terminated`) and the
+    command unwinds: it stops its peers and writes what it did. A second is only noted, with a
+    one-line notice: raised, it could land anywhere in that unwinding (there is always a first
+    instruction of a handler where it can), and lose the rows being written. A third exits at
+    once (exit 130 or 143; finished results are written atomically, so they are kept)."""
     if os.getpid() != main_pid:   # a forked worker: die as before, its parent cleans up
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        os.kill(os.getpid(), signal.SIGTERM)
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
         return
-    raise Terminated()
+    _received.append(signum)
+    if len(_received) == 1:
+        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+    if len(_received) == 2:
+        os.write(2, b"interrupted again: finishing what is being written "
+                    b"(once more exits now)\n")
+        return
+    os.write(2, b"interrupted again: exiting now; finished results are kept\n")
+    os._exit(143 if _received[0] == signal.SIGTERM else 130)
 
 
 def _on_unraisable(info, previous) -> None:
-    """A SIGTERM that landed in a finalizer or a weakref callback (matplotlib's), where
-    Python cannot raise it, is not printed as "Exception ignored" and lost: it is sent again
-    a moment later from another thread, to land in the command's own code (and the command
-    exits 143 even if it ends first). Anything else goes to the ``previous`` hook."""
-    global _swallowed_sigterm
-    if isinstance(info.exc_value, Terminated):
-        _swallowed_sigterm = True
-        threading.Timer(0.01, os.kill, (os.getpid(), signal.SIGTERM)).start()
+    """An interrupt raised in a finalizer or a weakref callback (matplotlib's), where Python
+    cannot raise it, is not printed as "Exception ignored" and lost: its signal is sent again a
+    moment later from another thread, to land in the command's own code (and the command
+    exits 130 / 143 even if it ends first). Anything else goes to the ``previous`` hook."""
+    global _swallowed
+    if isinstance(info.exc_value, KeyboardInterrupt):
+        _swallowed = signal.SIGTERM if isinstance(info.exc_value, Terminated) else signal.SIGINT
+        _received.clear()   # it did not raise: the signal sent again raises
+        threading.Timer(0.01, os.kill, (os.getpid(), _swallowed)).start()
         return
     previous(info)
 
@@ -782,14 +804,16 @@ def main(argv: list[str] | None = None) -> int:
               " ".join(argv if argv is not None else sys.argv[1:]))
     if threading.current_thread() is not threading.main_thread():   # no signals there
         return _dispatch_and_report(args)
-    previous = signal.signal(signal.SIGTERM,
-                             functools.partial(_on_sigterm, main_pid=os.getpid()))
+    _received.clear()
+    on_interrupt = functools.partial(_on_interrupt, main_pid=os.getpid())
+    previous = {sig: signal.signal(sig, on_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     hook = sys.unraisablehook
     sys.unraisablehook = functools.partial(_on_unraisable, previous=hook)
     try:
         return _dispatch_and_report(args)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         sys.unraisablehook = hook
 
 
@@ -808,8 +832,8 @@ def _dispatch_and_report(args) -> int:
 
 #: the exit code of the command that ended in this process (None while it runs)
 _finished: int | None = None
-#: a SIGTERM was raised where Python could not propagate it (see _on_unraisable)
-_swallowed_sigterm = False
+#: the signal of an interrupt raised where Python could not propagate it (_on_unraisable)
+_swallowed: int | None = None
 
 
 def console() -> None:
@@ -867,12 +891,12 @@ def _dispatch(args) -> int:
 
 
 def _command(args) -> int:
-    global _swallowed_sigterm
-    _swallowed_sigterm = False
+    global _swallowed
+    _swallowed = None
     try:
         code = args.func(args)
-        if _swallowed_sigterm:   # the command ended before the SIGTERM was sent again
-            raise Terminated()
+        if _swallowed is not None:   # the command ended before the signal was sent again
+            raise Terminated() if _swallowed == signal.SIGTERM else KeyboardInterrupt()
         return code
     except SpecError as exc:
         _print_error(exc)

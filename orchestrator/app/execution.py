@@ -113,24 +113,6 @@ def interruptible() -> Iterator[None]:
         _STOP.clear()
 
 
-@contextlib.contextmanager
-def signals_held() -> Iterator[list[int]]:
-    """Ctrl-C and SIGTERM are noted, not raised, inside the block (main thread only): for
-    the short write of what an interrupted run keeps, which a second signal would otherwise
-    abort half-way (atomically, but losing the rows). Yields the list of signals noted."""
-    noted: list[int] = []
-    if threading.current_thread() is not threading.main_thread():
-        yield noted
-        return
-    held = (signal.SIGINT, signal.SIGTERM)
-    previous = [signal.signal(sig, lambda s, _f: noted.append(s)) for sig in held]
-    try:
-        yield noted
-    finally:
-        for sig, handler in zip(held, previous):
-            signal.signal(sig, handler)
-
-
 def kept_result(exc: BaseException):
     """The ``run_result`` an interrupt carries (``cosim.loop.run``), also when a second
     interrupt raised while the first unwound replaced it (found in its ``__context__``)."""

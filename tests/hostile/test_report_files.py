@@ -144,9 +144,9 @@ from orchestrator import cli
 class Figure:
     pass
 
-def report(args):   # SIGTERM handled inside a weakref callback (as in matplotlib's)
+def report(args):   # the signal handled inside a weakref callback (as in matplotlib's)
     def callback(ref):
-        os.kill(os.getpid(), signal.SIGTERM)
+        os.kill(os.getpid(), getattr(signal, sys.argv[1]))
         for _ in range(10 ** 6):
             pass
     fig = Figure()
@@ -161,15 +161,18 @@ sys.exit(cli.main(["report", "x.h5", "--out", "rep"]))
 
 
 @pytest.mark.slow
-def test_sigterm_in_a_weakref_callback_still_terminates(tmp_path):
-    """A SIGTERM handled inside a finalizer or weakref callback cannot raise there: it is
-    delivered again in the command's code, exit 143, no "Exception ignored" traceback."""
-    r = subprocess.run([sys.executable, "-c", TERM_IN_CALLBACK], cwd=tmp_path, text=True,
+@pytest.mark.parametrize("sig, code, word", [("SIGTERM", 143, "terminated"),
+                                             ("SIGINT", 130, "interrupted")])
+def test_a_signal_in_a_weakref_callback_still_stops_the_command(tmp_path, sig, code, word):
+    """SIGTERM or Ctrl-C handled inside a finalizer or weakref callback cannot raise there: it
+    is delivered again in the command's code, exit 143 / 130, no "Exception ignored"
+    traceback."""
+    r = subprocess.run([sys.executable, "-c", TERM_IN_CALLBACK, sig], cwd=tmp_path, text=True,
                        capture_output=True, timeout=60,
                        env={**os.environ, "PYTHONPATH": str(REPO)})
-    assert r.returncode == 143, (r.returncode, r.stderr)
+    assert r.returncode == code, (r.returncode, r.stderr)
     assert "Exception ignored" not in r.stderr and "Traceback" not in r.stderr, r.stderr
-    assert "terminated: finished results are kept" in r.stderr
+    assert f"{word}: finished results are kept" in r.stderr
 
 
 TERM_IN_SAVEFIG = """
