@@ -69,8 +69,8 @@ def run_batch(specs: Iterable[CaseSpec | str | Path], *, memory_limit: int = MEM
         outcome (a case that fails does so alone, with the scalar run's reason), so
         ``orchestrator.io.hdf5.write_run`` stores them unchanged. Explicit coupling is batched;
         implicit coupling runs case by case, and so do groups of fewer than
-        ``orchestrator.cosim.batch.min_lanes`` cases (a batch pays from a few lanes: 4 on the
-        panel backend, 2 on the surrogate).
+        ``orchestrator.cosim.batch.min_lanes`` cases (where a batch starts to pay: from one
+        lane on the panel backend, from 2 on the surrogate).
     """
     specs = [s if isinstance(s, CaseSpec) else load_case(s) for s in specs]
     groups: dict[str, list[int]] = {}
