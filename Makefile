@@ -15,6 +15,7 @@ $(BIN)/activate:
 
 $(VENV)/.installed: $(BIN)/activate pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/foldwing warmup
 	touch $@
 
 test: $(VENV)/.installed

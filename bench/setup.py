@@ -3,9 +3,10 @@
 Clones the committed HEAD (``git clone --no-local``, into a new temporary folder), then times
 there, in order and as the README tells a new user to run them:
 
-* ``install``: ``make .venv/.installed`` (a virtual environment and ``pip install -e .[test]``);
-* ``reproduce``: ``make reproduce``, the first run after the install, so the numba kernels
-  compile in it (announced on stderr);
+* ``install``: ``make .venv/.installed`` (a virtual environment, ``pip install -e .[test]``
+  and ``foldwing warmup``, which compiles the numba kernels into their cache);
+* ``reproduce``: ``make reproduce``, the first run after the install (records made before the
+  install ran ``foldwing warmup``, without ``"warmup": true``, compiled the kernels in it);
 * ``test_fast``: ``make test-fast`` (ruff and the tests not marked slow);
 * ``test``: ``make test`` (the whole suite), with ``--full`` only.
 
@@ -78,7 +79,8 @@ def measure(full: bool) -> dict:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, check=True,
                             capture_output=True, text=True).stdout.strip()
     record = {"commit": commit, "date": datetime.date.today().isoformat(),
-              "cpus": os.cpu_count(), "steps": {}}
+              "cpus": os.cpu_count(), "steps": {},
+              "warmup": "foldwing warmup" in (REPO / "Makefile").read_text()}
     with tempfile.TemporaryDirectory(prefix="foldwing-setup-") as tmp:
         clone = Path(tmp) / "foldwing-cosim"
         subprocess.run(["git", "clone", "--quiet", "--no-local", str(REPO), str(clone)],
@@ -129,12 +131,19 @@ def setup_paragraph(record: dict) -> str:
     text = (f"Measured by `python bench/setup.py` in a fresh clone ({record['date']}, commit "
             f"{record['commit']}, {record['cpus']} CPUs, load "
             f"{_load_range(st)}): the install {st['install']['wall_s']:.0f} s (from a "
-            f"local package index){_failed(st['install'])}; the first `make reproduce` "
-            f"{st['reproduce']['wall_s']:.0f} s{_failed(st['reproduce'])}, the first "
-            "compilation of the batch kernels included (announced on stderr: `compiling the "
-            "batch kernels with numba ...`, then `compiled the batch kernels in N s`; cached "
-            f"for every later run); `make test-fast` {n['fast']:,} tests in "
-            f"{st['test_fast']['wall_s']:.0f} s{_failed(st['test_fast'])}; ")
+            "local package index")
+    if record.get("warmup"):
+        text += (", the compilation of the batch kernels by `foldwing warmup` included"
+                 f"){_failed(st['install'])}; the first `make reproduce` "
+                 f"{st['reproduce']['wall_s']:.0f} s{_failed(st['reproduce'])}; ")
+    else:
+        text += (f"){_failed(st['install'])}; the first `make reproduce` "
+                 f"{st['reproduce']['wall_s']:.0f} s{_failed(st['reproduce'])}, the first "
+                 "compilation of the batch kernels included (announced on stderr: `compiling "
+                 "the batch kernels with numba ...`, then `compiled the batch kernels in N s`; "
+                 "cached for every later run); ")
+    text += (f"`make test-fast` {n['fast']:,} tests in "
+             f"{st['test_fast']['wall_s']:.0f} s{_failed(st['test_fast'])}; ")
     if "test" in st:
         text += (f"`make test` {n['all']:,} tests in {st['test']['wall_s'] / 60:.1f} min"
                  f"{_failed(st['test'])}.")

@@ -301,6 +301,14 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def cmd_warmup(args) -> int:
+    from .app.warmup import warmup
+
+    seconds = warmup()
+    print(f"batch kernels ready ({seconds:.1f} s)")
+    return 0
+
+
 def cmd_generate(args) -> int:
     from .io.fluent import generate
     from .io.spec import load_cases
@@ -725,6 +733,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1, help="local worker processes")
     add_progress_options(p)
     p.set_defaults(func=cmd_calibrate)
+
+    p = sub.add_parser("warmup", help="compile the batch kernels into numba's cache once "
+                       "after installing (make does it), so that no command waits for them")
+    p.set_defaults(func=cmd_warmup)
 
     from .cli_uq import register  # uncertainty and design studies
     register(sub, add_out_options, add_max_cases, add_pool_options)

@@ -75,7 +75,7 @@ class _CompileNotice(event.Listener):
                 self.state = "compiling"
                 self.first = self.started
                 log.info("compiling the batch kernels with numba (once: they are cached for "
-                         "the next runs) ...")
+                         "the next runs; `foldwing warmup` does it ahead) ...")
 
     def on_end(self, ev) -> None:
         if ev.data["dispatcher"].py_func not in _KERNELS:

@@ -388,7 +388,9 @@ class _Batch:
         self.column[self.ids[leave]] = -1
         self.ids = self.ids[keep]
         self.column[self.ids] = np.arange(len(self.ids))
-        self.Y, self.S, self.arr = self.Y[:, keep], self.S[:, keep], self.arr[:, keep]
-        self.Q = self.Q[:, keep]
+        # take(axis=1) keeps them C-ordered (a[:, keep] is F-ordered, and the kernels would
+        # compile a second time for that layout)
+        self.Y, self.S, self.arr = (a.take(keep, axis=1) for a in (self.Y, self.S, self.arr))
+        self.Q = self.Q.take(keep, axis=1)
         self.integ = self.integ.take(keep)
         self.active_events = self.events[self.ids]

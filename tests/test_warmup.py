@@ -1,0 +1,64 @@
+"""``foldwing warmup`` reaches every batch kernel the commands use: after it, a minimum-torque
+study of one case per mode (the searches of ``mintorque`` and ``reproduce``, shared batches
+included), batched histories of the 15 paper cases (``run``, ``sweep``) and outcomes at other
+torques add no signature to any kernel, so none would compile on their first use.
+
+The signatures are read from numba's dispatchers (each compiled or cache-loaded overload is
+one), so the test holds whatever the state of the on-disk cache."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from .conftest import REPO
+
+#: run in a process of its own, so that no earlier test has called a kernel
+CHECK = """
+import importlib, json
+from numba.core.dispatcher import Dispatcher
+from orchestrator.app.batch import run_batch
+from orchestrator.app.execution import SerialExecutor
+from orchestrator.app.outcomes import deploy_outcomes
+from orchestrator.app.reproduce import paper_dir
+from orchestrator.app.study import run_study
+from orchestrator.app.warmup import warmup
+from orchestrator.io.spec import load_cases
+
+MODULES = ("orchestrator.cosim.lane_kernels", "orchestrator.cosim.panel_kernel",
+           "orchestrator.physics.aero.strip_kernel", "orchestrator.physics.aero.form_kernel")
+
+def signatures():
+    found = {}
+    for name in MODULES:
+        for attr, value in vars(importlib.import_module(name)).items():
+            if isinstance(value, Dispatcher):
+                found[name + "." + attr] = {str(sig) for sig in value.signatures}
+    return found
+
+warmup()
+ready = signatures()
+specs = load_cases(paper_dir() / "study.yaml")
+run_study(list({s.mode: s for s in specs if s.airspeed == 40.0}.values()), SerialExecutor(),
+          progress=False, groups=1)
+run_batch(specs)
+deploy_outcomes(specs[0], [[1.0, 2.0], [30.0, 30.0], [0.0, 0.0]])
+after = signatures()
+print(json.dumps({"ready": sum(map(len, ready.values())),
+                  "added": {k: sorted(v - ready.get(k, set())) for k, v in after.items()
+                            if v - ready.get(k, set())}}))
+"""
+
+
+@pytest.mark.slow
+def test_after_warmup_the_commands_compile_nothing():
+    r = subprocess.run([sys.executable, "-c", CHECK], cwd=REPO, capture_output=True, text=True,
+                       timeout=600, env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert r.returncode == 0, r.stderr
+    found = json.loads(r.stdout.strip().splitlines()[-1])
+    assert found["ready"] >= 5, found   # it did reach the entry kernels
+    assert not found["added"], f"compiled after the warm-up: {found['added']}"
