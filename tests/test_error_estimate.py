@@ -98,3 +98,24 @@ def test_contacts_that_differ_at_dt4_are_not_order_checked():
     assert [c.what for c in est.checks] == ["deploy time"]
     assert est.contact_times[0] == pytest.approx(-0.5 * DT, rel=1e-9)
     assert "contacts not order-checked" in est.text()
+
+
+def test_fluent_lag_lines_from_batched_runs_equal_the_scalar_estimates():
+    """``foldwing generate``'s lag lines run every case at dt, dt/2 and dt/4 through the batch
+    engine; each line carries the estimate the scalar runs give (``run_case`` with
+    ``error_estimate``, explicit coupling): the same text, since the two engines agree to
+    round-off."""
+    from orchestrator.app.runner import run_case
+    from orchestrator.app.summary import fluent_lag_lines
+    from orchestrator.io.spec import load_cases
+
+    from .conftest import PAPER_DIR
+
+    cases = [c for c in load_cases(PAPER_DIR / "study.yaml") if c.airspeed == 20.0]
+    lines = fluent_lag_lines(cases)
+    assert len(lines) == len(cases) + 1
+    for spec, line in zip(cases, lines):
+        scalar = run_case(spec.replace(**{"coupling.scheme": "explicit"}), error_estimate=True)
+        est = scalar.meta["error_estimate"]
+        assert line.startswith(f"{spec.name} (explicit coupling as in the UDF, panel backend): "
+                               f"{est.text()[:-1]}"), (line, est.text())

@@ -146,28 +146,24 @@ def fluent_lag_lines(cases, max_reason: int = 300) -> list[str]:
     at dt and dt/2, with its order check from dt/4: a quantity not in the asymptotic range at
     this dt gets no number but the verdict 'not asymptotic at this dt' and its observed and
     expected order (:func:`~orchestrator.cosim.error_estimate.richardson`). A case whose
-    estimate fails says why in one line (cut to ``max_reason`` characters)."""
-    from dataclasses import replace as with_fields
-
-    from ..cosim.error_estimate import estimate_coupling_error
-    from ..cosim.loop import run
-    from ..io.build import setup_of
+    estimate fails says why in one line (cut to ``max_reason`` characters). The runs of all
+    cases go through the batch engine together (:func:`lag_runs`)."""
+    from ..cosim.error_estimate import richardson
 
     lines = []
     counts = {"deployed": 0, "not deployed": 0, "failed or not estimated": 0}
-    for spec in cases:
+    for spec, runs in zip(cases, lag_runs(cases)):
         try:
-            setup = setup_of(spec)
-            explicit = with_fields(setup.coupling, scheme="explicit")
-            result = run(setup.integrator(), setup.backend, setup.time, explicit)
-            est = estimate_coupling_error(setup.integrator, setup.backend, setup.time,
-                                          explicit, result)
+            if isinstance(runs, Exception):
+                raise runs
+            result, fine, finer = runs
+            est = richardson(result, fine, spec.time.dt, "explicit", finer)
         except Exception as exc:  # the Fluent cases are written; the estimate is a bonus
             reason = " ".join(str(exc).split())[:max_reason]
             lines.append(f"{spec.name}: no coupling-error estimate ({reason})")
             counts["failed or not estimated"] += 1
             continue
-        line = (f"{spec.name} (explicit coupling as in the UDF, {setup.backend.name} "
+        line = (f"{spec.name} (explicit coupling as in the UDF, {result.meta['backend']} "
                 f"backend): {est.text()}")
         if not result.deployed:   # why the deploy time has no estimate
             why = (str(result.outcome) if result.outcome.failed else
@@ -182,3 +178,28 @@ def fluent_lag_lines(cases, max_reason: int = 300) -> list[str]:
         lines.append(f"{len(cases)} cases at the spec's torques in the built-in model: "
                      + ", ".join(f"{n} {k}" for k, n in counts.items()))
     return lines
+def lag_runs(cases) -> list:
+    """Per case: its explicit runs at dt, dt/2 and dt/4 (``RunResult``), or the exception that
+    stopped them. All of them through :func:`~orchestrator.app.batch.run_batch` at once (the
+    cases of one dt and wing as one batch); if that raises, case by case, so that one bad case
+    costs only its own estimate."""
+    from .batch import run_batch
+    from .runner import run_case
+
+    def variants(spec):
+        base = spec.replace(**{"coupling.scheme": "explicit"})
+        return [base] + [base.replace(**{"time.dt": f * spec.time.dt}) for f in (0.5, 0.25)]
+
+    try:
+        flat = run_batch([v for spec in cases for v in variants(spec)])
+        return [tuple(flat[3 * i:3 * i + 3]) for i in range(len(cases))]
+    except Exception:
+        out = []
+        for spec in cases:
+            try:
+                out.append(tuple(run_case(v) for v in variants(spec)))
+            except Exception as exc:
+                out.append(exc)
+        return out
+
+

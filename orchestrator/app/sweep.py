@@ -120,8 +120,9 @@ def completed_case_ids(out: Path, include_out: bool = True) -> set[str]:
     return done
 
 
-def merge_parts(out: Path, keep_existing: bool = True) -> int:
+def merge_parts(out: Path, keep_existing: bool = True, progress: bool = False) -> int:
     """Fold the parts into ``out`` (atomic replace); returns the number of parts merged.
+    ``progress``: a bar over the parts (a study of a thousand cases takes a minute to merge).
 
     With ``keep_existing`` the merge starts from a copy of the whole existing file, so every
     group and root attribute a sweep does not own (``/feasibility``, ``/design``,
@@ -132,9 +133,12 @@ def merge_parts(out: Path, keep_existing: bool = True) -> int:
     parts = sorted(pdir.glob("*.h5")) if pdir.is_dir() else []
     if not parts:
         return 0
+    from tqdm import tqdm
+
     with atomic_h5(out, update=keep_existing) as new:
         cases = new.require_group("cases")
-        for p in parts:
+        for p in tqdm(parts, unit="case", desc="merge", disable=not progress or len(parts) < 2,
+                      dynamic_ncols=True):
             with h5py.File(p, "r") as part:
                 for cid in part["cases"]:
                     if cid in cases:
@@ -220,7 +224,7 @@ def run_sweep(specs: Iterable[CaseSpec], out: Path, pool: Executor, *,
         finally:
             bar.close()
             stats.seconds = time.perf_counter() - t0
-            merge_parts(out, keep_existing=not replace)
+            merge_parts(out, keep_existing=not replace, progress=progress)
             if pdir.is_dir() and not any(pdir.iterdir()):
                 pdir.rmdir()
     return stats
