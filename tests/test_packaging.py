@@ -123,6 +123,9 @@ def test_every_tour_command_runs_in_a_fresh_copy_of_the_repository(wheel_env, tm
     assert all(line.startswith("foldwing ") for line in lines), lines
     for prefix in FRESH_MACHINE_CODES:
         assert any(line.startswith(prefix) for line in lines), prefix
+    # what `make` runs after installing: the kernels compiled once, not in every process
+    warm = _run([str(py.parent / "foldwing"), "warmup"], copy, timeout=1200)
+    assert warm.returncode == 0 and "batch kernels ready" in warm.stdout, warm.stderr[-2000:]
     outputs = {}
     for line in lines:
         argv = shlex.split(line)
