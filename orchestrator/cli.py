@@ -22,7 +22,7 @@ import sys
 import threading
 from pathlib import Path
 
-from . import __version__
+from . import __version__, interrupts
 from .cli_options import (
     add_backend_option,
     add_cap_option,
@@ -159,7 +159,8 @@ def cmd_run(args) -> int:
                 result = run_case(spec, error_estimate=args.error_estimate,
                                   progress=progress)
             write_run(out, spec, result, backend=result.meta["backend"], update=update)
-        except KeyboardInterrupt as exc:   # a further one is only noted (_on_interrupt)
+        except KeyboardInterrupt as exc:
+            interrupts.holding = True   # a further one is only noted (_on_interrupt)
             # the rows so far, or the finished run if the interrupt came after it (and
             # perhaps stopped its write: atomic, so written again)
             kept = result if result is not None else kept_result(exc)
@@ -759,22 +760,26 @@ class Terminated(KeyboardInterrupt):
 
 #: the interrupts (SIGINT, SIGTERM) the running command has received, in order
 _received: list[int] = []
+#: those of them only noted (while an interrupted run writes its rows)
+_noted: list[int] = []
 
 
 def _on_interrupt(signum, frame, main_pid: int) -> None:
-    """Ctrl-C and SIGTERM: the first raises (KeyboardInterrupt, :class:`Terminated`) and the
-    command unwinds: it stops its peers and writes what it did. A second is only noted, with a
-    one-line notice: raised, it could land anywhere in that unwinding (there is always a first
-    instruction of a handler where it can), and lose the rows being written. A third exits at
-    once (exit 130 or 143; finished results are written atomically, so they are kept)."""
+    """Ctrl-C and SIGTERM raise (KeyboardInterrupt, :class:`Terminated`) and the command
+    unwinds: it stops its peers and writes what it did. Once an interrupted run is gathering
+    and writing its rows (:data:`orchestrator.interrupts.holding`), a further one is only
+    noted, with a one-line notice: raised, it could land in the first instruction of a handler
+    and lose that write. The next one after that exits at once (exit 130 or 143; finished
+    results are written atomically, so they are kept)."""
     if os.getpid() != main_pid:   # a forked worker: die as before, its parent cleans up
         signal.signal(signum, signal.SIG_DFL)
         os.kill(os.getpid(), signum)
         return
     _received.append(signum)
-    if len(_received) == 1:
+    if not interrupts.holding:
         raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
-    if len(_received) == 2:
+    _noted.append(signum)
+    if len(_noted) == 1:
         os.write(2, b"interrupted again: finishing what is being written "
                     b"(once more exits now)\n")
         return
@@ -790,7 +795,6 @@ def _on_unraisable(info, previous) -> None:
     global _swallowed
     if isinstance(info.exc_value, KeyboardInterrupt):
         _swallowed = signal.SIGTERM if isinstance(info.exc_value, Terminated) else signal.SIGINT
-        _received.clear()   # it did not raise: the signal sent again raises
         threading.Timer(0.01, os.kill, (os.getpid(), _swallowed)).start()
         return
     previous(info)
@@ -817,6 +821,8 @@ def main(argv: list[str] | None = None) -> int:
     if threading.current_thread() is not threading.main_thread():   # no signals there
         return _dispatch_and_report(args)
     _received.clear()
+    _noted.clear()
+    interrupts.holding = False
     on_interrupt = functools.partial(_on_interrupt, main_pid=os.getpid())
     previous = {sig: signal.signal(sig, on_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     hook = sys.unraisablehook

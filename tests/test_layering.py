@@ -22,8 +22,9 @@ ALLOWED = {
     # compiled: the numba decorators of the compiled laws (numba and the stdlib only)
     "physics": {"compiled"},
     # frames: RunResult's optional table views; peers.protocol: the coupling wire format;
-    # children: the owned process of a peer (stdlib only)
-    "cosim": {"physics", "compiled", "errors", "frames", "peers.protocol", "children"},
+    # children: the owned process of a peer (stdlib only); interrupts: one flag, no imports
+    "cosim": {"physics", "compiled", "errors", "frames", "peers.protocol", "children",
+              "interrupts"},
 }
 
 

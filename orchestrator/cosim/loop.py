@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import interrupts
 from .backends import Backend
 from .history import (  # noqa: F401  (CHANNELS, ROW_WIDTH, history_row: re-exported)
     CHANNELS,
@@ -321,6 +322,7 @@ def run(integrator: ChainIntegrator, backend: Backend | CoupledBackend, time: Ti
     except (BackendError, ChatterError) as exc:
         failure = str(exc)
     except KeyboardInterrupt as exc:   # Ctrl-C, SIGTERM: the rows so far go with it
+        interrupts.holding = True   # a further one is noted from here on (in the CLI)
         interrupt = exc
         try:
             kept = _interrupted(rec, st, nonconv, name)

@@ -7,8 +7,9 @@ traceback is printed and no process is left behind.
 
 The placement uses a trace function started by the first interrupt (so the run itself is not
 traced); it raises the signal with ``signal.raise_signal``, which Python handles at its next
-check, as it handles a Ctrl-C from the terminal. The second is noted (a one-line notice), not
-raised: raised, it could land in the first instruction of any handler."""
+check, as it handles a Ctrl-C from the terminal. Once the rows are being gathered the second is
+noted (a one-line notice), not raised: raised, it could land in the first instruction of any
+handler; before that it is raised, and the run's own handler catches it."""
 
 from __future__ import annotations
 
@@ -64,15 +65,19 @@ sys.argv = ["foldwing", "run", spec, "--out", "r.h5"]
 cli.console()
 """
 
-#: (function, n-th line executed in it after the first Ctrl-C)
-PLACES = [("_interrupted", 1), ("finalize", 1), ("finalize", 6), ("stop", 2),
-          ("wait_owned", 3), ("end_session", 1), ("kept_result", 1), ("keep", 1),
-          ("write_run", 3), ("atomic_h5", 2), ("_command", 4), ("_leave_after_interrupt", 1)]
+#: (function, n-th line executed in it after the first Ctrl-C, whether the second is only
+#: noted there: it is from the moment the rows are gathered, and raised before, while the
+#: peer is stopped, where the run's own handler still catches it)
+PLACES = [("finalize", 1, False), ("finalize", 6, False), ("stop", 2, False),
+          ("wait_owned", 3, False), ("end_session", 1, False), ("_interrupted", 1, True),
+          ("kept_result", 1, True), ("keep", 1, True), ("write_run", 3, True),
+          ("atomic_h5", 2, True), ("_command", 4, True), ("_leave_after_interrupt", 1, True)]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("target, nth", PLACES)
-def test_a_second_ctrl_c_anywhere_in_the_unwinding_keeps_the_rows(tmp_path, target, nth):
+@pytest.mark.parametrize("target, nth, noted", PLACES)
+def test_a_second_ctrl_c_anywhere_in_the_unwinding_keeps_the_rows(tmp_path, target, nth,
+                                                                  noted):
     word = f"again-{uuid.uuid4().hex}"
     command = wrapped_peer(tmp_path, word, delay=0.0)
     spec = spec_file(tmp_path, command, backend={"kind": "external", "timeout": 60.0,
@@ -83,7 +88,8 @@ def test_a_second_ctrl_c_anywhere_in_the_unwinding_keeps_the_rows(tmp_path, targ
                        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
     assert "second Ctrl-C at" in r.stderr, f"{target} did not run {nth} lines: {r.stderr}"
     assert r.returncode == 130, r.stderr
-    assert "interrupted again: finishing what is being written" in r.stderr, r.stderr
+    assert ("interrupted again: finishing what is being written" in r.stderr) == noted, \
+        r.stderr
     assert "Traceback" not in r.stderr and "Exception ignored" not in r.stderr, r.stderr
     with h5py.File(tmp_path / "r.h5", "r") as f:
         (g,) = f["cases"].values()
