@@ -439,8 +439,9 @@ def test_figures_drawn_in_worker_processes_equal_those_drawn_here(small_study, t
     parallel = build_report(small_study, tmp_path / "two", workers=2)
     assert [f.name for f in serial] == [f.name for f in parallel]
     assert sum(f.suffix == ".png" for f in serial) >= 4
+    stamp = re.compile(rb"\d{4}-\d\d-\d\d \d\d:\d\d UTC")   # when the page was made
     for a, b in zip(serial, parallel):
-        assert a.read_bytes() == b.read_bytes(), a.name
+        assert stamp.sub(b"", a.read_bytes()) == stamp.sub(b"", b.read_bytes()), a.name
 
 
 @pytest.mark.slow
