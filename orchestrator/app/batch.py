@@ -77,16 +77,8 @@ def run_batch(specs: Iterable[CaseSpec | str | Path], *, memory_limit: int = MEM
     for i, spec in enumerate(specs):
         groups.setdefault(batch_key(spec), []).append(i)
     results: list[RunResult | None] = [None] * len(specs)
-    names: dict[int, str] = {}
-
-    def lanes_of(idx: list[int]):
-        for i in idx:  # built as the chunks take them, before their results come back
-            lane = lane_of(specs[i])
-            names[i] = lane.backend.name
-            yield lane
-
     for idx in groups.values():
-        for i, result in zip(idx, run_lanes(lanes_of(idx), memory_limit=memory_limit)):
-            result.meta["backend"] = names.pop(i)   # as run_case names it
+        lanes = (lane_of(specs[i]) for i in idx)   # built as the chunks take them
+        for i, result in zip(idx, run_lanes(lanes, memory_limit=memory_limit)):
             results[i] = result
     return results

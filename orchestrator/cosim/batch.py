@@ -186,7 +186,8 @@ class _Chunk:
                 continue
             yield RunResult(arrays=self.history.arrays(k),
                             events=list(self.events[k]), outcome=self.outcome[k],
-                            arrival=(float(self.arrival[0, k]), float(self.arrival[1, k])))
+                            arrival=(float(self.arrival[0, k]), float(self.arrival[1, k])),
+                            meta={"backend": self.lanes[k].backend.name})   # as loop.run
 
 
 def _run_chunk(lanes: list[Lane], record: bool) -> _Chunk:
