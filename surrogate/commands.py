@@ -13,6 +13,7 @@ import numpy as np
 import yaml
 
 from orchestrator.errors import SpecError
+from orchestrator.io.safe_yaml import dump_yaml
 
 from .build import DEFAULT_COUNTS
 
@@ -190,7 +191,7 @@ def calibrate_command(args) -> int:
     header += ["# " + line for line in cal.summary_lines()]
     header += ["# The case below is the first fit case with the calibrated backend: edit mode,",
                "# airspeed and drive, or use it as the `base` of other case files."]
-    text = "\n".join(header) + "\n" + yaml.safe_dump(data, sort_keys=False)
+    text = "\n".join(header) + "\n" + dump_yaml(data)
     _check_spec_text(text, out)
     tmp = out.with_name(f".{out.name}.tmp")
     tmp.write_text(text)

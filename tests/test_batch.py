@@ -407,6 +407,31 @@ def test_run_batch_keeps_the_order_groups_by_wing_and_writes_the_same_hdf5(tmp_p
                 assert _scales(gs[k]) == _scales(gb[k]), k
 
 
+
+def test_panel_lanes_of_different_wings_share_a_batch_and_are_the_scalar_runs(contacts):
+    """Panel cases whose chords, masses and modes differ have one batch key (the lattice, not
+    the planform, is shared) and run as one batch of several wing models; each lane is its
+    scalar run. A surrogate case keeps its planform in the key (its table is one wing's)."""
+    from orchestrator.app.batch import batch_key
+    from orchestrator.cosim.lane_backends import lane_backend
+
+    specs = []
+    for i, (chord, mode) in enumerate([(0.2, "synchronous"), (0.25, "nonfixed-first"),
+                                       (0.2, "fixed-first"), (0.225, "synchronous")]):
+        specs.append(paper_spec(name=f"w{i}", mode=mode, airspeed=20.0 + 10 * i,
+                                wing={"planform": {"root_chord": chord, "tip_chord": chord}},
+                                plate={"mass": 0.3 + 0.1 * i}))
+    assert len({batch_key(s) for s in specs}) == 1
+    evaluator = lane_backend([lane.backend for lane in lanes_of(specs)])
+    assert len(evaluator.kernels) == 3       # the two 0.2 m wings share their model
+    for spec, got in zip(specs, fw.run_batch(specs)):
+        assert_same_run(scalar_run(spec), got)
+    surrogate = [paper_spec(backend={"kind": "surrogate", "file": "table.h5"},
+                            wing={"planform": {"root_chord": c, "tip_chord": c}})
+                 for c in (0.2, 0.25)]
+    assert batch_key(surrogate[0]) != batch_key(surrogate[1])
+
+
 _SCALE_ATTRS = {"DIMENSION_LIST", "REFERENCE_LIST", "CLASS", "NAME"}
 
 

@@ -80,3 +80,21 @@ def test_a_field_added_later_keeps_old_case_ids_at_its_default():
         assert spec.case_id != ids
     finally:
         spec_module.MODEL_GENERATION += 1
+
+
+def test_stored_spec_yaml_is_what_pyyaml_safe_dump_writes_and_reads_back():
+    """``dump_yaml`` (libyaml's emitter) against PyYAML's pure-Python ``safe_dump``: the same
+    text for every paper case, sampled uncertain cases (floats of every length) and strings
+    the YAML 1.1 and 1.2 schemas read differently; each reads back as the same spec."""
+    from orchestrator.io.safe_yaml import dump_yaml, load_yaml_text
+    from orchestrator.uq.design import load_design
+
+    specs = [load_case(p) for p in sorted(PAPER_DIR.glob("*_[0-9]*.yaml"))]
+    specs += load_design(PAPER_DIR / "uncertain.yaml", samples=2).all_cases[::9]
+    for spec in specs:
+        text = spec.to_yaml()
+        assert text == yaml.safe_dump(spec.data(), sort_keys=False)
+        assert validate_case(load_yaml_text(text, "t"), "t").case_id == spec.case_id
+    odd = {"yes": "yes", "on": ["on", "n", "1:30", "2026-12-24", "1e-3", "~", "", "é ü"],
+           "nested": {"x": 1.0000000000000002, "big": 1e300, "tiny": 5e-324}}
+    assert dump_yaml(odd) == yaml.safe_dump(odd, sort_keys=False)

@@ -1,10 +1,11 @@
 """Run many cases as batches: cases that share a wing advance together (``run_batch``).
 
 Cases are grouped by :func:`batch_key` (what the lanes of one batch must share: the backend and
-its lattice or table, the wing geometry the backend sees, the joint axes, dt and sub-steps, the
-dynamics model); each group runs as one batch (:mod:`orchestrator.cosim.batch`), so the result
-of every case is that of :func:`orchestrator.run_case` (to the aero kernels' round-off, ~1e-15
-relative) in a fraction of the time. Implicit coupling runs case by case (the scalar loop).
+its lattice or table, the wing geometry a surrogate table was made for, the joint axes, dt and
+sub-steps, the dynamics model); each group runs as one batch (:mod:`orchestrator.cosim.batch`),
+so the result of every case is that of :func:`orchestrator.run_case` (to the aero kernels'
+round-off, ~1e-15 relative) in a fraction of the time. Implicit coupling runs case by case
+(the scalar loop).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from ..cosim.batch import MEMORY_LIMIT, Lane, run_lanes
 from ..cosim.loop import RunResult
-from ..io.backend_registry import lane_fields
+from ..io.backend_registry import lane_fields, wing_per_lane
 from ..io.build import setup_of
 from ..io.spec import CaseSpec, load_case
 
@@ -23,15 +24,16 @@ from ..io.spec import CaseSpec, load_case
 def batch_key(spec: CaseSpec) -> str:
     """Cases with the same key run in one batch: same backend (its lattice, cd90, added mass,
     surrogate file; the kind's ``lane_fields``, e.g. analytic constants, may differ), wing
-    planform and stowed attitude, joint axes and points, dt, sub-steps, dynamics model (and
-    mode, for the paper's equations) and coupling scheme. Drives, joint stops and losses,
-    mode, airspeed, air, gravity, masses and times may differ between the lanes."""
+    planform (unless the kind's ``wing_per_lane``, e.g. the panel model's) and stowed attitude,
+    joint axes and points, dt, sub-steps, dynamics model (and mode, for the paper's equations)
+    and coupling scheme. Drives, joint stops and losses, mode, airspeed, air, gravity, masses
+    and times may differ between the lanes."""
     d = spec.model_dump(mode="json")
-    backend = {k: v for k, v in d["backend"].items()
-               if k not in lane_fields(d["backend"]["kind"])}
+    kind = d["backend"]["kind"]
+    backend = {k: v for k, v in d["backend"].items() if k not in lane_fields(kind)}
     shared = {
         "backend": backend,
-        "planform": d["wing"]["planform"],
+        "planform": None if wing_per_lane(kind) else d["wing"]["planform"],
         "stowed_attitude": d["wing"]["stowed_attitude"],
         "axes": [[d["joints"][a]["axis"], d["joints"][a]["point"]] for a in ("axis1", "axis2")],
         "dt": d["time"]["dt"],

@@ -6,7 +6,9 @@ hundred runs, ~10 s a case on the panel backend). Here only the rays ``(T1, T2) 
 directions ``d`` (max component 1: ``max(T1, T2) = T`` on each) are searched, all at once as
 one batch (:func:`orchestrator.app.outcomes.deploy_outcomes`): ``lanes + 1`` torques from 0 to
 the cap on every ray, then the first change from failing to deploying is narrowed by k-section
-(``lanes`` runs a ray per round) to ``tol``. The smallest deploying T over the rays is an upper
+to ``tol`` (in as many rounds as ``lanes`` runs a ray per round would take, with the fewest
+runs that do it: from a grid step of 6.25 N*m to 0.2 N*m, two rounds of 5 runs a ray instead
+of 16). The smallest deploying T over the rays is an upper
 bound of the paper's T* (exact when its minimum lies on a ray: the paper's Table 3 minima lie
 on T2 = 0 or near T1 = T2, which are rays here). More torque can fail (synchronous mode):
 the first deploying grid point of each ray is bracketed, not the last failing one.
@@ -44,6 +46,14 @@ class RayMinimum:
     tol: float
 
 
+def _points_per_round(ratio: float, lanes: int) -> int:
+    """Interior points per ray of a k-section round for a bracket ``ratio`` times the
+    tolerance: the fewest that close it in as many rounds as ``lanes`` points would (each
+    round divides the bracket by points + 1), so a round runs no more lanes than it needs."""
+    rounds = max(1, math.ceil(math.log(ratio) / math.log(lanes + 1) - 1e-12))
+    return max(1, min(lanes, math.ceil(ratio ** (1.0 / rounds) - 1e-12) - 1))
+
+
 def ray_minimum(spec: CaseSpec, cap: float = 100.0, tol: float = 0.2, lanes: int = 16,
                 rays=RAYS, outcomes=deploy_outcomes) -> RayMinimum:
     """The smallest max(T1, T2) [N*m] deploying ``spec`` by t_max along ``rays`` (see the
@@ -74,13 +84,14 @@ def ray_minimum(spec: CaseSpec, cap: float = 100.0, tol: float = 0.2, lanes: int
         if not open_.any():
             break
         idx = np.flatnonzero(open_)
-        x = np.array([np.linspace(lo[r], hi[r], lanes + 2)[1:-1] for r in idx])
+        k = _points_per_round(float(np.max(hi[idx] - lo[idx])) / tol, lanes)
+        x = np.array([np.linspace(lo[r], hi[r], k + 2)[1:-1] for r in idx])
         g = ok(x, idx)
         runs += x.size
         for row, r in enumerate(idx):
-            k = int(np.argmax(g[row])) if g[row].any() else lanes
-            hi[r] = x[row, k] if k < lanes else hi[r]
-            lo[r] = x[row, k - 1] if k > 0 else lo[r]
+            j = int(np.argmax(g[row])) if g[row].any() else k
+            hi[r] = x[row, j] if j < k else hi[r]
+            lo[r] = x[row, j - 1] if j > 0 else lo[r]
     if not np.isfinite(hi).any():
         return RayMinimum(math.nan, (math.nan, math.nan), hi, runs, tol)
     best = int(np.nanargmin(hi))

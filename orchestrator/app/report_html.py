@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from .. import __version__
+from ..io.safe_yaml import dump_yaml
 from ..io.untrusted import replaced_atomically
 from .report_summary import _law, answer, status_flag
 from .separated_laws import committed_error_tables
@@ -255,7 +255,7 @@ def render_index(out: Path, files: list[Path], results, *, rows: list[dict],
         revision=git_revision(), results_name=results.path.name,
         results_version=str(attrs.get("tool_version", "")),
         results_created=str(attrs.get("created", "")), study=str(attrs.get("study", "")),
-        specs=[(c.name, c.mode, c.airspeed, yaml.safe_dump(c.spec, sort_keys=False))
+        specs=[(c.name, c.mode, c.airspeed, dump_yaml(c.spec))
                for c in cases if c.spec],
         table3=build_table(TABLE3_HTML_COLUMNS, rows) if rows else None,
         statuses=[(r["mode"], r["airspeed"], r["status"]) for r in rows],

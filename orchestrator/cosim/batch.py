@@ -2,9 +2,9 @@
 
 A batch is a sequence of :class:`Lane` (what :func:`orchestrator.cosim.loop.run` takes for one
 case). Lanes share the coupling step dt, the dynamics sub-steps and the backend kind (and, for
-the panel and surrogate backends, the wing and its lattice or table); they may differ in
-anything else: drive laws and torques, joint stops, damping and friction, mode, airspeed, air,
-gravity, mass properties, t_end, the initial state.
+the panel backend, the lattice; for the surrogate, the wing and its table); they may differ in
+anything else, the panel's wing planform included: drive laws and torques, joint stops,
+damping and friction, mode, airspeed, air, gravity, mass properties, t_end, the initial state.
 
 Every coupling step, with explicit coupling (the hinge moments of t_n held over the step):
 

@@ -14,7 +14,8 @@ are nan and the other columns are unaffected.
 
 * ``vacuum``: zeros; ``analytic``: the spring-damper formula on arrays (per-lane constants);
 * ``panel``: :class:`~orchestrator.cosim.panel_batch.BatchHingeMoments` (the panel model's
-  compiled batch kernel), lanes grouped by air (density, viscosity), airspeed per lane;
+  compiled batch kernel), lanes grouped by wing model, chain and air (density, viscosity),
+  airspeed per lane;
 * a backend class of its own (a plugin such as ``surrogate``) with a ``lane_evaluator(backends)``
   class method: what that returns (an object with ``name``, ``needs_acceleration`` and
   ``moments``);
@@ -36,6 +37,7 @@ import numpy as np
 from .backends import AnalyticBackend, Backend, VacuumBackend, spring_damper
 from .panel_backend import PanelBackend
 from .panel_batch import BatchHingeMoments
+from .panel_kernel import chain_constants
 
 
 def lane_backend(backends: Sequence[Backend]):
@@ -93,25 +95,26 @@ def _isolated(evaluate: Callable, n: int) -> tuple[np.ndarray, dict[int, str]]:
 
 
 class _Panel:
+    """Panel lanes, one compiled call per wing and air: lanes that share a wing model (its
+    planform and lattice), chain constants and air (density, viscosity) share one kernel; the
+    airspeed is per lane."""
+
     name = "panel"
     needs_acceleration = False
 
     def __init__(self, backends):
-        first = backends[0]
-        c0 = first.chain
+        keys: dict[tuple, int] = {}
+        firsts: list[PanelBackend] = []
+        group = []
         for b in backends:
-            c = b.chain
-            if b.model is not first.model or not all(
-                    np.array_equal(getattr(c, f), getattr(c0, f))
-                    for f in ("a1_p", "a2_b", "d_p", "R0")):
-                raise ValueError("panel lanes of one batch need the same wing and lattice")
+            key = (id(b.model), chain_constants(b.chain).tobytes(), b.rho, b.mu)
+            if key not in keys:
+                keys[key] = len(firsts)
+                firsts.append(b)
+            group.append(keys[key])
+        self.group = np.array(group)
         self.airspeed = np.array([-b.v_air_b[0] for b in backends])
-        keys: dict[tuple[float, float], int] = {}
-        self.group = np.array([keys.setdefault((b.rho, b.mu), len(keys)) for b in backends])
-        firsts = {}
-        for b, g in zip(backends, self.group):
-            firsts.setdefault(int(g), b)
-        self.kernels = [BatchHingeMoments(firsts[g]) for g in range(len(keys))]
+        self.kernels = [BatchHingeMoments(b) for b in firsts]
 
     def moments(self, lanes, t, Y, acc):
         q, qd, V = Y[:2].T, Y[2:4].T, self.airspeed[lanes]

@@ -10,7 +10,8 @@ the command line and the spec reference's backend row are all derived from it.
 A spec model may carry traits the rest of the tool reads through this module, so that a
 kind costs one entry in one place: ``RETRY_FAILED_RUNS`` (a resumed sweep reruns its failed
 cases), ``DESCRIPTION`` (what it computes, for reports), ``PATH_FIELDS`` (file paths relative
-to the spec's folder) and ``LANE_FIELDS`` (fields that may differ between the lanes of a batch).
+to the spec's folder), ``LANE_FIELDS`` (fields that may differ between the lanes of a batch) and
+``WING_PER_LANE`` (the lanes of a batch may each have their own wing planform).
 
 The built-in kinds register here; other packages register theirs through the entry point
 group ``foldwing.backends`` (name: the kind; value: a callable returning ``(SpecModel,
@@ -79,6 +80,13 @@ def lane_fields(kind: str) -> tuple[str, ...]:
     """The fields of ``backend:`` that may differ between the lanes of one batch (its spec
     model's ``LANE_FIELDS``; none by default: the lanes of a batch share one backend)."""
     return tuple(getattr(BACKENDS.get(kind, (None,))[0], "LANE_FIELDS", ()))
+
+
+def wing_per_lane(kind: str) -> bool:
+    """Whether the lanes of one batch of backend ``kind`` may each have their own wing planform
+    (its spec model's ``WING_PER_LANE``; default False: a backend built for one wing, such as
+    a surrogate table, needs the same wing in every lane)."""
+    return bool(getattr(BACKENDS.get(kind, (None,))[0], "WING_PER_LANE", False))
 
 
 def _vacuum(spec, chain):

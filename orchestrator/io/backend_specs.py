@@ -24,6 +24,7 @@ Wait = Annotated[float, Field(gt=0, le=86400)]   # [s] a timeout
 
 class VacuumBackendSpec(_Strict):
     DESCRIPTION: ClassVar[str] = "no aerodynamic loads (vacuum backend: verification only)"
+    WING_PER_LANE: ClassVar[bool] = True
 
     kind: Literal["vacuum"]
 
@@ -33,6 +34,7 @@ class AnalyticBackendSpec(_Strict):
 
     DESCRIPTION: ClassVar[str] = "an analytic spring-damper hinge moment (verification only)"
     LANE_FIELDS: ClassVar[tuple[str, ...]] = ("stiffness", "damping", "neutral_deg")
+    WING_PER_LANE: ClassVar[bool] = True
 
     kind: Literal["analytic"]
     stiffness: tuple[Annotated[float, Field(ge=0, le=1e6)],
@@ -52,6 +54,8 @@ class PanelBackendSpec(_Strict):
     DESCRIPTION: ClassVar[str] = (
         "the built-in quasi-steady panel model (vortex lattice blended with post-stall "
         "flat-plate strips; no wake memory, no dynamic stall)")
+    #: the batch evaluator runs each wing's lanes through that wing's model
+    WING_PER_LANE: ClassVar[bool] = True
 
     kind: Literal["panel"] = "panel"
     n_chord: Annotated[int, Field(ge=0, le=64)] = 0

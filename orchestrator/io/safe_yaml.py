@@ -204,6 +204,19 @@ def load_yaml_text(text: str, source: str) -> dict:
     return data
 
 
+try:  # libyaml's emitter: the same text as yaml.safe_dump (its representer), ~4x faster
+    _Dumper = yaml.CSafeDumper
+except AttributeError:  # pragma: no cover - PyYAML without libyaml
+    _Dumper = yaml.SafeDumper
+
+
+def dump_yaml(data) -> str:
+    """Plain data (mappings in their own order) as block YAML, as ``yaml.safe_dump(data,
+    sort_keys=False)`` writes it (a results file stores a spec per case, so this is on the
+    path of every stored run)."""
+    return yaml.dump(data, Dumper=_Dumper, sort_keys=False)
+
+
 def load_yaml_file(path: str | Path) -> dict:
     """Read and parse a YAML spec file (a regular file, size cap checked before reading)."""
     text = read_regular_text(path, MAX_SPEC_BYTES, strict=True)

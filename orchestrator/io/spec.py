@@ -64,7 +64,7 @@ from .model_specs import (  # noqa: F401  (re-exported: part of orchestrator.io.
     TimeSpec,
     Wing,
 )
-from .safe_yaml import load_yaml_file
+from .safe_yaml import dump_yaml, load_yaml_file
 from .solver_specs import (  # noqa: F401  (re-exported: part of orchestrator.io.spec)
     TUI_WORDS,
     FluentSpec,
@@ -206,9 +206,7 @@ class CaseSpec(_Strict):
         return CaseSpec.model_validate(data)
 
     def to_yaml(self) -> str:
-        import yaml
-
-        return yaml.safe_dump(self.data(), sort_keys=False)
+        return dump_yaml(self.data())
 
     def resolved(self) -> dict:
         """The values a run uses, every default explicit: inertia tensors in kg*m^2 (all six
@@ -241,9 +239,7 @@ class CaseSpec(_Strict):
 
     def resolved_yaml(self) -> str:
         """:meth:`resolved` as YAML, in the order of the spec reference."""
-        import yaml
-
-        return yaml.safe_dump(self.resolved(), sort_keys=False)
+        return dump_yaml(self.resolved())
 
     def replace(self, **changes) -> CaseSpec:
         """This case with fields changed by dotted path, validated like a spec file, and

@@ -65,6 +65,23 @@ def test_runs_counted(cap):
     assert res.runs == len(RAYS) * 17 + open_rays * 16
 
 
+def test_a_bracket_is_closed_in_the_fewest_rounds_with_the_fewest_runs():
+    """From the grid step 100 / 16 = 6.25 N*m to 0.2 N*m: 16 points a round would take two
+    rounds (17^2 >= 31.25); two rounds of 5 points (6^2 = 36 >= 31.25) do it with 10 runs a
+    ray instead of 32, and 4 points (25) would not. The answer stays within tol of the
+    two-stage formula."""
+    spec = vacuum_case("nonfixed-first", 1.0, 1.0, gravity=0.0)
+    I1, I2 = inertias(spec)
+    res = ray_minimum(spec, cap=100.0, tol=0.2)
+    open_rays = int(np.isfinite(res.per_ray).sum())
+    assert open_rays == 3 and res.runs == len(RAYS) * 17 + open_rays * 2 * 5
+    for (d1, d2), got in zip(RAYS, res.per_ray):
+        if d1 and d2:
+            exact = 2 * math.pi / 2 * (math.sqrt(I1 / d1) + math.sqrt(I2 / d2)) ** 2 \
+                / spec.time.t_max ** 2
+            assert exact - 1e-4 <= got <= exact + 0.2 + 1e-4
+
+
 def test_samples_searched_together_equal_the_samples_one_by_one(monkeypatch):
     """``mintorque_group_task`` (the samples' ray rounds in shared batches, the runs at their
     minima in one batch) against ``mintorque_task`` per sample: the same minima, pairs, run
@@ -80,9 +97,9 @@ def test_samples_searched_together_equal_the_samples_one_by_one(monkeypatch):
     real = shared_batches.lane_outcomes
     monkeypatch.setattr(shared_batches, "lane_outcomes",
                         lambda lanes: calls.append(1) or real(lanes))
-    group = mintorque_group_task(jsons, "rays", cap=20.0, tol=0.3)
+    group = mintorque_group_task(jsons, "rays", cap=20.0, tol=0.02)
     shared_calls = len(calls)
-    alone = [mintorque_task(j, "rays", cap=20.0, tol=0.3) for j in jsons]
+    alone = [mintorque_task(j, "rays", cap=20.0, tol=0.02) for j in jsons]
     rounds = [len(calls) - shared_calls]
     assert shared_calls < rounds[0] and shared_calls >= rounds[0] / len(specs)
     mins = set()
