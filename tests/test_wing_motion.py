@@ -93,3 +93,35 @@ def test_compiled_frames_and_projection_equal_the_numpy_chain_to_round_off():
     M_b = np.einsum("nij,nj->ni", R_W, loads[:, 3:])
     ref = np.column_stack(joint_moments(F_b, M_b, a1_b, r_p1, chain.a2_b))
     assert np.allclose(out, ref, rtol=0, atol=1e-12) and np.abs(ref).max() > 10.0
+
+
+def test_one_grouped_call_of_several_wings_equals_each_wing_alone_bit_for_bit():
+    """``grouped_hinge_moments`` (what a batch of panel lanes calls once per step) on states
+    of three wings (other chords, another joint point, another air) interleaved at random:
+    each state's moments are bit for bit those of its own wing's evaluator, and the scalar
+    backend's to round-off."""
+    from orchestrator.cosim import panel_kernel
+    from orchestrator.cosim.panel_batch import stacked_arguments
+
+    specs = [paper_spec(), paper_spec(wing={"planform": {"root_chord": 0.2, "tip_chord": 0.2}}),
+             paper_spec(air={"density": 0.9}, wing={"planform": {"root_chord": 0.24,
+                                                                 "tip_chord": 0.24}})]
+    backends = [PanelBackend.from_spec(s, chain_of(s)) for s in specs]
+    evaluators = [BatchHingeMoments(b) for b in backends]
+    rng = np.random.default_rng(7)
+    n = 60
+    q = rng.uniform(-0.3, 3.5, (n, 2))
+    qd = rng.uniform(-20.0, 20.0, (n, 2))
+    V = rng.uniform(5.0, 50.0, n)
+    wing = rng.integers(0, len(specs), n)
+    got = np.empty((n, 2))
+    panel_kernel.grouped_hinge_moments(q, qd, V, wing, *stacked_arguments(evaluators), got)
+    for g, (e, b) in enumerate(zip(evaluators, backends)):
+        rows = np.flatnonzero(wing == g)
+        assert len(rows) > 5
+        assert np.array_equal(got[rows], e(q[rows], qd[rows], V[rows]))
+        for i in rows[:4]:
+            b.v_air_b = np.array([-V[i], 0.0, 0.0])
+            ref = b.hinge_moments(0.0, tuple(q[i]), tuple(qd[i]), (0.0, 0.0))
+            assert np.allclose(got[i], ref[:2], rtol=1e-12, atol=1e-12)
+    assert len({e.arguments[3].tobytes() for e in evaluators}) == 3   # three wings' forms

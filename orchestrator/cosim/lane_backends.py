@@ -36,8 +36,8 @@ import numpy as np
 
 from .backends import AnalyticBackend, Backend, VacuumBackend, spring_damper
 from .panel_backend import PanelBackend
-from .panel_batch import BatchHingeMoments
-from .panel_kernel import chain_constants
+from .panel_batch import BatchHingeMoments, stacked_arguments
+from .panel_kernel import chain_constants, grouped_hinge_moments
 
 
 def lane_backend(backends: Sequence[Backend]):
@@ -95,9 +95,9 @@ def _isolated(evaluate: Callable, n: int) -> tuple[np.ndarray, dict[int, str]]:
 
 
 class _Panel:
-    """Panel lanes, one compiled call per wing and air: lanes that share a wing model (its
-    planform and lattice), chain constants and air (density, viscosity) share one kernel; the
-    airspeed is per lane."""
+    """Panel lanes in one compiled call per step (``panel_kernel.grouped_hinge_moments``):
+    lanes that share a wing model (its planform and lattice), chain constants and air
+    (density, viscosity) share a wing index; the airspeed is per lane."""
 
     name = "panel"
     needs_acceleration = False
@@ -105,32 +105,28 @@ class _Panel:
     def __init__(self, backends):
         keys: dict[tuple, int] = {}
         firsts: list[PanelBackend] = []
-        group = []
+        wing = []
         for b in backends:
             key = (id(b.model), chain_constants(b.chain).tobytes(), b.rho, b.mu)
             if key not in keys:
                 keys[key] = len(firsts)
                 firsts.append(b)
-            group.append(keys[key])
-        self.group = np.array(group)
+            wing.append(keys[key])
+        self.wing = np.array(wing, dtype=np.int64)
         self.airspeed = np.array([-b.v_air_b[0] for b in backends])
         self.kernels = [BatchHingeMoments(b) for b in firsts]
+        self._arguments = stacked_arguments(self.kernels)
 
     def moments(self, lanes, t, Y, acc):
-        q, qd, V = Y[:2].T, Y[2:4].T, self.airspeed[lanes]
-        if len(self.kernels) == 1:
-            kernel = self.kernels[0]
-            return _isolated(lambda c: kernel(q[c], qd[c], V[c]), len(lanes))
-        Q, errors = np.empty((2, len(lanes))), {}
-        groups = self.group[lanes]
-        for g, kernel in enumerate(self.kernels):
-            cols = np.flatnonzero(groups == g)
-            if len(cols):
-                Qg, eg = _isolated(lambda c, cols=cols, kernel=kernel: kernel(
-                    q[cols[c]], qd[cols[c]], V[cols[c]]), len(cols))
-                Q[:, cols] = Qg
-                errors.update({int(cols[c]): e for c, e in eg.items()})
-        return Q, errors
+        q, qd = Y[:2].T, Y[2:4].T
+        V, wing = self.airspeed[lanes], self.wing[lanes]
+
+        def evaluate(c):
+            out = np.empty((len(c), 2))
+            grouped_hinge_moments(q[c], qd[c], V[c], wing[c], *self._arguments, out)
+            return out
+
+        return _isolated(evaluate, len(lanes))
 
 
 class _PerLane:

@@ -41,6 +41,9 @@ class BatchHingeMoments:
         self._kin = chain_constants(self.chain)
         self._model_arrays = self.model.form_arrays
         self._blend_arrays = self.model.blend_arrays
+        #: what ``panel_kernel.hinge_moments`` takes between the states and ``out``
+        self.arguments = (self._kin, *self._model_arrays, float(self.rho), float(self.mu),
+                          *self._blend_arrays)
 
     def wing_flow(self, q: np.ndarray, qd: np.ndarray, airspeed: np.ndarray):
         """(v_air_w, omega_w, R_W, a1_b, r_p1) for (n,2) q, qd and (n,) airspeed (see
@@ -67,9 +70,7 @@ class BatchHingeMoments:
         if not cp_shift_part:
             for s in range(0, n, CHUNK):
                 sl = slice(s, min(s + CHUNK, n))
-                panel_kernel.hinge_moments(q[sl], qd[sl], V[sl], self._kin,
-                                           *self._model_arrays, float(self.rho),
-                                           float(self.mu), *self._blend_arrays, out[sl])
+                panel_kernel.hinge_moments(q[sl], qd[sl], V[sl], *self.arguments, out[sl])
             return out
         cp = np.empty((n, 2))
         chord = self.model.geometry.chord
@@ -84,6 +85,24 @@ class BatchHingeMoments:
             shift[:, 5] = -np.einsum("nj,j->n", st.force[..., 1], chord)
             panel_kernel.project(shift, R_W, a1_b, r_p1, a2_b, cp[sl])
         return out, cp
+
+
+#: the positions in ``BatchHingeMoments.arguments`` of the lattice's index arrays, which the
+#: wings of one grouped call share
+_SHARED = (1, 2)
+
+
+def stacked_arguments(evaluators) -> tuple:
+    """What ``panel_kernel.grouped_hinge_moments`` takes between ``wing`` and ``out`` for the
+    wings of ``evaluators`` (one per wing index, on one lattice): each argument of
+    :attr:`BatchHingeMoments.arguments` stacked along a leading wing axis, the lattice's
+    index arrays once."""
+    first = evaluators[0].arguments
+    for e in evaluators:
+        if not all(np.array_equal(e.arguments[k], first[k]) for k in _SHARED):
+            raise ValueError("panel lanes of one batch need one lattice")
+    return tuple(first[k] if k in _SHARED else np.ascontiguousarray(
+        np.stack([np.asarray(e.arguments[k]) for e in evaluators])) for k in range(len(first)))
 
 
 def _states(q, qd, airspeed) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -77,6 +77,40 @@ def hinge_moments(q, qd, airspeed, kin, rows, cols, umid_t, qt, qt_fwd, chord, s
     project(totals, R_W, a1_b, r_p1, kin[5, 1], out)
 
 
+
+@jit
+def grouped_hinge_moments(q, qd, airspeed, wing, kin, rows, cols, umid_t, qt, qt_fwd, chord,
+                          sep_floor, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nodes,
+                          lam_nodes, slope_nodes, stall_ar, stall_alpha, out):
+    """:func:`hinge_moments` of states on several wings in one call: ``wing`` (n,) the index of
+    each state's wing, every argument of :func:`hinge_moments` but ``rows``, ``cols`` stacked
+    along a leading wing axis (``kin`` (G, 6, 3, 3), ``rho`` (G,), ...). Each wing's states
+    run through :func:`hinge_moments` together, so every state's moments are those of that
+    call (each state is computed on its own)."""
+    n = q.shape[0]
+    for g in range(kin.shape[0]):
+        m = 0
+        for i in range(n):
+            if wing[i] == g:
+                m += 1
+        if m == 0:
+            continue
+        idx = np.empty(m, dtype=np.int64)
+        m = 0
+        for i in range(n):
+            if wing[i] == g:
+                idx[m] = i
+                m += 1
+        og = np.empty((m, 2))
+        hinge_moments(q[idx], qd[idx], airspeed[idx], kin[g], rows, cols, umid_t[g], qt[g],
+                      qt_fwd[g], chord[g], sep_floor[g], rho[g], mu[g], geo[g], prm[g],
+                      flags[g], w_nodes[g], w_values[g], seen_nodes[g], lam_nodes[g],
+                      slope_nodes[g], stall_ar[g], stall_alpha[g], og)
+        for j in range(m):
+            out[idx[j], 0] = og[j, 0]
+            out[idx[j], 1] = og[j, 1]
+
+
 def chain_constants(chain: kinematics.Chain) -> np.ndarray:
     """(6, 3, 3): K1, K1^2 (axis 1, plate axes), K2, K2^2 (axis 2, body axes), R0, and the
     rows a1_p, a2_b, d_p: what :func:`wing_states` reads of a :class:`Chain`."""
