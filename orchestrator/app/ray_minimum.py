@@ -29,8 +29,10 @@ from .outcomes import deploy_outcomes
 RAYS = ((1.0, 0.0), (1.0, 0.5), (1.0, 1.0), (0.5, 1.0))
 #: samples per second of the ray metric over the full feasibility map per sample
 #: (``--metric search``), measured by ``python bench/uncertainty.py`` on the paper example
-#: (quiet 2-core machine; 4.3x under load): the figure ``foldwing uncertainty --help`` states
-SEARCH_SLOWDOWN = 4.5
+#: (3.84-3.86x in two runs, 2026-12-24, after the k-section's rounds were trimmed; both
+#: metrics also gained from the grouped panel kernel): the figure ``foldwing uncertainty
+#: --help`` states
+SEARCH_SLOWDOWN = 3.9
 
 
 @dataclass(frozen=True)
