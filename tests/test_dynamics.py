@@ -340,3 +340,27 @@ def test_plastic_latch_conserves_other_axis_momentum():
     assert M11 * st.y[2] == pytest.approx(M11 * w1 + M12 * w2, rel=1e-14)
     assert st.events[-1].energy == pytest.approx(0.5 * w2 ** 2 * (M22 - M12 ** 2 / M11), rel=1e-12)
     assert st.status == [JointStatus.FREE, JointStatus.LATCHED]
+
+
+def test_fitted_models_are_reused_only_for_equal_chains():
+    """``dynamics_of`` keeps each fitted model by its chain: the same chain gives the same
+    object (equal to a fresh fit), any change of the chain (a mass, the added fluid inertia,
+    gravity) or of the model (paper, synchronous or stepwise) a model of its own."""
+    from dataclasses import replace
+
+    from .conftest import paper_spec
+
+    spec = paper_spec()
+    chain = chain_of(spec)
+    first = dynamics_of(spec, chain)
+    assert dynamics_of(spec, chain_of(spec)) is first
+    assert first == FullDynamics.from_chain(chain)
+    heavier = chain_of(paper_spec(plate={"mass": 0.31}))
+    wet = replace(chain, added_mass_w=np.eye(6) * 1e-3)
+    for other in (heavier, wet, replace(chain, g=9.0)):
+        got = dynamics_of(spec, other)
+        assert got is not first and got == FullDynamics.from_chain(other) and got != first
+    paper = [dynamics_of(paper_spec(dynamics="paper", mode=m), chain)
+             for m in ("synchronous", "nonfixed-first")]
+    assert paper[0] != paper[1] and all(isinstance(p, PaperDynamics) for p in paper)
+    assert paper[1] == PaperDynamics.from_chain(chain, synchronous=False)

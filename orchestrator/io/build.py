@@ -3,6 +3,7 @@ the backend factories of :mod:`.backend_registry`)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, replace
 
@@ -46,12 +47,42 @@ def dynamics_of(spec: CaseSpec, chain: Chain | None = None):
     """
     chain = chain or chain_of(spec)
     if spec.dynamics == "paper":
-        model = PaperDynamics.from_chain(chain, synchronous=SEQUENCES[spec.mode].concurrent)
+        synchronous = SEQUENCES[spec.mode].concurrent
+        model = _fitted(("paper", synchronous, _fingerprint(chain)),
+                        lambda: PaperDynamics.from_chain(chain, synchronous=synchronous))
         if not model.M2 * (model.H2 * model.H2) > 0.0:
             raise SpecError("plate.cg: dynamics: paper needs the plate CG off axis 2 (H2 = 0 "
                             "leaves the printed equations no inertia about axis 2)")
         return model
-    return FullDynamics.from_chain(chain)
+    return _fitted(("full", _fingerprint(chain)), lambda: FullDynamics.from_chain(chain))
+
+
+#: fitted dynamics models by chain (a fit costs ~5 ms and a search builds one per round of
+#: runs; the models are frozen, so lanes may share one)
+_FITTED: dict = {}
+_FITTED_MAX = 256
+
+
+def _fitted(key, fit):
+    model = _FITTED.get(key)
+    if model is None:
+        if len(_FITTED) >= _FITTED_MAX:
+            _FITTED.clear()
+        model = _FITTED[key] = fit()
+    return model
+
+
+def _fingerprint(x):
+    """A hashable value equal for chains (dataclasses of arrays and numbers) that are equal
+    field by field, array by array (shape, dtype and bytes)."""
+    if isinstance(x, np.ndarray):
+        return (x.shape, x.dtype.str, x.tobytes())
+    if dataclasses.is_dataclass(x):
+        return (type(x).__name__, *(_fingerprint(getattr(x, f.name))
+                                    for f in dataclasses.fields(x)))
+    if x is None or isinstance(x, (bool, int, float, str)):
+        return x
+    raise TypeError(f"no fingerprint for {type(x).__name__}")
 
 
 def _joint(js) -> Joint:
