@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import math
 from pathlib import Path
@@ -38,6 +39,35 @@ def _check_metric_of_file(out: Path, ids: set[str], metric: str | None, cap: flo
                                 "--force to start afresh, or another --out")
 
 
+def _check_study_of_file(out: Path, design) -> None:
+    """Refuse to write a study's analysis over another study's in ``out`` (other uncertain
+    inputs, seed, method or base cases; more samples of the same study are fine)."""
+    from .app.uncertainty_io import stored_study, study_of
+
+    if not out.exists():
+        return
+    with h5py.File(out, "r") as f:
+        g = f.get("uncertainty")
+        if not isinstance(g, h5py.Group):
+            return
+        have = stored_study(g)
+        if have == study_of(design):
+            return
+        what = "an unreadable /uncertainty" if have is None else (
+            f"the study of {_names(have['paths'])} over {len(have['bases'])} base cases")
+    raise SpecError(f"--out: {out} holds {what}, not this one; writing this study there "
+                    "would replace its analysis: use another --out, or --force to start "
+                    "afresh")
+
+
+def _names(paths_json: str) -> str:
+    """The uncertain inputs of a stored ``paths`` attribute, for a message (a file's own)."""
+    try:
+        return ", ".join(str(p)[:80] for p in json.loads(paths_json))[:300]
+    except (TypeError, ValueError):
+        return "unreadable inputs"
+
+
 def _number(attrs: h5py.AttributeManager, key: str) -> float:
     """The attribute ``key`` as a number; nan when it is missing or not a number."""
     try:
@@ -62,6 +92,7 @@ def cmd_uncertainty(args) -> int:
     out = Path(args.out)
     with results_writer_of(args):
         if not args.force:
+            _check_study_of_file(out, design)
             _check_metric_of_file(out, {c.case_id for c in design.all_cases}, metric,
                                   args.cap, args.tol)
         with executor(args.workers, args.scheduler, design.all_cases) as pool:
@@ -124,8 +155,6 @@ def summary_lines(path: Path) -> list[str]:
 
 
 def json_paths(g) -> list[str]:
-    import json
-
     return json.loads(g.attrs["paths"])
 
 

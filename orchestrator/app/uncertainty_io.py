@@ -58,6 +58,33 @@ def choice_metric(outputs: dict[str, np.ndarray]) -> str:
     return "min_torque" if np.isfinite(outputs["min_torque"]).any() else "drive_torque"
 
 
+def _bases_table(design: Design) -> np.ndarray:
+    return np.array([(b.name.encode(), b.mode.encode(), b.airspeed) for b in design.bases],
+                    dtype=[("name", "S64"), ("mode", "S16"), ("airspeed", "f8")])
+
+
+def study_of(design: Design) -> dict:
+    """What tells one study from another in ``/uncertainty`` (the sample count aside: a
+    study grown to more samples is the same study): its method, seed, uncertain inputs (the
+    stored JSON) and base cases."""
+    u = design.uncertain
+    return {"method": u.method, "seed": int(u.seed), "paths": json.dumps(design.paths),
+            "inputs": json.dumps({k: v.model_dump(mode="json") for k, v in u.inputs.items()}),
+            "bases": _bases_table(design).tolist()}
+
+
+def stored_study(g: h5py.Group) -> dict | None:
+    """:func:`study_of` as stored in the ``/uncertainty`` group ``g`` (None when it cannot be
+    read as one: a file made elsewhere)."""
+    try:
+        bases = g["bases"][()]
+        return {"method": str(g.attrs["method"]), "seed": int(g.attrs["seed"]),
+                "paths": str(g.attrs["paths"]), "inputs": str(g.attrs["inputs"]),
+                "bases": bases.tolist()}
+    except (KeyError, TypeError, ValueError, OSError):
+        return None
+
+
 def write_uncertainty(f: h5py.File, design: Design, outputs: dict[str, np.ndarray],
                       metric: str | None, tol: float = 0.0) -> None:
     """(Re)write ``/uncertainty`` of the open results file ``f``; ``tol`` [N*m] the
@@ -66,16 +93,13 @@ def write_uncertainty(f: h5py.File, design: Design, outputs: dict[str, np.ndarra
         del f["uncertainty"]
     u = design.uncertain
     g = f.create_group("uncertainty")
+    study = study_of(design)
     g.attrs.update({"method": u.method, "samples": u.samples, "seed": u.seed,
-                    "metric": metric or "spec drive laws", "paths": json.dumps(design.paths),
-                    "inputs": json.dumps({k: v.model_dump(mode="json")
-                                          for k, v in u.inputs.items()}),
-                    "units": "SI (outputs: s, J, N*m)"})
+                    "metric": metric or "spec drive laws", "paths": study["paths"],
+                    "inputs": study["inputs"], "units": "SI (outputs: s, J, N*m)"})
     g.create_dataset("unit", data=design.unit)
     g.create_dataset("values", data=design.values)
-    bases = np.array([(b.name.encode(), b.mode.encode(), b.airspeed) for b in design.bases],
-                     dtype=[("name", "S64"), ("mode", "S16"), ("airspeed", "f8")])
-    g.create_dataset("bases", data=bases)
+    g.create_dataset("bases", data=_bases_table(design))
     og = g.create_group("outputs")
     for name, arr in outputs.items():
         d = og.create_dataset(name, data=arr)

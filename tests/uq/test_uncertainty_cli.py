@@ -211,3 +211,28 @@ def test_samples_run_without_a_metric_are_not_taken_for_minima(tmp_path, cli):
     assert cli("uncertainty", spec, "--out", out, "--metric", "none", "--quiet")[0] == 0
     code, _, err = cli("uncertainty", spec, "--out", out, "--quiet")
     assert code == 2 and "computed with metric none" in err
+
+
+def test_another_study_is_refused_where_one_is_stored_and_more_samples_are_not(tmp_path, cli):
+    """A second study written into a file that holds another's analysis (other uncertain
+    inputs) is refused: one line naming --out, exit 2, the file unchanged; the same study
+    again (resumed) and with more samples is not; --force starts afresh."""
+    spec = vacuum_study(tmp_path)
+    other = tmp_path / "other"
+    other.mkdir()
+    spec2 = vacuum_study(other, inputs={"plate.mass": {"dist": "uniform", "low": 0.2,
+                                                      "high": 0.4}})
+    out = tmp_path / "u.h5"
+    args = ("--out", out, "--metric", "none", "--quiet")
+    assert cli("uncertainty", spec, *args)[0] == 0
+    before = out.read_bytes()
+    code, _, err = cli("uncertainty", spec2, *args)
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert err.startswith(f"error: --out: {out} holds the study of wing.cg.0 over 2 base "
+                          "cases, not this one") and "--force" in err
+    assert out.read_bytes() == before
+    assert cli("uncertainty", spec, *args)[0] == 0                      # resumed
+    assert cli("uncertainty", spec, *args, "--samples", "4")[0] == 0    # grown
+    assert cli("uncertainty", spec2, *args, "--force")[0] == 0
+    with h5py.File(out, "r") as f:
+        assert f["uncertainty"].attrs["paths"] == '["plate.mass"]'
