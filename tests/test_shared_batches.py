@@ -136,3 +136,21 @@ def test_an_interrupted_group_hands_over_the_searches_it_finished(monkeypatch):
     kept = sorted(cid for cid, st in partial.items() if st.search is not None)
     assert kept == sorted(done) and len(kept) == len(cases) - 1
 
+
+
+def test_torque_pairs_beyond_a_spec_s_bound_are_refused_with_the_range():
+    """``deploy_outcomes`` takes the torques a spec could hold (|T| <= 1e4 N*m): beyond it a
+    ValueError names the range, before any run (a spec's torque field says the same)."""
+    import orchestrator as fw
+    from orchestrator.errors import SpecError
+    from orchestrator.io.model_specs import MAX_TORQUE
+
+    from .conftest import paper_spec
+
+    spec = _cases()[0]
+    with pytest.raises(ValueError, match=r"within \[-10000, 10000\] N\*m .* got 1e\+07"):
+        fw.deploy_outcomes(spec, [(1e7, 1.0)])
+    assert fw.deploy_outcomes(spec, [(MAX_TORQUE, 0.0)], t_end=0.01).outcome
+    with pytest.raises(SpecError, match="drive.axis1.torque"):
+        paper_spec(drive={"axis1": {"law": "constant", "torque": 1.0001e4}})
+    assert {"run_case", "run_batch", "deploy_outcomes"} <= set(dir(fw))

@@ -17,6 +17,7 @@ from ..cosim.batch import MEMORY_LIMIT, Lane, Outcomes, lane_outcomes
 from ..cosim.integrator import ChainIntegrator
 from ..cosim.joints import DriveLaw
 from ..io.build import setup_of
+from ..io.model_specs import MAX_TORQUE
 from ..io.spec import CaseSpec, load_case
 
 
@@ -73,6 +74,9 @@ def deploy_lanes(spec: CaseSpec | str | Path, torque_pairs, *, t_end: float | No
     pairs = np.asarray(torque_pairs, dtype=float).reshape(-1, 2)
     if not np.isfinite(pairs).all():
         raise ValueError("torque_pairs must be finite")
+    if pairs.size and np.abs(pairs).max() > MAX_TORQUE:
+        raise ValueError(f"torque_pairs must be within [-{MAX_TORQUE:g}, {MAX_TORQUE:g}] N*m "
+                         f"(a spec's constant torque), got {np.abs(pairs).max():g}")
     setup = setup_of(spec)
     base = setup.integrator()
     time = replace(setup.time, t_end=spec.time.end if t_end is None else float(t_end))

@@ -24,6 +24,7 @@ from .spec_base import (
 
 PAPER_R0 = ((0.0, 0.0, 1.0), (0.0, -1.0, 0.0), (1.0, 0.0, 0.0))
 MAX_INERTIA_SI = 1e4                 # kg*m^2: a UAV wing or plate
+MAX_TORQUE = 1e4                     # N*m: the bound of a constant drive torque
 
 
 class Inertia(_Strict):
@@ -183,7 +184,7 @@ class ConstantDrive(_Strict):
     """Constant torque [N*m] while the axis is driven (the paper's drive)."""
 
     law: Literal["constant"] = "constant"
-    torque: Annotated[float, Field(ge=-1e4, le=1e4)]
+    torque: Annotated[float, Field(ge=-MAX_TORQUE, le=MAX_TORQUE)]
 
 
 class DcMotorDrive(_Strict):

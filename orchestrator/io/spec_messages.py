@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import difflib
 import json
 import re
 import types
@@ -53,8 +54,10 @@ def _describe(err: dict) -> str:
     if t == "finite_number":
         return f"must be a finite number, got {_fmt_value(got)}"
     if t in ("float_parsing", "float_type", "int_parsing", "int_type", "int_from_float"):
-        kind = "an integer" if t.startswith("int") else "a number"
-        return f"must be {kind}, got {_fmt_value(got)}"
+        if t.startswith("int"):   # 6.0 is no integer here: show it as written
+            return f"must be an integer, got {got!r}" if isinstance(got, float) else \
+                f"must be an integer, got {_fmt_value(got)}"
+        return f"must be a number, got {_fmt_value(got)}"
     kinds = {"bool_type": "true or false", "string_type": "a string", "tuple_type": "a list",
              "list_type": "a list", "dict_type": "a mapping", "model_type": "a mapping",
              "model_attributes_type": "a mapping"}
@@ -107,29 +110,56 @@ def _tagged(union, tag) -> type | None:
     return None
 
 
-def field_constraints(model: type[BaseModel], loc: tuple) -> list:
-    """The constraints (``annotated_types`` Gt, Ge, Lt, Le, ...) of the field at ``loc`` (a
-    pydantic error location) in ``model``; [] when the path cannot be followed."""
+def _annotation_at(model: type[BaseModel], loc: tuple):
+    """(annotation, constraints) of the field at ``loc`` (a pydantic error location) in
+    ``model``; None when the path cannot be followed."""
     ann, meta = model, []
     for part in loc:
         ann, meta = _strip(ann, meta)
         if typing.get_origin(ann) in (typing.Union, types.UnionType):
             ann, meta = _tagged(ann, part), []
             if ann is None:
-                return []
+                return None
             continue
         if isinstance(ann, type) and issubclass(ann, BaseModel):
             field = ann.model_fields.get(part) if isinstance(part, str) else None
             if field is None:
-                return []
+                return None
             ann, meta = field.annotation, list(field.metadata)
         elif typing.get_origin(ann) is tuple and isinstance(part, int):
             args = typing.get_args(ann)
             ann = args[0] if len(args) == 2 and args[1] is Ellipsis else args[part]
             meta = []
         else:
-            return []
-    return _strip(ann, meta)[1]
+            return None
+    return _strip(ann, meta)
+
+
+def field_constraints(model: type[BaseModel], loc: tuple) -> list:
+    """The constraints (``annotated_types`` Gt, Ge, Lt, Le, ...) of the field at ``loc`` (a
+    pydantic error location) in ``model``; [] when the path cannot be followed."""
+    found = _annotation_at(model, loc)
+    return [] if found is None else found[1]
+
+
+def _known_keys(model: type[BaseModel] | None, loc: tuple) -> str:
+    """For an unknown key at ``loc``: `` (did you mean 'x'?)`` when a key of its mapping is
+    close, else `` (known: a, b, ...)`` for a mapping of a few keys; ``''`` when the mapping's
+    model cannot be found."""
+    if model is None or not loc or not isinstance(loc[-1], str):
+        return ""
+    try:
+        found = _annotation_at(model, loc[:-1])
+    except (TypeError, IndexError, AttributeError):
+        return ""
+    ann = None if found is None else found[0]
+    if not (isinstance(ann, type) and issubclass(ann, BaseModel)):
+        return ""
+    keys = [k for k in ann.model_fields if k != "kind"]
+    close = difflib.get_close_matches(loc[-1], keys, n=1, cutoff=0.6)
+    if close:
+        return f" (did you mean {close[0]!r}?)"
+    return f" (known: {', '.join(keys)})" if 0 < len(keys) <= 12 else ""
 
 
 def _allowed_range(model: type[BaseModel] | None, loc: tuple) -> str:
@@ -164,6 +194,8 @@ def format_validation_error(exc: ValidationError, prefix: str = "",
         text = _describe(e)
         if e["type"] in _BOUNDS:
             text += _allowed_range(model, e["loc"])
+        elif e["type"] == "extra_forbidden":
+            text += _known_keys(model, e["loc"])
         named = not e["loc"] and re.match(r"[a-z_][a-z0-9_.]*: ", text)
         lines.append(f"{prefix}{text}" if named else f"{prefix}{_loc(e)}: {text}")
     return lines
