@@ -93,6 +93,14 @@ def test_only_a_damper_meets_a_low_energy_limit(tmp_path, cli, device, what):
         assert g.attrs["recommended"] == -1
         assert g.attrs["damper_energy"] <= 6.0 and g.attrs["damper_device"] == device
         assert g["costs"].shape == (49, 4)
+        # the line says what the stored sizing does: its value, energy against the limit and
+        # deployment, then how the sizing went
+        c, E = g.attrs["damper_c"], g.attrs["damper_energy"]
+        unit = "N*m*s/rad" if device == "damping" else "N*m"
+        t = g.attrs["damper_deploy_time"]
+        does = f"deploys in {t:.3g} s" if t <= 1.0 else f"deploys too late ({t:.3g} s)"
+        said = f"{device} {c:.3g} {unit}: latch energy {E:.3g} J (limit 6 J), {does}; sizing: "
+        assert said in stdout, stdout
 
 
 def test_bad_limits_are_one_line_exit_2(tmp_path, cli):

@@ -142,6 +142,6 @@ def size_damper(spec: CaseSpec, axis: int, energy_limit: float, *, c_max: float 
     if math.isfinite(stalled) and not res.status.startswith("ok"):
         res.status += f"; the axis does not latch by t_end from c = {stalled:.4g} on"
     if notes:
-        res.status = "non-monotone: " + "; ".join(notes) + f" ({res.status})"
+        res.status = "non-monotone: " + "; ".join(notes) + f"; the sizing itself: {res.status}"
     res.samples = sorted(seen.values())
     return res

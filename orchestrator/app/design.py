@@ -240,9 +240,20 @@ def design_case(spec: CaseSpec, limits: Limits, *, cap: float = 60.0, grid: int 
         res.damper, res.damper_device = (axis, sizing), device
         what = "a damper" if device == "damping" else "a brake"
         res.note += (f"; {what} on axis {axis} for ({pairs[i][0]:g}, {pairs[i][1]:g}) N*m: "
-                     f"{sizing.status}" + (f", {device} {sizing.damping:.3g} {DEVICES[device]}"
-                                           if math.isfinite(sizing.damping) else ""))
+                     f"{damper_outcome(sizing, device, limits.latch_energy)}")
     return res
+
+
+def damper_outcome(sizing, device: str, limit: float) -> str:
+    """What a sized damper (or brake) does, then the sizing's status: ``damping 44.5
+    N*m*s/rad: latch energy 14.6 J (limit 15 J), deploys in 0.432 s; sizing: ok``."""
+    if not math.isfinite(sizing.damping):
+        return f"none found; sizing: {sizing.status}"
+    does = (f"deploys in {sizing.deploy_time:.3g} s" if sizing.deploys else
+            "does not deploy by t_max" if math.isnan(sizing.deploy_time) else
+            f"deploys too late ({sizing.deploy_time:.3g} s)")
+    return (f"{device} {sizing.damping:.3g} {DEVICES[device]}: latch energy "
+            f"{sizing.energy:.3g} J (limit {limit:g} J), {does}; sizing: {sizing.status}")
 
 
 def design_task(spec_json: str, limits_json: str, cap: float, grid: int, damper: bool,
