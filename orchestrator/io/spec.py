@@ -33,7 +33,7 @@ import logging
 import math
 import re
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Literal, NamedTuple
 
 from pydantic import Field, ValidationError, model_validator
 
@@ -409,24 +409,62 @@ def _renamed(spec: CaseSpec, edits: list[tuple[str, object]]) -> str:
     return case_name(name, [lab for _, _, lab in appended], tuple(v for _, v, _ in appended))
 
 
-def _sweep_axes(sweep, source: str, max_cases: int) -> list[tuple[str, list]]:
+class _Axis(NamedTuple):
+    """One sweep axis: the field ``key`` takes each of ``values``; the fields ``also`` take
+    the same value with it (``{values: [...], also: [...]}``: e.g. the tip chord with the
+    root chord, so a chord sweep keeps the wing rectangular)."""
+
+    key: str
+    values: list
+    also: tuple[str, ...] = ()
+
+
+_SWEEP_PATH = re.compile(r"[a-z0-9_]+(\.[a-z0-9_]+){0,7}")
+
+
+def _sweep_path(key, where: str, source: str) -> str:
+    if not isinstance(key, str) or not _SWEEP_PATH.fullmatch(key) \
+            or key.split(".")[0] in ("name", "sweep", "base", "schema_version"):
+        shown = key[:MAX_SHOWN] if isinstance(key, str) else _fmt_value(key)
+        raise SpecError(f"{source}: {where or 'sweep.' + shown}: not a sweepable field path"
+                        + (f" ({shown})" if where else ""))
+    return key
+
+
+def _sweep_axes(sweep, source: str, max_cases: int) -> list[_Axis]:
     if not isinstance(sweep, dict) or not sweep:
         raise SpecError(f"{source}: sweep: must be a mapping of field paths to value lists")
     axes = []
+    taken: set[str] = set()
     for key, values in sweep.items():
-        if not isinstance(key, str) or not re.fullmatch(r"[a-z0-9_]+(\.[a-z0-9_]+){0,7}", key) \
-                or key.split(".")[0] in ("name", "sweep", "base", "schema_version"):
-            shown = key[:MAX_SHOWN] if isinstance(key, str) else _fmt_value(key)
-            raise SpecError(f"{source}: sweep.{shown}: not a sweepable field path")
+        key = _sweep_path(key, "", source)
+        also: list[str] = []
+        if isinstance(values, dict):
+            extra = sorted(set(values) - {"values", "also"}, key=str)
+            if extra:
+                raise SpecError(f"{source}: sweep.{key}.{str(extra[0])[:MAX_SHOWN]}: unknown "
+                                "key (a linked axis has values and also)")
+            also = values.get("also", [])
+            if not isinstance(also, list) or not also or len(also) > 8:
+                raise SpecError(f"{source}: sweep.{key}.also: must be a list of 1-8 field "
+                                "paths that take the axis's value with it")
+            also = [_sweep_path(a, f"sweep.{key}.also", source) for a in also]
+            values = values.get("values")
+        for path_ in (key, *also):
+            if any(path_ == t or path_.startswith(t + ".") or t.startswith(path_ + ".")
+                   for t in taken):
+                raise SpecError(f"{source}: sweep.{key}: {path_} is swept twice (or inside "
+                                "another swept field)")
+            taken.add(path_)
         if not isinstance(values, list) or not values or len(values) > 10000:
             raise SpecError(f"{source}: sweep.{key}: must be a non-empty list of values "
                             "(at most 10000)")
-        axes.append((key, values))
-    total = math.prod(len(v) for _, v in axes)
+        axes.append(_Axis(key, values, tuple(also)))
+    total = math.prod(len(a.values) for a in axes)
     if total > max_cases:
         raise SpecError(f"{source}: sweep: must expand to <= {max_cases} cases (--max-cases), "
                         f"got {total}")
-    for key, values in axes:
+    for key, values, _ in axes:
         seen: set[str] = set()
         for v in values:
             k = _as_json(v)
@@ -436,14 +474,22 @@ def _sweep_axes(sweep, source: str, max_cases: int) -> list[tuple[str, list]]:
     return axes
 
 
-def _sweep_names(base_name, axes: list[tuple[str, list]], source: str) -> list | None:
-    """The derived case names of every combination (valid, unique: checked here)."""
+def _set_axis(case: dict, axis: _Axis, value) -> dict:
+    """``case`` with the axis's field and its linked fields set to ``value``."""
+    for path_ in (axis.key, *axis.also):
+        case = _set_path(case, path_, value)
+    return case
+
+
+def _sweep_names(base_name, axes: list[_Axis], source: str) -> list | None:
+    """The derived case names of every combination (valid, unique: checked here; a linked
+    axis is named by its own field)."""
     if not isinstance(base_name, str):
         return None  # the name field itself is refused by validation
-    labels = [[_label(k, v) for v in values] for k, values in axes]
+    labels = [[_label(k, v) for v in values] for k, values, _ in axes]
     names: list[str] = []
     seen: set[str] = set()
-    for idx in itertools.product(*(range(len(v)) for _, v in axes)):
+    for idx in itertools.product(*(range(len(v)) for v in (a.values for a in axes))):
         name = case_name(base_name, [labels[a][i] for a, i in enumerate(idx)],
                          tuple(axes[a][1][i] for a, i in enumerate(idx)))
         if name in seen:
@@ -454,23 +500,23 @@ def _sweep_names(base_name, axes: list[tuple[str, list]], source: str) -> list |
     return names
 
 
-def _fit_mode_params(case: dict, axes: list[tuple[str, list]]) -> dict:
+def _fit_mode_params(case: dict, axes: list[_Axis]) -> dict:
     """In a sweep over ``mode``, each case keeps only its own mode's sequence parameters, so
     one file can compare staggered (with its ``stagger_fraction``) with the other modes."""
     mode = case.get("mode")
-    if "mode" not in (key for key, _ in axes) or not isinstance(mode, str) \
+    if "mode" not in (a.key for a in axes) or not isinstance(mode, str) \
             or mode not in SEQUENCES:
         return case
     own = {p.name for p in SEQUENCES[mode].params}
     return {k: v for k, v in case.items() if k not in MODE_PARAMS or k in own}
 
 
-def _expand(data: dict, axes: list[tuple[str, list]], names: list | None) -> list[dict]:
+def _expand(data: dict, axes: list[_Axis], names: list | None) -> list[dict]:
     cases = []
-    for k, values in enumerate(itertools.product(*(v for _, v in axes))):
+    for k, values in enumerate(itertools.product(*(a.values for a in axes))):
         case = data
-        for (key, _), value in zip(axes, values):
-            case = _set_path(case, key, value)
+        for axis, value in zip(axes, values):
+            case = _set_axis(case, axis, value)
         case = _fit_mode_params(case, axes)
         if names is not None:
             case["name"] = names[k]
@@ -488,20 +534,20 @@ def expand_sweep(data: dict, source: str, max_cases: int = DEFAULT_MAX_CASES) ->
     return _expand(data, axes, _sweep_names(data.get("name", "case"), axes, source))
 
 
-def _probe(data: dict, axes: list[tuple[str, list]], source: str, folder: Path) -> None:
+def _probe(data: dict, axes: list[_Axis], source: str, folder: Path) -> None:
     """Every swept value once, with the first value of the other axes: a bad value is refused
     after sum(len(values)) validations, not after the whole product."""
     first = data
-    for key, values in axes:
-        first = _set_path(first, key, values[0])
+    for axis in axes:
+        first = _set_axis(first, axis, axis.values[0])
     probes = [(_fit_mode_params(first, axes), f"{source} [sweep: first values]")]
-    probes += [(_fit_mode_params(_set_path(first, key, v), axes),
-                f"{source} [sweep.{key} = {_fmt_value(v)}]")
-               for key, values in axes for v in values[1:]]
+    probes += [(_fit_mode_params(_set_axis(first, axis, v), axes),
+                f"{source} [sweep.{axis.key} = {_fmt_value(v)}]")
+               for axis in axes for v in axis.values[1:]]
     # plain data: the first case once and every value once, not every probe's whole mapping
     try:
         _plain(probes[0][0])
-        for key, values in axes:
+        for key, values, _ in axes:
             for v in values:
                 _plain(v, f"sweep.{key}")
     except SpecError as exc:

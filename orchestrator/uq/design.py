@@ -137,14 +137,19 @@ def _refuse_swept(u: UncertainSpec, sweep, source: str) -> None:
     samples would silently override the swept values."""
     if not isinstance(sweep, dict):
         return   # the sweep's own check refuses it
+    swept = [(key, f"sweep.{key}") for key in sweep]
+    for key, v in sweep.items():   # a linked axis's fields take its values too
+        also = v.get("also") if isinstance(v, dict) else None
+        swept += [(a, f"sweep.{key}.also: {a}") for a in also if isinstance(a, str)] \
+            if isinstance(also, list) else []
     for path_, dist in u.inputs.items():
         for f in (path_, *dist.also):
-            for key in sweep:
+            for key, where in swept:
                 if isinstance(key, str) and (f == key or f.startswith(key + ".")
                                              or key.startswith(f + ".")):
                     raise SpecError(f"{source}: uncertain.inputs.{path_}: "
                                     + ("" if f == path_ else f"(also {f}) ")
-                                    + f"is also swept (sweep.{key}); a field is either "
+                                    + f"is also swept ({where}); a field is either "
                                     "uncertain or swept, not both")
 
 

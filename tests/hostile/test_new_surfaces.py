@@ -178,6 +178,12 @@ STUDIES = {
         {"wing.planform.root_chord": {"dist": "uniform", "low": 0.2, "high": 0.25,
                                       "also": ["wing.cg.0"]}}, {"wing.cg": [[0.7, 0, 0]]},
         "(also wing.cg.0) is also swept (sweep.wing.cg)"),
+    "uncertain-field-linked-to-a-sweep": (
+        {"wing.planform.tip_chord": {"dist": "uniform", "low": 0.2, "high": 0.25}},
+        {"wing.planform.root_chord": {"values": [0.2, 0.25],
+                                      "also": ["wing.planform.tip_chord"]}},
+        "uncertain.inputs.wing.planform.tip_chord: is also swept (sweep.wing.planform."
+        "root_chord.also: wing.planform.tip_chord)"),
     "also-naming-another-input": (
         {"wing.planform.root_chord": {"dist": "uniform", "low": 0.2, "high": 0.25,
                                       "also": ["wing.planform.tip_chord"]},

@@ -53,6 +53,20 @@ SWEEPS = {
                        "[sweep.mode = 'sideways']: mode: must be one of"),
     "sweep-yes": (VACUUM + "sweep: {airspeed: [10, yes]}\n", [], "must be a number, got 'yes'"),
     "sweep-interaction": (_sweep({"time.dt": [0.001, 0.5]}), [], "t_end must be >= dt"),
+    "linked-not-list": (_sweep({"airspeed": {"values": [10], "also": "gravity"}}), [],
+                        "sweep.airspeed.also: must be a list of 1-8 field paths"),
+    "linked-bad-path": (_sweep({"airspeed": {"values": [10], "also": ["../x"]}}), [],
+                        "sweep.airspeed.also: not a sweepable field path (../x)"),
+    "linked-unknown-key": (_sweep({"airspeed": {"values": [10], "alsoo": ["gravity"]}}), [],
+                           "sweep.airspeed.alsoo: unknown key"),
+    "linked-twice": (_sweep({"airspeed": [10, 20], "gravity": {"values": [9.8],
+                                                               "also": ["airspeed"]}}), [],
+                     "sweep.gravity: airspeed is swept twice"),
+    "linked-inside": (_sweep({"wing.planform": [{"span": 1.0}], "airspeed": {
+        "values": [9.8], "also": ["wing.planform.span"]}}), [], "swept twice (or inside"),
+    "linked-bad-value": (_sweep({"wing.planform.root_chord": {
+        "values": [0.2, -0.1], "also": ["wing.planform.tip_chord"]}}), [],
+        "[sweep.wing.planform.root_chord = -0.1]: wing.planform"),
 }
 
 
@@ -160,3 +174,21 @@ def test_run_adds_its_case_and_force_replaces(tmp_path, capsys):
         assert [f["cases"][c].attrs["name"] for c in f["cases"]] == ["other"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.yaml", "b.yaml",
                                                           "paper_wing.yaml", "r.h5"]
+
+
+def test_a_linked_axis_sets_its_fields_together_and_is_named_by_its_own(tmp_path):
+    """``{values: [...], also: [...]}``: every linked field takes the axis's value in each
+    case (a chord sweep that keeps the wing rectangular), the product runs over the axes,
+    not the fields, and names come from the axis's own field."""
+    (tmp_path / "paper_wing.yaml").write_text(PAPER_WING)
+    (tmp_path / "s.yaml").write_text(_sweep({
+        "wing.planform.root_chord": {"values": [0.2, 0.25],
+                                     "also": ["wing.planform.tip_chord"]},
+        "airspeed": [20, 40]}))
+    cases = load_cases(tmp_path / "s.yaml")
+    got = {c.name: (c.wing.planform.root_chord, c.wing.planform.tip_chord, c.airspeed)
+           for c in cases}
+    assert got == {"sw-v20-root_chord-0p2": (0.2, 0.2, 20), "sw-v40-root_chord-0p2": (0.2, 0.2, 40),
+                   "sw-v20-root_chord-0p25": (0.25, 0.25, 20),
+                   "sw-v40-root_chord-0p25": (0.25, 0.25, 40)}
+
