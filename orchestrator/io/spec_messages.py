@@ -51,6 +51,10 @@ def _describe(err: dict) -> str:
         return "required field is missing"
     if t == "literal_error":
         return f"must be one of {ctx.get('expected')}, got {_fmt_value(got)}"
+    if t in ("too_short", "too_long"):
+        n = ctx.get("min_length" if t == "too_short" else "max_length")
+        return (f"must have at {'least' if t == 'too_short' else 'most'} {n} "
+                f"entr{'y' if n == 1 else 'ies'}, got {ctx.get('actual_length')}")
     if t == "finite_number":
         return f"must be a finite number, got {_fmt_value(got)}"
     if t in ("float_parsing", "float_type", "int_parsing", "int_type", "int_from_float"):

@@ -99,6 +99,7 @@ def test_interrupted_minimum_torque_study_resumes(tmp_path, monkeypatch):
      "uncertain.inputs.wing.mass: the distribution reaches"),
     ({"wing.mass": {"dist": "beta", "low": 1, "high": 2}},
      "uncertain.inputs.wing.mass: must have 'dist' one of"),
+    ({}, "uncertain.inputs: must have at least 1 entry, got 0"),
 ])
 def test_bad_uncertain_section_is_one_line_exit_2(tmp_path, cli, inputs, message):
     spec = vacuum_study(tmp_path, inputs=inputs)
