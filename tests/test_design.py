@@ -103,12 +103,16 @@ def test_only_a_damper_meets_a_low_energy_limit(tmp_path, cli, device, what):
         assert said in stdout, stdout
 
 
-def test_bad_limits_are_one_line_exit_2(tmp_path, cli):
+@pytest.mark.parametrize("limits, message", [
+    ({"latch_energy": -1.0}, "limits.latch_energy: must be > 0, got -1"),
+    ({}, "limits: name at least one of latch_energy, lock_torque, motor"),
+])
+def test_bad_limits_are_one_line_exit_2(tmp_path, cli, limits, message):
     spec = {"base": "paper_wing.yaml", "name": "dz", "mode": "nonfixed-first",
-            "limits": {"latch_energy": -1.0}}
+            "limits": limits}
     (tmp_path / "paper_wing.yaml").write_text((PAPER_DIR / "paper_wing.yaml").read_text())
     p = tmp_path / "d.yaml"
     p.write_text(yaml.safe_dump(spec))
     code, _, err = cli("design", p, "--out", tmp_path / "x.h5")
-    assert code == 2 and "limits.latch_energy: must be > 0, got -1" in err
+    assert code == 2 and message in err, err
     assert len(err.splitlines()) == 1 and not (tmp_path / "x.h5").exists()

@@ -75,6 +75,9 @@ def load_limits_spec(path, max_cases: int = DEFAULT_MAX_CASES) -> tuple[list[Cas
         limits = Limits.model_validate_json(_as_json(raw), strict=True)
     except ValidationError as exc:
         raise SpecError("\n".join(format_validation_error(exc, f"{p}: limits."))) from None
+    if limits == Limits():
+        raise SpecError(f"{p}: limits: name at least one of latch_energy, lock_torque, motor "
+                        "(without a limit every deploying pair is admissible)")
     return cases_of(data, p, max_cases), limits
 
 
