@@ -319,6 +319,9 @@ def _read_with_base(path: Path, depth: int = 0) -> dict:
     if target.parent != folder:
         raise SpecError(f"{path}: base: {base} resolves to {str(target)[:MAX_SHOWN]} "
                         "outside the spec's folder (a symlink?); copy the file here")
+    if not target.exists():
+        raise SpecError(f"{path}: base: {base}: no such file in the spec's folder "
+                        f"({str(folder)[:MAX_SHOWN]}); copy the base file there")
     merged = _merge(_read_with_base(target, depth + 1), data)
     if "sweep" in merged and "sweep" not in data:
         merged.pop("sweep")  # a base's sweep does not apply to a file that extends it
