@@ -117,12 +117,10 @@ def test_adding_cases_keeps_every_other_group(full_file, command, tmp_path, cli)
     elif command in ARGS:
         spec = _vacuum_case_yaml(tmp_path, "other", command == "design")
         code, _, err = cli(command, spec, "--out", out, *ARGS[command], "--quiet")
-    else:
-        study = vacuum_study(tmp_path, seed=5)
-        spec = yaml.safe_load(study.read_text())
-        study.write_text(yaml.safe_dump(spec | {"name": "vq2"}))
+    else:   # the file's study grown to more samples (another study there is refused)
+        study = vacuum_study(tmp_path)
         code, _, err = cli("uncertainty", study, "--out", out, "--cap", "40", "--tol", "2",
-                           "--quiet")
+                           "--samples", "4", "--quiet")
     assert code == 0, err
     with h5py.File(out, "r") as f:
         after = _snapshot(f, owned)
