@@ -98,6 +98,9 @@ def _field(dump: dict, path: str, source: str) -> float:
     if isinstance(node, bool) or not isinstance(node, (int, float)):
         raise SpecError(f"{source}: uncertain.inputs.{path}: not a numeric field (it holds "
                         f"{_fmt_value(node)})")
+    if isinstance(node, int):   # a validated case holds its real-valued fields as floats
+        raise SpecError(f"{source}: uncertain.inputs.{path}: an integer field (it holds "
+                        f"{node}); an uncertain input takes real values: sweep it instead")
     return float(node)
 
 

@@ -100,6 +100,9 @@ def test_interrupted_minimum_torque_study_resumes(tmp_path, monkeypatch):
     ({"wing.mass": {"dist": "beta", "low": 1, "high": 2}},
      "uncertain.inputs.wing.mass: must have 'dist' one of"),
     ({}, "uncertain.inputs: must have at least 1 entry, got 0"),
+    ({"time.substeps": {"dist": "uniform", "low": 1, "high": 4}},
+     "uncertain.inputs.time.substeps: an integer field (it holds 1); an uncertain input "
+     "takes real values: sweep it instead"),
 ])
 def test_bad_uncertain_section_is_one_line_exit_2(tmp_path, cli, inputs, message):
     spec = vacuum_study(tmp_path, inputs=inputs)
