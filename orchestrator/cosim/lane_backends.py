@@ -104,14 +104,17 @@ class _Panel:
 
     def __init__(self, backends):
         keys: dict[tuple, int] = {}
+        of_backend: dict[int, int] = {}   # lanes of one case's torques share its backend
         firsts: list[PanelBackend] = []
         wing = []
         for b in backends:
-            key = (id(b.model), chain_constants(b.chain).tobytes(), b.rho, b.mu)
-            if key not in keys:
-                keys[key] = len(firsts)
-                firsts.append(b)
-            wing.append(keys[key])
+            if id(b) not in of_backend:
+                key = (id(b.model), chain_constants(b.chain).tobytes(), b.rho, b.mu)
+                if key not in keys:
+                    keys[key] = len(firsts)
+                    firsts.append(b)
+                of_backend[id(b)] = keys[key]
+            wing.append(of_backend[id(b)])
         self.wing = np.array(wing, dtype=np.int64)
         self.airspeed = np.array([-b.v_air_b[0] for b in backends])
         self.kernels = [BatchHingeMoments(b) for b in firsts]

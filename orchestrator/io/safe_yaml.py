@@ -1,4 +1,5 @@
-"""Reading untrusted YAML: size, depth, node and integer caps, plain data only, a mapping on top.
+"""Reading untrusted YAML: size, depth, node and integer caps, plain data only, a mapping on top
+(and writing plain data back: :func:`dump_yaml`).
 
 The loader resolves plain scalars by the YAML 1.2 core schema: only ``true``/``false`` are
 booleans (``yes``, ``on``, ``n`` stay strings), ``1e-3`` is a number, ``1:30`` and dates stay
