@@ -65,6 +65,7 @@ from orchestrator.cosim.batch import Lane, run_lanes  # noqa: E402
 from orchestrator.cosim.loop import run  # noqa: E402
 from orchestrator.io.build import setup_of  # noqa: E402
 from orchestrator.io.spec import CaseSpec, load_case, load_cases  # noqa: E402
+from surrogate.plugin import SurrogateBackendSpec  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "cases" / "paper"
@@ -187,7 +188,7 @@ def surrogate_spec(spec: CaseSpec, path: Path) -> CaseSpec:
 def main() -> None:
     args = sys.argv[1:]
     # time the batch path at every N (small batches default to the scalar loop)
-    batch_module.MIN_LANES = batch_module.MIN_LANES_SURROGATE = 1
+    batch_module.MIN_LANES = SurrogateBackendSpec.MIN_BATCH_LANES = 1
     print(f"OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}; lanes: synchronous 40 m/s, "
           "T1 ~ U(5, 30), T2 ~ U(0, 10) N*m, t_end = t_max = 1 s; times: best of "
           f"{REPEATS} runs, speed-ups: median of {REPEATS} paired ratios; load average "

@@ -90,6 +90,13 @@ def _axis_constants(s: Surrogate) -> dict[str, list]:
 class SurrogateBackend:
     name = "surrogate"
 
+    @property
+    def min_batch_lanes(self) -> int:
+        """Fewest lanes worth a batch: the spec model's floor (one number for both)."""
+        from .plugin import SurrogateBackendSpec
+
+        return SurrogateBackendSpec.MIN_BATCH_LANES
+
     @classmethod
     def lane_evaluator(cls, backends) -> SurrogateLanes:
         """The batch evaluator of ``backends`` (one per lane: the same surrogate and

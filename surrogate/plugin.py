@@ -19,6 +19,8 @@ class SurrogateBackendSpec(_Strict):
 
     DESCRIPTION: ClassVar[str] = "a surrogate table of the panel model"
     PATH_FIELDS: ClassVar[tuple[str, ...]] = ("file",)
+    #: a lookup step is cheap: 2 lanes run 3x the scalar loop; one lane stays a scalar run
+    MIN_BATCH_LANES: ClassVar[int] = 2
 
     kind: Literal["surrogate"]
     file: PathText

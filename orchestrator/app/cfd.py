@@ -27,6 +27,7 @@ import h5py
 import numpy as np
 
 from ..children import end_session, start_owned, stop, wait_owned
+from ..cosim.loop import step_count
 from ..errors import SpecError
 from ..io.build import chain_of, setup_of
 from ..io.fluent_format import safe_name
@@ -424,7 +425,7 @@ def motion_history(case_dir: Path, spec: CaseSpec) -> tuple[dict[str, np.ndarray
         Q_panel[i] = (loads.moment1, loads.moment2)
     status = status_of(folder) or "never ran"
     m = spec.openfoam.motion
-    n_steps = int(round(m.t_end / (spec.time.dt / m.substeps)))
+    n_steps = step_count(m.t_end, spec.time.dt / m.substeps)
     done = status.startswith("finished") and h.complete and len(t) >= n_steps
     rms = np.sqrt(np.mean((Q - Q_panel) ** 2, axis=0)) if len(t) else np.full(2, np.nan)
     line = (f"{case_dir.name}/motion: " + ("complete" if done else f"incomplete ({status}"

@@ -25,10 +25,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..cosim import batch as batch_engine
 from ..cosim.loop import RunResult
 from ..cosim.outcome import Outcome
-from ..io.backend_registry import retries_failed_runs
+from ..io.backend_registry import min_batch_lanes, retries_failed_runs
 from ..io.hdf5 import atomic_h5, copy_case, write_attrs, write_case, write_summary
 from ..io.spec import CaseSpec
 from .batch import batch_key, run_batch
@@ -67,7 +66,7 @@ def sweep_tasks(specs: list[CaseSpec], batch_lanes: int | None = BATCH_LANES
         groups.setdefault(key, []).append(s)
     alone, batches = [], []
     for same in groups.values():
-        size = max(int(batch_lanes), batch_engine.min_lanes(same[0].backend.kind))
+        size = max(int(batch_lanes), min_batch_lanes(same[0].backend.kind))
         k = len(same) // size
         if k == 0:
             alone += [[s] for s in same]

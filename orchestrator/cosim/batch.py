@@ -66,13 +66,12 @@ from .outcome import Outcome
 MEMORY_LIMIT = 256 * 2 ** 20
 #: largest chunk [lanes]: beyond this a step's fixed cost is already amortised
 MAX_CHUNK = 4096
-#: fewer explicit lanes than this in a chunk run one by one in the scalar loop. Since the
-#: panel's batch moments are one compiled call, a batch of one already pays (CPU time of one
-#: deployment of synchronous_40: 1 lane 47 ms against 82 ms in the scalar loop, 4 lanes 45
-#: against 283 ms), so every panel chunk is a batch
+#: fewer explicit lanes than this in a chunk run one by one in the scalar loop, unless the
+#: backend names its own floor (``min_batch_lanes``). Since the panel's batch moments are one
+#: compiled call, a batch of one already pays (CPU time of one deployment of synchronous_40:
+#: 1 lane 47 ms against 82 ms in the scalar loop, 4 lanes 45 against 283 ms), so every panel
+#: chunk is a batch
 MIN_LANES = 1
-#: the same for surrogate lanes (2 lanes 3x the scalar loop; one lane stays a scalar run)
-MIN_LANES_SURROGATE = 2
 #: per-lane bytes besides the aero kernel and the history: integrator objects, event log,
 #: state and RK4 arrays (checked by the tests with tracemalloc)
 LANE_BYTES = 12_000
@@ -118,10 +117,11 @@ class Outcomes:
         return np.array([Outcome.parse(o).failed for o in self.outcome], dtype=bool)
 
 
-def min_lanes(kind: str) -> int:
-    """Fewest explicit lanes of a backend kind (``Backend.name``: 'panel', 'surrogate', ...)
-    that a chunk runs as one batch; fewer run one by one in the scalar loop."""
-    return MIN_LANES_SURROGATE if kind == "surrogate" else MIN_LANES
+def min_lanes(backend) -> int:
+    """Fewest explicit lanes on backends like ``backend`` that a chunk runs as one batch; fewer
+    run one by one in the scalar loop. The backend's ``min_batch_lanes`` where it has one,
+    else :data:`MIN_LANES`."""
+    return int(getattr(backend, "min_batch_lanes", MIN_LANES))
 
 
 def lanes_per_chunk(lane: Lane, memory_limit: int = MEMORY_LIMIT, record: bool = True) -> int:
@@ -210,7 +210,7 @@ def _run_chunk_here(lanes: list[Lane], record: bool) -> _Chunk:
                  furthest=np.full((2, n), math.nan), events=[[] for _ in range(n)])
     batched = [k for k, lane in enumerate(lanes)
                if not lane.coupling.implicit and is_stateless(lane.backend)]
-    if batched and len(batched) < min_lanes(lanes[batched[0]].backend.name):
+    if batched and len(batched) < min_lanes(lanes[batched[0]].backend):
         batched = []
     for k in sorted(set(range(n)) - set(batched)):
         lane = lanes[k]

@@ -67,8 +67,14 @@ class TimeSettings:
 
     @property
     def n_steps(self) -> int:
-        """The coupling steps of a run to ``t_end`` (the nearest whole number)."""
-        return int(round(self.t_end / self.dt))
+        """The coupling steps of a run to ``t_end``."""
+        return step_count(self.t_end, self.dt)
+
+
+def step_count(t_end: float, dt: float) -> int:
+    """Steps of ``dt`` [s] from 0 to ``t_end`` [s]: the nearest whole number (a t_end that is
+    not a multiple of dt ends on the step nearest to it)."""
+    return int(round(t_end / dt))
 
 
 SCHEMES = ("explicit", "implicit")

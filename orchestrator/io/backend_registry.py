@@ -11,7 +11,10 @@ A spec model may carry traits the rest of the tool reads through this module, so
 kind costs one entry in one place: ``RETRY_FAILED_RUNS`` (a resumed sweep reruns its failed
 cases), ``DESCRIPTION`` (what it computes, for reports), ``PATH_FIELDS`` (file paths relative
 to the spec's folder), ``LANE_FIELDS`` (fields that may differ between the lanes of a batch) and
-``WING_PER_LANE`` (the lanes of a batch may each have their own wing planform).
+``WING_PER_LANE`` (the lanes of a batch may each have their own wing planform) and
+``MIN_BATCH_LANES`` (fewest lanes a batch of the kind is worth running; the built backend
+names the same floor as ``min_batch_lanes``). A spec model's method ``resolved_fields(planform)``
+gives the values its solver picks where the spec leaves them out (``CaseSpec.resolved``).
 
 The built-in kinds register here; other packages register theirs through the entry point
 group ``foldwing.backends`` (name: the kind; value: a callable returning ``(SpecModel,
@@ -87,6 +90,15 @@ def wing_per_lane(kind: str) -> bool:
     (its spec model's ``WING_PER_LANE``; default False: a backend built for one wing, such as
     a surrogate table, needs the same wing in every lane)."""
     return bool(getattr(BACKENDS.get(kind, (None,))[0], "WING_PER_LANE", False))
+
+
+def min_batch_lanes(kind: str) -> int:
+    """Fewest lanes of backend ``kind`` that run as one batch (fewer run one by one): its spec
+    model's ``MIN_BATCH_LANES``, else :data:`orchestrator.cosim.batch.MIN_LANES`."""
+    from ..cosim import batch
+
+    floor = getattr(BACKENDS.get(kind, (None,))[0], "MIN_BATCH_LANES", None)
+    return int(batch.MIN_LANES if floor is None else floor)
 
 
 def _vacuum(spec, chain):

@@ -64,6 +64,18 @@ class PanelBackendSpec(_Strict):
     added_mass: bool = True
     separated: Literal["independence", "planform"] = DEFAULT_SEPARATED
 
+    def resolved_fields(self, planform) -> dict:
+        """The values the solver picks when the spec leaves them out (``n_chord``, ``n_span``,
+        ``cd90`` of the wing's aspect ratio): the backend part of ``CaseSpec.resolved``."""
+        from ..physics.aero.panel import DEFAULT_N_CHORD, DEFAULT_N_SPAN
+        from ..physics.aero.separated import cd90_finite_ar
+
+        p = planform
+        aspect = p.span ** 2 / (0.5 * p.span * (p.root_chord + p.tip_chord))
+        return {"n_chord": self.n_chord or DEFAULT_N_CHORD,
+                "n_span": self.n_span or DEFAULT_N_SPAN,
+                "cd90": float(cd90_finite_ar(aspect)) if self.cd90 is None else self.cd90}
+
     @model_validator(mode="after")
     def _memory(self) -> PanelBackendSpec:
         from ..physics.aero.panel import DEFAULT_N_CHORD, DEFAULT_N_SPAN

@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..cosim.loop import step_count
 from ..errors import SpecError
 from .build import chain_of
 from .fluent_format import integer, number, safe_version, shown
@@ -199,7 +200,7 @@ def _render_run(env, spec: CaseSpec, version: str, run_name: str, U: np.ndarray,
     if kind == "moving":
         m = of.motion
         dt = spec.time.dt / m.substeps
-        steps = int(round(m.t_end / dt))
+        steps = step_count(m.t_end, dt)
         end_time, delta_t = number(steps * dt, "openfoam.motion.t_end"), number(dt, "time.dt")
         write_every = str(min(steps, max(1, int(round(0.05 / dt)))))
         progress_text = f"{steps} time steps of {delta_t} s"

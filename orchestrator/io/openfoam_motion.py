@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cosim.loop import step_count
 from ..errors import SpecError
 from ..physics.kinematics import joint_moments
 from .fluent_format import number
@@ -62,7 +63,7 @@ def check_layout(spec: CaseSpec) -> None:
 
 def ramp(m: OpenFoamMotion, dt: float) -> Trajectory:
     """Cosine ramp from 0 to ``m.theta_end_deg`` over ``m.duration``, then held."""
-    n = int(round(m.t_end / dt))
+    n = step_count(m.t_end, dt)
     t = np.arange(n + 1) * dt
     end = np.radians(m.theta_end_deg)
     s = np.clip(t / m.duration, 0.0, 1.0)

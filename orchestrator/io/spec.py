@@ -224,17 +224,9 @@ class CaseSpec(_Strict):
                 "xx": J[0][0], "yy": J[1][1], "zz": J[2][2],
                 "xy": J[0][1], "xz": J[0][2], "yz": J[1][2]}
         data["time"]["t_end"] = self.time.end
-        b = self.backend
-        if b.kind == "panel":
-            from ..physics.aero.panel import DEFAULT_N_CHORD, DEFAULT_N_SPAN
-            from ..physics.aero.separated import cd90_finite_ar
-
-            p = self.wing.planform
-            aspect = p.span ** 2 / (0.5 * p.span * (p.root_chord + p.tip_chord))
-            data["backend"].update(n_chord=b.n_chord or DEFAULT_N_CHORD,
-                                   n_span=b.n_span or DEFAULT_N_SPAN,
-                                   cd90=float(cd90_finite_ar(aspect)) if b.cd90 is None
-                                   else b.cd90)
+        resolve = getattr(self.backend, "resolved_fields", None)
+        if resolve is not None:   # a backend kind's own defaults (the panel mesh and cd90)
+            data["backend"].update(resolve(self.wing.planform))
         return data
 
     def resolved_yaml(self) -> str:

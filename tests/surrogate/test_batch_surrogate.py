@@ -13,7 +13,9 @@ from orchestrator.app.surfaces import with_torques
 from orchestrator.cosim.batch import Lane, run_lanes
 from orchestrator.cosim.integrator import ChainIntegrator
 from orchestrator.cosim.loop import run
+from orchestrator.io.backend_registry import min_batch_lanes
 from orchestrator.io.build import setup_of
+from surrogate.plugin import SurrogateBackendSpec
 
 from ..test_batch import assert_same_run, lanes_of
 from .conftest import paper, with_backend
@@ -23,7 +25,7 @@ from .conftest import paper, with_backend
 def every_batch_batched(monkeypatch):
     """Small batches take the batch path too (by default they run in the scalar loop)."""
     monkeypatch.setattr("orchestrator.cosim.batch.MIN_LANES", 1)
-    monkeypatch.setattr("orchestrator.cosim.batch.MIN_LANES_SURROGATE", 1)
+    monkeypatch.setattr(SurrogateBackendSpec, "MIN_BATCH_LANES", 1)
 
 
 def _specs(path, out_of_range="refuse"):
@@ -44,8 +46,9 @@ def test_surrogate_lanes_equal_the_scalar_runs(small_surrogate):
 
 
 def test_surrogate_lanes_have_their_own_floor_for_the_batch_path(small_surrogate, monkeypatch):
-    """Surrogate lanes (a cheap scalar step) take the batch path from MIN_LANES_SURROGATE
-    lanes, whatever MIN_LANES: below it they are the scalar runs bit for bit."""
+    """Surrogate lanes (a cheap scalar step) take the batch path from their spec model's
+    MIN_BATCH_LANES lanes, whatever MIN_LANES: below it they are the scalar runs bit for
+    bit; sweeps group them by the same floor."""
     from orchestrator.cosim import batch
 
     _, path = small_surrogate
@@ -53,11 +56,12 @@ def test_surrogate_lanes_have_their_own_floor_for_the_batch_path(small_surrogate
     batches = []
     monkeypatch.setattr(batch._Batch, "run", lambda self: batches.append(len(self.where)))
     monkeypatch.setattr(batch, "MIN_LANES", 4)
-    monkeypatch.setattr(batch, "MIN_LANES_SURROGATE", 7)
+    monkeypatch.setattr(SurrogateBackendSpec, "MIN_BATCH_LANES", 7)
+    assert min_batch_lanes("surrogate") == 7 and min_batch_lanes("panel") == 4
     for spec, g in zip(specs, fw.run_batch(specs)):
         assert_same_run(fw.run_case(spec), g, exact=True)
     assert batches == []
-    monkeypatch.setattr(batch, "MIN_LANES_SURROGATE", 6)
+    monkeypatch.setattr(SurrogateBackendSpec, "MIN_BATCH_LANES", 6)
     batch._run_chunk(lanes_of(specs), record=True)   # (the stub leaves the results empty)
     assert batches == [6]
 

@@ -59,7 +59,10 @@ def test_resampling_onto_a_finer_grid_equals_interpolation_at_its_nodes():
         ref = interpolate(g, T, target.points()).reshape(target.shape + (3,))
         got = resample(g, T, target)
         assert got.shape == ref.shape and np.abs(got - ref).max() < 1e-13
-    assert np.allclose(resample(g, T, fine)[::2, ::2, ::2, ::2], T, rtol=0, atol=1e-15)
+    # the coarse nodes come back to rounding: a warped axis's node lies a few ulps off its
+    # cell end, so a neighbour gets a weight of ~1e-16 (4.4e-15 seen with numpy 2.4)
+    assert np.allclose(resample(g, T, fine)[::2, ::2, ::2, ::2], T, rtol=0,
+                       atol=8 * np.finfo(float).eps * np.abs(T).max())
     c = np.array([0.5, -2.0, 1.5, 0.25])
     S = np.stack(np.meshgrid(*(a.to_s(a.nodes) for a in g.axes), indexing="ij"), -1)
     S_other = np.stack(np.meshgrid(*(a.to_s(a.nodes) for a in other.axes), indexing="ij"), -1)
