@@ -458,7 +458,7 @@ def cmd_polar(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .app.report import build_report, compare_rows
+    from .app.report import build_report, check_all, compare_rows
     from .results import Results
 
     if args.workers < 1:
@@ -466,7 +466,7 @@ def cmd_report(args) -> int:
     for path in (args.results, args.compare):  # refuse a bad file before writing anything
         if path is not None:
             with Results(path) as r:
-                r.check_all()
+                check_all(r)
     common = 1
     if args.compare is not None:
         with Results(args.results) as a, Results(args.compare) as b:
@@ -747,7 +747,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _print_error(exc: Exception) -> None:
     """Each line of the error, cut to MAX_LINE, control characters (a terminal escape in a
     file's text) shown escaped."""
-    from .peers.protocol import one_line
+    from .errors import one_line
 
     for line in str(exc).splitlines() or [type(exc).__name__]:
         log.error(one_line(line, MAX_LINE))

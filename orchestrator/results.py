@@ -29,14 +29,11 @@ from .io.safe_yaml import load_yaml_text
 from .io.schema import (
     CASE,
     MINTORQUE,
-    READABLE_MAJORS,
-    SCHEMA_NAME,
-    SCHEMA_VERSION,
     SURFACES,
     as_text,
     events_of,
-    major_of,
 )
+from .io.schema_check import check_results_root
 
 
 class UnitArray(np.ndarray):
@@ -195,22 +192,7 @@ class Results:
             raise
 
     def _check_root(self) -> None:
-        c, path = self.c, self.path
-        name = c.text(self.f, "schema_name", None, 64)
-        version = c.text(self.f, "schema_version", "?", 32)
-        if name != SCHEMA_NAME:
-            raise SpecError(f"{path}: not a foldwing results file (schema_name {name!r})")
-        self.major = major_of(version)
-        if self.major not in READABLE_MAJORS:
-            readable = ", ".join(f"{m}.x" for m in READABLE_MAJORS)
-            raise SpecError(f"{path}: schema version {version} is not readable by this "
-                            f"version of foldwing (reads {readable}; writes {SCHEMA_VERSION})")
-        if "cases" in self.f:
-            c.member(self.f, "cases")
-        ref = c.text(self.f, "reference_yaml", "", MAX_TEXT)
-        if ref:
-            _check_reference(load_yaml_text(ref, f"{path}: / attribute 'reference_yaml'"),
-                             f"{path}: / attribute 'reference_yaml'")
+        self.major = check_results_root(self.f, self.c, self.path)
 
     def __enter__(self) -> Results:
         return self
@@ -422,27 +404,6 @@ class Results:
                 damper=damper, **arrays))
         return out
 
-    def check_all(self) -> int:
-        """Check everything a report reads (every case, the arrays of complete cases, the
-        mintorque, surfaces and feasibility groups, the uncertainty and design studies)
-        before anything is written; returns the case count."""
-        from .app.feasibility_io import read_map
-        from .app.uq_report import check_studies
-
-        cases = self.cases()
-        for c in cases:
-            if c.status == "complete":
-                for name in ("t", "theta", "omega", "hinge_moment_aero", "torque_drive"):
-                    self.array(c.case_id, name)
-        self.group("mintorque")
-        self.group("surfaces")
-        maps = self.group("feasibility")
-        for name, _ in self.c.members(maps) if maps is not None else []:
-            read_map(maps, name)
-        check_studies(self.c, self.f)
-        self.openfoam()
-        return len(cases)
-
     def _check_mintorque(self, m: h5py.Group) -> None:
         for a in _MINTORQUE_READ:
             self.c.attr(m, a, "") if a.when else self.c.attr(m, a)
@@ -461,21 +422,6 @@ class Results:
             if arr.shape != want:
                 raise c.fail(f"{s.name}/{item.name}", f"must have shape "
                              f"({', '.join(map(str, want))}), got {arr.shape}")
-
-
-def _check_reference(ref: dict, where: str) -> None:
-    rows = ref.get("table3", [])
-    if not isinstance(rows, list):
-        raise SpecError(f"{where}: table3: must be a list")
-    for i, row in enumerate(rows):
-        ok = isinstance(row, dict) and isinstance(row.get("mode"), str) \
-            and _is_number(row.get("airspeed")) \
-            and all(row.get(k) is None or _is_number(row.get(k))
-                    for k in ("deploy_time", "T1", "T2")) \
-            and isinstance(row.get("note", ""), str)
-        if not ok:
-            raise SpecError(f"{where}: table3[{i}]: must have mode (text), airspeed and "
-                            "optional deploy_time, T1, T2 (numbers), note (text)")
 
 
 def _is_number(v) -> bool:

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from orchestrator.app.runner import run_case
+from orchestrator.cosim.frames import dataframe_columns
 from orchestrator.cosim.loop import CHANNELS
-from orchestrator.frames import dataframe_columns
 
 from .conftest import vacuum_case
 

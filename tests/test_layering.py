@@ -1,5 +1,6 @@
-"""The layers import downward only: physics (numpy, and numba through ``compiled``) <- cosim <-
-io <- app.
+"""The layers import downward only, with no exceptions: every module of ``orchestrator`` and
+``surrogate`` belongs to one layer of :data:`LAYERS` and imports only its own layer and those
+below it.
 
 Checked two ways: the import statements of every module (relative and absolute, also inside
 functions), and the modules a fresh interpreter has loaded after importing all of physics.
@@ -17,22 +18,37 @@ from .conftest import REPO
 
 PKG = REPO / "orchestrator"
 
-#: layer -> the orchestrator subpackages/modules it may import besides itself
-ALLOWED = {
-    # compiled: the numba decorators of the compiled laws (numba and the stdlib only)
-    "physics": {"compiled"},
-    # frames: RunResult's optional table views; peers.protocol: the coupling wire format;
-    # children: the owned process of a peer (stdlib only); interrupts: one flag, no imports
-    "cosim": {"physics", "compiled", "errors", "frames", "peers.protocol", "children",
-              "interrupts"},
-}
+#: bottom to top: the orchestrator subpackages and modules of each layer (``surrogate``: the
+#: package of that name, a backend plugin)
+LAYERS = (
+    # the stdlib and third-party libraries only: errors, numba decorators, the interrupt flag,
+    # owned child processes and their watchdog, logging set-up
+    {"errors", "compiled", "interrupts", "watchdog", "children", "logs"},
+    {"physics"},   # kinematics, dynamics, aerodynamics
+    {"cosim"},     # the chain integrator, coupling loop, backends, batches, wire protocol
+    {"io"},        # specs, the backend registry, HDF5 schema and writers, solver generators
+    {"results", "uq"},   # the results readers; sampling designs and statistics
+    {"app"},       # studies, sweeps, searches, reports
+    {"surrogate", "peers"},   # the surrogate plugin; reference peer programs
+    {"cli", "cli_options", "cli_uq", "__main__", "__init__"},   # the commands, the API facade
+)
+LEVEL = {unit: level for level, units in enumerate(LAYERS) for unit in units}
 
 
-def _targets(path) -> set[str]:
-    """Dotted orchestrator-relative names ('cosim.loop', 'io') that ``path`` imports."""
+def _unit(path) -> str:
+    """The layer unit of a source file: 'surrogate', or the orchestrator subpackage or
+    top-level module ('cosim', 'results', '__init__')."""
+    parts = path.relative_to(REPO).with_suffix("").parts
+    return "surrogate" if parts[0] == "surrogate" else parts[1]
+
+
+def _targets(path, source: str | None = None) -> set[str]:
+    """Dotted orchestrator-relative names ('cosim.loop', 'io') that ``path`` (or ``source``
+    placed at ``path``) imports; 'surrogate' for that package."""
     pkg = path.relative_to(REPO).with_suffix("").parts[:-1]
     out = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    text = path.read_text() if source is None else source
+    for node in ast.walk(ast.parse(text, str(path))):
         if isinstance(node, ast.ImportFrom):
             base = list(pkg[: len(pkg) - node.level + 1]) if node.level else []
             names = [".".join(base + node.module.split("."))] if node.module else [
@@ -46,18 +62,33 @@ def _targets(path) -> set[str]:
     return out
 
 
-@pytest.mark.parametrize("layer", sorted(ALLOWED))
-def test_layer_imports_only_what_is_below_it(layer):
-    modules = sorted((PKG / layer).rglob("*.py"))
-    assert len(modules) >= 5
+def _sources():
+    return sorted(PKG.rglob("*.py")) + sorted((REPO / "surrogate").rglob("*.py"))
+
+
+def test_every_module_has_a_layer():
+    units = {_unit(p) for p in _sources()}
+    assert len(units) >= 15 and not units - set(LEVEL), sorted(units - set(LEVEL))
+
+
+@pytest.mark.parametrize("level", range(len(LAYERS)))
+def test_a_layer_imports_only_itself_and_below(level):
+    modules = [p for p in _sources() if LEVEL.get(_unit(p)) == level]
+    assert modules
     bad = []
     for path in modules:
         for target in _targets(path):
             top = target.split(".")[0]
-            if top not in {layer, "__version__"} and top not in ALLOWED[layer] \
-                    and target not in ALLOWED[layer]:
-                bad.append(f"{path.relative_to(REPO)} imports {target}")
+            if top != "__version__" and LEVEL.get(top, len(LAYERS)) > level:
+                bad.append(f"{path.relative_to(REPO)} imports {target} (layer {top})")
     assert not bad, "\n".join(bad)
+
+
+def test_the_check_sees_a_back_edge():
+    """The scan resolves a relative import inside a function, and an absolute one."""
+    probe = PKG / "cosim" / "probe.py"
+    found = _targets(probe, "def f():\n    from ..app import sweep\n    import surrogate.build\n")
+    assert found == {"app", "surrogate"} and LEVEL["app"] > LEVEL["cosim"]
 
 
 def test_importing_all_of_physics_loads_nothing_above_it():

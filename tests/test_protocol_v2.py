@@ -152,7 +152,7 @@ def test_a_protocol_1_peer_still_couples(case, tmp_path):  # noqa: F811
 
 
 def test_a_nan_literal_is_named_as_such():
-    from orchestrator.peers.protocol import PeerError, decode
+    from orchestrator.cosim.protocol import PeerError, decode
 
     with pytest.raises(PeerError, match=r"the answer to 'advance' holds the non-finite number "
                                         r"NaN \(JSON has no NaN or Infinity"):

@@ -35,6 +35,27 @@ from .report_table3 import (  # noqa: F401  (re-exported: cli, reproduce, tests)
 )
 
 
+def check_all(r: Results) -> int:
+    """Check everything a report reads from ``r`` (every case, the arrays of complete cases,
+    the mintorque, surfaces and feasibility groups, the uncertainty and design studies, the
+    OpenFOAM poses) before anything is written; returns the case count."""
+    from .feasibility_io import read_map
+    from .uq_report import check_studies
+
+    cases = r.cases()
+    for c in cases:
+        if c.status == "complete":
+            for name in ("t", "theta", "omega", "hinge_moment_aero", "torque_drive"):
+                r.array(c.case_id, name)
+    r.group("mintorque")
+    r.group("surfaces")
+    maps = r.group("feasibility")
+    for name, _ in r.c.members(maps) if maps is not None else []:
+        read_map(maps, name)
+    check_studies(r.c, r.f)
+    r.openfoam()
+    return len(cases)
+
 def build_report(results_path: Path, out: Path, compare: str | Path | None = None, *,
                  workers: int = 1) -> list[Path]:
     """Write every table and figure of ``results_path`` into ``out``; returns the files.
@@ -109,7 +130,7 @@ def _figure(results_path: Path, kind: str, args: tuple):
 
 
 def _map_figure(r: Results, name: str, path: Path) -> Path:
-    """The figure of ``/feasibility/<name>`` (checked by ``check_all``); values that still
+    """The figure of ``/feasibility/<name>`` (checked by :func:`check_all`); values that still
     cannot be drawn (samples on a line for the contours, say) are refused naming the map."""
     from ..errors import SpecError
 

@@ -16,7 +16,7 @@ own death by SIGKILL included.
 Angles [rad], rates [rad/s], accelerations [rad/s^2], times [s]; moments positive when they
 assist positive joint motion (virtual work). The peer answers ``error {message}`` when it
 cannot; that, a peer that dies, a reply that is not a protocol message and a reply later than
-``timeout`` all raise :class:`~orchestrator.peers.protocol.PeerError` with a one-line reason,
+``timeout`` all raise :class:`~orchestrator.cosim.protocol.PeerError` with a one-line reason,
 which fails the run with its history kept (``orchestrator.cosim.loop``). Only loopback
 addresses are used; nothing leaves this machine.
 """
@@ -37,7 +37,10 @@ import time
 
 from .. import __version__
 from ..children import start_owned, stop, wait_owned
-from ..peers.protocol import (
+from ..errors import one_line
+from .backends import HingeLoads
+from .lifecycle import BackendSetup, LoadState
+from .protocol import (
     MAX_AUTH_LINE,
     PROTOCOL_VERSION,
     PROTOCOLS,
@@ -45,13 +48,10 @@ from ..peers.protocol import (
     Channel,
     PeerError,
     decode,
-    one_line,
     private_folder,
     split_address,
     token_file,
 )
-from .backends import HingeLoads
-from .lifecycle import BackendSetup, LoadState
 
 log = logging.getLogger(__name__)
 FINALIZE_WAIT = 5.0        # [s] for the peer's bye and its exit after finalize

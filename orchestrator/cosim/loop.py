@@ -149,16 +149,16 @@ class RunResult:
 
     def to_xarray(self):
         """The histories as an ``xarray.Dataset`` (coordinates ``t`` [s], ``axis`` 1/2; see
-        :func:`orchestrator.frames.to_xarray`); needs the extra ``[xarray]``."""
-        from ..frames import to_xarray
+        :func:`orchestrator.cosim.frames.to_xarray`); needs the extra ``[xarray]``."""
+        from .frames import to_xarray
 
         return to_xarray(self)
 
     def to_dataframe(self):
         """The histories as a ``pandas.DataFrame`` indexed by ``t`` [s], columns ``theta_1``,
-        ``theta_2``, ... in channel order (see :func:`orchestrator.frames.to_dataframe`);
+        ``theta_2``, ... in channel order (see :func:`orchestrator.cosim.frames.to_dataframe`);
         needs the extra ``[dataframe]``."""
-        from ..frames import to_dataframe
+        from .frames import to_dataframe
 
         return to_dataframe(self)
 

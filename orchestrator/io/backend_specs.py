@@ -12,8 +12,8 @@ from typing import Annotated, ClassVar, Literal
 
 from pydantic import Field, field_validator, model_validator
 
+from ..cosim.protocol import split_address
 from ..errors import SpecError
-from ..peers.protocol import split_address
 from ..physics.aero.yawed import DEFAULT_SEPARATED
 from .spec_base import Moment, PathText, _Strict
 

@@ -25,8 +25,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-from ..errors import BusyError
-from ..peers.protocol import one_line
+from ..errors import BusyError, one_line
 
 log = logging.getLogger(__name__)
 _HELD: dict[str, int] = {}   # resolved results path -> lock file descriptor (this process)

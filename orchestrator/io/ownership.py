@@ -147,7 +147,9 @@ def results_writer(path: str | Path, *, force: bool = False, wait: bool = False
         clean_stale_temps(p)
         update = check_out(p, "results", force=force)
         if update:
-            from ..results import Results
+            from .h5read import Checked, open_h5
+            from .schema_check import check_results_root
 
-            Results(p).close()  # refuses (SpecError) another schema version
+            with open_h5(p) as f:   # refuses (SpecError) another schema version
+                check_results_root(f, Checked(f, str(p)), p)
         yield update

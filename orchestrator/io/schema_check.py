@@ -13,11 +13,69 @@ from __future__ import annotations
 import h5py
 import numpy as np
 
-from .schema import CASE, GROUPS, ROOT, SUMMARY_GROUP, Group, Item
+from ..errors import SpecError
+from .h5read import MAX_TEXT, Checked
+from .safe_yaml import load_yaml_text
+from .schema import (
+    CASE,
+    GROUPS,
+    READABLE_MAJORS,
+    ROOT,
+    SCHEMA_NAME,
+    SCHEMA_VERSION,
+    SUMMARY_GROUP,
+    Group,
+    Item,
+    major_of,
+)
 
 _UNCHECKED_CASE_MEMBERS = ("fluent_reports",)   # free-form: Fluent's own report columns
 _SCALE_ATTRS = ("DIMENSION_LIST", "REFERENCE_LIST", "CLASS", "NAME")
 _DATASET_ATTRS = ("units", "note", "columns", "values", "long_name")
+
+
+def check_results_root(f: h5py.File, c: Checked, path) -> int:
+    """The schema major of the results file ``f`` (read through ``c``, named ``path`` in
+    messages) after checking what every reader and writer relies on: a foldwing results file
+    of a readable schema version, ``/cases`` a group where present, and ``reference_yaml``
+    (the paper's Table 3) well formed. Anything else is a :class:`SpecError`."""
+    name = c.text(f, "schema_name", None, 64)
+    version = c.text(f, "schema_version", "", 32)
+    if name != SCHEMA_NAME:
+        raise SpecError(f"{path}: not a foldwing results file (schema_name {name!r})")
+    major = major_of(version)
+    if major not in READABLE_MAJORS:
+        readable = ", ".join(f"{m}.x" for m in READABLE_MAJORS)
+        shown = f"schema version {version}" if version else "no schema_version attribute"
+        raise SpecError(f"{path}: {shown} is not readable by this version of foldwing "
+                        f"(reads {readable}; writes {SCHEMA_VERSION})")
+    if "cases" in f:
+        c.member(f, "cases")
+    ref = c.text(f, "reference_yaml", "", MAX_TEXT)
+    if ref:
+        where = f"{path}: / attribute 'reference_yaml'"
+        _check_reference(load_yaml_text(ref, where), where)
+    return major
+
+
+def _check_reference(ref: dict, where: str) -> None:
+    """``reference_yaml``'s ``table3``: rows of mode, airspeed and optional numbers."""
+    rows = ref.get("table3", [])
+    if not isinstance(rows, list):
+        raise SpecError(f"{where}: table3: must be a list")
+    for i, row in enumerate(rows):
+        ok = isinstance(row, dict) and isinstance(row.get("mode"), str) \
+            and _is_number(row.get("airspeed")) \
+            and all(row.get(k) is None or _is_number(row.get(k))
+                    for k in ("deploy_time", "T1", "T2")) \
+            and isinstance(row.get("note", ""), str)
+        if not ok:
+            raise SpecError(f"{where}: table3[{i}]: must have mode (text), airspeed and "
+                            "optional deploy_time, T1, T2 (numbers), note (text)")
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def check_file(f: h5py.File) -> list[str]:

@@ -15,9 +15,9 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 
+from ..cosim.protocol import split_address
 from ..io.build import backend_of
 from ..io.spec import CaseSpec
-from .protocol import split_address
 from .serve import channel_from_args, serve
 
 

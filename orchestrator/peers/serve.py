@@ -22,7 +22,8 @@ from collections.abc import Callable
 
 from .. import __version__
 from ..cosim.lifecycle import BackendSetup, LoadState, coupled
-from .protocol import PROTOCOL_VERSION, PROTOCOLS, Channel, PeerError, one_line
+from ..cosim.protocol import PROTOCOL_VERSION, PROTOCOLS, Channel, PeerError
+from ..errors import one_line
 
 SolverFactory = Callable[[dict], object]    # case (spec data) -> a backend
 CONNECT_WAIT = 60.0                         # [s] for foldwing to listen
@@ -95,7 +96,7 @@ def channel_from_args(connect: str | None) -> tuple[Channel, object]:
         os.dup2(2, 1)
         sys.stdout = sys.stderr
         return Channel(0, out), None
-    from .protocol import auth_message, read_token, split_address
+    from ..cosim.protocol import auth_message, read_token, split_address
 
     host, port = split_address(connect)
     deadline = time.monotonic() + CONNECT_WAIT

@@ -162,6 +162,8 @@ H5 = {
     "schema-int": (lambda f: f.attrs.__setitem__("schema_name", np.arange(3)),
                    "attribute 'schema_name': must be a text"),
     "schema-3": (lambda f: f.attrs.__setitem__("schema_version", "3.0"), "schema version 3.0"),
+    "schema-no-version": (lambda f: f.attrs.__delitem__("schema_version"),
+                          "no schema_version attribute is not readable"),
     "cases-dataset": (lambda f: (f.__delitem__("cases"), f.create_dataset("cases", data=[1])),
                       "/cases: must be a group"),
     "cases-softlink": (lambda f: (f.move("cases", "c2"), f.__setitem__(

@@ -20,6 +20,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from ..errors import one_line
+
 PROTOCOL_VERSION = 2
 #: the versions this side speaks: 2 (sequence numbers, echoed times, progress messages, the
 #: peer's largest step) and 1 (the same requests without them, for older peers)
@@ -33,15 +35,6 @@ MAX_AUTH_LINE = 256         # [bytes] the longest first line of a socket connect
 
 class PeerError(RuntimeError):
     """The peer failed: died, timed out, answered garbage or reported an error (one line)."""
-
-
-def one_line(text: str, limit: int = 300) -> str:
-    """``text`` squeezed onto one line of at most ``limit`` characters, control characters
-    (a peer's terminal escapes, say) shown escaped (``\\x1b``), never sent to a terminal."""
-    text = " ".join(str(text).split())
-    text = "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
-                   for c in text)
-    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def encode(message: dict) -> bytes:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import importlib
 
-from .cosim.loop import CHANNELS, RunResult
+from .loop import CHANNELS, RunResult
 
 _EXTRA = {"xarray": "xarray", "pandas": "dataframe"}
 
