@@ -1,7 +1,7 @@
 """Latch and stop contacts inside one step, for the lanes of a batch.
 
-The lanes of a batch whose step contains a contact (a free axis reaching its deployed latch or
-falling back on its stowed stop) are finished by
+The lanes of a batch whose step contains a crossing (a free axis reaching its deployed latch,
+falling back on its stowed stop, or crossing the angle that ends its stage) are finished by
 :func:`orchestrator.cosim.lane_kernels.finish_contacts`: the loop of
 :meth:`~orchestrator.cosim.integrator.ChainIntegrator.advance` compiled, lane by lane:
 
@@ -10,7 +10,8 @@ falling back on its stowed stop) are finished by
 2. the state at the event with the axis exactly on its stop, the plastic impact and the mode
    logic (``_contact``: the mode's stage table releases the next axes), the stops released
    (``check_stops``);
-3. the rest of the step from the event (another contact in it starts again at 1).
+   or, at a stage's travel angle, the next stage's axes released without impact;
+3. the rest of the step from the event (another crossing in it starts again at 1).
 
 Here the kernel's event rows become the lanes' :class:`~orchestrator.cosim.integrator.Event`
 entries, the absorbed energy computed as the scalar log does
@@ -44,7 +45,7 @@ def finish_contact_steps(integ, cols: np.ndarray, Y: np.ndarray, Y1: np.ndarray,
     code (untouched).
     """
     lanes = cols.astype(np.int64)
-    ev = np.empty((len(lanes) * 3 * MAX_CONTACTS, lk.EV_WIDTH))
+    ev = np.empty((len(lanes) * (3 * MAX_CONTACTS + 4), lk.EV_WIDTH))
     fallback = np.zeros(Y.shape[1], dtype=np.bool_)
     n = lk.finish_contacts(*integ.kernel_args(), integ.stages, Y, Y1, S, Q, arrival, t, h,
                           lanes, MAX_CONTACTS, ev, fallback)

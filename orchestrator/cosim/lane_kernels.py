@@ -335,15 +335,39 @@ EV_WIDTH = 14
 EV_RELEASE = 3
 
 
+#: a :func:`_first_crossing` kind beyond CONTACT_KINDS: a stage's travel angle (no contact)
+TRAVEL_CROSSING = 3
+
+
 @_jit
-def _first_crossing(P, k, y, y1, s1, s2, h):
-    """``ChainIntegrator._first_crossing`` of lane k without travel angles:
-    (Hermite fraction, axis (-1: none), target angle, contact kind)."""
+def _held_pattern(st):
+    """The held pattern p = held(axis 1) + 2 held(axis 2) of the statuses st (2,): the column
+    of the stage table G that holds the current stage."""
+    return (1 if st[0] == _HELD else 0) + (2 if st[1] == _HELD else 0)
+
+
+@_jit
+def _travel_axis(G, k, st):
+    """``ChainIntegrator._travel_axis`` of lane k: the axis whose travel angle ends the current
+    stage (-1: none, the stage ends on an arrival or is the last)."""
+    held = _held_pattern(st)
+    if G[UNTIL_ARRIVES, held, k] != 0:
+        return -1
+    return G[UNTIL_AXIS, held, k]
+
+
+@_jit
+def _first_crossing(P, k, y, y1, s1, s2, h, travel):
+    """``ChainIntegrator._first_crossing`` of lane k, ``travel`` its current stage's travel
+    axis (-1: none): (Hermite fraction, axis (-1: none), target angle, crossing kind: a
+    contact code or :data:`TRAVEL_CROSSING`)."""
     best_s, best_i, target, code = 0.0, -1, 0.0, 0
     for i in range(2):
         if (s1 if i == 0 else s2) != _FREE:
             continue
-        if y1[i] >= P[DEPLOYED, i, k]:
+        if i == travel and y[i] < P[TRAVEL, i, k] and P[TRAVEL, i, k] <= y1[i]:
+            cand, c = P[TRAVEL, i, k], TRAVEL_CROSSING
+        elif y1[i] >= P[DEPLOYED, i, k]:
             cand, c = P[DEPLOYED, i, k], (0 if P[LATCH, i, k] != 0.0 else 1)
         elif y1[i] < P[STOWED, i, k]:
             cand, c = P[STOWED, i, k], 2
@@ -406,8 +430,16 @@ def _impact(model, C, G, k, y, st, arr, t, axis, kind, ev, n):
     st[axis] = _LATCHED if kind == 0 else _STOP_HIGH
     if arr[axis] != arr[axis]:
         arr[axis] = t
-    held = (1 if st[0] == _HELD else 0) + (2 if st[1] == _HELD else 0)
-    if G[UNTIL_AXIS, held, k] == axis and G[UNTIL_ARRIVES, held, k] != 0:
+    return _end_stage(G, k, y, st, t, axis, True, ev, n)
+
+
+@_jit
+def _end_stage(G, k, y, st, t, axis, arrived, ev, n):
+    """``ChainIntegrator._end_stage`` of lane k: ``axis`` arrived (``arrived``) or crossed its
+    travel angle at t [s]; if that ends the current stage, the next stage's axes are released
+    (statuses st, release rows logged from row n of ev). Returns the next free row."""
+    held = _held_pattern(st)
+    if G[UNTIL_AXIS, held, k] == axis and (G[UNTIL_ARRIVES, held, k] != 0) == arrived:
         for i in range(2):
             if G[RELEASES, held, k] & (1 << i):
                 st[i] = _STOP_LOW
@@ -418,14 +450,15 @@ def _impact(model, C, G, k, y, st, arr, t, axis, kind, ev, n):
 @_jit
 def finish_contacts(model, C, P, G, Y, Y1, S, Q, arrival, t, h, lanes, max_contacts, ev,
                     fallback):
-    """Finish the step [t, t + h] [s] of the lanes ``lanes`` that contain contacts:
+    """Finish the step [t, t + h] [s] of the lanes ``lanes`` that contain crossings:
     ``ChainIntegrator.advance`` from Y[:, k] with the statuses S[:, k] its step was taken with
     and Y1[:, k] the RK4 step without events (the first crossing, its time by Newton, the
-    impact and the mode logic, the stops released, the rest of the step, again), then
-    Y1[:, k], S[:, k] and arrival[:, k] := the lane's end of step. Events go to the rows of ev
-    (:data:`EV_WIDTH` columns, room for 3 per contact) in order; returns their number. A lane
-    with more than ``max_contacts`` contacts in the step is left untouched with
-    ``fallback[k] = True`` (the scalar code finishes it)."""
+    impact and the mode logic, or a stage's end at its travel angle, the stops released, the
+    rest of the step, again), then Y1[:, k], S[:, k] and arrival[:, k] := the lane's end of
+    step. Events go to the rows of ev (:data:`EV_WIDTH` columns, room for 3 per contact and 4
+    more per lane) in order; returns their number. A lane with more than ``max_contacts``
+    contacts in the step is left untouched with ``fallback[k] = True`` (the scalar code
+    finishes it)."""
     y, y1, ye = np.empty(10), np.empty(10), np.empty(10)
     st = np.empty(2, dtype=S.dtype)
     arr = np.empty(2)
@@ -443,20 +476,25 @@ def finish_contacts(model, C, P, G, Y, Y1, S, Q, arrival, t, h, lanes, max_conta
         fallback[k] = False
         while True:
             span = t_end - tl
-            s, axis, target, kind = _first_crossing(P, k, y, y1, st[0], st[1], span)
+            s, axis, target, kind = _first_crossing(P, k, y, y1, st[0], st[1], span,
+                                                    _travel_axis(G, k, st))
             if axis < 0:
                 for r in range(10):
                     y[r] = y1[r]
                 break
-            contacts += 1
-            if contacts > max_contacts:
-                fallback[k] = True
-                break
+            if kind != TRAVEL_CROSSING:
+                contacts += 1
+                if contacts > max_contacts:
+                    fallback[k] = True
+                    break
             tau = _locate(model, C, P, k, y, span, st[0], st[1], q1, q2, axis, target, s, ye)
             for r in range(10):
                 y[r] = ye[r]
             tl = tl + tau
-            n = _impact(model, C, G, k, y, st, arr, tl, axis, kind, ev, n)
+            if kind == TRAVEL_CROSSING:   # a stage ends without impact: not a contact
+                n = _end_stage(G, k, y, st, tl, axis, False, ev, n)
+            else:
+                n = _impact(model, C, G, k, y, st, arr, tl, axis, kind, ev, n)
             _check_stops(model, C, P, k, y, st, q1, q2)
             if not (t_end - tl > _STEP_REST):
                 break

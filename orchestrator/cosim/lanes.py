@@ -12,11 +12,11 @@ and dynamics). The lanes' states are the scalar state tuples as the columns of a
 compiled kernels of :mod:`~orchestrator.cosim.lane_kernels`: the scalar integrator's operations
 lane by lane (the same dynamics, drive and loss functions compiled), so a step without an event
 gives each lane the scalar integrator's numbers. A step inside which a free axis reaches its
-latch or a stop is finished, from the state at its start, by the scalar event location (the
-compiled ``_first_crossing`` and Newton ``_locate``), plastic impacts and mode transitions
-(:mod:`~orchestrator.cosim.lane_events`); a lane whose sequence has a stage-ending angle is
-finished by its own ``ChainIntegrator.advance``. Stop releases (a unilateral stop whose reaction
-would have to pull) are decided with the scalar reaction algebra.
+latch or a stop, or crosses the angle that ends its stage, is finished, from the state at its
+start, by the scalar event location (the compiled ``_first_crossing`` and Newton ``_locate``),
+plastic impacts and mode transitions (:mod:`~orchestrator.cosim.lane_events`). Stop releases
+(a unilateral stop whose reaction would have to pull) are decided with the scalar reaction
+algebra.
 """
 
 from __future__ import annotations
@@ -121,7 +121,6 @@ class LaneIntegrator:
     def _flags(self) -> None:
         self.failed: dict[int, str] = {}
         self.crossed: list[tuple[int, int]] = []
-        self._any_travel = bool(np.isfinite(self._params[lane_kernels.TRAVEL]).any())
 
     def take(self, keep: np.ndarray) -> LaneIntegrator:
         """The lanes ``keep`` (indices into the current lanes), in that order."""
@@ -181,9 +180,8 @@ class LaneIntegrator:
         """Advance every lane from ``t`` by ``h`` [s]; returns the new Y, updates S in place.
 
         ``load`` is the scalar load tuple without its moments, ``(t0, dt_c)``; ``Q`` (2, n) the
-        held moments. Lanes whose step contains a contact are finished with the scalar event
-        code (:mod:`.lane_events`; a lane with a stage-ending angle by its own
-        ``ChainIntegrator.advance``; ``events[k]``: lane k's event list, ``arrival`` (2, n)
+        held moments. Lanes whose step contains a crossing are finished with the scalar event
+        code (:mod:`.lane_events`; ``events[k]``: lane k's event list, ``arrival`` (2, n)
         updated in place). ``self.crossed``: (column, length of its event list before the step)
         of the lanes whose step had a crossing (a contact or a stage-ending angle).
         """
@@ -196,7 +194,7 @@ class LaneIntegrator:
         self.crossed = [(int(k), len(events[k])) for k in cols]
         if not len(cols):
             return Y1
-        if self._any_travel or not ARRAY_EVENTS:
+        if not ARRAY_EVENTS:
             self._scalar_steps(cols, Y, Y1, S0, S, arrival, events, t, h, load, Q)
             return Y1
         fallback = lane_events.finish_contact_steps(self, cols, Y, Y1, S, arrival, events, t, h, Q)
