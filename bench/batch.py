@@ -148,7 +148,7 @@ def floor(spec: CaseSpec, pairs: np.ndarray) -> float:
         Q = np.array(evaluator.moments(ids, 0.5, Y, None)[0], dtype=float)
         t1 = clock()
         integ.advance(Y.copy(), S.copy(), np.full((2, n), math.nan), [[] for _ in range(n)],
-                      0.5, dt, (0.5, dt), Q)
+                      0.5, dt, Q)
         t2 = clock()
         best_q, best_step = min(best_q, t1 - t0), min(best_step, t2 - t1)
     return (best_q + best_step) / n

@@ -1,9 +1,11 @@
 """Benchmark: a 1-s vacuum deployment run (500 coupling steps of 0.002 s).
 
-Prints the median wall time of one run and the cost per step, for our dynamics (exact
-trigonometric coefficients, scalar math) and, in the same process, for a baseline that
-evaluates M(q), h and G from the general Jacobians at every right-hand-side call (what a
-straightforward numpy implementation does). Target: <= 10 ms per 1-s run.
+Prints the median wall time of one run and the cost per step (the coupling loop in Python, each
+step compiled: ``ChainIntegrator`` runs the batch lanes' step on one lane), and, in the same
+process, the cost of one evaluation of the dynamics terms M(q), h and G: our exact
+trigonometric coefficients against a baseline that forms them from the general Jacobians at
+every call (what a straightforward numpy implementation does; an RK4 step takes four).
+Target: <= 10 ms per 1-s run.
 
     python bench/dynamics.py
 """
@@ -62,22 +64,34 @@ def median_run_time(integ, repeats: int) -> tuple[float, int]:
     return statistics.median(times), steps
 
 
+def median_call_time(dynamics, states: np.ndarray, repeats: int) -> float:
+    """Median over ``repeats`` of the mean time [s] of one ``terms`` call over ``states``."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for t1, t2, w1, w2 in states:
+            dynamics.terms(t1, t2, w1, w2)
+        times.append((time.perf_counter() - t0) / len(states))
+    return statistics.median(times)
+
+
 def main() -> None:
     # a 1-s run that does not latch early: small torques, fixed-first (both steps exercised)
     spec = load_case(CASE)
     spec = spec.model_validate({**spec.model_dump(), "drive": {
         "axis1": {"law": "constant", "torque": 9.0}, "axis2": {"law": "constant", "torque": 0.0}}})
     ours = integrator_of(spec)
-    base = integrator_of(spec, dynamics=JacobianDynamics(chain_of(spec)))
+    run(ours, VacuumBackend(), TimeSettings(dt=0.002, t_max=1.0, t_end=0.01))   # compiled
     t_ours, n = median_run_time(ours, 41)
-    t_base, n_base = median_run_time(base, 5)
+    states = np.random.default_rng(1).uniform(-1.5, 1.5, size=(400, 4)).tolist()
+    call_ours = median_call_time(ours.dynamics, states, 9)
+    call_base = median_call_time(JacobianDynamics(chain_of(spec)), states, 3)
     print(f"case: {CASE.name} (fixed-first, vacuum, T = 9 / 0 N*m), {n} steps of 0.002 s")
-    print(f"ours (trig coefficients):        median {t_ours * 1e3:7.2f} ms per run, "
-          f"{t_ours / n * 1e6:6.1f} us per step")
-    print(f"baseline (Jacobians every call): median {t_base * 1e3:7.2f} ms per run, "
-          f"{t_base / n_base * 1e6:6.1f} us per step")
-    print(f"speed-up: {t_base / t_ours:.1f}x   target <= 10 ms per 1-s run: "
-          f"{'met' if t_ours <= 0.010 else 'NOT met'}")
+    print(f"one run: median {t_ours * 1e3:7.2f} ms, {t_ours / n * 1e6:6.1f} us per step")
+    print(f"one dynamics-terms call: ours (trig coefficients) {call_ours * 1e6:7.2f} us, "
+          f"baseline (Jacobians every call) {call_base * 1e6:7.1f} us: "
+          f"{call_base / call_ours:.0f}x")
+    print(f"target <= 10 ms per 1-s run: {'met' if t_ours <= 0.010 else 'NOT met'}")
 
 
 if __name__ == "__main__":

@@ -43,36 +43,29 @@ def every_batch_batched(monkeypatch):
     monkeypatch.setattr("orchestrator.cosim.batch.MIN_LANES", 1)
 
 
-@pytest.fixture(params=["lane by lane", "compiled", "handed back"])
+@pytest.fixture(params=["compiled", "log grows"])
 def contacts(request, monkeypatch):
-    """The ways a batch finishes the steps that contain contacts: each such lane by its own
-    ``ChainIntegrator`` (what lanes with a stage-ending angle take), the contact lanes of the
-    step by the compiled event code (``lane_events``, the default), or the compiled code
-    handing every lane back to the scalar code (what a lane with more than
-    ``lane_events.MAX_CONTACTS`` contacts in one step gets; here from the first); the fixture
-    checks which was used."""
-    from orchestrator.cosim import lane_events, lanes
+    """The steps that contain crossings are finished by the compiled event code
+    (``lane_events``); with "log grows" its event log starts with room for one row, so that
+    every such step runs out of room and is done again with more (batch lanes and scalar runs
+    alike); the fixture checks that it was."""
+    from orchestrator.cosim import integrator, lane_events, lane_kernels
 
-    calls = []
-    if request.param == "lane by lane":
-        monkeypatch.setattr(lanes, "ARRAY_EVENTS", False)
-    if request.param == "handed back":
-        monkeypatch.setattr(lane_events, "MAX_CONTACTS", 0)
-    finish = lane_events.finish_contact_steps
+    short = []
+    if request.param == "log grows":
+        monkeypatch.setattr(lane_events, "ROWS_PER_LANE", 1)
+        monkeypatch.setattr(integrator, "_LOG_ROWS", 1)
+        finish = lane_kernels.finish_contacts
 
-    def counted(*args):
-        handed_back = finish(*args)
-        calls.append(len(handed_back) / len(args[1]))
-        return handed_back
+        def counted(*args):
+            done, n = finish(*args)
+            short.append(done < len(args[11]))
+            return done, n
 
-    monkeypatch.setattr(lane_events, "finish_contact_steps", counted)
+        monkeypatch.setattr(lane_kernels, "finish_contacts", counted)
     yield request.param
-    if request.param == "lane by lane":
-        assert not calls
-    elif request.param == "handed back":   # every lane handed back
-        assert calls and set(calls) == {1.0}
-    else:   # steps finished by the compiled code (a chattering lane is handed back)
-        assert 0.0 in calls
+    if request.param == "log grows":
+        assert any(short)
 
 
 def scalar_run(spec) -> RunResult:

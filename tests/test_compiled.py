@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import os
 import re
 import subprocess
 import sys
@@ -128,3 +130,34 @@ def test_a_command_reports_only_the_compilation_it_started(caplog):
         assert caplog.text.count("compiled the batch kernels in") == 1
     finally:
         compiled._KERNELS.discard(kernel)
+
+
+_RUNS = """
+import json, sys
+import orchestrator as fw
+from pathlib import Path
+base = fw.load_case(Path({case!r})).replace(**{{"time.t_end": 0.5}}).with_backend("vacuum")
+specs = [base, base.replace(mode="staggered", stagger_fraction=0.5),
+         base.replace(**{{"coupling.scheme": "implicit"}})]
+runs = [fw.run_case(specs[0]), fw.run_case(specs[2]), *fw.run_batch(specs[:2])]
+print(json.dumps([[r.arrays["theta"].tolist(), r.arrays["omega"].tolist(),
+                   [(e.time, e.kind, e.energy) for e in r.events], str(r.outcome)]
+                  for r in runs]))
+"""
+
+
+def test_the_compiled_chain_step_is_its_python_source_bit_for_bit():
+    """The chain step run by CPython from its source (numba's NUMBA_DISABLE_JIT=1: the
+    pure-Python path, for debugging) and compiled give the same numbers to the last bit:
+    scalar (explicit and implicit) and batched runs, a staggered lane among them."""
+    from .conftest import REPO
+
+    code = _RUNS.format(case=str(REPO / "cases" / "paper" / "nonfixed_first_40.yaml"))
+    out = {}
+    for jit_off in ("0", "1"):
+        env = {**os.environ, "NUMBA_DISABLE_JIT": jit_off}
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              env=env, check=True, timeout=300)
+        out[jit_off] = json.loads(done.stdout)
+    assert out["0"] == out["1"]   # floats through JSON: repr, the shortest round trip
+    assert len(out["0"]) == 4 and all(any(e[1] == "latch" for e in run[2]) for run in out["0"])

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from orchestrator.cosim.backends import VacuumBackend
-from orchestrator.cosim.integrator import ChainIntegrator, ChainState
+from orchestrator.cosim.integrator import ChainIntegrator, ChainState, Contact
 from orchestrator.cosim.joints import DriveLaw, Joint, JointStatus, Mode
 from orchestrator.cosim.loop import run
 from orchestrator.io.build import chain_of, dynamics_of, integrator_of, time_of
@@ -335,7 +335,7 @@ def test_plastic_latch_conserves_other_axis_momentum():
                     status=[JointStatus.FREE, JointStatus.FREE])
     M11, M12, M22, _, _ = dyn.terms(t1, math.pi / 2, 0.0, 0.0)
     assert abs(M12) > 0.01  # a real coupling
-    integ._contact(st, 0.3, axis=1, kind="latch")
+    integ.impact(st, Contact(0.3, 1, "latch"), (0.3, 1.0, 0.0, 0.0, 0.0, 0.0))
     assert st.y[3] == 0.0
     assert M11 * st.y[2] == pytest.approx(M11 * w1 + M12 * w2, rel=1e-14)
     assert st.events[-1].energy == pytest.approx(0.5 * w2 ** 2 * (M22 - M12 ** 2 / M11), rel=1e-12)

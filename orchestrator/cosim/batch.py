@@ -9,9 +9,9 @@ damping and friction, mode, airspeed, air, gravity, mass properties, t_end, the 
 Every coupling step, with explicit coupling (the hinge moments of t_n held over the step):
 
 1. the lanes' chains advance together (:class:`~orchestrator.cosim.lanes.LaneIntegrator`: the
-   scalar RK4 operation for operation, compiled, :mod:`~orchestrator.cosim.lane_kernels`; the
-   lanes whose step contains a latch or stop contact finish it with the scalar event location,
-   impacts and mode logic, compiled too, :mod:`~orchestrator.cosim.lane_events`);
+   compiled chain step a scalar run takes on one lane, :mod:`~orchestrator.cosim.lane_kernels`;
+   the lanes whose step contains a crossing finish it with its event location, impacts and
+   mode logic, :mod:`~orchestrator.cosim.lane_events`);
 2. the backend evaluates all lanes at once (:mod:`orchestrator.cosim.lane_backends`); a lane
    whose step had a latch or stop contact is re-driven from its last contact on (the scalar
    loop's ``redrive_impulse``, in two stages, lane by lane: few lanes a step);
@@ -283,7 +283,7 @@ class _Batch:
             crossed: dict[int, int] = {}   # batch lane -> its event count at the step's start
             for k in range(m):
                 self.Y = self.integ.advance(self.Y, self.S, self.arr, self.active_events,
-                                            t + k * h, h, (t, dt), self.Q)
+                                            t + k * h, h, self.Q)
                 for c, n_ev in self.integ.crossed:
                     crossed.setdefault(int(self.ids[c]), n_ev)
                 if self.integ.failed:   # the loop's reason: the integrator's own words

@@ -12,17 +12,13 @@ the lanes with the scalar runs bit for bit). Compiled on first use and cached
 (:mod:`~orchestrator.compiled`, which also flushes the cache when any of those sources
 changed).
 
-Arrays (n lanes)::
-
-    Y (10, n)     the scalar state tuples as columns (theta, omega, works; see lanes.py)
-    S (2, n)      int8 JointStatus codes, axis 1 and axis 2
-    Q (2, n)      hinge moments held over the step [N*m]
-    P (11, 2, n)  per axis and lane: stowed, deployed [rad], damping [N*m*s/rad], friction [N*m],
-                  friction_speed [rad/s], torque, stall_torque [N*m], free_speed [rad/s],
-                  travel angle [rad] (inf: none), latch (1/0), motor (1: DC-motor line)
-    C (1 or n, k) dynamics coefficients, one row shared or one per lane (:func:`coefficients`)
-
-Contacts are coded 0 latch, 1 stop_high, 2 stop_low (:data:`CONTACT_KINDS`).
+The arrays (:mod:`~orchestrator.cosim.lane_layout`: Y, S, P, G, C over n lanes) carry the
+lanes' states and parameters; the moments over a step are ``ld = (t0, dt_c, Q0_1, Q0_2, dQ_1,
+dQ_2)`` per lane (``Q(t) = Q0 + dQ (t - t0) / dt_c``; dQ = 0 for explicit coupling). One
+lane's step is :func:`_check_stops`, :func:`_rk4` and :func:`_finish_step` (the crossings in
+it: contacts, impacts and the mode logic); a scalar run is a batch of one
+(:func:`advance_lane`), a batch runs the first two for all lanes at once (:func:`advance`) and
+the third for the lanes with a crossing (:func:`finish_contacts`).
 """
 
 from __future__ import annotations
@@ -35,35 +31,62 @@ from ..compiled import inline as _inline
 from ..compiled import jit as _jit
 from ..compiled import refresh_cache
 from ..physics import dynamics
-from ..physics.dynamics import (
-    FullDynamics,
-    PaperDynamics,
-    full_potential,
-    full_terms,
-    kinetic_energy,
-    paper_terms,
+from ..physics.dynamics import full_potential, full_terms, kinetic_energy, paper_terms
+from . import chain_laws, joints, lane_layout
+from .chain_laws import (
+    CONTACT_LATCH,
+    CONTACT_STOP_HIGH,
+    CONTACT_STOP_LOW,
+    DIVERGED,
+    EVENT_TOL,
+    NEWTON_ITERATIONS,
+    STEP_AT_CONTACT,
+    STEP_CHATTERS,
+    STEP_DONE,
+    STEP_LOG_FULL,
+    STEP_REST,
+    TRAVEL_CROSSING,
 )
-from . import integrator as _integrator
-from . import joints
 from .joints import JointStatus, loss_torque, motor_torque
-
-#: dynamics model codes (:func:`coefficients`)
-FULL, PAPER_SYNCHRONOUS, PAPER_STEPWISE = 0, 1, 2
-#: contact kind codes -> the scalar event names
-CONTACT_KINDS = ("latch", "stop_high", "stop_low")
-#: rows of P
-(STOWED, DEPLOYED, DAMPING, FRICTION, FRICTION_SPEED, TORQUE, STALL_TORQUE, FREE_SPEED, TRAVEL,
- LATCH, MOTOR) = range(11)
-N_PARAMS = 11
+from .lane_layout import (
+    DAMPING,
+    DEPLOYED,
+    EV_AXIS,
+    EV_KIND,
+    EV_LANE,
+    EV_M11,
+    EV_M12,
+    EV_M22,
+    EV_OMEGA,
+    EV_RELEASE,
+    EV_THETA1,
+    EV_THETA2,
+    EV_TIME,
+    EV_W1_AFTER,
+    EV_W1_BEFORE,
+    EV_W2_AFTER,
+    EV_W2_BEFORE,
+    FREE_SPEED,
+    FRICTION,
+    FRICTION_SPEED,
+    FULL,
+    LATCH,
+    MOTOR,
+    PAPER_SYNCHRONOUS,
+    RELEASES,
+    STALL_TORQUE,
+    STOWED,
+    TORQUE,
+    TRAVEL,
+    UNTIL_ARRIVES,
+    UNTIL_AXIS,
+)
 
 _HELD = int(JointStatus.HELD)
 _FREE = int(JointStatus.FREE)
 _LATCHED = int(JointStatus.LATCHED)
 _STOP_LOW = int(JointStatus.STOP_LOW)
 _STOP_HIGH = int(JointStatus.STOP_HIGH)
-_EVENT_TOL = _integrator._EVENT_TOL
-_NEWTON = 30   # iterations at most (ChainIntegrator._locate)
-_STEP_REST = 1e-15   # a step is over when less than this remains of it [s] (advance)
 
 _full = _inline(full_terms)
 _paper = _inline(paper_terms)
@@ -71,26 +94,9 @@ _potential = _inline(full_potential)
 _kinetic = _inline(kinetic_energy)
 _motor = _inline(motor_torque)
 _loss = _inline(loss_torque)
-_hermite_root = _jit(_integrator._hermite_root)
-_accelerations = _inline(_integrator.joint_accelerations)
-_impulse_update = _inline(_integrator.impulse_update)
-
-
-def coefficients(model) -> tuple[int, np.ndarray]:
-    """(model code, C) of a dynamics model whose fields are floats (one row) or (n,) arrays
-    (a stacked model, one row per lane; :func:`~orchestrator.cosim.lanes.stack_dynamics`)."""
-    if isinstance(model, FullDynamics):
-        cols = [model.m11, *model.m12, *model.m22, *(x for row in model.v for x in row)]
-        code = FULL
-    elif isinstance(model, PaperDynamics):
-        cols = [model.M1, model.H1, model.I1, model.M2, model.H2, model.g]
-        code = PAPER_SYNCHRONOUS if model.synchronous else PAPER_STEPWISE
-    else:
-        raise TypeError(f"batch lanes need FullDynamics or PaperDynamics, not "
-                        f"{type(model).__name__}")
-    n = max(np.size(c) for c in cols)
-    return code, np.ascontiguousarray(
-        np.column_stack([np.broadcast_to(np.asarray(c, dtype=float), (n,)) for c in cols]))
+_hermite_root = _jit(chain_laws.hermite_root)
+_accelerations = _inline(chain_laws.joint_accelerations)
+_impulse_update = _inline(chain_laws.impulse_update)
 
 
 @_inline
@@ -170,18 +176,33 @@ def _rhs(model, C, law1, law2, k, th1, th2, w1, w2, s1, s2, q1, q2):
     return (w1, w2, a1, a2, td1 * w1, td2 * w2, q1 * w1, q2 * w2, tj1 * w1, tj2 * w2)
 
 
+@_inline
+def _moments(ld, t):
+    """The hinge moments [N*m] at t [s] of the load ``ld = (t0, dt_c, Q0_1, Q0_2, dQ_1,
+    dQ_2)``: held (dQ = 0) or the linear waveform Q0 + dQ (t - t0) / dt_c."""
+    t0, dtc, q1, q2, dq1, dq2 = ld
+    if dq1 != 0.0 or dq2 != 0.0:
+        x = (t - t0) / dtc
+        q1 += dq1 * x
+        q2 += dq2 * x
+    return q1, q2
+
+
 @_jit
-def _rk4(model, C, P, k, y, h, s1, s2, q1, q2, out):
-    """``ChainIntegrator._rk4`` of lane k from y (10,) over h [s] into out (10,) (the stage
-    states' work entries are never read by the derivative, so only the angles and rates of
-    each stage state are formed)."""
+def _rk4(model, C, P, k, y, t, h, s1, s2, ld, out):
+    """One RK4 step of lane k from y (10,) at t [s] over h [s] into out (10,), the moments of
+    the load ``ld`` at each stage's time (the stage states' work entries are never read by the
+    derivative, so only the angles and rates of each stage state are formed)."""
     law1, law2 = _axis_laws(P, 0, k), _axis_laws(P, 1, k)
+    q1, q2 = _moments(ld, t)
     k1 = _rhs(model, C, law1, law2, k, y[0], y[1], y[2], y[3], s1, s2, q1, q2)
     hh = 0.5 * h
+    q1, q2 = _moments(ld, t + hh)
     k2 = _rhs(model, C, law1, law2, k, y[0] + hh * k1[0], y[1] + hh * k1[1], y[2] + hh * k1[2],
               y[3] + hh * k1[3], s1, s2, q1, q2)
     k3 = _rhs(model, C, law1, law2, k, y[0] + hh * k2[0], y[1] + hh * k2[1], y[2] + hh * k2[2],
               y[3] + hh * k2[3], s1, s2, q1, q2)
+    q1, q2 = _moments(ld, t + h)
     k4 = _rhs(model, C, law1, law2, k, y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2],
               y[3] + h * k3[3], s1, s2, q1, q2)
     h6 = h / 6.0
@@ -197,7 +218,9 @@ def _driven(s):
 
 @_jit
 def _loads(model, C, P, k, y, s1, s2, q1, q2):
-    """``ChainIntegrator.loads`` of lane k: (a1, a2, td1, td2, tj1, tj2, R1, R2)."""
+    """Accelerations, drive, joint-loss and reaction torques of lane k at state y with the
+    moments q: (a1, a2, td1, td2, tj1, tj2, R1, R2); R is the torque the lock of a locked
+    axis supplies so that its equation of motion holds with zero acceleration (0 if free)."""
     return _loads_cs(model, C, P, k, y, math.cos(y[0]), math.sin(y[0]), math.cos(y[1]),
                      math.sin(y[1]), s1, s2, q1, q2)
 
@@ -218,34 +241,40 @@ def _loads_cs(model, C, P, k, y, cos1, sin1, cos2, sin2, s1, s2, q1, q2):
 
 
 @_jit
-def _check_stops(model, C, P, k, y, st, q1, q2):
-    """``ChainIntegrator.check_stops`` of lane k at state y (10,), in place on its statuses
-    st (2,) (axis 1 first)."""
+def _check_stops(model, C, P, k, y, st, ld, t):
+    """Free the axes of lane k resting on a unilateral stop whose reaction would have to pull,
+    at state y (10,) and time t [s] under the load ``ld``, in place on its statuses st (2,)
+    (axis 1 first)."""
+    t0, dtc, q1, q2, dq1, dq2 = ld
     for i in range(2):
         s = st[i]
         if s != _STOP_LOW and s != _STOP_HIGH:
             continue
-        R = _loads(model, C, P, k, y, st[0], st[1], q1, q2)[6 + i]
+        x = (t - t0) / dtc
+        R = _loads(model, C, P, k, y, st[0], st[1], q1 + dq1 * x, q2 + dq2 * x)[6 + i]
         if (s == _STOP_LOW and R < 0.0) or (s == _STOP_HIGH and R > 0.0):
             st[i] = _FREE
 
 
 @_jit
 def check_stops(model, C, P, Y, S, Q):
-    """:func:`_check_stops` on every lane."""
+    """:func:`_check_stops` on every lane, the moments Q (2, n) held."""
     y = np.empty(10)
     st = np.empty(2, dtype=S.dtype)
     for k in range(Y.shape[1]):
         _get(Y, k, y)
         st[0], st[1] = S[0, k], S[1, k]
-        _check_stops(model, C, P, k, y, st, Q[0, k], Q[1, k])
+        _check_stops(model, C, P, k, y, st, (0.0, 1.0, Q[0, k], Q[1, k], 0.0, 0.0), 0.0)
         S[0, k], S[1, k] = st[0], st[1]
 
 
 @_jit
 def apply_impulses(model, C, Y, S, cols, J):
-    """``ChainIntegrator.apply_impulse`` of the columns ``cols`` (m,) with the impulses
-    ``J`` (2, m) [N*m*s], in place on Y (their rates and aero works)."""
+    """The generalized impulses ``J`` (2, m) [N*m*s] of the aero hinge moments applied to the
+    rates of the columns ``cols`` (m,), in place on Y (their rates and aero works): the
+    constrained chain's response (:func:`~orchestrator.cosim.chain_laws.joint_accelerations`
+    with J in place of the forces; a locked axis's lock absorbs it), each axis's aero work
+    grown by its impulse times its mean rate across the change. The angles do not move."""
     for m in range(cols.shape[0]):
         k = cols[m]
         j1, j2 = J[0, m], J[1, m]
@@ -263,7 +292,7 @@ def apply_impulses(model, C, Y, S, cols, J):
 
 @_jit
 def loads(model, C, P, Y, S, Q, out):
-    """``ChainIntegrator.loads`` of every lane into out (8, n)."""
+    """:func:`_loads` of every lane into out (8, n)."""
     y = np.empty(10)
     for k in range(Y.shape[1]):
         _get(Y, k, y)
@@ -286,19 +315,20 @@ def _put(y, Y, k):
 
 @_jit
 def advance(model, C, P, Y, S, Q, h, Y1, contact):
-    """One step h [s] of every lane: the stops released (S in place), the RK4 into Y1, and
-    ``contact[k]`` set where a free axis ended the step on or beyond its deployed angle, below
-    its stowed one, or across its travel angle (the scalar event code decides there)."""
+    """The start of one step h [s] of every lane, the moments Q (2, n) held: the stops
+    released (S in place), the RK4 into Y1, and ``contact[k]`` set where a free axis ended the
+    step on or beyond its deployed angle, below its stowed one, or across its travel angle
+    (:func:`finish_contacts` finishes those lanes' steps)."""
     y, y1 = np.empty(10), np.empty(10)
     st = np.empty(2, dtype=S.dtype)
     for k in range(Y.shape[1]):
         _get(Y, k, y)
-        q1, q2 = Q[0, k], Q[1, k]
+        ld = (0.0, 1.0, Q[0, k], Q[1, k], 0.0, 0.0)
         st[0], st[1] = S[0, k], S[1, k]
-        _check_stops(model, C, P, k, y, st, q1, q2)
+        _check_stops(model, C, P, k, y, st, ld, 0.0)
         s1, s2 = st[0], st[1]
         S[0, k], S[1, k] = s1, s2
-        _rk4(model, C, P, k, y, h, s1, s2, q1, q2, y1)
+        _rk4(model, C, P, k, y, 0.0, h, s1, s2, ld, y1)
         _put(y1, Y1, k)
         hit = False
         for i in range(2):
@@ -323,22 +353,6 @@ def _pymin(a, b):
     return b if b < a else a     # Python's min(a, b)
 
 
-#: rows of the stage table G (3, 4, n): for each held pattern p = held(axis 1) + 2 held(axis 2)
-#: of a lane, its stage's trigger axis (-1: the last stage), whether the trigger is the axis's
-#: arrival (fraction 1), and the axes released when it fires (bit i: axis i)
-UNTIL_AXIS, UNTIL_ARRIVES, RELEASES = range(3)
-#: columns of an event row of :func:`finish_contacts`
-(EV_LANE, EV_TIME, EV_AXIS, EV_KIND, EV_OMEGA, EV_M11, EV_M12, EV_M22, EV_W1_BEFORE,
- EV_W2_BEFORE, EV_W1_AFTER, EV_W2_AFTER, EV_THETA1, EV_THETA2) = range(14)
-EV_WIDTH = 14
-#: an event row's kind beyond CONTACT_KINDS: an axis released by the mode logic
-EV_RELEASE = 3
-
-
-#: a :func:`_first_crossing` kind beyond CONTACT_KINDS: a stage's travel angle (no contact)
-TRAVEL_CROSSING = 3
-
-
 @_jit
 def _held_pattern(st):
     """The held pattern p = held(axis 1) + 2 held(axis 2) of the statuses st (2,): the column
@@ -348,8 +362,8 @@ def _held_pattern(st):
 
 @_jit
 def _travel_axis(G, k, st):
-    """``ChainIntegrator._travel_axis`` of lane k: the axis whose travel angle ends the current
-    stage (-1: none, the stage ends on an arrival or is the last)."""
+    """The axis whose travel angle ends lane k's current stage (-1: none, the stage ends on
+    an arrival or is the last)."""
     held = _held_pattern(st)
     if G[UNTIL_ARRIVES, held, k] != 0:
         return -1
@@ -358,9 +372,10 @@ def _travel_axis(G, k, st):
 
 @_jit
 def _first_crossing(P, k, y, y1, s1, s2, h, travel):
-    """``ChainIntegrator._first_crossing`` of lane k, ``travel`` its current stage's travel
-    axis (-1: none): (Hermite fraction, axis (-1: none), target angle, crossing kind: a
-    contact code or :data:`TRAVEL_CROSSING`)."""
+    """The earliest crossing of lane k between y and y1 over h [s], ``travel`` its current
+    stage's travel axis (-1: none): (s, axis (-1: none), target angle, crossing kind: a
+    contact code or :data:`~orchestrator.cosim.chain_laws.TRAVEL_CROSSING`), s in [0, 1] the
+    cubic Hermite estimate of the crossing as a fraction of the step."""
     best_s, best_i, target, code = 0.0, -1, 0.0, 0
     for i in range(2):
         if (s1 if i == 0 else s2) != _FREE:
@@ -368,9 +383,10 @@ def _first_crossing(P, k, y, y1, s1, s2, h, travel):
         if i == travel and y[i] < P[TRAVEL, i, k] and P[TRAVEL, i, k] <= y1[i]:
             cand, c = P[TRAVEL, i, k], TRAVEL_CROSSING
         elif y1[i] >= P[DEPLOYED, i, k]:
-            cand, c = P[DEPLOYED, i, k], (0 if P[LATCH, i, k] != 0.0 else 1)
+            cand, c = P[DEPLOYED, i, k], (CONTACT_LATCH if P[LATCH, i, k] != 0.0
+                                          else CONTACT_STOP_HIGH)
         elif y1[i] < P[STOWED, i, k]:
-            cand, c = P[STOWED, i, k], 2
+            cand, c = P[STOWED, i, k], CONTACT_STOP_LOW
         else:
             continue
         s = _hermite_root(y[i] - cand, y[2 + i] * h, y1[i] - cand, y1[2 + i] * h)
@@ -380,28 +396,27 @@ def _first_crossing(P, k, y, y1, s1, s2, h, travel):
 
 
 @_jit
-def _locate(model, C, P, k, y, h, s1, s2, q1, q2, axis, target, s, ye):
-    """``ChainIntegrator._locate``: the event offset tau in [0, h] [s] by Newton on
-    theta_axis(rk4(y, tau)) = target from the Hermite guess s * h; ye := rk4(y, tau) with the
-    axis put exactly on target."""
-    t = _pymin(_pymax(s, 0.0), 1.0) * h
-    for _ in range(_NEWTON):
-        _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye)
+def _locate(model, C, P, k, y, t, h, s1, s2, ld, axis, target, s, ye):
+    """The event offset tau in [0, h] [s] by Newton on theta_axis(rk4(y, t, tau)) = target
+    from the Hermite guess s * h; ye := rk4(y, t, tau) with the axis put exactly on target."""
+    tau = _pymin(_pymax(s, 0.0), 1.0) * h
+    for _ in range(NEWTON_ITERATIONS):
+        _rk4(model, C, P, k, y, t, tau, s1, s2, ld, ye)
         err = ye[axis] - target
         rate = ye[2 + axis]
-        if abs(err) < _EVENT_TOL or rate == 0.0:
+        if abs(err) < EVENT_TOL or rate == 0.0:
             break
-        t = _pymin(_pymax(t - err / rate, 0.0), h)
-    _rk4(model, C, P, k, y, t, s1, s2, q1, q2, ye)
+        tau = _pymin(_pymax(tau - err / rate, 0.0), h)
+    _rk4(model, C, P, k, y, t, tau, s1, s2, ld, ye)
     ye[axis] = target
-    return t
+    return tau
 
 
 @_jit
 def _log(ev, n, lane, t, axis, kind, omega, M, before, y):
     """Event row n of ev: the contact (or release) of ``axis`` at t [s]; M the mass matrix
-    entries and ``before`` the rates before an impact (the energy is computed in Python, as the
-    scalar event log does); y the state after it."""
+    entries and ``before`` the rates before an impact (the energy is computed in Python by the
+    event log); y the state after it."""
     ev[n, EV_LANE], ev[n, EV_TIME], ev[n, EV_AXIS], ev[n, EV_KIND] = lane, t, axis, kind
     ev[n, EV_OMEGA] = omega
     ev[n, EV_M11], ev[n, EV_M12], ev[n, EV_M22] = M[0], M[1], M[2]
@@ -413,9 +428,10 @@ def _log(ev, n, lane, t, axis, kind, omega, M, before, y):
 
 @_jit
 def _impact(model, C, G, k, y, st, arr, t, axis, kind, ev, n):
-    """``ChainIntegrator._contact`` of lane k at t [s] (plastic impact, statuses, arrival, the
-    stage's releases) on y (10,), st (2,) statuses and arr (2,) arrivals, events logged from
-    row n of ev; returns the next free row."""
+    """The plastic impact of ``axis`` of lane k at t [s] (its rate to zero, the generalized
+    momentum of a free other axis conserved), its status, arrival and the stage's releases,
+    on y (10,), st (2,) statuses and arr (2,) arrivals; events logged from row n of ev (3 rows
+    at most); returns the next free row."""
     other = 1 - axis
     w = y[2 + axis]
     M11, M12, M22, _, _ = _terms(model, C, k, y[0], y[1], 0.0, 0.0)
@@ -424,10 +440,10 @@ def _impact(model, C, G, k, y, st, arr, t, axis, kind, ev, n):
     if st[other] == _FREE:   # the free axis keeps its generalized momentum
         y[2 + other] += M12 * w / (M22 if other == 1 else M11)
     n = _log(ev, n, k, t, axis, kind, w, (M11, M12, M22), before, y)
-    if kind == 2:
+    if kind == CONTACT_STOP_LOW:
         st[axis] = _STOP_LOW
         return n
-    st[axis] = _LATCHED if kind == 0 else _STOP_HIGH
+    st[axis] = _LATCHED if kind == CONTACT_LATCH else _STOP_HIGH
     if arr[axis] != arr[axis]:
         arr[axis] = t
     return _end_stage(G, k, y, st, t, axis, True, ev, n)
@@ -435,9 +451,9 @@ def _impact(model, C, G, k, y, st, arr, t, axis, kind, ev, n):
 
 @_jit
 def _end_stage(G, k, y, st, t, axis, arrived, ev, n):
-    """``ChainIntegrator._end_stage`` of lane k: ``axis`` arrived (``arrived``) or crossed its
-    travel angle at t [s]; if that ends the current stage, the next stage's axes are released
-    (statuses st, release rows logged from row n of ev). Returns the next free row."""
+    """``axis`` of lane k arrived (``arrived``) or crossed its travel angle at t [s]: if that
+    ends the current stage, the next stage's axes are released (statuses st, release rows
+    logged from row n of ev, 2 at most). Returns the next free row."""
     held = _held_pattern(st)
     if G[UNTIL_AXIS, held, k] == axis and (G[UNTIL_ARRIVES, held, k] != 0) == arrived:
         for i in range(2):
@@ -448,64 +464,127 @@ def _end_stage(G, k, y, st, t, axis, arrived, ev, n):
 
 
 @_jit
+def _finish_step(model, C, P, G, k, y, y1, ye, st, arr, t, t_end, ld, until_contact,
+                 max_contacts, ev, n, info):
+    """The rest of lane k's step from t to t_end [s]: y (10,) the state at t, st (2,) its
+    statuses after the stop check, y1 (10,) the RK4 step from it without events, arr (2,) the
+    arrival times [s]; ye (10,) scratch. At each crossing inside (the earliest first): its
+    time by Newton, the state there with the axis exactly on its stop or angle; a contact's
+    plastic impact and the mode logic, or a stage's end at its travel angle; the stops
+    released; the rest of the step again. y, st and arr end at the step's end.
+
+    Events go to the rows of ev from row n. Returns (outcome, next free row):
+    ``STEP_DONE``; ``STEP_AT_CONTACT`` (``until_contact``: stopped at the first contact, y
+    the pre-impact state there); ``STEP_CHATTERS`` (more than ``max_contacts`` contacts in
+    the step, y at the last one located); ``STEP_LOG_FULL`` (ev has no room for the next
+    event; y, st and arr are then part-way: start again from copies with a larger ev).
+    ``info`` (3,) := (time [s], axis, kind) of the last contact located."""
+    tl = t
+    contacts = 0
+    while True:
+        span = t_end - tl
+        s, axis, target, kind = _first_crossing(P, k, y, y1, st[0], st[1], span,
+                                                _travel_axis(G, k, st))
+        if axis < 0:
+            for r in range(10):
+                y[r] = y1[r]
+            return STEP_DONE, n
+        tau = _locate(model, C, P, k, y, tl, span, st[0], st[1], ld, axis, target, s, ye)
+        for r in range(10):
+            y[r] = ye[r]
+        tl = tl + tau
+        if kind == TRAVEL_CROSSING:   # a stage ends without impact: not a contact
+            if n + 2 > ev.shape[0]:
+                return STEP_LOG_FULL, n
+            n = _end_stage(G, k, y, st, tl, axis, False, ev, n)
+        else:
+            info[0], info[1], info[2] = tl, axis, kind
+            if until_contact:
+                return STEP_AT_CONTACT, n
+            contacts += 1
+            if contacts > max_contacts:
+                return STEP_CHATTERS, n
+            if n + 3 > ev.shape[0]:
+                return STEP_LOG_FULL, n
+            n = _impact(model, C, G, k, y, st, arr, tl, axis, kind, ev, n)
+        _check_stops(model, C, P, k, y, st, ld, tl)
+        if not (t_end - tl > STEP_REST):
+            return STEP_DONE, n
+        _rk4(model, C, P, k, y, tl, t_end - tl, st[0], st[1], ld, y1)
+
+
+@_jit
 def finish_contacts(model, C, P, G, Y, Y1, S, Q, arrival, t, h, lanes, max_contacts, ev,
-                    fallback):
-    """Finish the step [t, t + h] [s] of the lanes ``lanes`` that contain crossings:
-    ``ChainIntegrator.advance`` from Y[:, k] with the statuses S[:, k] its step was taken with
-    and Y1[:, k] the RK4 step without events (the first crossing, its time by Newton, the
-    impact and the mode logic, or a stage's end at its travel angle, the stops released, the
-    rest of the step, again), then Y1[:, k], S[:, k] and arrival[:, k] := the lane's end of
-    step. Events go to the rows of ev (:data:`EV_WIDTH` columns, room for 3 per contact and 4
-    more per lane) in order; returns their number. A lane with more than ``max_contacts``
-    contacts in the step is left untouched with ``fallback[k] = True`` (the scalar code
-    finishes it)."""
+                    outcome, info):
+    """Finish the step [t, t + h] [s] of the lanes ``lanes`` (m,) that contain crossings
+    (:func:`_finish_step`, the moments Q (2, n) held) from Y[:, k] with the statuses S[:, k]
+    its step was taken with and Y1[:, k] the RK4 step without events: Y1[:, k], S[:, k] and
+    arrival[:, k] := the lane's end of step (only arrival for a lane that chatters).
+    ``outcome`` (m,) and ``info`` (m, 3) get each lane's outcome and last contact. Events go
+    to the rows of ev in order. Returns (lanes done, event rows): fewer than m lanes when ev
+    ran out of room (the next lane untouched, its outcome ``STEP_LOG_FULL``)."""
     y, y1, ye = np.empty(10), np.empty(10), np.empty(10)
     st = np.empty(2, dtype=S.dtype)
     arr = np.empty(2)
     t_end = t + h
     n = 0
-    for k in lanes:
+    for m in range(lanes.shape[0]):
+        k = lanes[m]
         _get(Y, k, y)
         _get(Y1, k, y1)
         st[0], st[1] = S[0, k], S[1, k]
         arr[0], arr[1] = arrival[0, k], arrival[1, k]
-        q1, q2 = Q[0, k], Q[1, k]
-        tl = t
         start = n
-        contacts = 0
-        fallback[k] = False
-        while True:
-            span = t_end - tl
-            s, axis, target, kind = _first_crossing(P, k, y, y1, st[0], st[1], span,
-                                                    _travel_axis(G, k, st))
-            if axis < 0:
-                for r in range(10):
-                    y[r] = y1[r]
-                break
-            if kind != TRAVEL_CROSSING:
-                contacts += 1
-                if contacts > max_contacts:
-                    fallback[k] = True
-                    break
-            tau = _locate(model, C, P, k, y, span, st[0], st[1], q1, q2, axis, target, s, ye)
-            for r in range(10):
-                y[r] = ye[r]
-            tl = tl + tau
-            if kind == TRAVEL_CROSSING:   # a stage ends without impact: not a contact
-                n = _end_stage(G, k, y, st, tl, axis, False, ev, n)
-            else:
-                n = _impact(model, C, G, k, y, st, arr, tl, axis, kind, ev, n)
-            _check_stops(model, C, P, k, y, st, q1, q2)
-            if not (t_end - tl > _STEP_REST):
-                break
-            _rk4(model, C, P, k, y, t_end - tl, st[0], st[1], q1, q2, y1)
-        if fallback[k]:
-            n = start
-            continue
-        _put(y, Y1, k)
-        S[0, k], S[1, k] = st[0], st[1]
+        code, n = _finish_step(model, C, P, G, k, y, y1, ye, st, arr, t, t_end,
+                               (0.0, 1.0, Q[0, k], Q[1, k], 0.0, 0.0), False, max_contacts,
+                               ev, n, info[m])
+        outcome[m] = code
+        if code == STEP_LOG_FULL:
+            return m, start
+        if code == STEP_DONE:
+            _put(y, Y1, k)
+            S[0, k], S[1, k] = st[0], st[1]
         arrival[0, k], arrival[1, k] = arr[0], arr[1]
+    return lanes.shape[0], n
+
+
+# -- one chain (ChainIntegrator): a batch of one lane -------------------------------------------
+@_jit
+def advance_lane(model, C, P, G, y, st, arr, t, h, L, until_contact, max_contacts, ev, info):
+    """One step of the one-lane chain from t by h [s] under the load L (6,) = (t0, dt_c, Q0_1,
+    Q0_2, dQ_1, dQ_2), in place on y (10,), st (2,) and arr (2,): the stops released, the RK4
+    step and :func:`_finish_step` (its outcome and event rows are returned)."""
+    ld = (L[0], L[1], L[2], L[3], L[4], L[5])
+    _check_stops(model, C, P, 0, y, st, ld, t)
+    t_end = t + h
+    if not (t_end - t > STEP_REST):
+        return STEP_DONE, 0
+    y1, ye = np.empty(10), np.empty(10)
+    _rk4(model, C, P, 0, y, t, t_end - t, st[0], st[1], ld, y1)
+    return _finish_step(model, C, P, G, 0, y, y1, ye, st, arr, t, t_end, ld, until_contact,
+                        max_contacts, ev, 0, info)
+
+
+@_jit
+def impact_lane(model, C, P, G, y, st, arr, t, axis, kind, L, ev):
+    """The contact (``axis``, ``kind``) at t [s] applied to the one-lane chain's pre-impact
+    state (:func:`_impact`), then the stops released under the load L (6,); returns the event
+    rows logged into ev (3 at most)."""
+    n = _impact(model, C, G, 0, y, st, arr, t, axis, kind, ev, 0)
+    _check_stops(model, C, P, 0, y, st, (L[0], L[1], L[2], L[3], L[4], L[5]), t)
     return n
+
+
+@_jit
+def check_stops_lane(model, C, P, y, st, L, t):
+    """:func:`_check_stops` of the one-lane chain at t [s] under the load L (6,)."""
+    _check_stops(model, C, P, 0, y, st, (L[0], L[1], L[2], L[3], L[4], L[5]), t)
+
+
+@_jit
+def loads_lane(model, C, P, y, s1, s2, q1, q2):
+    """:func:`_loads` of the one-lane chain (statuses s1, s2 as int8)."""
+    return _loads(model, C, P, 0, y, np.int8(s1), np.int8(s2), q1, q2)
 
 
 # -- the coupling loop's bookkeeping (orchestrator.cosim.batch) --------------------------------
@@ -521,7 +600,7 @@ def settle(Y, Q, arrival, ids, n_steps, n_step, check_divergence, max_moment, fu
     A lane whose hinge moments are not both within ``max_moment`` [N*m] (``loop.plausible``;
     nan included) gets ``LANE_BAD_MOMENT`` and no row; the others get their row counted
     (``rows[lane] += 1``) and their furthest angles updated (``furthest`` (2, lanes) [rad]),
-    then ``LANE_DIVERGED`` (an angle or rate not below 1e6, ``loop.diverged``; if
+    then ``LANE_DIVERGED`` (an angle or rate not below ``DIVERGED``, ``loop.diverged``; if
     ``check_divergence``), ``LANE_DEPLOYED`` (both axes have an arrival time), ``LANE_ENDED``
     (the lane's last step, ``n_steps[lane] <= n_step``) or ``LANE_GOES_ON``.
     ``check_divergence`` is False only for the row of step 0, before any step: there, as in
@@ -539,8 +618,8 @@ def settle(Y, Q, arrival, ids, n_steps, n_step, check_divergence, max_moment, fu
             if x > furthest[i, lane] or furthest[i, lane] != furthest[i, lane]:
                 furthest[i, lane] = x
         deployed = arrival[0, c] == arrival[0, c] and arrival[1, c] == arrival[1, c]
-        if check_divergence and not (abs(Y[0, c]) < 1e6 and abs(Y[1, c]) < 1e6
-                                     and abs(Y[2, c]) < 1e6 and abs(Y[3, c]) < 1e6):
+        if check_divergence and not (abs(Y[0, c]) < DIVERGED and abs(Y[1, c]) < DIVERGED
+                                     and abs(Y[2, c]) < DIVERGED and abs(Y[3, c]) < DIVERGED):
             code[c] = LANE_DIVERGED
         elif deployed and (check_divergence or n_steps[lane] <= n_step):
             code[c] = LANE_DEPLOYED
@@ -605,4 +684,4 @@ def channels(model, C, P, k, raw, times, pairs, energy, status):
         pairs[10, n, 0], pairs[10, n, 1] = d1, d2
 
 
-refresh_cache(__name__, (dynamics, joints, _integrator))
+refresh_cache(__name__, (dynamics, joints, chain_laws, lane_layout))

@@ -40,6 +40,7 @@ import numpy as np
 
 from .. import interrupts
 from .backends import Backend
+from .chain_laws import DIVERGED
 from .history import (  # noqa: F401  (CHANNELS, ROW_WIDTH, history_row: re-exported)
     CHANNELS,
     ROW_WIDTH,
@@ -206,8 +207,9 @@ def nonfinite_message(name: str, n: int, t: float, y, q1: float, q2: float) -> s
 
 
 def diverged(y) -> bool:
-    """An angle or rate beyond 1e6 (rad, rad/s) or not finite: the run has diverged."""
-    return not all(abs(v) < 1e6 for v in y[:4])
+    """An angle or rate not below :data:`~orchestrator.cosim.chain_laws.DIVERGED` (rad, rad/s),
+    or not finite: the run has diverged."""
+    return not all(abs(v) < DIVERGED for v in y[:4])
 
 
 def diverged_message(n: int, t: float, y) -> str:

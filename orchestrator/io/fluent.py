@@ -31,6 +31,7 @@ import jinja2
 import numpy as np
 
 from .. import __version__
+from ..cosim import chain_laws
 from ..errors import SpecError
 from ..physics.dynamics import FullDynamics
 from .build import chain_of, dynamics_of, integrator_of, joints_of, time_of
@@ -143,6 +144,11 @@ def _c_constants(spec: CaseSpec) -> dict[str, str]:
         "free_speed": c_array([x.free_speed if x.kind != "constant" else 1.0 for x in d],
                               "drive.free_speed"),
         "case_tag": c_double(float(int(spec.case_id[:13], 16)), "case_id"),
+        # the chain step's constants, from the one place the compiled step reads them
+        "event_tol": c_double(chain_laws.EVENT_TOL, "EVENT_TOL"),
+        "newton": str(int(chain_laws.NEWTON_ITERATIONS)),
+        "step_rest": c_double(chain_laws.STEP_REST, "STEP_REST"),
+        "diverged": c_double(chain_laws.DIVERGED, "DIVERGED"),
     }
     c.update(_sequence_data(integ))
     if isinstance(dyn, FullDynamics):

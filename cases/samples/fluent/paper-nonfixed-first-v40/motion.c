@@ -5,7 +5,7 @@
  * What it does
  * ------------
  * The two-joint folding-wing chain (frames and signs: the README's Conventions) with the same algorithm, constants
- * and operation order as orchestrator.cosim.integrator.ChainIntegrator driven by
+ * and operation order as the chain step of orchestrator.cosim.lane_kernels (ChainIntegrator's) driven by
  * orchestrator.cosim.loop.run with explicit coupling: full dynamics, mode nonfixed-first,
  * 1 RK4 sub-step(s) per coupling step of dt = 0.002 s, 500 steps.
  *
@@ -124,6 +124,9 @@ enum { FW_EV_LATCH = 0, FW_EV_STOP_HIGH = 1, FW_EV_STOP_LOW = 2, FW_EV_RELEASE =
 #define FW_NY 10
 #define FW_MAX_EVENTS 64
 #define FW_EVENT_TOL 1e-13
+#define FW_NEWTON 30
+#define FW_STEP_REST 1e-15
+#define FW_DIVERGED 1000000.0
 
 typedef struct {
     double time;
@@ -213,7 +216,7 @@ static double fw_loss(int i, double omega)
     return tau;
 }
 
-/* out = (a1, a2, td1, td2, tj1, tj2, R1, R2), as ChainIntegrator.loads */
+/* out = (a1, a2, td1, td2, tj1, tj2, R1, R2), as lane_kernels._loads */
 static void fw_loads(const double *y, const int *st, double Q1, double Q2, double *out)
 {
     double M11, M12, M22, b1, b2, f1, f2, det;
@@ -244,7 +247,7 @@ static void fw_loads(const double *y, const int *st, double Q1, double Q2, doubl
     out[4] = tj1; out[5] = tj2; out[6] = R1; out[7] = R2;
 }
 
-/* d(state)/dt (ChainIntegrator._rhs): drive and loss torques act on free axes only */
+/* d(state)/dt (lane_kernels._rhs): drive and loss torques act on free axes only */
 static void fw_rhs(const double *y, const int *st, double Q1, double Q2, double *k)
 {
     double M11, M12, M22, b1, b2, f1, f2, det;
@@ -343,7 +346,7 @@ static int fw_stage(const fw_core *c)
     return stage;
 }
 
-/* ChainIntegrator._end_stage: `axis` arrived at its deployed angle (latch = 1) or crossed its
+/* lane_kernels._end_stage: `axis` arrived at its deployed angle (latch = 1) or crossed its
  * travel angle (latch = 0) at t; if that ends the current stage, release the next one's axes */
 static void fw_end_stage(fw_core *c, double t, int axis, int latch)
 {
@@ -405,7 +408,7 @@ static double fw_locate(const fw_core *c, double h, double Q1, double Q2, int ax
     double ye[FW_NY], err, rate;
     double tau = fw_min(fw_max(s, 0.0), 1.0) * h;
     int it;
-    for (it = 0; it < 30; it++) {
+    for (it = 0; it < FW_NEWTON; it++) {
         fw_rk4(c->y, tau, c->status, Q1, Q2, ye);
         err = ye[axis] - target;
         rate = ye[2 + axis];
@@ -459,13 +462,13 @@ static void fw_check_stops(fw_core *c, double Q1, double Q2)
     }
 }
 
-/* ChainIntegrator.advance: from t by h with the hinge moments held, events located inside */
+/* lane_kernels.advance_lane: from t by h with the hinge moments held, events located inside */
 static void fw_advance(fw_core *c, double t, double h, double Q1, double Q2)
 {
     double t_end = t + h, y1[FW_NY], s = 0.0, target = 0.0, tau;
     int axis = 0, kind = 0, i;
     fw_check_stops(c, Q1, Q2);
-    while (t_end - t > 1e-15) {
+    while (t_end - t > FW_STEP_REST) {
         fw_rk4(c->y, t_end - t, c->status, Q1, Q2, y1);
         if (!fw_first_crossing(c, y1, t_end - t, &s, &axis, &target, &kind)) {
             for (i = 0; i < FW_NY; i++) c->y[i] = y1[i];
@@ -501,11 +504,11 @@ static void fw_coupling_step(fw_core *c, double Q1, double Q2)
     c->redrive_q[0] = Q1;
     c->redrive_q[1] = Q2;
     for (k = 0; k < 4; k++)
-        if (!(fabs(c->y[k]) < 1e6))
+        if (!(fabs(c->y[k]) < FW_DIVERGED))
             c->failed = 1;
 }
 
-/* ChainIntegrator.apply_impulse: the generalized impulse (j1, j2) [N*m*s] on the rates of the
+/* lane_kernels.apply_impulses (ChainIntegrator.apply_impulse): the generalized impulse (j1, j2) [N*m*s] on the rates of the
  * constrained chain; each axis's aero work grows by j_i times its mean rate across the change;
  * the angles stay (the mesh is there) */
 static void fw_apply_impulse(fw_core *c, double j1, double j2)
