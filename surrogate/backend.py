@@ -25,9 +25,8 @@ import numpy as np
 from orchestrator.cosim.backends import HingeLoads
 from orchestrator.errors import SpecError
 from orchestrator.io.build import joints_of
-from orchestrator.physics.aero.separated import friction_coefficient_scalar
 
-from .grid import corner_factors
+from .grid import pack_axes
 from .model import RANGE_TOL, Surrogate, dependencies, load, wing_hash
 
 
@@ -75,6 +74,13 @@ def check_spec(s: Surrogate, spec, where: str = "backend.file") -> None:
                             f"[{math.degrees(a.lo):g}, {math.degrees(a.hi):g}] deg")
 
 
+def _lookup_constants(s: Surrogate, clamp: bool) -> tuple:
+    """The arguments of :func:`surrogate.lane_kernel.lane_moments` after the per-lane ones:
+    the table, the axes' constants, the reference length [m] and ``clamp``."""
+    return (np.ascontiguousarray(s.table, dtype=float),
+            *pack_axes(_axis_constants(s), RANGE_TOL), float(s.reference_length), clamp)
+
+
 def _axis_constants(s: Surrogate) -> dict[str, list]:
     """The lookup's constants per coordinate (theta1, theta2, phi, chi): ``lo``, ``hi`` [rad]
     (the sampled range), ``s_lo`` (the first node in the axis coordinate s), ``inv_step``
@@ -119,7 +125,11 @@ class SurrogateBackend:
         ax = _axis_constants(surrogate)
         self._lo = ax["lo"]
         self._hi = ax["hi"]
-        self.hinge_moments = self._kernel()
+        # the batch lanes' lookup on one lane: (lanes, per-lane V, rho, k_re) and the table's
+        self._lane = (np.zeros(1, dtype=np.int64), np.array([self.airspeed]),
+                      np.array([self.rho]), np.array([self.rho * surrogate.mean_chord / self.mu]))
+        self._table = _lookup_constants(surrogate, clamp=out_of_range == "clamp")
+        self._lookup = None   # surrogate.lane_kernel.lane_moments, on the first call
 
     @classmethod
     def from_spec(cls, spec, chain=None) -> SurrogateBackend:
@@ -132,81 +142,20 @@ class SurrogateBackend:
         return cls(s, spec.airspeed, spec.air.density, spec.air.viscosity,
                    out_of_range=b.out_of_range, added_mass=b.added_mass)
 
-    def _kernel(self):
-        """``hinge_moments(t, q, qd, qdd)`` as a closure over local constants: the
-        multilinear lookup of ``surrogate.grid.scalar_interpolator`` written out inline (the
-        tests check it against the vectorised ``Surrogate.moments`` and scipy)."""
-        sg = self.surrogate
-        T = np.ascontiguousarray(sg.table, dtype=float)
-        k = T.shape[-1]
-        ax = _axis_constants(sg)
-        (lo0, lo1, lo2, lo3) = ax["lo"]
-        (hi0, hi1, hi2, hi3) = ax["hi"]
-        (s0, s1, s2, s3) = ax["s_lo"]
-        (iv0, iv1, iv2, iv3) = ax["inv_step"]
-        (m0, m1, m2, m3) = ax["last"]
-        (ah0, ah1, ah2, ah3) = ax["asinh"]
-        (c0, c1, c2, c3) = ax["inv_scale"]
-        asinh = math.asinh
-        t0lo, t0hi = lo0 - RANGE_TOL, hi0 + RANGE_TOL
-        t1lo, t1hi = lo1 - RANGE_TOL, hi1 + RANGE_TOL
-        t2lo, t2hi = lo2 - RANGE_TOL, hi2 + RANGE_TOL
-        t3lo, t3hi = lo3 - RANGE_TOL, hi3 + RANGE_TOL
-        L = sg.reference_length
-        V = self.airspeed
-        VV = V * V
-        rho = self.rho
-        k_re = self.rho * sg.mean_chord / self.mu
-        buf = np.empty(16)
-        sqrt = math.sqrt
-        atan2 = math.atan2
-        cf_of = friction_coefficient_scalar
-        new = tuple.__new__
-        outside = self._outside
+    def hinge_moments(self, t, q, qd, qdd) -> HingeLoads:
+        """Hinge moments [N*m] at angles ``q`` [rad] and rates ``qd`` [rad/s] (``t`` and
+        ``qdd`` are not used: quasi-steady): the compiled lookup of the batch lanes
+        (:func:`surrogate.lane_kernel.lane_moments`) on one lane."""
+        if self._lookup is None:
+            from .lane_kernel import lane_moments
 
-        def hinge_moments(t, q, qd, qdd) -> HingeLoads:
-            x0 = q[0]
-            x1 = q[1]
-            a = L * qd[0]
-            b = L * qd[1]
-            hh = VV + a * a
-            U2 = hh + b * b
-            if U2 == 0.0:
-                return new(HingeLoads, (0.0, 0.0, None))
-            x2 = atan2(a, V)
-            x3 = atan2(b, sqrt(hh))
-            details = None
-            if not (t0lo <= x0 <= t0hi and t1lo <= x1 <= t1hi and t2lo <= x2 <= t2hi
-                    and t3lo <= x3 <= t3hi):
-                x0, x1, x2, x3 = outside(x0, x1, x2, x3, V, qd)
-                details = {"clamped": True}
-            u = ((asinh(x0 * c0) if ah0 else x0) - s0) * iv0
-            i0 = int(u)
-            i0 = m0 if i0 > m0 else (0 if i0 < 0 else i0)
-            f0 = u - i0
-            u = ((asinh(x1 * c1) if ah1 else x1) - s1) * iv1
-            i1 = int(u)
-            i1 = m1 if i1 > m1 else (0 if i1 < 0 else i1)
-            f1 = u - i1
-            u = ((asinh(x2 * c2) if ah2 else x2) - s2) * iv2
-            i2 = int(u)
-            i2 = m2 if i2 > m2 else (0 if i2 < 0 else i2)
-            f2 = u - i2
-            u = ((asinh(x3 * c3) if ah3 else x3) - s3) * iv3
-            i3 = int(u)
-            i3 = m3 if i3 > m3 else (0 if i3 < 0 else i3)
-            f3 = u - i3
-            (w00, w01, w10, w11), (e, g, h, j) = corner_factors(f0, f1, f2, f3)
-            buf[:] = (w00 * e, w00 * g, w00 * h, w00 * j, w01 * e, w01 * g, w01 * h, w01 * j,
-                      w10 * e, w10 * g, w10 * h, w10 * j, w11 * e, w11 * g, w11 * h, w11 * j)
-            A1, A2, B1, B2, G = buf.dot(
-                T[i0:i0 + 2, i1:i1 + 2, i2:i2 + 2, i3:i3 + 2].reshape(16, k)).tolist()
-            U = sqrt(U2)
-            cf = cf_of(k_re * U * G)
-            s = rho * U2
-            return new(HingeLoads, (s * (A1 + cf * B1), s * (A2 + cf * B2), details))
-
-        return hinge_moments
+            self._lookup = lane_moments
+        Y = np.array((q[0], q[1], qd[0], qd[1]), dtype=float).reshape(4, 1)
+        Q, outside, X = self._lookup(*self._lane[:1], Y, *self._lane[1:], *self._table)
+        if not outside[0]:
+            return tuple.__new__(HingeLoads, (float(Q[0, 0]), float(Q[1, 0]), None))
+        self._outside(*X[0].tolist(), self.airspeed, qd)
+        return tuple.__new__(HingeLoads, (float(Q[0, 0]), float(Q[1, 0]), {"clamped": True}))
 
     def _outside(self, x0, x1, x2, x3, V, qd):
         x = [x0, x1, x2, x3]
@@ -247,24 +196,21 @@ class SurrogateLanes:
     needs_acceleration = False
 
     def __init__(self, backends):
-        from .lane_kernel import lane_moments, pack_axes
+        from .lane_kernel import lane_moments
 
         first = backends[0]
-        sg = self.surrogate = first.surrogate
+        self.surrogate = first.surrogate
         if any(b.surrogate is not first.surrogate or b.out_of_range != first.out_of_range
                for b in backends):
             raise ValueError("surrogate lanes of one batch need the same surrogate file and "
                              "out_of_range")
         self.refuse = first.out_of_range == "refuse"
-        self.airspeed = np.array([b.airspeed for b in backends])
-        self.rho = np.array([b.rho for b in backends])
-        # the scalar backend's rho * mean_chord / mu, in its order of operations
-        self.k_re = np.array([b.rho * sg.mean_chord / b.mu for b in backends])
+        # each lane's V, rho and k_re as its scalar backend holds them
+        self.airspeed, self.rho, self.k_re = (
+            np.concatenate([b._lane[i] for b in backends]) for i in (1, 2, 3))
         self.clamped_calls = 0
         self._warned = False
-        self._constants = (np.ascontiguousarray(sg.table, dtype=float),
-                           *pack_axes(_axis_constants(sg)), float(sg.reference_length),
-                           not self.refuse)
+        self._constants = first._table
         self._kernel = lane_moments
 
     def moments(self, lanes, t, Y, acc):

@@ -1,21 +1,21 @@
 """Tensor-product grids (uniform per axis in a warped coordinate) and multilinear interpolation.
 
 Two implementations of the same interpolant (tensor-product linear in the axis coordinates
-s, i.e. what scipy's ``RegularGridInterpolator(method="linear")`` computes on the s nodes; the
-tests check both against it):
+s, i.e. what scipy's ``RegularGridInterpolator(method="linear")`` computes on the s nodes):
 
-* :func:`interpolate` - numpy, many points at once (sampling, validation, calibration), and
-  :func:`resample`, its values at every node of another tensor grid, axis by axis;
-* :func:`scalar_interpolator` - one point per call with a handful of Python/numpy operations,
-  for the co-simulation's one-state-per-step calls (~3 us; scipy's interpolator costs ~100 us
-  per single-point call, more than the panel model itself).
+* :func:`interpolate` - numpy, many points of an N-D grid at once (sampling, validation,
+  calibration; checked against scipy), and :func:`resample`, its values at every node of
+  another tensor grid, axis by axis;
+* the co-simulation's lookup of the 4-D surrogate grid, compiled
+  (:func:`surrogate.lane_kernel.lane_moments`, one lane or many; checked against
+  :func:`interpolate`), from :func:`corner_factors` and the constants of :func:`pack_axes`.
 
-Both expect points inside the grid: range handling (refuse or clamp) is the caller's job.
+:func:`interpolate` expects points inside the grid: range handling (refuse or clamp) is the
+caller's job.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -155,29 +155,6 @@ def resample(grid: Grid, table: np.ndarray, target: Grid) -> np.ndarray:
     return np.ascontiguousarray(out)
 
 
-def locator(a: Axis):
-    """``loc(x) -> (i, f)``: the cell of x on the axis and the fraction (in s) in it."""
-    lo, iv, m = a.s_lo, 1.0 / a.step, a.n - 2
-    if a.warp == "asinh":
-        asinh, inv_scale = math.asinh, 1.0 / a.scale
-
-        def loc(x: float) -> tuple[int, float]:
-            u = (asinh(x * inv_scale) - lo) * iv
-            i = int(u)
-            i = m if i > m else (0 if i < 0 else i)
-            return i, u - i
-
-        return loc
-
-    def loc(x: float) -> tuple[int, float]:
-        u = (x - lo) * iv
-        i = int(u)
-        i = m if i > m else (0 if i < 0 else i)
-        return i, u - i
-
-    return loc
-
-
 def corner_factors(f0: float, f1: float, f2: float, f3: float) -> tuple[tuple, tuple]:
     """The multilinear weights of a 4-D cell from the fractions f_d in [0, 1] of a point along
     each axis: corner (d0, d1, d2, d3) (0: the cell's first node, 1: its last) weighs
@@ -191,24 +168,20 @@ def corner_factors(f0: float, f1: float, f2: float, f3: float) -> tuple[tuple, t
     return wa, wb
 
 
-def scalar_interpolator(grid: Grid, table: np.ndarray):
-    """``f(x0, x1, x2, x3) -> list of k floats`` for a 4-D grid; points must lie inside."""
-    if len(grid.axes) != 4:
-        raise ValueError("the fast path is written for 4-D grids")
-    T = np.ascontiguousarray(table, dtype=float)
-    k = T.shape[-1]
-    l0, l1, l2, l3 = (locator(a) for a in grid.axes)
-    array = np.array
+# rows of the ``axes`` (7, 4) array: per coordinate (theta1, theta2, phi, chi)
+TOL_LO, TOL_HI, LO, HI, S_LO, INV_STEP, INV_SCALE = range(7)
+# rows of the ``cells`` (2, 4) array: the last cell index (n - 2), 1 if s = asinh(x / scale)
+LAST, ASINH = range(2)
 
-    def f(x0: float, x1: float, x2: float, x3: float) -> list[float]:
-        i0, f0 = l0(x0)
-        i1, f1 = l1(x1)
-        i2, f2 = l2(x2)
-        i3, f3 = l3(x3)
-        blk = T[i0:i0 + 2, i1:i1 + 2, i2:i2 + 2, i3:i3 + 2].reshape(16, k)
-        (a, b, c, d), (e, g, h, j) = corner_factors(f0, f1, f2, f3)
-        w = array((a * e, a * g, a * h, a * j, b * e, b * g, b * h, b * j,
-                   c * e, c * g, c * h, c * j, d * e, d * g, d * h, d * j))
-        return (w @ blk).tolist()
 
-    return f
+def pack_axes(ax: dict[str, list], range_tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """The ``axes`` (7, 4) and ``cells`` (2, 4) arguments of
+    :func:`surrogate.lane_kernel.lane_moments` from the per-coordinate constants of
+    ``surrogate.backend._axis_constants`` and the range's tolerance [rad]."""
+    axes = np.empty((7, 4))
+    axes[LO], axes[HI] = ax["lo"], ax["hi"]
+    axes[TOL_LO], axes[TOL_HI] = axes[LO] - range_tol, axes[HI] + range_tol
+    axes[S_LO], axes[INV_STEP], axes[INV_SCALE] = ax["s_lo"], ax["inv_step"], ax["inv_scale"]
+    cells = np.empty((2, 4), dtype=np.int64)
+    cells[LAST], cells[ASINH] = ax["last"], ax["asinh"]
+    return axes, cells

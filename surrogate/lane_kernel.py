@@ -1,14 +1,11 @@
-"""The surrogate's hinge moments for the lanes of a batch: one compiled (numba) loop over lanes.
+"""The surrogate's hinge moments for one lane or many: one compiled (numba) loop over lanes.
 
-Per lane it does what the scalar ``SurrogateBackend.hinge_moments`` does, operation for
-operation: the similarity coordinates (``surrogate.similarity``; two atan2, two sqrt), the range
+Per lane: the similarity coordinates (``surrogate.similarity``; two atan2, two sqrt), the range
 check (``RANGE_TOL``), the cell location (s = asinh(x / scale) or s = x), the 16-corner
-multilinear weights, the sum over the five table columns, ``Cf(Re)``
+multilinear weights, the sum over the five table columns in corner order, ``Cf(Re)``
 (``friction_coefficient_scalar``, compiled from its source) and ``Q_i = rho U^2 (A_i + Cf B_i)``.
-The scalar backend sums the 16 corners with BLAS (``buf.dot``; its order and fused multiply-adds
-depend on the CPU's kernel), this loop in corner order: about half the moments are equal bit
-for bit, the others differ by at most 2.1e-16 of rho U^2 max|A, B| (the size of the summed
-terms; 8e-13 of the moment itself where it nearly cancels; measured on 20,000 random states).
+The scalar backend (``SurrogateBackend.hinge_moments``) calls it on one lane, the batch lanes
+(``SurrogateLanes``) on all of theirs: the same numbers.
 
 Imported on first use by :class:`surrogate.backend.SurrogateLanes`, so that importing the
 backend (the command line's start-up) does not import numba. The compiled code is cached next to
@@ -28,28 +25,10 @@ from orchestrator.physics.aero import separated
 from orchestrator.physics.aero.separated import friction_coefficient_scalar
 
 from . import grid, model
-from .model import RANGE_TOL
+from .grid import ASINH, HI, INV_SCALE, INV_STEP, LAST, LO, S_LO, TOL_HI, TOL_LO
 
 _friction = cached_njit()(friction_coefficient_scalar)
 _corner_factors = cached_njit()(grid.corner_factors)
-
-# rows of the ``axes`` (7, 4) array: per coordinate (theta1, theta2, phi, chi)
-TOL_LO, TOL_HI, LO, HI, S_LO, INV_STEP, INV_SCALE = range(7)
-# rows of the ``cells`` (2, 4) array: the last cell index (n - 2), 1 if s = asinh(x / scale)
-LAST, ASINH = range(2)
-
-
-def pack_axes(ax: dict[str, list]) -> tuple[np.ndarray, np.ndarray]:
-    """The ``axes`` (7, 4) and ``cells`` (2, 4) arguments of :func:`lane_moments` from the
-    per-coordinate constants of ``surrogate.backend._axis_constants``."""
-    axes = np.empty((7, 4))
-    axes[LO], axes[HI] = ax["lo"], ax["hi"]
-    axes[TOL_LO], axes[TOL_HI] = axes[LO] - RANGE_TOL, axes[HI] + RANGE_TOL
-    axes[S_LO], axes[INV_STEP], axes[INV_SCALE] = ax["s_lo"], ax["inv_step"], ax["inv_scale"]
-    cells = np.empty((2, 4), dtype=np.int64)
-    cells[LAST], cells[ASINH] = ax["last"], ax["asinh"]
-    return axes, cells
-
 
 @cached_njit()
 def lane_moments(lanes, Y, airspeed, rho, k_re, table, axes, cells, L, clamp):

@@ -1,6 +1,8 @@
-"""The compiled batch lookup (``SurrogateLanes.moments``, ``surrogate.lane_kernel``) against the
-scalar backend's ``hinge_moments``, lane by lane: inside the range, outside it (refuse and
-clamp), at its round-off margin, still air and U = 0."""
+"""The compiled lookup (``surrogate.lane_kernel``) of the batch lanes (``SurrogateLanes.moments``)
+against the scalar backend's ``hinge_moments`` (the same lookup on one lane: reasons, clamping,
+counts) and the numpy lookup (``Surrogate.moments``, an implementation of its own), lane by
+lane: inside the range, outside it (refuse and clamp), at its round-off margin, still air and
+U = 0."""
 
 from __future__ import annotations
 
@@ -94,6 +96,10 @@ def test_refused_lanes_fail_with_the_scalar_reason_others_equal_the_scalar(surro
             continue
         assert ref.details is None
         _assert_close(s, b, Y[:, c], Q[:, c], ref[:2])
+        # and an implementation of its own: the numpy lookup (checked against scipy), at the
+        # same coordinates (a state within the round-off margin extrapolates, as here)
+        X, U = s.coordinates(Y[:2, c][None], Y[2:4, c][None], b.airspeed)
+        _assert_close(s, b, Y[:, c], Q[:, c], s.moments_at(X, U, b.rho, b.mu)[0])
     assert errors == refused
     assert 0.2 * len(lanes) < len(refused) < 0.8 * len(lanes)   # both kinds well represented
     assert {4, 5, 8, 9}.isdisjoint(refused) and {6, 7, 10} <= set(refused)

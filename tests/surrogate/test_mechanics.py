@@ -16,7 +16,7 @@ from orchestrator.io.build import chain_of, setup_of
 from orchestrator.physics.aero import cached_panel_model
 from surrogate.backend import SurrogateBackend
 from surrogate.build import curvature_corrected, panel_backends
-from surrogate.grid import Axis, Grid, interpolate, resample, scalar_interpolator
+from surrogate.grid import Axis, Grid, interpolate, resample
 from surrogate.similarity import from_similarity, to_similarity
 
 from .conftest import paper, with_backend
@@ -42,9 +42,6 @@ def test_interpolation_equals_scipy_regular_grid_interpolator():
     ref = RegularGridInterpolator(s_nodes, T, method="linear")(np.clip(S, [n[0] for n in s_nodes],
                                                                        [n[-1] for n in s_nodes]))
     assert np.abs(interpolate(g, T, X) - ref).max() < 1e-12
-    f = scalar_interpolator(g, T)
-    fast = np.array([f(*x) for x in X])
-    assert np.abs(fast - ref).max() < 1e-12
 
 
 def test_resampling_onto_a_finer_grid_equals_interpolation_at_its_nodes():
