@@ -36,11 +36,12 @@ def _specs(path, out_of_range="refuse"):
 
 
 def test_surrogate_lanes_equal_the_scalar_runs(small_surrogate):
+    """Bit for bit: a scalar run takes the batch lanes' lookup and chain step on one lane."""
     _, path = small_surrogate
     specs = _specs(path)
     got = fw.run_batch(specs)
     for spec, g in zip(specs, got):
-        assert_same_run(fw.run_case(spec), g)
+        assert_same_run(fw.run_case(spec), g, exact=True)
     assert {g.meta["backend"] for g in got} == {"surrogate"}
     assert len({g.outcome for g in got}) == 2
 
