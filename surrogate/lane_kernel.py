@@ -30,6 +30,64 @@ from .grid import ASINH, HI, INV_SCALE, INV_STEP, LAST, LO, S_LO, TOL_HI, TOL_LO
 _friction = cached_njit()(friction_coefficient_scalar)
 _corner_factors = cached_njit()(grid.corner_factors)
 
+
+@cached_njit(inline="always")
+def _outside(x, axes):
+    """A coordinate of x (4,) is outside the sampled range beyond its round-off margin."""
+    out = False
+    for d in range(4):
+        if not (axes[TOL_LO, d] <= x[d] <= axes[TOL_HI, d]):
+            out = True
+    return out
+
+
+@cached_njit(inline="always")
+def _clamp(x, axes):
+    """x (4,) := the nearest point of the sampled range (min(max(x, lo), hi) per coordinate)."""
+    for d in range(4):
+        if axes[LO, d] > x[d]:
+            x[d] = axes[LO, d]
+        if axes[HI, d] < x[d]:
+            x[d] = axes[HI, d]
+
+
+@cached_njit(inline="always")
+def _cell(x, axes, cells, cell, frac):
+    """The cell (``cell`` (4,)) of the coordinates x (4,) and the fractions (``frac`` (4,)) in
+    it, in the axis coordinates s; False if a coordinate is nan."""
+    for d in range(4):
+        s = math.asinh(x[d] * axes[INV_SCALE, d]) if cells[ASINH, d] else x[d]
+        u = (s - axes[S_LO, d]) * axes[INV_STEP, d]
+        if u != u:
+            return False
+        i = int(u)
+        i = cells[LAST, d] if i > cells[LAST, d] else (0 if i < 0 else i)
+        cell[d] = i
+        frac[d] = u - i
+    return True
+
+
+@cached_njit(inline="always")
+def _corner_sum(table, cell, frac):
+    """The five columns (A1, A2, B1, B2, G) at the point: the 16 corners of its cell in C
+    order (axis 0 slowest), weight wa[axes 0, 1] * wb[axes 2, 3], summed in that order."""
+    wa, wb = _corner_factors(frac[0], frac[1], frac[2], frac[3])
+    A1 = A2 = B1 = B2 = G = 0.0
+    i0, i1, i2, i3 = cell[0], cell[1], cell[2], cell[3]
+    for d0 in range(2):
+        for d1 in range(2):
+            for d2 in range(2):
+                for d3 in range(2):
+                    wk = wa[2 * d0 + d1] * wb[2 * d2 + d3]
+                    j0, j1, j2, j3 = i0 + d0, i1 + d1, i2 + d2, i3 + d3
+                    A1 += wk * table[j0, j1, j2, j3, 0]
+                    A2 += wk * table[j0, j1, j2, j3, 1]
+                    B1 += wk * table[j0, j1, j2, j3, 2]
+                    B2 += wk * table[j0, j1, j2, j3, 3]
+                    G += wk * table[j0, j1, j2, j3, 4]
+    return A1, A2, B1, B2, G
+
+
 @cached_njit()
 def lane_moments(lanes, Y, airspeed, rho, k_re, table, axes, cells, L, clamp):
     """Hinge moments of the lanes ``lanes`` (n,) (indices into the per-lane constants).
@@ -94,50 +152,14 @@ def lane_moments(lanes, Y, airspeed, rho, k_re, table, axes, cells, L, clamp):
         x[2] = math.atan2(a, V)
         x[3] = math.atan2(b, math.sqrt(hh))
         X[c] = x
-        for d in range(4):
-            if not (axes[TOL_LO, d] <= x[d] <= axes[TOL_HI, d]):
-                outside[c] = True
-        if outside[c]:
-            if not clamp:
-                Q[0, c] = math.nan
-                Q[1, c] = math.nan
-                continue
-            for d in range(4):   # min(max(x, lo), hi), as the scalar backend
-                if axes[LO, d] > x[d]:
-                    x[d] = axes[LO, d]
-                if axes[HI, d] < x[d]:
-                    x[d] = axes[HI, d]
-        finite = True
-        for d in range(4):
-            s = math.asinh(x[d] * axes[INV_SCALE, d]) if cells[ASINH, d] else x[d]
-            u = (s - axes[S_LO, d]) * axes[INV_STEP, d]
-            if u != u:
-                finite = False
-                break
-            i = int(u)
-            i = cells[LAST, d] if i > cells[LAST, d] else (0 if i < 0 else i)
-            cell[d] = i
-            frac[d] = u - i
-        if not finite:
+        outside[c] = _outside(x, axes)
+        if outside[c] and clamp:
+            _clamp(x, axes)
+        if (outside[c] and not clamp) or not _cell(x, axes, cells, cell, frac):
             Q[0, c] = math.nan
             Q[1, c] = math.nan
             continue
-        # the 16 corners in C order (axis 0 slowest), weight wa[axes 0, 1] * wb[axes 2, 3] as in
-        # the scalar backend, summed in that order
-        wa, wb = _corner_factors(frac[0], frac[1], frac[2], frac[3])
-        A1 = A2 = B1 = B2 = G = 0.0
-        i0, i1, i2, i3 = cell[0], cell[1], cell[2], cell[3]
-        for d0 in range(2):
-            for d1 in range(2):
-                for d2 in range(2):
-                    for d3 in range(2):
-                        wk = wa[2 * d0 + d1] * wb[2 * d2 + d3]
-                        j0, j1, j2, j3 = i0 + d0, i1 + d1, i2 + d2, i3 + d3
-                        A1 += wk * table[j0, j1, j2, j3, 0]
-                        A2 += wk * table[j0, j1, j2, j3, 1]
-                        B1 += wk * table[j0, j1, j2, j3, 2]
-                        B2 += wk * table[j0, j1, j2, j3, 3]
-                        G += wk * table[j0, j1, j2, j3, 4]
+        A1, A2, B1, B2, G = _corner_sum(table, cell, frac)
         U = math.sqrt(U2)
         cf = _friction(k_re[lane] * U * G)
         s = rho[lane] * U2
