@@ -249,12 +249,20 @@ def friction_estimate(spec, flow) -> tuple[float, float]:
 
 def study_table(csv_path: Path) -> str:
     """Markdown tables of a study ``poses.csv``: panel vs CFD per pose (coarse), the V^2
-    check, the grid convergence index, the friction check."""
+    check, the grid convergence index, the baffle against the slab, the friction check."""
     every = read_rows(csv_path)
     rows = [r for r in every if r["plate"] == "baffle"]
     # finished runs with loads (a finished run whose loads are not finite has blank cells)
     done = [r for r in rows if r["status"] == "finished" and r["CN cfd [-]"]
             and r["Q1 cfd [N*m]"]]
+    study = study_specs(1)[0]
+    tables = (_pose_table(rows), _scaling_table(done), _gci_table(done),
+              _slab_table(every, study), _friction_table(done, study))
+    return "\n\n".join("\n".join(table) for table in tables) + "\n"
+
+
+def _pose_table(rows: list[dict]) -> list[str]:
+    """Panel against CFD at every pose of the study level."""
     out = ["| path | theta1, theta2 [deg] | incidence [deg] | class | V [m/s] | solver | "
            "Q1 CFD +- se / panel [N*m] | Q2 CFD +- se / panel [N*m] | C_N CFD / panel | "
            "y+ min-max (mean) | wall [s] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -272,7 +280,12 @@ def study_table(csv_path: Path) -> str:
                    f"{r['Q2 cfd [N*m]'] or '-'}{se2} / {r['Q2 panel [N*m]']} | "
                    f"{r['CN cfd [-]'] or '-'} / {r['CN panel [-]']} | {yp} | "
                    f"{r['wall [s]'] or r['status']} |")
-    out += ["", "| pose [deg] | Q1 at 40 / 20 m/s (V^2: 4) | C_N at 40 / 20 m/s (1) |",
+    return out
+
+
+def _scaling_table(done: list[dict]) -> list[str]:
+    """The V^2 scaling check: the loads at 40 against 20 m/s."""
+    out = ["| pose [deg] | Q1 at 40 / 20 m/s (V^2: 4) | C_N at 40 / 20 m/s (1) |",
             "|---|---|---|"]
     for t1, t2 in SCALING_POSES:
         sel = {r["airspeed [m/s]"]: r for r in done if r["mesh"] == STUDY_LEVEL
@@ -284,7 +297,12 @@ def study_table(csv_path: Path) -> str:
             out.append(f"| {t1:g}, {t2:g} | {q:.3f} | {c:.3f} |")
         else:
             out.append(f"| {t1:g}, {t2:g} | not run | not run |")
-    out += ["", "| pose [deg] | quantity | levels (finest first) | values | cells | order | "
+    return out
+
+
+def _gci_table(done: list[dict]) -> list[str]:
+    """The grid convergence index of C_N and Q1 at the mesh-study poses."""
+    out = ["| pose [deg] | quantity | levels (finest first) | values | cells | order | "
             "extrapolated | GCI of the finest |", "|---|---|---|---|---|---|---|---|"]
     for t1, t2 in CONVERGENCE_POSES:
         sel = {r["mesh"]: r for r in done if r["airspeed [m/s]"] == "20"
@@ -303,10 +321,14 @@ def study_table(csv_path: Path) -> str:
                             if g.kind == "monotone" else f"| - | - | {g.kind} |")
                 out.append(f"| {t1:g}, {t2:g} | {quantity.split(' ')[0]} | "
                            f"{' / '.join(levels)} | {vals} | {cells} {note}")
-    study = study_specs(1)[0]
+    return out
+
+
+def _slab_table(every: list[dict], study) -> list[str]:
+    """The zero-thickness baffle against the slab of the planform's thickness."""
     t_c = study.wing.planform.thickness / study.wing.planform.root_chord
-    out += ["", f"| pose [deg] | quantity | baffle | slab (t/c {t_c:.2g}) | slab / baffle |",
-            "|---|---|---|---|---|"]
+    out = [f"| pose [deg] | quantity | baffle | slab (t/c {t_c:.2g}) | slab / baffle |",
+           "|---|---|---|---|---|"]
     for t1, t2 in SLAB_POSES:
         sel = {r["plate"]: r for r in every if r["mesh"] == STUDY_LEVEL
                and r["airspeed [m/s]"] == "20" and r["status"] == "finished"
@@ -318,7 +340,12 @@ def study_table(csv_path: Path) -> str:
                      if all(vals) and float(vals[0]) != 0 else "-")
             out.append(f"| {t1:g}, {t2:g} | {quantity.split(' ')[0]} | {vals[0] or 'not run'} "
                        f"| {vals[1] or 'not run'} | {ratio} |")
-    out += ["", "| pose [deg] | friction CFD [N] | laminar (Blasius) [N] | turbulent [N] | "
+    return out
+
+
+def _friction_table(done: list[dict], study) -> list[str]:
+    """In-plane poses: the CFD friction force against flat-plate estimates."""
+    out = ["| pose [deg] | friction CFD [N] | laminar (Blasius) [N] | turbulent [N] | "
             "CFD / laminar | CFD / turbulent |", "|---|---|---|---|---|---|"]
     for t1, t2 in FRICTION_POSES:
         r = next((r for r in done if r["mesh"] == STUDY_LEVEL and r["airspeed [m/s]"] == "20"
@@ -331,4 +358,4 @@ def study_table(csv_path: Path) -> str:
                        f"{f / lam:.3f} | {f / turb:.3f} |")
         else:
             out.append(f"| {t1:g}, {t2:g} | not run | {lam:.4g} | {turb:.4g} | - | - |")
-    return "\n".join(out) + "\n"
+    return out

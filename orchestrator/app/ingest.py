@@ -228,10 +228,9 @@ def _arrays(spec: CaseSpec, h: np.ndarray) -> tuple[dict[str, np.ndarray], list[
     return arrays, events
 
 
-def ingest_case(folder: Path, parent: h5py.Group) -> str:
-    """One Fluent case folder into ``parent`` (the /cases group); returns a one-line status."""
-    spec_path = folder / "case.yaml"
-    spec = validate_case(load_yaml_file(spec_path), str(spec_path))
+def _history_of(folder: Path) -> tuple[np.ndarray, list[str]]:
+    """The UDF's history rows of a case folder (none if the file is missing or unreadable
+    past its header) and why it is incomplete."""
     history = folder / HISTORY
     reasons = []
     if history.exists() or history.is_symlink():
@@ -246,33 +245,13 @@ def ingest_case(folder: Path, parent: h5py.Group) -> str:
     else:
         h = np.zeros((0, len(HISTORY_COLUMNS)))
         reasons.append(f"{HISTORY} is missing")
-    arrays, events = _arrays(spec, h)
-    arrival = [math.nan, math.nan]
-    for t_e, axis, *_ in events:
-        arrival[axis] = t_e
-    deployed = not any(math.isnan(a) for a in arrival)
-    t_last = arrays["t"][-1] if len(h) else 0.0
-    if not deployed and t_last < spec.time.end - 0.5 * spec.time.dt and not reasons:
-        reasons.append(f"history ends at t = {t_last:.6g} s before t_end = {spec.time.end:g} s")
-    key = f"fluent-{spec.case_id}"
-    if key in parent:
-        del parent[key]
-    g = parent.create_group(key)
-    g.attrs["status"] = "running"
-    outcome = Outcome(Verdict.DEPLOYED if deployed else Verdict.NOT_DEPLOYED)
-    write_attrs(g, {"case_id": spec.case_id, "name": spec.name, "mode": spec.mode,
-                    "airspeed": float(spec.airspeed), "source": "fluent", "backend": "fluent",
-                    "coupling": "explicit (Fluent motion UDF)", "spec_yaml": spec.to_yaml(),
-                    "outcome": str(outcome),
-                    "deploy_time": max(arrival) if deployed else math.nan,
-                    "arrival": np.array(arrival), "nonconverged_steps": 0,
-                    "latch_omega": np.array([_first(events, i, 3) for i in (0, 1)]),
-                    "latch_energy": np.array([math.nan, math.nan]),
-                    "folder": folder.name})
-    write_channels(g, arrays)
-    g["alpha"].attrs["note"] = "central differences of the recorded omega"
-    g["reaction_torque"].attrs["note"] = "not recorded by the motion UDF"
-    write_events(g, [(t_e, axis + 1, *rest) for t_e, axis, *rest in events])
+    return h, reasons
+
+
+def _store_reports(folder: Path, spec, h: np.ndarray, g: h5py.Group, reasons: list[str]) -> str:
+    """Fluent's report files of a case folder into ``g/fluent_reports``, the loads report
+    checked against the UDF's hinge moments (``report_check``); problems are appended to
+    ``reasons``. Returns the check's words for the status line ("" without a loads report)."""
     reports = sorted(p for p in folder.glob("*.out") if p.stem != REPORT_FILE)
     if len(reports) > MAX_REPORT_FILES:
         reasons.append(f"{len(reports)} report files, only the first {MAX_REPORT_FILES} read")
@@ -302,12 +281,54 @@ def ingest_case(folder: Path, parent: h5py.Group) -> str:
             rg.create_dataset(col, data=rows[:, j])
         if problem:
             reasons.append(f"{stem[:80]}.out: {problem}")
+    return check
+
+
+def _run_status(folder: Path) -> str:
+    """The first line of the folder's run status file ("complete" without one)."""
     status = "complete"
     if (folder / STATUS).exists():
         try:
             status = read_regular_text(folder / STATUS, 64 * 2 ** 10).strip().split("\n")[0]
         except SpecError as exc:
             status = f"unknown ({str(exc).split(': ', 1)[-1]})"
+    return status
+
+
+def ingest_case(folder: Path, parent: h5py.Group) -> str:
+    """One Fluent case folder into ``parent`` (the /cases group); returns a one-line status."""
+    spec_path = folder / "case.yaml"
+    spec = validate_case(load_yaml_file(spec_path), str(spec_path))
+    h, reasons = _history_of(folder)
+    arrays, events = _arrays(spec, h)
+    arrival = [math.nan, math.nan]
+    for t_e, axis, *_ in events:
+        arrival[axis] = t_e
+    deployed = not any(math.isnan(a) for a in arrival)
+    t_last = arrays["t"][-1] if len(h) else 0.0
+    if not deployed and t_last < spec.time.end - 0.5 * spec.time.dt and not reasons:
+        reasons.append(f"history ends at t = {t_last:.6g} s before t_end = {spec.time.end:g} s")
+    key = f"fluent-{spec.case_id}"
+    if key in parent:
+        del parent[key]
+    g = parent.create_group(key)
+    g.attrs["status"] = "running"
+    outcome = Outcome(Verdict.DEPLOYED if deployed else Verdict.NOT_DEPLOYED)
+    write_attrs(g, {"case_id": spec.case_id, "name": spec.name, "mode": spec.mode,
+                    "airspeed": float(spec.airspeed), "source": "fluent", "backend": "fluent",
+                    "coupling": "explicit (Fluent motion UDF)", "spec_yaml": spec.to_yaml(),
+                    "outcome": str(outcome),
+                    "deploy_time": max(arrival) if deployed else math.nan,
+                    "arrival": np.array(arrival), "nonconverged_steps": 0,
+                    "latch_omega": np.array([_first(events, i, 3) for i in (0, 1)]),
+                    "latch_energy": np.array([math.nan, math.nan]),
+                    "folder": folder.name})
+    write_channels(g, arrays)
+    g["alpha"].attrs["note"] = "central differences of the recorded omega"
+    g["reaction_torque"].attrs["note"] = "not recorded by the motion UDF"
+    write_events(g, [(t_e, axis + 1, *rest) for t_e, axis, *rest in events])
+    check = _store_reports(folder, spec, h, g, reasons)
+    status = _run_status(folder)
     write_attrs(g, {"run_status": status[:300]})
     if not status.startswith("complete"):
         reasons.insert(0, f"run {status[:300]}")
