@@ -34,6 +34,7 @@ import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -184,18 +185,24 @@ def _fields(U_w: np.ndarray, chord: float, turbulence: str,
     return fields
 
 
-def _render_run(env, spec: CaseSpec, version: str, run_name: str, U: np.ndarray, *,
-                kind: str, what: str) -> tuple[dict[str, str], int, str]:
-    """The files of one OpenFOAM run folder, its step count and manifest step [s]: a static
-    pose (``kind`` ``steady`` or ``transient``) or the prescribed motion (``moving``)."""
-    of = spec.openfoam or OpenFoamSpec()
-    mesh = mesh_of(spec)
-    chord = spec.wing.planform.root_chord
-    nu = spec.air.viscosity / spec.air.density
-    common = {"version": version, "case_name": spec.name, "case_id": spec.case_id,
-              "pose_name": run_name}
-    far = mesh.y[2] + 1.0
-    transient = kind != "steady"
+class _TimeControl(NamedTuple):
+    """A run's time control as the templates write it: its steps, end time, step (or 1 for
+    iterations), largest step, write interval, progress line, stowed rotation (motion only)
+    and the manifest's step."""
+
+    steps: int
+    end_time: str
+    delta_t: str
+    max_delta_t: str
+    write_every: str
+    progress_text: str
+    stowed: str
+    step: str
+
+
+def _time_control(spec: CaseSpec, of: OpenFoamSpec, U: np.ndarray, kind: str) -> _TimeControl:
+    """The time control of a run of ``kind``: the prescribed motion (``moving``), a transient
+    pose averaged over its window, or steady iterations."""
     stowed = max_delta_t = ""
     if kind == "moving":
         m = of.motion
@@ -224,6 +231,23 @@ def _render_run(env, spec: CaseSpec, version: str, run_name: str, U: np.ndarray,
         write_every = str(max(1, min(of.iterations, 100)))
         progress_text = f"{of.iterations} iterations"
         step = "1"
+    return _TimeControl(steps, end_time, delta_t, max_delta_t, write_every, progress_text,
+                        stowed, step)
+
+
+def _render_run(env, spec: CaseSpec, version: str, run_name: str, U: np.ndarray, *,
+                kind: str, what: str) -> tuple[dict[str, str], int, str]:
+    """The files of one OpenFOAM run folder, its step count and manifest step [s]: a static
+    pose (``kind`` ``steady`` or ``transient``) or the prescribed motion (``moving``)."""
+    of = spec.openfoam or OpenFoamSpec()
+    mesh = mesh_of(spec)
+    chord = spec.wing.planform.root_chord
+    nu = spec.air.viscosity / spec.air.density
+    common = {"version": version, "case_name": spec.name, "case_id": spec.case_id,
+              "pose_name": run_name}
+    far = mesh.y[2] + 1.0
+    transient = kind != "steady"
+    tc = _time_control(spec, of, U, kind)
     context = dict(
         common,
         mesh=mesh,
@@ -243,21 +267,21 @@ def _render_run(env, spec: CaseSpec, version: str, run_name: str, U: np.ndarray,
         transient=transient,
         moving=kind == "moving",
         solver=TRANSIENT_SOLVER if transient else SOLVER,
-        end_time=end_time,
-        delta_t=delta_t,
-        max_delta_t=max_delta_t,
+        end_time=tc.end_time,
+        delta_t=tc.delta_t,
+        max_delta_t=tc.max_delta_t,
         courant=number(of.courant, "openfoam.courant"),
-        write_interval=write_every,
+        write_interval=tc.write_every,
         outer_correctors="3",
         residuals={k: number(v, "residual") for k, v in RESIDUALS.items()
                    if of.turbulence_model != "laminar" or k in ("p", "U")},
-        progress_text=progress_text,
+        progress_text=tc.progress_text,
         density=number(spec.air.density, "air.density"),
         viscosity=number(spec.air.viscosity, "air.viscosity"),
         nu=number(nu, "air.viscosity / air.density"),
         turbulence=of.turbulence_model,
         ranks=integer(of.ranks, "openfoam.ranks", 1, 4096),
-        stowed_rotation=stowed,
+        stowed_rotation=tc.stowed,
     )
     files: dict[str, str] = {}
     baffle = [] if mesh.slab else [("system", "topoSetDict"), ("system", "createBafflesDict")]
@@ -279,7 +303,7 @@ def _render_run(env, spec: CaseSpec, version: str, run_name: str, U: np.ndarray,
         limit_seconds=integer(int(math.ceil(of.time_limit_minutes * 60)),
                               "openfoam.time_limit_minutes * 60", 1, 10080 * 60),
         limit_minutes=number(of.time_limit_minutes, "openfoam.time_limit_minutes"))
-    return files, steps, step
+    return files, tc.steps, tc.step
 
 
 def _row(spec: CaseSpec, run_name: str, pose, airspeed: float, steps: int, step: str,
