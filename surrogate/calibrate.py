@@ -150,6 +150,74 @@ class CaseData:
         return np.full(len(self.theta), float(self.spec.airspeed))
 
 
+def _qualified_poses(name: str, spec, theta, V, Q, status, converged, checked: bool,
+                     reference: dict[str, str], refused: list[str]) -> list[CaseData]:
+    """The finished, converged poses of a reference class of case ``name``, one data set per
+    airspeed; the others are named in ``refused``. ``checked``: the table says which runs
+    converged (an older ingest does not: none is qualified then)."""
+    from orchestrator.io.openfoam import pose_flow
+    from orchestrator.io.openfoam_regime import POSE_CLASSES, pose_class
+
+    qualified = {k for k, why in reference.items() if not why}
+    out = []
+    # the class from the pose itself (not a stored label): attached or separated
+    aspect = spec.wing.planform.span / spec.wing.planform.root_chord
+    classes = [pose_class(pose_flow(spec, *np.degrees(t)).U_w, aspect)
+               if np.all(np.isfinite(t)) else "unknown" for t in theta]
+    if not checked:
+        classes = ["unqualified"] * len(status)
+    ok = (np.array([x.startswith("finished") for x in status], dtype=bool)
+          & np.all(np.isfinite(theta), axis=1) & np.all(np.isfinite(Q), axis=1)
+          & np.isfinite(V))
+    unconverged = ok & ~converged
+    if unconverged.any() and checked:
+        refused.append(f"{name}: {int(unconverged.sum())} poses refused (finished "
+                       "without converging: residualControl not met, or the "
+                       "averaging window cut short)")
+    ok &= converged | (not checked)
+    for cls in sorted({c for c, k in zip(classes, ok) if k and c not in qualified}):
+        n = sum(1 for c, k in zip(classes, ok) if k and c == cls)
+        why = reference.get(cls) or ("no benchmark of this class" if cls in
+                                     POSE_CLASSES else "ingested before pose "
+                                     "classes existed")
+        refused.append(f"{name}: {n} {cls} poses refused (not a reference class: "
+                       f"{why})")
+    ok &= np.array([c in qualified for c in classes], dtype=bool)
+    for v in sorted(set(V[ok].tolist())):
+        sel = ok & (V == v)
+        case = spec if v == spec.airspeed else spec.replace(airspeed=v)
+        out.append(CaseData(f"{name}-v{v:g}", case, theta[sel],
+                            np.zeros_like(theta[sel]), Q[sel]))
+    return out
+
+
+def _motion_of(name: str, src: str, spec, m, qualified: set[str],
+               refused: list[str]) -> list[CaseData]:
+    """The prescribed-motion history ``m`` of case ``name`` (a group or None) as a data set,
+    when every pose class is a reference (it crosses them all); else named in ``refused``."""
+    import h5py
+
+    from orchestrator.io.openfoam_regime import POSE_CLASSES
+
+    out = []
+    if isinstance(m, h5py.Group) and qualified != set(POSE_CLASSES):
+        refused.append(f"{name}: motion history refused (it crosses every pose "
+                       "class; not all are reference)")
+    elif isinstance(m, h5py.Group):
+        try:
+            th, om, Qm = (np.asarray(m[k][()], dtype=float).reshape(-1, 2)
+                          for k in ("theta", "omega", "Q"))
+        except (KeyError, ValueError, OSError) as exc:
+            raise SpecError(f"{src}: unreadable motion history ({exc})") from None
+        n = min(len(th), len(om), len(Qm))
+        good = (np.all(np.isfinite(th[:n]), axis=1) & np.all(np.isfinite(om[:n]), axis=1)
+                & np.all(np.isfinite(Qm[:n]), axis=1))
+        if good.sum() >= 5:
+            out.append(CaseData(f"{name}-motion", spec, th[:n][good], om[:n][good],
+                                Qm[:n][good]))
+    return out
+
+
 def read_openfoam_cases(path, reference: dict[str, str] | None = None,
                         refused: list[str] | None = None) -> list[CaseData]:
     """The ingested OpenFOAM results of a results file (``/openfoam/<case>``): the finished
@@ -163,9 +231,6 @@ def read_openfoam_cases(path, reference: dict[str, str] | None = None,
     ``refused``. ``None``: nothing is qualified, a :class:`SpecError`.
     """
     import h5py
-
-    from orchestrator.io.openfoam import pose_flow
-    from orchestrator.io.openfoam_regime import POSE_CLASSES, pose_class
 
     if reference is None:
         raise SpecError(f"{path}: OpenFOAM results calibrate only from qualified runs: give "
@@ -201,50 +266,9 @@ def read_openfoam_cases(path, reference: dict[str, str] | None = None,
                 raise SpecError(f"{src}: unreadable pose table ({exc})") from None
             if not (len(theta) == len(V) == len(Q) == len(status) == len(converged)):
                 raise SpecError(f"{src}: pose table columns differ in length")
-            # the class from the pose itself (not a stored label): attached or separated
-            aspect = spec.wing.planform.span / spec.wing.planform.root_chord
-            classes = [pose_class(pose_flow(spec, *np.degrees(t)).U_w, aspect)
-                       if np.all(np.isfinite(t)) else "unknown" for t in theta]
-            if "converged" not in g:
-                classes = ["unqualified"] * len(status)
-            ok = (np.array([x.startswith("finished") for x in status], dtype=bool)
-                  & np.all(np.isfinite(theta), axis=1) & np.all(np.isfinite(Q), axis=1)
-                  & np.isfinite(V))
-            unconverged = ok & ~converged
-            if unconverged.any() and "converged" in g:
-                refused.append(f"{name}: {int(unconverged.sum())} poses refused (finished "
-                               "without converging: residualControl not met, or the "
-                               "averaging window cut short)")
-            ok &= converged | ("converged" not in g)
-            for cls in sorted({c for c, k in zip(classes, ok) if k and c not in qualified}):
-                n = sum(1 for c, k in zip(classes, ok) if k and c == cls)
-                why = reference.get(cls) or ("no benchmark of this class" if cls in
-                                             POSE_CLASSES else "ingested before pose "
-                                             "classes existed")
-                refused.append(f"{name}: {n} {cls} poses refused (not a reference class: "
-                               f"{why})")
-            ok &= np.array([c in qualified for c in classes], dtype=bool)
-            for v in sorted(set(V[ok].tolist())):
-                sel = ok & (V == v)
-                case = spec if v == spec.airspeed else spec.replace(airspeed=v)
-                out.append(CaseData(f"{name}-v{v:g}", case, theta[sel],
-                                    np.zeros_like(theta[sel]), Q[sel]))
-            m = g.get("motion")
-            if isinstance(m, h5py.Group) and qualified != set(POSE_CLASSES):
-                refused.append(f"{name}: motion history refused (it crosses every pose "
-                               "class; not all are reference)")
-            elif isinstance(m, h5py.Group):
-                try:
-                    th, om, Qm = (np.asarray(m[k][()], dtype=float).reshape(-1, 2)
-                                  for k in ("theta", "omega", "Q"))
-                except (KeyError, ValueError, OSError) as exc:
-                    raise SpecError(f"{src}: unreadable motion history ({exc})") from None
-                n = min(len(th), len(om), len(Qm))
-                good = (np.all(np.isfinite(th[:n]), axis=1) & np.all(np.isfinite(om[:n]), axis=1)
-                        & np.all(np.isfinite(Qm[:n]), axis=1))
-                if good.sum() >= 5:
-                    out.append(CaseData(f"{name}-motion", spec, th[:n][good], om[:n][good],
-                                        Qm[:n][good]))
+            out += _qualified_poses(name, spec, theta, V, Q, status, converged,
+                                    "converged" in g, reference, refused)
+            out += _motion_of(name, src, spec, g.get("motion"), qualified, refused)
     if not out:
         why = f" ({'; '.join(refused)})" if refused else ""
         raise SpecError(f"{path}: no finished OpenFOAM poses or motion histories of a "
