@@ -422,9 +422,9 @@ class _Dataset:
                                        p["damping_scale"])
 
 
-def calibrate(cases: list[CaseData], *, holdout: list[str] | None = None,
-              fit_params=PARAMS, max_rows: int = 300, level: float = 0.95) -> Calibration:
-    """Fit the corrections to the histories (module docstring)."""
+def _fit_choice(cases: list[CaseData], holdout, fit_params) -> tuple[list, tuple, list]:
+    """(held-out names, fitted parameters, fit cases), checked: every held-out name is a
+    case, the parameters a non-empty subset of :data:`PARAMS`, a case left to fit."""
     names = [c.name for c in cases]
     holdout = default_holdout(names) if holdout is None else list(holdout)
     unknown = sorted(set(holdout) - set(names))
@@ -438,6 +438,34 @@ def calibrate(cases: list[CaseData], *, holdout: list[str] | None = None,
     fit_cases = [c for c in cases if c.name not in holdout]
     if not fit_cases:
         raise SpecError("--holdout: every case is held out; nothing left to fit")
+    return holdout, fit_params, fit_cases
+
+
+def _jacobian(data, p: dict, fit_params: tuple, sigma: np.ndarray) -> np.ndarray:
+    """d(residual / sigma) / d(parameter), one column per fitted parameter at ``p``: the
+    moments are linear in all but ``cd90_scale`` (differenced with CD90_STEP)."""
+    cols = []
+    for name in fit_params:
+        if name == "cd90_scale":
+            h = CD90_STEP * max(abs(p[name]), 1.0)
+            p2 = {**p, name: p[name] + h}
+            cols.append(((data.predict(p2) - data.predict(p)) / h / sigma).ravel())
+        elif name == "cp_shift":
+            parts = data.parts(float(p["cd90_scale"]))
+            d = parts["C0"] + p["damping_scale"] * (parts["C"] - parts["C0"])
+            cols.append((d / sigma).ravel())
+        else:
+            parts = data.parts(float(p["cd90_scale"]))
+            base = parts["P0"] + p["cp_shift"] * parts["C0"]
+            d = parts["P"] + p["cp_shift"] * parts["C"] - base
+            cols.append((d / sigma).ravel())
+    return np.column_stack(cols)
+
+
+def calibrate(cases: list[CaseData], *, holdout: list[str] | None = None,
+              fit_params=PARAMS, max_rows: int = 300, level: float = 0.95) -> Calibration:
+    """Fit the corrections to the histories (module docstring)."""
+    holdout, fit_params, fit_cases = _fit_choice(cases, holdout, fit_params)
     model = CalibratedPanel(fit_cases[0].spec)
     data = _Dataset(model, fit_cases, max_rows)
     m = data.Q.size
@@ -455,23 +483,7 @@ def calibrate(cases: list[CaseData], *, holdout: list[str] | None = None,
         return ((data.predict(full(x)) - data.Q) / sigma).ravel()
 
     def jac(x):
-        p = full(x)
-        cols = []
-        for name in fit_params:
-            if name == "cd90_scale":
-                h = CD90_STEP * max(abs(p[name]), 1.0)
-                p2 = {**p, name: p[name] + h}
-                cols.append(((data.predict(p2) - data.predict(p)) / h / sigma).ravel())
-            elif name == "cp_shift":
-                parts = data.parts(float(p["cd90_scale"]))
-                d = parts["C0"] + p["damping_scale"] * (parts["C"] - parts["C0"])
-                cols.append((d / sigma).ravel())
-            else:
-                parts = data.parts(float(p["cd90_scale"]))
-                base = parts["P0"] + p["cp_shift"] * parts["C0"]
-                d = parts["P"] + p["cp_shift"] * parts["C"] - base
-                cols.append((d / sigma).ravel())
-        return np.column_stack(cols)
+        return _jacobian(data, full(x), fit_params, sigma)
 
     x0 = np.array([NOMINAL[p] for p in fit_params])
     lb = np.array([BOUNDS[p][0] for p in fit_params])
