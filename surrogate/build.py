@@ -185,6 +185,55 @@ def _check_specs(specs: list[CaseSpec]) -> CaseSpec:
     return s0
 
 
+def _grids(specs, counts: tuple, phi, chi, rate_scale: float, friction_stride: int
+           ) -> tuple[Grid, Grid]:
+    """The sampling grid (theta over the union of the cases' joint ranges, phi and chi over
+    their windows) and its friction sub-grid, checked."""
+    joints = [joints_of(s) for s in specs]   # rad
+    th = [(min(j[ax].stowed for j in joints), max(j[ax].deployed for j in joints))
+          for ax in (0, 1)]
+    if len(counts) != 4:
+        raise SpecError(f"--grid: four point counts (theta1, theta2, phi, chi), got {counts}")
+    try:
+        grid = Grid((Axis(COORDS[0], th[0][0], th[0][1], counts[0]),
+                     Axis(COORDS[1], th[1][0], th[1][1], counts[1]),
+                     rate_axis(COORDS[2], phi, counts[2], rate_scale),
+                     rate_axis(COORDS[3], chi, counts[3], rate_scale)))
+        coarse = grid.sub(friction_stride)
+    except ValueError as exc:
+        raise SpecError(f"--grid: {exc}") from None
+    if not (-0.5 * math.pi <= phi[0] and phi[1] <= 0.5 * math.pi
+            and -0.5 * math.pi <= chi[0] and chi[1] <= 0.5 * math.pi):
+        raise SpecError("phi and chi ranges must lie in [-pi/2, pi/2]")
+    return grid, coarse
+
+
+def _description(grid: Grid, coarse: Grid, counts: tuple, friction_stride: int, U_ref: float,
+                 rho: float, mu: float, airspeeds: list, seconds: float,
+                 curvature_correction: bool) -> dict:
+    """The file's ``sampling`` and ``fit`` records: how the table was sampled and is read."""
+    sampling = {"method": "tensor grid, uniform per axis, C order (last axis fastest)",
+                "coordinates": list(COORDS), "counts": list(counts),
+                "ranges": [[a.lo, a.hi] for a in grid.axes],
+                "warp": [[a.warp, a.scale] for a in grid.axes],
+                "friction_stride": friction_stride, "reference_speed": U_ref,
+                "density": rho, "viscosity": mu, "airspeeds": airspeeds,
+                "states": grid.size + coarse.size, "seconds": seconds,
+                "source": "panel backend (orchestrator.cosim.panel_backend), batch"}
+    fit = {"method": "multilinear (tensor-product linear) interpolation on the grid, "
+                     "compiled lookup (surrogate.lane_kernel); equal to scipy "
+                     "RegularGridInterpolator (method='linear') on the stored node values",
+           "node_values": ("curvature-corrected A (f - sum_d delta_d^2 f / 12: no mean "
+                           "bias; exact along theta at the stops and along phi/chi at zero "
+                           "rate)") if curvature_correction else "sampled values",
+           "friction": f"B, G sampled every {friction_stride} nodes, multilinear onto the grid",
+           "dtype": "float32 in the file",
+           "range_handling": "a coordinate beyond the grid by > 1e-9 rad: "
+                             "refused (out_of_range: refuse) or clamped and counted "
+                             "(out_of_range: clamp); never extrapolated"}
+    return {"sampling": sampling, "fit": fit}
+
+
 def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
           friction_stride: int = FRICTION_STRIDE, n_validation: int = 4000, seed: int = 0,
           workers: int = 1, progress: bool = False, curvature_correction: bool = True,
@@ -202,24 +251,8 @@ def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
     airspeeds = sorted({float(s.airspeed) for s in specs})
     U_ref = float(math.exp(np.mean(np.log(airspeeds))))
     L = reference_length(model)
-    # theta ranges: the union of the cases' joint ranges
-    joints = [joints_of(s) for s in specs]   # rad
-    th = [(min(j[ax].stowed for j in joints), max(j[ax].deployed for j in joints))
-          for ax in (0, 1)]
     counts = tuple(int(c) for c in counts)
-    if len(counts) != 4:
-        raise SpecError(f"--grid: four point counts (theta1, theta2, phi, chi), got {counts}")
-    try:
-        grid = Grid((Axis(COORDS[0], th[0][0], th[0][1], counts[0]),
-                     Axis(COORDS[1], th[1][0], th[1][1], counts[1]),
-                     rate_axis(COORDS[2], phi, counts[2], rate_scale),
-                     rate_axis(COORDS[3], chi, counts[3], rate_scale)))
-        coarse = grid.sub(friction_stride)
-    except ValueError as exc:
-        raise SpecError(f"--grid: {exc}") from None
-    if not (-0.5 * math.pi <= phi[0] and phi[1] <= 0.5 * math.pi
-            and -0.5 * math.pi <= chi[0] and chi[1] <= 0.5 * math.pi):
-        raise SpecError("phi and chi ranges must lie in [-pi/2, pi/2]")
+    grid, coarse = _grids(specs, counts, phi, chi, rate_scale, friction_stride)
 
     # one pool for every evaluation (its workers forked with the evaluators built), if the
     # grid is more than one task's chunk
@@ -269,26 +302,8 @@ def build(specs, *, counts=DEFAULT_COUNTS, phi=RATE_WINDOW, chi=RATE_WINDOW,
             added_mass_per_density=model.added_mass_matrix(1.0), wing_hash=wing_hash(spec),
             dependencies=dependencies(spec), panel_options=panel_options(model),
             source_spec_yaml=spec.to_yaml(),
-            sampling={"method": "tensor grid, uniform per axis, C order (last axis fastest)",
-                      "coordinates": list(COORDS), "counts": list(counts),
-                      "ranges": [[a.lo, a.hi] for a in grid.axes],
-                      "warp": [[a.warp, a.scale] for a in grid.axes],
-                      "friction_stride": friction_stride, "reference_speed": U_ref,
-                      "density": rho, "viscosity": mu, "airspeeds": airspeeds,
-                      "states": grid.size + coarse.size, "seconds": seconds,
-                      "source": "panel backend (orchestrator.cosim.panel_backend), batch"},
-            fit={"method": "multilinear (tensor-product linear) interpolation on the grid, "
-                           "hand-written fast path; equal to scipy RegularGridInterpolator "
-                           "(method='linear') on the stored node values",
-                 "node_values": ("curvature-corrected A (f - sum_d delta_d^2 f / 12: no mean "
-                                 "bias; exact along theta at the stops and along phi/chi at zero "
-                                 "rate)") if curvature_correction else "sampled values",
-                 "friction": f"B, G sampled every {friction_stride} nodes, multilinear onto the "
-                             "grid",
-                 "dtype": "float32 in the file",
-                 "range_handling": "a coordinate beyond the grid by > 1e-9 rad: "
-                                   "refused (out_of_range: refuse) or clamped and counted "
-                                   "(out_of_range: clamp); never extrapolated"},
+            **_description(grid, coarse, counts, friction_stride, U_ref, rho, mu, airspeeds,
+                           seconds, curvature_correction),
         )
         if cal:
             s.panel_options["calibration"] = cal
