@@ -567,21 +567,16 @@ class _SubParser(argparse.ArgumentParser):
         _add_verbosity_options(self, argparse.SUPPRESS)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
-        prog="foldwing", description="Co-simulation of orthogonal biaxial folding-wing "
-        "deployment: Fluent case generation, built-in panel co-simulation, HDF5 reports.",
-        epilog=EPILOG, formatter_class=HelpFormatter)
-    ap.add_argument("--version", action="version", version=f"foldwing {__version__}")
-    _add_verbosity_options(ap)
-    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND",
-                         parser_class=_SubParser)
-
+def _add_validate(sub) -> None:
+    """``foldwing validate``."""
     p = sub.add_parser("validate", help="check a spec and print it resolved (or its errors)")
     p.add_argument("spec", help="case or sweep spec (.yaml)")
     add_max_cases(p)
     p.set_defaults(func=cmd_validate)
 
+
+def _add_run(sub) -> None:
+    """``foldwing run``."""
     p = sub.add_parser("run", help="co-simulate one case and write it to HDF5")
     p.add_argument("case", help="case spec (.yaml), one case")
     p.add_argument("--out", required=True, help="results file (.h5); an existing one gets the "
@@ -594,6 +589,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_progress_options(p)
     p.set_defaults(func=cmd_run)
 
+
+def _add_sweep(sub) -> None:
+    """``foldwing sweep``."""
     p = sub.add_parser("sweep", help="run every case of a sweep spec; resumes after a stop")
     p.add_argument("spec", help="case or sweep spec (.yaml)")
     p.add_argument("--out", required=True, help="results file (.h5); reused to resume")
@@ -603,6 +601,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_pool_options(p)
     p.set_defaults(func=cmd_sweep)
 
+
+def _add_mintorque(sub) -> None:
+    """``foldwing mintorque``."""
     p = sub.add_parser("mintorque", help="minimum constant drive torques for deployment "
                        "within t_max (per case of the spec)")
     p.add_argument("spec", help="case or sweep spec (.yaml)")
@@ -622,6 +623,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_pool_options(p)
     p.set_defaults(func=cmd_mintorque)
 
+
+def _add_reproduce(sub) -> None:
+    """``foldwing reproduce``."""
     p = sub.add_parser("reproduce", help="the paper's whole study: min torques, Table 3, "
                        "surfaces, figures, Fluent cases")
     p.add_argument("--out", required=True, help="output folder")
@@ -632,6 +636,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_pool_options(p, workers=REPRODUCE_WORKERS)
     p.set_defaults(func=cmd_reproduce)
 
+
+def _add_generate(sub) -> None:
+    """``foldwing generate``."""
     p = sub.add_parser("generate", help="Fluent case folders (journal, motion UDF, scripts) "
                        "or, with --solver openfoam, OpenFOAM case folders (one per pose)")
     p.add_argument("spec", help="case or sweep spec (.yaml)")
@@ -644,6 +651,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_max_cases(p)
     p.set_defaults(func=cmd_generate)
 
+
+def _add_validate_aero(sub) -> None:
+    """``foldwing validate-aero``."""
     p = sub.add_parser("validate-aero", help="the panel model against OpenFOAM at static poses "
                        "of the paper wing (needs OpenFOAM; hours on 2 cores)")
     p.add_argument("--out", help="study folder (resumable: finished poses are not rerun; "
@@ -662,6 +672,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_progress_options(p)
     p.set_defaults(func=cmd_validate_aero)
 
+
+def _add_cfd(sub) -> None:
+    """``foldwing cfd``."""
     p = sub.add_parser("cfd", help="run generated OpenFOAM cases")
     csub = p.add_subparsers(dest="cfd_command", required=True, metavar="SUBCOMMAND")
     c = csub.add_parser("run", help="run every pose folder (finished ones are skipped, "
@@ -674,6 +687,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_progress_options(c)
     c.set_defaults(func=cmd_cfd_run)
 
+
+def _add_polar(sub) -> None:
+    """``foldwing polar``."""
     p = sub.add_parser("polar", help="static (or steady-rotation) polar of the spec's wing")
     p.add_argument("spec", help="case or sweep spec (.yaml)")
     p.add_argument("--alpha", required=True, help="START:STOP:STEP in degrees")
@@ -682,6 +698,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_out_options(p, results=False)
     p.set_defaults(func=cmd_polar)
 
+
+def _add_report(sub) -> None:
+    """``foldwing report``."""
     p = sub.add_parser("report", help="tables, figures and index.html from a results file")
     p.add_argument("results", help="results file (.h5)")
     p.add_argument("--out", required=True, help="output folder")
@@ -689,6 +708,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=REPRODUCE_WORKERS,
                    help="local processes drawing the figures")
     p.set_defaults(func=cmd_report)
+
+
+def _add_ingest(sub) -> None:
+    """``foldwing ingest``."""
     p = sub.add_parser("ingest", help="Fluent case folders (hinge_history.csv, *.out) or "
                        "OpenFOAM pose folders (postProcessing/forces) -> HDF5")
     p.add_argument("fluent_dir", help="folder of Fluent or OpenFOAM case folders (as written "
@@ -697,6 +720,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_out_options(p)
     p.set_defaults(func=cmd_ingest)
 
+
+def _add_surrogate(sub) -> None:
+    """``foldwing surrogate``."""
     p = sub.add_parser("surrogate", help="fast hinge-moment surrogate of the panel model "
                        "(backend: {kind: surrogate, file: S.h5})")
     ssub = p.add_subparsers(dest="surrogate_command", required=True, metavar="SUBCOMMAND")
@@ -717,6 +743,9 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("file", help="surrogate file (.h5)")
     q.set_defaults(func=cmd_surrogate)
 
+
+def _add_calibrate(sub) -> None:
+    """``foldwing calibrate``."""
     p = sub.add_parser("calibrate", help="fit panel-model corrections to ingested Fluent "
                        "histories; write a runnable calibrated spec")
     p.add_argument("results", help="results file (.h5) with ingested Fluent cases")
@@ -735,10 +764,31 @@ def build_parser() -> argparse.ArgumentParser:
     add_progress_options(p)
     p.set_defaults(func=cmd_calibrate)
 
+
+def _add_warmup(sub) -> None:
+    """``foldwing warmup``."""
     p = sub.add_parser("warmup", help="compile the batch kernels into numba's cache once "
                        "after installing (make does it), so that no command waits for them")
     p.set_defaults(func=cmd_warmup)
 
+
+#: the commands in the order of ``foldwing --help``: each adds its parser and options
+COMMANDS = (_add_validate, _add_run, _add_sweep, _add_mintorque, _add_reproduce, _add_generate,
+            _add_validate_aero, _add_cfd, _add_polar, _add_report, _add_ingest, _add_surrogate,
+            _add_calibrate, _add_warmup)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="foldwing", description="Co-simulation of orthogonal biaxial folding-wing "
+        "deployment: Fluent case generation, built-in panel co-simulation, HDF5 reports.",
+        epilog=EPILOG, formatter_class=HelpFormatter)
+    ap.add_argument("--version", action="version", version=f"foldwing {__version__}")
+    _add_verbosity_options(ap)
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                         parser_class=_SubParser)
+    for add in COMMANDS:
+        add(sub)
     from .cli_uq import register  # uncertainty and design studies
     register(sub, add_out_options, add_max_cases, add_pool_options)
     return ap
