@@ -103,3 +103,15 @@ def test_importing_all_of_physics_loads_nothing_above_it():
     above = [m for m in out if m not in ("orchestrator", "orchestrator.compiled")
              and not m.startswith("orchestrator.physics")]
     assert not above, above
+
+
+def test_no_function_is_longer_than_80_lines():
+    """Every function and method of the package reads on one screen (docstring included)."""
+    long = []
+    for path in _sources():
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > 80:
+                    long.append(f"{path.relative_to(REPO)}:{node.lineno} {node.name}: {lines}")
+    assert not long, "\n".join(long)
