@@ -46,57 +46,6 @@ PLANFORM, POST_STALL, SKIN_FRICTION, ROTATIONAL_CIRCULATION = range(4)
 
 
 @jit
-def _separated(w, ux, un, uz, oz, q, c, dz, s_even, s_odd, rho, prm, flags, seen_nodes,
-               lam_nodes, slope_nodes, stall_ar, stall_alpha):
-    """The separated branch of one strip at weight w: (w N_sep [N], its moment about the
-    plate's z axis [N*m]) from the strip's velocity (ux, un, uz) [m/s], spin oz [rad/s],
-    dynamic pressure q [Pa], chord c and width dz [m]."""
-    cd90, k_shape = prm[CD90], prm[K_SHAPE]
-    planform = flags[PLANFORM]
-    uc = -ux
-    fwd = uc >= 0.0
-    a = c * dz
-    if planform:
-        nrm, sa, q2, c2, odd = _flow(ux, un, uz, cd90, k_shape)
-        yaw = prm[YAW_RATIO]
-        if yaw <= 0.0 or uz * uz > yaw * (ux * ux):  # a seen AR below 2
-            seen = _seen(c2, prm[ASPECT_RATIO])
-            nrm = _low_ar(nrm, sa, q2, un, _interp(seen, seen_nodes, lam_nodes, True),
-                          _interp(seen, stall_ar, stall_alpha),
-                          _interp(seen, seen_nodes, slope_nodes, True))
-        n_sep = (rho * a) * nrm
-    else:
-        sa = math.sin(math.atan2(abs(un), abs(uc)))   # of the folded incidence
-        sign = 1.0 if un > 0.0 else (-1.0 if un < 0.0 else 0.0)
-        n_sep = q * a * _normal(sa, cd90, k_shape) * sign
-    if flags[ROTATIONAL_CIRCULATION]:
-        n_sep += (0.25 * math.pi * rho) * a * c * uc * oz
-    xw = _cp(sa, prm[SIN_LO])
-    if planform:   # the centre of pressure moves along the span too
-        xw, spread = _cp_planform(xw, c2, odd, s_even, s_odd)
-        n_sep *= spread
-    x_cp = prm[X_LE] - (xw if fwd else 1.0 - xw) * c
-    m_rd = (-0.5 / 32.0 * rho * cd90) * oz * abs(oz) * c * c * c * c * dz
-    wn = w * n_sep
-    return wn, x_cp * wn + w * m_rd
-
-
-@jit
-def _store_strip(i, j, q, incidence, w, fx, fy, fz, mx, my, mz, q_in, alpha, weight, force,
-                 moment):
-    """Strip j of state i into the per-strip outputs of :func:`blend`."""
-    q_in[i, j] = q
-    alpha[i, j] = incidence
-    weight[i, j] = w
-    force[i, j, 0] = fx
-    force[i, j, 1] = fy
-    force[i, j, 2] = fz
-    moment[i, j, 0] = mx
-    moment[i, j, 1] = my
-    moment[i, j, 2] = mz
-
-
-@jit
 def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nodes, lam_nodes,
           slope_nodes, stall_ar, stall_alpha, per_strip, force, moment, alpha, weight, q_in,
           totals):
@@ -107,8 +56,10 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
     with 12 columns): raises ValueError otherwise."""
     n, ns = u.shape[0], u.shape[1]
     rev = att.shape[2] == 12
-    y0 = prm[Y0]
-    post_stall = flags[POST_STALL]
+    cd90, k_shape, sin_lo = prm[CD90], prm[K_SHAPE], prm[SIN_LO]
+    aspect_ratio, yaw = prm[ASPECT_RATIO], prm[YAW_RATIO]
+    x_le, y0 = prm[X_LE], prm[Y0]
+    planform, post_stall = flags[PLANFORM], flags[POST_STALL]
     area_sum = 0.0
     for j in range(ns):
         area_sum += geo[AREA, j]
@@ -136,6 +87,7 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
                 raise ValueError("strip_loads: TE flow needs the reverse lattice's loads")
             o = 0 if fwd else 6
             q = 0.5 * rho * (uc * uc + un * un)
+            a = c * dz
             w = 0.0
             wn = 0.0
             m_cp = 0.0
@@ -143,9 +95,28 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
                 x = _measure(un, uc, oz, c)
                 w = _interp(x, w_nodes, w_values, False, _root_guess(x, w_root, w_scale))
             if w != 0.0:   # the separated branch (a weight of 0 adds nothing to any load)
-                wn, m_cp = _separated(w, ux, un, uz, oz, q, c, dz, geo[S_EVEN, j], geo[S_ODD, j],
-                                      rho, prm, flags, seen_nodes, lam_nodes, slope_nodes,
-                                      stall_ar, stall_alpha)
+                if planform:
+                    nrm, sa, q2, c2, odd = _flow(ux, un, uz, cd90, k_shape)
+                    if yaw <= 0.0 or uz * uz > yaw * (ux * ux):  # a seen AR below 2
+                        seen = _seen(c2, aspect_ratio)
+                        nrm = _low_ar(nrm, sa, q2, un, _interp(seen, seen_nodes, lam_nodes, True),
+                                      _interp(seen, stall_ar, stall_alpha),
+                                      _interp(seen, seen_nodes, slope_nodes, True))
+                    n_sep = (rho * a) * nrm
+                else:
+                    sa = math.sin(math.atan2(abs(un), abs(uc)))   # of the folded incidence
+                    sign = 1.0 if un > 0.0 else (-1.0 if un < 0.0 else 0.0)
+                    n_sep = q * a * _normal(sa, cd90, k_shape) * sign
+                if flags[ROTATIONAL_CIRCULATION]:
+                    n_sep += (0.25 * math.pi * rho) * a * c * uc * oz
+                xw = _cp(sa, sin_lo)
+                if planform:   # the centre of pressure moves along the span too
+                    xw, spread = _cp_planform(xw, c2, odd, geo[S_EVEN, j], geo[S_ODD, j])
+                    n_sep *= spread
+                x_cp = x_le - (xw if fwd else 1.0 - xw) * c
+                m_rd = (-0.5 / 32.0 * rho * cd90) * oz * abs(oz) * c * c * c * c * dz
+                wn = w * n_sep
+                m_cp = x_cp * wn + w * m_rd
             v = 1.0 - w
             fx = fy = fz = mx = my = mz = 0.0
             if v != 0.0:   # else the attached loads weigh nothing (and may not be written)
@@ -168,8 +139,15 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
                 my += z * sfx - geo[X_MID, j] * sfz
                 mz -= y0 * sfx
             if per_strip:
-                _store_strip(i, j, q, math.atan2(un, uc), w, fx, fy, fz, mx, my, mz, q_in,
-                             alpha, weight, force, moment)
+                q_in[i, j] = q
+                alpha[i, j] = math.atan2(un, uc)
+                weight[i, j] = w
+                force[i, j, 0] = fx
+                force[i, j, 1] = fy
+                force[i, j, 2] = fz
+                moment[i, j, 0] = mx
+                moment[i, j, 1] = my
+                moment[i, j, 2] = mz
             totals[i, 0] += fx
             totals[i, 1] += fy
             totals[i, 2] += fz
