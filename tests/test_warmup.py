@@ -1,7 +1,8 @@
 """``foldwing warmup`` reaches every batch kernel the commands use: after it, a minimum-torque
 study of one case per mode (the searches of ``mintorque`` and ``reproduce``, shared batches
-included), batched histories of the 15 paper cases (``run``, ``sweep``) and outcomes at other
-torques add no signature to any kernel, so none would compile on their first use.
+included), batched histories of the 15 paper cases (``run``, ``sweep``), outcomes at other
+torques and scalar runs (explicit, and implicit through its latch impacts) add no signature
+to any kernel, so none would compile on their first use.
 
 The signatures are read from numba's dispatchers (each compiled or cache-loaded overload is
 one), so the test holds whatever the state of the on-disk cache."""
@@ -25,6 +26,7 @@ from orchestrator.app.batch import run_batch
 from orchestrator.app.execution import SerialExecutor
 from orchestrator.app.outcomes import deploy_outcomes
 from orchestrator.app.reproduce import paper_dir
+from orchestrator.app.runner import run_case
 from orchestrator.app.study import run_study
 from orchestrator.app.warmup import warmup
 from orchestrator.io.spec import load_cases
@@ -47,6 +49,8 @@ run_study(list({s.mode: s for s in specs if s.airspeed == 40.0}.values()), Seria
           progress=False, groups=1)
 run_batch(specs)
 deploy_outcomes(specs[0], [[1.0, 2.0], [30.0, 30.0], [0.0, 0.0]])
+run_case(specs[0])   # a scalar run: the chain step on one lane, explicit and implicit
+run_case(specs[0].replace(**{"coupling.scheme": "implicit"}))
 after = signatures()
 print(json.dumps({"ready": sum(map(len, ready.values())),
                   "added": {k: sorted(v - ready.get(k, set())) for k, v in after.items()

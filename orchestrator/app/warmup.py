@@ -7,9 +7,10 @@ Without this step the first batched command after an install compiles them itsel
 exists. This step deploys each of the paper's three modes at 40 m/s on the panel backend
 along the paths the commands use: histories of two lanes (``run_batch``: ``run``, ``sweep``;
 lanes leave the batch as they arrive, latch impacts included), outcomes only at two torque
-pairs (``deploy_outcomes``: ``mintorque``, ``reproduce``, ``uncertainty``), and a few steps of
-the scalar loop (``run_case``: implicit coupling, polars). The surrogate's lane kernels
-compile on its first use (announced).
+pairs (``deploy_outcomes``: ``mintorque``, ``reproduce``, ``uncertainty``), a few steps of
+the scalar loop (``run_case``, which takes the compiled chain step on one lane) and an
+implicit vacuum deployment through its latch impacts. The surrogate's lane kernels compile on
+its first use (announced).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ def warmup() -> float:
     from .outcomes import deploy_outcomes
     from .reproduce import paper_dir
     from .runner import run_case
+    from .surfaces import with_torques
 
     began = time.perf_counter()
     specs = [s for s in load_cases(paper_dir() / "study.yaml") if s.airspeed == 40.0]
@@ -41,4 +43,8 @@ def warmup() -> float:
         run_batch([spec, slower])
         deploy_outcomes(spec, [[5.0, 5.0], [20.0, 20.0]])
     run_case(specs[0].replace(**{"time.t_end": WARMUP_STEPS * specs[0].time.dt}))
+    # a scalar run takes the compiled chain step too: an implicit one through its latch
+    # impacts (the contact windows), in vacuum
+    run_case(with_torques(specs[0].with_backend("vacuum"), 60.0, 60.0).replace(
+        **{"coupling.scheme": "implicit"}))
     return time.perf_counter() - began
