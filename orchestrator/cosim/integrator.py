@@ -140,7 +140,7 @@ class ChainIntegrator:
         locked axis (0 for a free axis) so that its equation of motion holds with zero acceleration.
         """
         model, C, P, _ = self._lane()
-        return _kernels().loads_lane(model, C, P, np.array(y, dtype=float), int(status[0]),
+        return _kernels().loads_lane(model, C, P, 0, np.array(y, dtype=float), int(status[0]),
                                      int(status[1]), float(Q1), float(Q2))
 
     # -- stepping with events ------------------------------------------------------------------
@@ -159,9 +159,9 @@ class ChainIntegrator:
         log, last = np.empty((_LOG_ROWS, layout.EV_WIDTH)), np.empty(3)
         while True:
             y, s, arr = _arrays_of(st)
-            code, n = _kernels().advance_lane(model, C, P, G, y, s, arr, float(t), float(h),
-                                              L, until_contact, MAX_CONTACTS_PER_STEP, log,
-                                              last)
+            code, n = _kernels().advance_lane(model, C, P, G, 0, y, s, arr, float(t),
+                                              float(h), L, until_contact,
+                                              MAX_CONTACTS_PER_STEP, log, 0, last)
             if code != STEP_LOG_FULL:
                 break
             log = np.empty((2 * len(log), layout.EV_WIDTH))   # the step again, with room for more
@@ -180,9 +180,9 @@ class ChainIntegrator:
         model, C, P, G = self._lane()
         y, s, arr = _arrays_of(st)
         log = np.empty((3, layout.EV_WIDTH))
-        n = _kernels().impact_lane(model, C, P, G, y, s, arr, float(contact.time),
+        n = _kernels().impact_lane(model, C, P, G, 0, y, s, arr, float(contact.time),
                                    int(contact.axis), CONTACT_KINDS.index(contact.kind),
-                                   np.array(load, dtype=float), log)
+                                   np.array(load, dtype=float), log, 0)
         append_events(log[:n], [st.events])
         _store(st, y, s, arr)
 
@@ -207,7 +207,8 @@ class ChainIntegrator:
         """Free axes resting on a unilateral stop whose reaction would have to pull."""
         model, C, P, _ = self._lane()
         y, s, _ = _arrays_of(st)
-        _kernels().check_stops_lane(model, C, P, y, s, np.array(load, dtype=float), float(t))
+        _kernels().check_stops_lane(model, C, P, 0, y, s, np.array(load, dtype=float),
+                                    float(t))
         st.status = [_STATUS[int(v)] for v in s]
 
     def _release(self, st: ChainState, axis: int, t: float) -> None:

@@ -446,7 +446,7 @@ def _impact(model, C, G, k, y, st, arr, t, axis, kind, ev, n):
     st[axis] = _LATCHED if kind == CONTACT_LATCH else _STOP_HIGH
     if arr[axis] != arr[axis]:
         arr[axis] = t
-    return _end_stage(G, k, y, st, t, axis, True, ev, n)
+    return _end_stage(G, k, y, st, t, axis, kind != CONTACT_STOP_LOW, ev, n)   # True
 
 
 @_jit
@@ -496,7 +496,7 @@ def _finish_step(model, C, P, G, k, y, y1, ye, st, arr, t, t_end, ld, until_cont
         if kind == TRAVEL_CROSSING:   # a stage ends without impact: not a contact
             if n + 2 > ev.shape[0]:
                 return STEP_LOG_FULL, n
-            n = _end_stage(G, k, y, st, tl, axis, False, ev, n)
+            n = _end_stage(G, k, y, st, tl, axis, kind != TRAVEL_CROSSING, ev, n)  # False
         else:
             info[0], info[1], info[2] = tl, axis, kind
             if until_contact:
@@ -527,7 +527,8 @@ def finish_contacts(model, C, P, G, Y, Y1, S, Q, arrival, t, h, lanes, max_conta
     st = np.empty(2, dtype=S.dtype)
     arr = np.empty(2)
     t_end = t + h
-    n = 0
+    n = lanes.shape[0] * 0   # (0, and never below, as runtime values: see advance_lane)
+    never = n > 0
     for m in range(lanes.shape[0]):
         k = lanes[m]
         _get(Y, k, y)
@@ -536,7 +537,7 @@ def finish_contacts(model, C, P, G, Y, Y1, S, Q, arrival, t, h, lanes, max_conta
         arr[0], arr[1] = arrival[0, k], arrival[1, k]
         start = n
         code, n = _finish_step(model, C, P, G, k, y, y1, ye, st, arr, t, t_end,
-                               (0.0, 1.0, Q[0, k], Q[1, k], 0.0, 0.0), False, max_contacts,
+                               (0.0, 1.0, Q[0, k], Q[1, k], 0.0, 0.0), never, max_contacts,
                                ev, n, info[m])
         outcome[m] = code
         if code == STEP_LOG_FULL:
@@ -549,42 +550,47 @@ def finish_contacts(model, C, P, G, Y, Y1, S, Q, arrival, t, h, lanes, max_conta
 
 
 # -- one chain (ChainIntegrator): a batch of one lane -------------------------------------------
+# The lane index k and the first log row n are arguments (0 from the caller), not constants
+# here: numba compiles a function once per argument types, and a constant 0 is typed as the
+# literal 0, which would compile the whole step a second time for the scalar run.
 @_jit
-def advance_lane(model, C, P, G, y, st, arr, t, h, L, until_contact, max_contacts, ev, info):
-    """One step of the one-lane chain from t by h [s] under the load L (6,) = (t0, dt_c, Q0_1,
-    Q0_2, dQ_1, dQ_2), in place on y (10,), st (2,) and arr (2,): the stops released, the RK4
-    step and :func:`_finish_step` (its outcome and event rows are returned)."""
+def advance_lane(model, C, P, G, k, y, st, arr, t, h, L, until_contact, max_contacts, ev, n,
+                 info):
+    """One step of lane k (of one-lane arrays) from t by h [s] under the load L (6,) =
+    (t0, dt_c, Q0_1, Q0_2, dQ_1, dQ_2), in place on y (10,), st (2,) and arr (2,): the stops
+    released, the RK4 step and :func:`_finish_step` (its outcome and next free event row of
+    ev, from row n, are returned)."""
     ld = (L[0], L[1], L[2], L[3], L[4], L[5])
-    _check_stops(model, C, P, 0, y, st, ld, t)
+    _check_stops(model, C, P, k, y, st, ld, t)
     t_end = t + h
     if not (t_end - t > STEP_REST):
-        return STEP_DONE, 0
+        return STEP_DONE, n
     y1, ye = np.empty(10), np.empty(10)
-    _rk4(model, C, P, 0, y, t, t_end - t, st[0], st[1], ld, y1)
-    return _finish_step(model, C, P, G, 0, y, y1, ye, st, arr, t, t_end, ld, until_contact,
-                        max_contacts, ev, 0, info)
+    _rk4(model, C, P, k, y, t, t_end - t, st[0], st[1], ld, y1)
+    return _finish_step(model, C, P, G, k, y, y1, ye, st, arr, t, t_end, ld, until_contact,
+                        max_contacts, ev, n, info)
 
 
 @_jit
-def impact_lane(model, C, P, G, y, st, arr, t, axis, kind, L, ev):
-    """The contact (``axis``, ``kind``) at t [s] applied to the one-lane chain's pre-impact
-    state (:func:`_impact`), then the stops released under the load L (6,); returns the event
-    rows logged into ev (3 at most)."""
-    n = _impact(model, C, G, 0, y, st, arr, t, axis, kind, ev, 0)
-    _check_stops(model, C, P, 0, y, st, (L[0], L[1], L[2], L[3], L[4], L[5]), t)
+def impact_lane(model, C, P, G, k, y, st, arr, t, axis, kind, L, ev, n):
+    """The contact (``axis``, ``kind``) at t [s] applied to lane k's pre-impact state
+    (:func:`_impact`), then the stops released under the load L (6,); returns the next free
+    row of ev (3 rows at most logged from row n)."""
+    n = _impact(model, C, G, k, y, st, arr, t, axis, kind, ev, n)
+    _check_stops(model, C, P, k, y, st, (L[0], L[1], L[2], L[3], L[4], L[5]), t)
     return n
 
 
 @_jit
-def check_stops_lane(model, C, P, y, st, L, t):
-    """:func:`_check_stops` of the one-lane chain at t [s] under the load L (6,)."""
-    _check_stops(model, C, P, 0, y, st, (L[0], L[1], L[2], L[3], L[4], L[5]), t)
+def check_stops_lane(model, C, P, k, y, st, L, t):
+    """:func:`_check_stops` of lane k at t [s] under the load L (6,)."""
+    _check_stops(model, C, P, k, y, st, (L[0], L[1], L[2], L[3], L[4], L[5]), t)
 
 
 @_jit
-def loads_lane(model, C, P, y, s1, s2, q1, q2):
-    """:func:`_loads` of the one-lane chain (statuses s1, s2 as int8)."""
-    return _loads(model, C, P, 0, y, np.int8(s1), np.int8(s2), q1, q2)
+def loads_lane(model, C, P, k, y, s1, s2, q1, q2):
+    """:func:`_loads` of lane k (statuses s1, s2 as int8)."""
+    return _loads(model, C, P, k, y, np.int8(s1), np.int8(s2), q1, q2)
 
 
 # -- the coupling loop's bookkeeping (orchestrator.cosim.batch) --------------------------------
