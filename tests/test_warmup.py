@@ -66,3 +66,34 @@ def test_after_warmup_the_commands_compile_nothing():
     found = json.loads(r.stdout.strip().splitlines()[-1])
     assert found["ready"] >= 5, found   # it did reach the entry kernels
     assert not found["added"], f"compiled after the warm-up: {found['added']}"
+
+
+ONE_EACH = """
+import importlib, json
+from numba.core.dispatcher import Dispatcher
+from orchestrator.app.warmup import warmup
+warmup()
+out = {}
+for name in ("orchestrator.cosim.lane_kernels", "orchestrator.physics.aero.strip_kernel",
+             "orchestrator.cosim.panel_kernel"):
+    for attr, value in vars(importlib.import_module(name)).items():
+        if isinstance(value, Dispatcher):
+            out[name + "." + attr] = [str(s) for s in value.signatures]
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.slow
+def test_a_cold_warmup_compiles_each_kernel_once(tmp_path):
+    """Compiled from nothing (an empty numba cache), every kernel and every function they
+    call has one signature: the scalar run's one-lane entry points and the batch share the
+    step (a constant argument, typed as a literal, would compile it once more)."""
+    r = subprocess.run([sys.executable, "-c", ONE_EACH], cwd=REPO, capture_output=True,
+                       text=True, timeout=900,
+                       env={**os.environ, "PYTHONPATH": str(REPO),
+                            "NUMBA_CACHE_DIR": str(tmp_path)})
+    assert r.returncode == 0, r.stderr
+    found = json.loads(r.stdout.strip().splitlines()[-1])
+    compiled = {k: v for k, v in found.items() if v}
+    assert len(compiled) >= 20, sorted(found)   # the inner functions were compiled here
+    assert not {k: v for k, v in compiled.items() if len(v) > 1}

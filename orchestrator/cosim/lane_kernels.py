@@ -439,7 +439,7 @@ def _impact(model, C, G, k, y, st, arr, t, axis, kind, ev, n):
     y[2 + axis] = 0.0
     if st[other] == _FREE:   # the free axis keeps its generalized momentum
         y[2 + other] += M12 * w / (M22 if other == 1 else M11)
-    n = _log(ev, n, k, t, axis, kind, w, (M11, M12, M22), before, y)
+    n = _log(ev, n, k, t, axis, float(kind), w, (M11, M12, M22), before, y)
     if kind == CONTACT_STOP_LOW:
         st[axis] = _STOP_LOW
         return n
@@ -459,7 +459,8 @@ def _end_stage(G, k, y, st, t, axis, arrived, ev, n):
         for i in range(2):
             if G[RELEASES, held, k] & (1 << i):
                 st[i] = _STOP_LOW
-                n = _log(ev, n, k, t, i, EV_RELEASE, 0.0, (0.0, 0.0, 0.0), (0.0, 0.0), y)
+                n = _log(ev, n, k, t, i, float(EV_RELEASE), 0.0, (0.0, 0.0, 0.0), (0.0, 0.0),
+                         y)
     return n
 
 

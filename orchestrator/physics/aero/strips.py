@@ -148,8 +148,9 @@ class StripBlend:
         ``per_strip`` the totals alone (and None for the state)."""
         att = np.ascontiguousarray(att, dtype=float)
         u = np.ascontiguousarray(u, dtype=float)
-        oz = np.ascontiguousarray(np.broadcast_to(np.asarray(omega_z, dtype=float),
-                                                  u.shape[:1]))
+        # writable (a broadcast view is read-only: numba would compile the kernel again for it)
+        oz = np.require(np.broadcast_to(np.asarray(omega_z, dtype=float), u.shape[:1]),
+                        requirements=("C", "W"))
         n, ns = u.shape[:2]
         m = n if per_strip else 0   # the per-strip outputs are not written without per_strip
         force = np.empty((m, ns, 3))
