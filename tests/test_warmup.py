@@ -83,11 +83,18 @@ print(json.dumps(out))
 """
 
 
+#: compiled once per literal flag on purpose: the table lookup's ``even`` and ``guess`` fold
+#: into its three call sites in the strip blend (as runtime values, the panel's batch moments
+#: took ~10 % longer, paired; the lookup itself compiles in well under a second)
+SPECIALISED = {"orchestrator.physics.aero.strip_kernel._interp"}
+
+
 @pytest.mark.slow
 def test_a_cold_warmup_compiles_each_kernel_once(tmp_path):
     """Compiled from nothing (an empty numba cache), every kernel and every function they
-    call has one signature: the scalar run's one-lane entry points and the batch share the
-    step (a constant argument, typed as a literal, would compile it once more)."""
+    call has one signature (but those of :data:`SPECIALISED`): the scalar run's one-lane entry
+    points and the batch share the step (a constant argument, typed as a literal, would
+    compile it once more)."""
     r = subprocess.run([sys.executable, "-c", ONE_EACH], cwd=REPO, capture_output=True,
                        text=True, timeout=900,
                        env={**os.environ, "PYTHONPATH": str(REPO),
@@ -96,4 +103,5 @@ def test_a_cold_warmup_compiles_each_kernel_once(tmp_path):
     found = json.loads(r.stdout.strip().splitlines()[-1])
     compiled = {k: v for k, v in found.items() if v}
     assert len(compiled) >= 20, sorted(found)   # the inner functions were compiled here
-    assert not {k: v for k, v in compiled.items() if len(v) > 1}
+    assert not {k: v for k, v in compiled.items() if len(v) > 1 and k not in SPECIALISED}
+    assert all(len(compiled.get(k, ())) >= 2 for k in SPECIALISED)   # (still so)

@@ -67,9 +67,6 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
     w_root = math.sqrt(w_nodes[0])   # the weight's nodes are squares of evenly spaced sines
     w_scale = (len(w_nodes) - 1) / (math.sqrt(w_nodes[len(w_nodes) - 1]) - w_root)
     ut_strip = np.empty(ns)
-    # table_interp's flags as values, not constants: numba would compile it once per literal
-    even, no_guess = ns >= 0, ns * 0 - 1
-    uneven = not even
     for i in range(n):
         oz = omega_z[i]
         cf = 0.0
@@ -96,16 +93,15 @@ def blend(att, u, omega_z, rho, mu, geo, prm, flags, w_nodes, w_values, seen_nod
             m_cp = 0.0
             if post_stall:
                 x = _measure(un, uc, oz, c)
-                w = _interp(x, w_nodes, w_values, uneven, _root_guess(x, w_root, w_scale))
+                w = _interp(x, w_nodes, w_values, False, _root_guess(x, w_root, w_scale))
             if w != 0.0:   # the separated branch (a weight of 0 adds nothing to any load)
                 if planform:
                     nrm, sa, q2, c2, odd = _flow(ux, un, uz, cd90, k_shape)
                     if yaw <= 0.0 or uz * uz > yaw * (ux * ux):  # a seen AR below 2
                         seen = _seen(c2, aspect_ratio)
-                        nrm = _low_ar(nrm, sa, q2, un,
-                                      _interp(seen, seen_nodes, lam_nodes, even, no_guess),
-                                      _interp(seen, stall_ar, stall_alpha, uneven, no_guess),
-                                      _interp(seen, seen_nodes, slope_nodes, even, no_guess))
+                        nrm = _low_ar(nrm, sa, q2, un, _interp(seen, seen_nodes, lam_nodes, True),
+                                      _interp(seen, stall_ar, stall_alpha),
+                                      _interp(seen, seen_nodes, slope_nodes, True))
                     n_sep = (rho * a) * nrm
                 else:
                     sa = math.sin(math.atan2(abs(un), abs(uc)))   # of the folded incidence
