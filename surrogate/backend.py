@@ -74,6 +74,9 @@ def check_spec(s: Surrogate, spec, where: str = "backend.file") -> None:
                             f"[{math.degrees(a.lo):g}, {math.degrees(a.hi):g}] deg")
 
 
+_ONE_LANE = np.zeros(1, dtype=np.int64)   # the lanes argument of a one-lane lookup
+
+
 def _lookup_constants(s: Surrogate, clamp: bool) -> tuple:
     """The arguments of :func:`surrogate.lane_kernel.lane_moments` after the per-lane ones:
     the table, the axes' constants, the reference length [m] and ``clamp``."""
@@ -125,9 +128,10 @@ class SurrogateBackend:
         ax = _axis_constants(surrogate)
         self._lo = ax["lo"]
         self._hi = ax["hi"]
-        # the batch lanes' lookup on one lane: (lanes, per-lane V, rho, k_re) and the table's
-        self._lane = (np.zeros(1, dtype=np.int64), np.array([self.airspeed]),
-                      np.array([self.rho]), np.array([self.rho * surrogate.mean_chord / self.mu]))
+        # the batch lanes' lookup on one lane: its per-lane airspeed, rho and k_re (the
+        # Reynolds number per unit U G) and the table's constants
+        self.per_lane = (np.array([self.airspeed]), np.array([self.rho]),
+                         np.array([self.rho * surrogate.mean_chord / self.mu]))
         self._table = _lookup_constants(surrogate, clamp=out_of_range == "clamp")
         self._lookup = None   # surrogate.lane_kernel.lane_moments, on the first call
 
@@ -151,7 +155,7 @@ class SurrogateBackend:
 
             self._lookup = lane_moments
         Y = np.array((q[0], q[1], qd[0], qd[1]), dtype=float).reshape(4, 1)
-        Q, outside, X = self._lookup(*self._lane[:1], Y, *self._lane[1:], *self._table)
+        Q, outside, X = self._lookup(_ONE_LANE, Y, *self.per_lane, *self._table)
         if not outside[0]:
             return tuple.__new__(HingeLoads, (float(Q[0, 0]), float(Q[1, 0]), None))
         self._outside(*X[0].tolist(), self.airspeed, qd)
@@ -207,7 +211,7 @@ class SurrogateLanes:
         self.refuse = first.out_of_range == "refuse"
         # each lane's V, rho and k_re as its scalar backend holds them
         self.airspeed, self.rho, self.k_re = (
-            np.concatenate([b._lane[i] for b in backends]) for i in (1, 2, 3))
+            np.concatenate([b.per_lane[i] for b in backends]) for i in range(3))
         self.clamped_calls = 0
         self._warned = False
         self._constants = first._table

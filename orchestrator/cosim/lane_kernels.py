@@ -188,6 +188,18 @@ def _moments(ld, t):
     return q1, q2
 
 
+@_inline
+def _held(Q, k):
+    """The load of lane k with its moments Q[:, k] (2, n) [N*m] held over the step."""
+    return (0.0, 1.0, Q[0, k], Q[1, k], 0.0, 0.0)
+
+
+@_inline
+def _load_of(L):
+    """The load tuple of a load array L (6,) = (t0, dt_c, Q0_1, Q0_2, dQ_1, dQ_2)."""
+    return (L[0], L[1], L[2], L[3], L[4], L[5])
+
+
 @_jit
 def _rk4(model, C, P, k, y, t, h, s1, s2, ld, out):
     """One RK4 step of lane k from y (10,) at t [s] over h [s] into out (10,), the moments of
@@ -264,7 +276,7 @@ def check_stops(model, C, P, Y, S, Q):
     for k in range(Y.shape[1]):
         _get(Y, k, y)
         st[0], st[1] = S[0, k], S[1, k]
-        _check_stops(model, C, P, k, y, st, (0.0, 1.0, Q[0, k], Q[1, k], 0.0, 0.0), 0.0)
+        _check_stops(model, C, P, k, y, st, _held(Q, k), 0.0)
         S[0, k], S[1, k] = st[0], st[1]
 
 
@@ -323,7 +335,7 @@ def advance(model, C, P, Y, S, Q, h, Y1, contact):
     st = np.empty(2, dtype=S.dtype)
     for k in range(Y.shape[1]):
         _get(Y, k, y)
-        ld = (0.0, 1.0, Q[0, k], Q[1, k], 0.0, 0.0)
+        ld = _held(Q, k)
         st[0], st[1] = S[0, k], S[1, k]
         _check_stops(model, C, P, k, y, st, ld, 0.0)
         s1, s2 = st[0], st[1]
@@ -538,7 +550,7 @@ def finish_contacts(model, C, P, G, Y, Y1, S, Q, arrival, t, h, lanes, max_conta
         arr[0], arr[1] = arrival[0, k], arrival[1, k]
         start = n
         code, n = _finish_step(model, C, P, G, k, y, y1, ye, st, arr, t, t_end,
-                               (0.0, 1.0, Q[0, k], Q[1, k], 0.0, 0.0), never, max_contacts,
+                               _held(Q, k), never, max_contacts,
                                ev, n, info[m])
         outcome[m] = code
         if code == STEP_LOG_FULL:
@@ -561,7 +573,7 @@ def advance_lane(model, C, P, G, k, y, st, arr, t, h, L, until_contact, max_cont
     (t0, dt_c, Q0_1, Q0_2, dQ_1, dQ_2), in place on y (10,), st (2,) and arr (2,): the stops
     released, the RK4 step and :func:`_finish_step` (its outcome and next free event row of
     ev, from row n, are returned)."""
-    ld = (L[0], L[1], L[2], L[3], L[4], L[5])
+    ld = _load_of(L)
     _check_stops(model, C, P, k, y, st, ld, t)
     t_end = t + h
     if not (t_end - t > STEP_REST):
@@ -578,14 +590,14 @@ def impact_lane(model, C, P, G, k, y, st, arr, t, axis, kind, L, ev, n):
     (:func:`_impact`), then the stops released under the load L (6,); returns the next free
     row of ev (3 rows at most logged from row n)."""
     n = _impact(model, C, G, k, y, st, arr, t, axis, kind, ev, n)
-    _check_stops(model, C, P, k, y, st, (L[0], L[1], L[2], L[3], L[4], L[5]), t)
+    _check_stops(model, C, P, k, y, st, _load_of(L), t)
     return n
 
 
 @_jit
 def check_stops_lane(model, C, P, k, y, st, L, t):
     """:func:`_check_stops` of lane k at t [s] under the load L (6,)."""
-    _check_stops(model, C, P, k, y, st, (L[0], L[1], L[2], L[3], L[4], L[5]), t)
+    _check_stops(model, C, P, k, y, st, _load_of(L), t)
 
 
 @_jit
